@@ -1,0 +1,14 @@
+# The root of the config tree. The schema (types, defaults) lives in Python
+# (torchgf.experiments.runner.RunConfig and each experiment's Config); YAML only selects and overrides.
+defaults:
+  - run_schema
+  - experiment: frame_transform
+  - debug: null
+  - override hydra/launcher: joblib
+  - _self_
+
+hydra:
+  job:
+    chdir: false
+  launcher:
+    n_jobs: -1

@@ -1,0 +1,83 @@
+"""Runs one composed Hydra config: seeds, calls the experiment, writes ``metrics.json`` atomically."""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import random
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from torchgf.io import atomic_write_json, atomic_write_text
+
+log = logging.getLogger("torchgf")
+
+
+@dataclass
+class RunConfig:
+    """The top of the config tree; ``experiment`` is filled by the ``experiment`` group."""
+
+    seed: int = 0
+    device: str = "cpu"
+    experiment: Any = None
+
+
+def register_configs() -> None:
+    """Store the root schema and every experiment's schema in Hydra's ConfigStore."""
+    from hydra.core.config_store import ConfigStore
+
+    from torchgf.experiments import EXPERIMENTS
+
+    cs = ConfigStore.instance()
+    cs.store(name="run_schema", node=RunConfig)
+    for name, module_name in EXPERIMENTS.items():
+        module = importlib.import_module(module_name)
+        cs.store(group="experiment", name=f"{name}_schema", node=module.Config)
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    torch.manual_seed(seed)
+    try:
+        import numpy as np
+
+        np.random.seed(seed % 2**32)
+    except ImportError:  # pragma: no cover - numpy comes with every dependency
+        pass
+
+
+def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
+    """Run the experiment that ``cfg.experiment`` describes; return (and write) its metrics."""
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments import EXPERIMENTS
+
+    if run_dir is None:
+        from hydra.core.hydra_config import HydraConfig
+
+        run_dir = HydraConfig.get().runtime.output_dir
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    if cfg.experiment is None:
+        raise ValueError("no experiment selected: pass experiment=<name>, one of " + ", ".join(EXPERIMENTS))
+    name = cfg.experiment.name
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
+    device = torch.device(cfg.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device={cfg.device!r} was asked for but CUDA is not available here")
+
+    atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    module = importlib.import_module(EXPERIMENTS[name])
+    exp_cfg = OmegaConf.to_object(cfg.experiment)
+    seed_everything(cfg.seed)
+    log.info("experiment %s, seed %d, device %s, writing to %s", name, cfg.seed, device, run_dir)
+    metrics = module.run(exp_cfg, run_dir, seed=int(cfg.seed), device=device)
+    metrics = {"experiment": name, "seed": int(cfg.seed), **metrics}
+    atomic_write_json(run_dir / "metrics.json", metrics)
+    log.info("metrics written to %s", run_dir / "metrics.json")
+    return metrics

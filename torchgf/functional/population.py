@@ -1,0 +1,74 @@
+"""Population coding: a value becomes the activities of Gaussian-tuned units (the paper: "each
+motor angle is discretised in 100 units by population coding with a Gaussian kernel")."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from torchgf.functional._checks import check_finite, check_tensor
+
+
+def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: float, high: float, out_of_range: str = "clamp") -> Tensor:
+    """Gaussian tuning curves: ``exp(-(v - c_k)^2 / (2 sigma^2))``, peak 1.
+
+    Args:
+        values: ``(B,)`` or ``(B, D)`` values, in the code's units.
+        centers: ``(N,)`` preferred values of the units.
+        sigma: tuning width, in the values' units.
+        low, high: the coded range; values outside it are clamped into it
+            (``out_of_range="clamp"``) or rejected (``"error"``).
+    Returns:
+        ``(B, N)`` or ``(B, D, N)``.
+    """
+    check_tensor(values, "values", ndim=(1, 2), dims="(B,) or (B, D)")
+    check_finite(values, "values")
+    if out_of_range == "error":
+        if not torch.compiler.is_compiling() and bool(((values < low) | (values > high)).any()):
+            bad = values[(values < low) | (values > high)]
+            raise ValueError(f"values must lie in [{low}, {high}] (out_of_range='error'); got e.g. {bad.flatten()[0].item():g}")
+    elif out_of_range == "clamp":
+        values = values.clamp(low, high)
+    else:
+        raise ValueError(f"out_of_range must be 'clamp' or 'error', got {out_of_range!r}")
+    return torch.exp(-((values[..., None] - centers) ** 2) / (2 * sigma**2))
+
+
+def population_decode(activity: Tensor, centers: Tensor, *, method: str = "peak") -> Tensor:
+    """Read a value back from a population code.
+
+    ``method="peak"``: the vertex of the parabola through the log-activities of the most active
+    unit and its two neighbours; exact for a noise-free Gaussian code, also at the range's edges.
+    ``method="mean"``: the centre of mass of the activities (robust to noise, biased toward the
+    middle near the edges).
+
+    Args:
+        activity: ``(B, N)`` or ``(B, D, N)`` non-negative activities.
+        centers: ``(N,)`` evenly spaced preferred values.
+    Returns:
+        ``(B,)`` or ``(B, D)``.
+    """
+    check_tensor(activity, "activity", ndim=(2, 3), dims="(B, N) or (B, D, N)")
+    check_finite(activity, "activity")
+    n = centers.shape[0]
+    if activity.shape[-1] != n:
+        raise ValueError(f"activity must have {n} units in its last dim, got shape {tuple(activity.shape)}")
+    if method == "mean":
+        total = activity.sum(-1).clamp_min(torch.finfo(activity.dtype).tiny)
+        return (activity * centers).sum(-1) / total
+    if method != "peak":
+        raise ValueError(f"method must be 'peak' or 'mean', got {method!r}")
+    if n < 3:
+        raise ValueError(f"method='peak' needs at least 3 units, the code has {n}")
+    k = activity.argmax(-1).clamp(1, n - 2)  # the middle of three units
+    idx = torch.stack([k - 1, k, k + 1], dim=-1)
+    tiny = torch.finfo(activity.dtype).tiny
+    logs = activity.gather(-1, idx).clamp_min(tiny).log()
+    l0, l1, l2 = logs.unbind(-1)
+    spacing = centers[1] - centers[0]
+    curvature = l0 - 2 * l1 + l2
+    # vertex offset in units of spacing; a flat or convex triple falls back to the middle unit
+    safe = curvature < -1e-12
+    offset = torch.where(safe, 0.5 * (l0 - l2) / torch.where(safe, curvature, -torch.ones_like(curvature)), torch.zeros_like(l0))
+    offset = offset.clamp(-1.5, 1.5)
+    return centers[k] + offset * spacing

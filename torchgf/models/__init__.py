@@ -1,0 +1,1 @@
+"""The papers' models, composed of torchgf.nn modules."""

@@ -1,0 +1,66 @@
+"""``PopulationCode``: Gaussian-tuned units encoding a scalar (a joint angle, a position)."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional.population import population_decode, population_encode
+
+
+class PopulationCode(nn.Module):
+    r"""Encodes values into ``n_units`` Gaussian-tuned units evenly spread over ``[low, high]``
+    and decodes them back.
+
+    Args:
+        n_units: N, the number of units (the paper: 100 per motor angle).
+        low, high: the coded range, in the values' units (e.g. degrees).
+        sigma: tuning width in the same units; default one unit spacing, ``(high - low) / (N - 1)``.
+        out_of_range: ``"clamp"`` (default) clamps values into ``[low, high]`` before encoding;
+            ``"error"`` raises ``ValueError`` naming the offending value.
+
+    Shape:
+        - encode / forward: ``(B,)`` -> ``(B, N)``; ``(B, D)`` -> ``(B, D, N)``.
+        - decode: the reverse.
+
+    Attributes:
+        centers: buffer ``(N,)``, the units' preferred values.
+
+    Examples:
+        >>> code = PopulationCode(100, low=0.0, high=100.0)
+        >>> code.decode(code(torch.tensor([42.3])))
+        tensor([42.3000])
+    """
+
+    def __init__(self, n_units: int = 100, low: float = 0.0, high: float = 1.0, sigma: float | None = None,
+                 *, out_of_range: str = "clamp", device=None, dtype=None) -> None:
+        super().__init__()
+        if n_units < 3:
+            raise ValueError(f"n_units must be >= 3, got {n_units}")
+        if not high > low:
+            raise ValueError(f"high must be > low, got low={low}, high={high}")
+        if out_of_range not in ("clamp", "error"):
+            raise ValueError(f"out_of_range must be 'clamp' or 'error', got {out_of_range!r}")
+        self.n_units = int(n_units)
+        self.low = float(low)
+        self.high = float(high)
+        self.spacing = (self.high - self.low) / (self.n_units - 1)
+        self.sigma = float(sigma) if sigma is not None else self.spacing
+        if not self.sigma > 0:
+            raise ValueError(f"sigma must be > 0, got {sigma}")
+        self.out_of_range = out_of_range
+        self.register_buffer("centers", torch.linspace(self.low, self.high, self.n_units, device=device, dtype=dtype))
+
+    def forward(self, values: Tensor) -> Tensor:
+        return self.encode(values)
+
+    def encode(self, values: Tensor) -> Tensor:
+        return population_encode(values.to(self.centers.dtype), self.centers, self.sigma, low=self.low,
+                                 high=self.high, out_of_range=self.out_of_range)
+
+    def decode(self, activity: Tensor, method: str = "peak") -> Tensor:
+        return population_decode(activity, self.centers, method=method)
+
+    def extra_repr(self) -> str:
+        return (f"n_units={self.n_units}, low={self.low}, high={self.high}, sigma={self.sigma:g}, "
+                f"out_of_range={self.out_of_range!r}")

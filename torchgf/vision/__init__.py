@@ -1,0 +1,1 @@
+"""Vision: colour segmentation and target localisation (kornia), Gabor filter banks."""
