@@ -1,0 +1,91 @@
+"""Go-signal learning: a zero go-signal changes no weight; the closed-form delta rule equals
+SGD through autograd on the go-weighted error."""
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from torchgf.nn import GainField, GoSignalSGD, go_signal_sgd_step
+
+
+def reference_sgd(layer, x, y, d, go, lr):
+    """SGD on E = sum_b go_b * 0.5 * ||Z_b - D_b||^2 through autograd, on a copy."""
+    ref = GainField(layer.in1_features, layer.in2_features, layer.out_features,
+                    mode="full" if layer.mode == "sparse" else layer.mode, rank=layer.rank).to(layer.dense_weight().dtype)
+    ref.load_state_dict(layer.state_dict())
+    loss = 0.5 * (go * (ref(x, y) - d).pow(2).sum(1)).sum()
+    grads = torch.autograd.grad(loss, list(ref.parameters()))
+    with torch.no_grad():
+        for p, g in zip(ref.parameters(), grads):
+            p -= lr * g
+    return ref
+
+
+@pytest.mark.parametrize("mode", ["full", "sparse", "factored", "diagonal"])
+def test_step_equals_autograd_sgd(mode):
+    torch.manual_seed(0)
+    n2 = 6 if mode == "diagonal" else 4
+    layer = GainField(6, n2, 9, mode=mode, rank=3 if mode == "factored" else None).double()
+    x = torch.rand(5, 6, dtype=torch.float64)
+    x[x < 0.5] = 0
+    y = torch.zeros(5, n2, dtype=torch.float64)
+    y[torch.arange(5), torch.tensor([0, 1, 1, 3, 2])] = 1
+    d = torch.rand(5, 9, dtype=torch.float64)
+    go = torch.tensor([1.0, 0.0, 0.5, 1.0, 0.0], dtype=torch.float64)
+    expected = reference_sgd(layer, x, y, d, go, lr=0.3)
+    GoSignalSGD(lr=0.3).step(layer, x, y, d, go)
+    for (name, p), q in zip(layer.named_parameters(), expected.parameters()):
+        torch.testing.assert_close(p, q, msg=name)
+
+
+def test_learning_reduces_the_error():
+    torch.manual_seed(1)
+    layer = GainField(8, 3, 5)
+    x, y, d = torch.rand(16, 8), torch.rand(16, 3), torch.rand(16, 5)
+    rule = GoSignalSGD(lr=0.005)
+    first = rule.step(layer, x, y, d, torch.ones(16))
+    for _ in range(50):
+        last = rule.step(layer, x, y, d, torch.ones(16))
+    assert last < 0.2 * first
+
+
+@settings(max_examples=60, deadline=None)
+@given(mode=st.sampled_from(["full", "sparse", "factored", "diagonal"]), b=st.integers(0, 6), seed=st.integers(0, 1000),
+       huge=st.booleans())
+def test_property_zero_go_signal_changes_no_weight(mode, b, seed, huge):
+    gen = torch.Generator().manual_seed(seed)
+    n2 = 5 if mode == "diagonal" else 3
+    layer = GainField(5, n2, 4, mode=mode, rank=2 if mode == "factored" else None)
+    before = {k: v.clone() for k, v in layer.state_dict().items()}
+    x = torch.rand(b, 5, generator=gen) * (1e30 if huge else 1.0)  # would overflow the error if used
+    y = torch.rand(b, n2, generator=gen)
+    d = torch.rand(b, 4, generator=gen)
+    loss = go_signal_sgd_step(layer, x, y, d, torch.zeros(b), lr=0.1)
+    assert loss == 0
+    for k, v in layer.state_dict().items():
+        assert torch.equal(v, before[k]), k
+
+
+def test_only_go_samples_learn():
+    torch.manual_seed(2)
+    layer = GainField(4, 2, 3, mode="sparse")
+    before = layer.weight.detach().clone()
+    x = torch.tensor([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
+    y = torch.tensor([[1.0, 0], [0, 1.0]])
+    go_signal_sgd_step(layer, x, y, torch.zeros(2, 3), torch.tensor([1.0, 0.0]), lr=0.5)
+    changed = (layer.weight != before).any(0)  # (in1, in2)
+    assert changed.nonzero().tolist() == [[0, 0]]
+
+
+def test_errors():
+    layer = GainField(4, 2, 3)
+    x, y, d = torch.rand(2, 4), torch.rand(2, 2), torch.rand(2, 3)
+    with pytest.raises(ValueError, match=r"go must have shape \(B=2,\)"):
+        go_signal_sgd_step(layer, x, y, d, torch.ones(3), lr=0.1)
+    with pytest.raises(ValueError, match="go must be >= 0"):
+        go_signal_sgd_step(layer, x, y, d, torch.tensor([1.0, -1.0]), lr=0.1)
+    with pytest.raises(ValueError, match="lr must be > 0"):
+        GoSignalSGD(lr=0)
+    with pytest.raises(ValueError, match="target holds non-finite"):
+        go_signal_sgd_step(layer, x, y, torch.full((2, 3), float("nan")), torch.ones(2), lr=0.1)

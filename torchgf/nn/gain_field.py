@@ -1,0 +1,130 @@
+"""``GainField``: the gain-field (sigma-pi) layer of Pugach et al. 2019, eq. (1)."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional.gain_field import gain_field, gain_field_diagonal, gain_field_factored, gain_field_sparse
+
+MODES = ("full", "sparse", "factored", "diagonal")
+
+
+class GainField(nn.Module):
+    r"""The gain-field layer: :math:`Z_k = \sum_i \sum_j W_{ijk} X_i Y_j + b_k` (eq. 1).
+
+    Each output unit sums the products of every pair of input units, the multiplicative binding
+    of two neural fields (e.g. a population-coded joint angle X and a tactile vector Y) that
+    gain-field neurons of the parietal cortex compute.
+
+    Args:
+        in1_features: size of each first input sample, :math:`n_X`.
+        in2_features: size of each second input sample, :math:`n_Y`.
+        out_features: size of each output sample, :math:`n_Z`.
+        bias: if False, the layer learns no additive bias. Default True.
+        mode: how ``W`` is held and applied:
+
+            - ``"full"``: the dense tensor, one outer product then one GEMM;
+            - ``"sparse"``: the same dense tensor (same ``state_dict``), reading only the slices
+              ``W[:, i, j]`` with a non-zero product ``X_i Y_j``: for a one-hot or mostly zero
+              Y (touch) and a population code X truncated to few units;
+            - ``"factored"``: ``W_ijk = sum_f U_if V_jf O_kf`` with ``rank`` factors
+              (Memisevic's factored gating): ``(in1 + in2 + out) * rank`` weights;
+            - ``"diagonal"``: the term-by-term product ``X_i Y_i`` (needs in1 == in2),
+              ``W`` of shape ``(out, in1)``.
+        rank: the number of factors F, required for ``mode="factored"`` only.
+
+    Shape:
+        - Input1: :math:`(B, n_X)`; Input2: :math:`(B, n_Y)`; Output: :math:`(B, n_Z)`.
+
+    Attributes:
+        weight: ``"full"``/``"sparse"``: ``(out, in1, in2)``, torch.nn.Bilinear's layout (weights copy
+            both ways), stored over ``(in1, in2, out)``-contiguous memory so that each ``(i, j)``
+            slice is one contiguous row; ``"diagonal"``: ``(out, in1)``. Initialised from
+            :math:`\mathcal{U}(-k, k)`, :math:`k = 1/\sqrt{n_X}`, as nn.Bilinear.
+        factor_in1, factor_in2, factor_out: ``"factored"`` only: U ``(in1, F)``, V ``(in2, F)``,
+            O ``(out, F)``, from :math:`\mathcal{U}(-1/\sqrt{d}, 1/\sqrt{d})` with d = in1, in2, F.
+        bias: ``(out,)``, from :math:`\mathcal{U}(-k, k)`.
+
+    Examples:
+        >>> layer = GainField(100, 16, 19200)
+        >>> z = layer(torch.rand(8, 100), torch.rand(8, 16))
+        >>> z.shape
+        torch.Size([8, 19200])
+    """
+
+    def __init__(self, in1_features: int, in2_features: int, out_features: int, bias: bool = True, *,
+                 mode: str = "full", rank: int | None = None,
+                 device=None, dtype=None) -> None:
+        factory_kwargs = {"device": device, "dtype": dtype}
+        super().__init__()
+        for name, value in (("in1_features", in1_features), ("in2_features", in2_features), ("out_features", out_features)):
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive int, got {value!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if mode == "factored":
+            if not isinstance(rank, int) or rank < 1:
+                raise ValueError(f"mode='factored' needs rank, a positive int, got {rank!r}")
+        elif rank is not None:
+            raise ValueError(f"rank is only used by mode='factored', got rank={rank!r} with mode={mode!r}")
+        if mode == "diagonal" and in1_features != in2_features:
+            raise ValueError(f"mode='diagonal' needs in1_features == in2_features, got {in1_features} and {in2_features}")
+        self.in1_features = in1_features
+        self.in2_features = in2_features
+        self.out_features = out_features
+        self.mode = mode
+        self.rank = rank
+
+        if mode in ("full", "sparse"):
+            storage = torch.empty(in1_features, in2_features, out_features, **factory_kwargs)
+            self.weight = nn.Parameter(storage.permute(2, 0, 1))
+        elif mode == "diagonal":
+            self.weight = nn.Parameter(torch.empty(out_features, in1_features, **factory_kwargs))
+        else:
+            self.register_parameter("weight", None)
+            self.factor_in1 = nn.Parameter(torch.empty(in1_features, rank, **factory_kwargs))
+            self.factor_in2 = nn.Parameter(torch.empty(in2_features, rank, **factory_kwargs))
+            self.factor_out = nn.Parameter(torch.empty(out_features, rank, **factory_kwargs))
+        if bias:
+            self.bias = nn.Parameter(torch.empty(out_features, **factory_kwargs))
+        else:
+            self.register_parameter("bias", None)
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        bound = 1 / math.sqrt(self.in1_features)
+        if self.mode == "factored":
+            for p, d in ((self.factor_in1, self.in1_features), (self.factor_in2, self.in2_features), (self.factor_out, self.rank)):
+                nn.init.uniform_(p, -1 / math.sqrt(d), 1 / math.sqrt(d))
+        else:
+            nn.init.uniform_(self.weight, -bound, bound)
+        if self.bias is not None:
+            nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, input1: Tensor, input2: Tensor) -> Tensor:
+        if self.mode == "full":
+            return gain_field(input1, input2, self.weight, self.bias)
+        if self.mode == "sparse":
+            return gain_field_sparse(input1, input2, self.weight, self.bias)
+        if self.mode == "factored":
+            return gain_field_factored(input1, input2, self.factor_in1, self.factor_in2, self.factor_out, self.bias)
+        return gain_field_diagonal(input1, input2, self.weight, self.bias)
+
+    def dense_weight(self) -> Tensor:
+        """The equivalent dense ``W`` of shape ``(out, in1, in2)`` for every mode (a new tensor
+        for ``"factored"`` and ``"diagonal"``; ``weight`` itself otherwise)."""
+        if self.mode in ("full", "sparse"):
+            return self.weight
+        if self.mode == "factored":
+            return torch.einsum("if,jf,kf->kij", self.factor_in1, self.factor_in2, self.factor_out)
+        return torch.diag_embed(self.weight)  # (out, n) -> (out, n, n), W_kii = w_ki
+
+    def extra_repr(self) -> str:
+        s = (f"in1_features={self.in1_features}, in2_features={self.in2_features}, "
+             f"out_features={self.out_features}, bias={self.bias is not None}, mode={self.mode!r}")
+        if self.rank is not None:
+            s += f", rank={self.rank}"
+        return s

@@ -1,0 +1,130 @@
+"""Learning with a go-signal (Pugach et al. 2019, 2.2.4.1): "tactile input modulates the learning
+rate as a Go signal, meaning that no tactile input induces no learning at all".
+
+The rule is stochastic gradient descent on the go-weighted Euclidean error
+
+.. math:: E = \\sum_b g_b \\, \\tfrac12 \\lVert Z_b - D_b \\rVert^2, \\qquad
+          \\theta \\leftarrow \\theta - \\eta \\, \\partial E / \\partial \\theta,
+
+so each sample's update is its own SGD step scaled by its go-signal :math:`g_b \\ge 0` (a batch
+applies the sum of its samples' updates). Samples with :math:`g_b = 0` are removed before any
+computation: a zero go-signal changes no weight, exactly, even when that sample's input or
+target holds values that would otherwise overflow.
+
+For a :class:`~torchgf.nn.GainField` in ``"full"`` or ``"sparse"`` mode the update is the
+closed-form delta rule :math:`\\Delta W_{ij\\cdot} = -\\eta \\sum_b g_b X_{bi} Y_{bj} (Z_b - D_b)`,
+written in place into the weight's storage (and, for ``"sparse"``, into the touched slices
+only); other modes and other modules go through autograd. Both give the same update.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional.gain_field import _weight_rows, outer_product
+
+
+def _select_go(input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    check_tensor(go, "go", ndim=1, dims="(B,)")
+    b = input1.shape[0]
+    for name, t in (("input2", input2), ("target", target)):
+        if t.shape[0] != b:
+            raise ValueError(f"{name} must have the batch size B={b} of input1, got shape {tuple(t.shape)}")
+    if go.shape[0] != b:
+        raise ValueError(f"go must have shape (B={b},), got shape {tuple(go.shape)}")
+    check_finite(go, "go")
+    if bool((go < 0).any()):
+        raise ValueError(f"go must be >= 0 (a go-signal scales the learning rate), got min {go.min().item():g}")
+    keep = (go > 0).nonzero(as_tuple=True)[0]
+    return input1[keep], input2[keep], target[keep], go[keep]
+
+
+def go_signal_sgd_step(layer: nn.Module, input1: Tensor, input2: Tensor, target: Tensor, go: Tensor, lr: float) -> Tensor:
+    """One go-signal SGD step on ``layer`` (in place). Returns the go-weighted error E (a 0-dim tensor).
+
+    Args:
+        layer: a :class:`~torchgf.nn.GainField`, or any Module ``layer(input1, input2) -> (B, out)``.
+        input1: ``(B, in1)``; input2: ``(B, in2)``; target: ``(B, out)``, the desired output D.
+        go: ``(B,)`` go-signals >= 0 (e.g. 1 for a touch event, 0 for none).
+        lr: the learning rate eta.
+    """
+    if not lr > 0:
+        raise ValueError(f"lr must be > 0, got {lr}")
+    x, y, d, g = _select_go(input1, input2, target, go)
+    params = [p for p in layer.parameters()]
+    if x.shape[0] == 0:
+        return torch.zeros((), dtype=params[0].dtype if params else torch.float32, device=input1.device)
+    check_finite(d, "target")
+    mode = getattr(layer, "mode", None)
+    if mode in ("full", "sparse") and hasattr(layer, "weight") and layer.weight.ndim == 3:
+        return _delta_rule_step(layer, x, y, d, g, lr, sparse=(mode == "sparse"))
+    return _autograd_step(layer, x, y, d, g, lr)
+
+
+@torch.no_grad()
+def _delta_rule_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float, *, sparse: bool) -> Tensor:
+    z = layer(x, y)
+    err = z - d
+    loss = 0.5 * (g * err.pow(2).sum(1)).sum()
+    delta = g[:, None] * err  # dE/dZ, (B', out)
+    weight = layer.weight
+    rows = _weight_rows(weight)
+    if rows.data_ptr() != weight.data_ptr() or not rows.is_contiguous():
+        # a weight that is not (in1, in2, out)-contiguous: update through a copy, then write back
+        rows = rows.contiguous()
+        _apply_rows(rows, x, y, delta, lr, sparse)
+        weight.copy_(rows.view(weight.shape[1], weight.shape[2], weight.shape[0]).permute(2, 0, 1))
+    else:
+        _apply_rows(rows, x, y, delta, lr, sparse)
+    if layer.bias is not None:
+        layer.bias.sub_(lr * delta.sum(0))
+    return loss
+
+
+def _apply_rows(rows: Tensor, x: Tensor, y: Tensor, delta: Tensor, lr: float, sparse: bool) -> None:
+    p = outer_product(x, y)  # (B', in1*in2)
+    if not sparse:
+        rows.addmm_(p.t(), delta, alpha=-lr)
+        return
+    touched = (p != 0).any(0).nonzero(as_tuple=True)[0]  # the slices read in the forward pass
+    if touched.numel():
+        rows.index_add_(0, touched, p[:, touched].t() @ delta, alpha=-lr)
+
+
+def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float) -> Tensor:
+    params = [p for p in layer.parameters() if p.requires_grad]
+    with torch.enable_grad():
+        z = layer(x, y)
+        loss = 0.5 * (g * (z - d).pow(2).sum(1)).sum()
+        grads = torch.autograd.grad(loss, params, allow_unused=True)
+    with torch.no_grad():
+        for p, grad in zip(params, grads):
+            if grad is not None:
+                p.add_(grad, alpha=-lr)
+    return loss.detach()
+
+
+class GoSignalSGD(nn.Module):
+    """The go-signal learning rule as an object: holds the learning rate, applied at update time.
+
+    Args:
+        lr: the learning rate eta (> 0).
+
+    Example:
+        >>> rule = GoSignalSGD(lr=0.05)
+        >>> error = rule.step(layer, motor_code, touch, target_field, go=touch.amax(1))
+    """
+
+    def __init__(self, lr: float = 0.1) -> None:
+        super().__init__()
+        if not lr > 0:
+            raise ValueError(f"lr must be > 0, got {lr}")
+        self.lr = float(lr)
+
+    def step(self, layer: nn.Module, input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> Tensor:
+        return go_signal_sgd_step(layer, input1, input2, target, go, self.lr)
+
+    def extra_repr(self) -> str:
+        return f"lr={self.lr}"
