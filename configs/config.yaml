@@ -4,11 +4,10 @@ defaults:
   - run_schema
   - experiment: frame_transform
   - debug: null
+  # sweeps (-m) run in parallel over the local cores; clusters: hydra/launcher=slurm or ray
   - override hydra/launcher: joblib
   - _self_
 
 hydra:
   job:
     chdir: false
-  launcher:
-    n_jobs: -1

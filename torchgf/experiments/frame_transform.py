@@ -16,11 +16,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
 
 import torch
 from tqdm import tqdm
 
+from torchgf.checkpoint import Checkpoint
 from torchgf.io import atomic_savefig
 from torchgf.nn import GainField, PopulationCode
 
@@ -35,7 +35,7 @@ class Config:
     eye_range_deg: float = 40.0  # e in [-range, range]
     tuning_width: float = 1.0  # tuning sigma, in unit spacings
     mode: str = "full"  # GainField mode: full, sparse, factored, diagonal
-    rank: Optional[int] = None  # factors, for mode=factored
+    rank: int = 16  # factors, used by mode=factored only
     n_train: int = 8192
     n_test: int = 2048
     epochs: int = 40
@@ -74,13 +74,13 @@ def _summary(err: torch.Tensor) -> dict:
     }
 
 
-def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     if cfg.n_train < 1 or cfg.n_test < 1 or cfg.epochs < 1 or cfg.batch_size < 1:
         raise ValueError(f"n_train, n_test, epochs and batch_size must be >= 1, got {cfg.n_train}, {cfg.n_test}, {cfg.epochs}, {cfg.batch_size}")
     dtype = torch.float32
     gen = torch.Generator().manual_seed(seed)
     retina, eye, head = _codes(cfg, device, dtype)
-    layer = GainField(cfg.n_retina, cfg.n_eye, cfg.n_head, mode=cfg.mode, rank=cfg.rank, device=device, dtype=dtype)
+    layer = GainField(cfg.n_retina, cfg.n_eye, cfg.n_head, mode=cfg.mode, rank=cfg.rank if cfg.mode == "factored" else None, device=device, dtype=dtype)
     optimizer = torch.optim.SGD(layer.parameters(), lr=cfg.lr)
 
     r_train, e_train = _sample(cfg.n_train, cfg, gen, device, dtype)
@@ -88,8 +88,16 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     x_train, y_train, d_train = retina(r_train), eye(e_train), head(r_train + e_train)
     err_before = decoding_errors(layer, retina, eye, head, r_test, e_test)
 
-    losses = []
-    for _ in tqdm(range(cfg.epochs), desc="frame_transform: epochs", leave=False):
+    losses: list[float] = []
+    first_epoch = 0
+    saved = checkpoint.load() if checkpoint is not None else None
+    if saved is not None:
+        layer.load_state_dict(saved["model"])
+        optimizer.load_state_dict(saved["optimizer"])
+        gen.set_state(saved["generator"])
+        losses, first_epoch = list(saved["losses"]), int(saved["step"])
+    for epoch in tqdm(range(first_epoch, cfg.epochs), desc="frame_transform: epochs", leave=False,
+                      initial=first_epoch, total=cfg.epochs):
         order = torch.randperm(cfg.n_train, generator=gen).to(device)
         total = 0.0
         for start in range(0, cfg.n_train, cfg.batch_size):
@@ -102,6 +110,9 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         losses.append(total / cfg.n_train)
         if not torch.isfinite(torch.tensor(losses[-1])):
             raise FloatingPointError(f"training diverged at epoch {len(losses)} (loss {losses[-1]}): lower experiment.lr={cfg.lr}")
+        if checkpoint is not None:
+            checkpoint.maybe_save(epoch + 1, {"model": layer.state_dict(), "optimizer": optimizer.state_dict(),
+                                              "generator": gen.get_state(), "losses": losses})
 
     err_after = decoding_errors(layer, retina, eye, head, r_test, e_test)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import inspect
 import logging
 import random
 from dataclasses import dataclass
@@ -11,6 +12,7 @@ from typing import Any
 
 import torch
 
+from torchgf.checkpoint import Checkpoint
 from torchgf.io import atomic_write_json, atomic_write_text
 
 log = logging.getLogger("torchgf")
@@ -22,6 +24,8 @@ class RunConfig:
 
     seed: int = 0
     device: str = "cpu"
+    resume: bool = False  # continue a learning run from run_dir/checkpoint.pt (same hydra.run.dir)
+    checkpoint_every: int = 1  # epochs (or the experiment's learning steps) between checkpoints; 0: none
     experiment: Any = None
 
 
@@ -76,8 +80,15 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
     exp_cfg = OmegaConf.to_object(cfg.experiment)
     seed_everything(cfg.seed)
     log.info("experiment %s, seed %d, device %s, writing to %s", name, cfg.seed, device, run_dir)
-    metrics = module.run(exp_cfg, run_dir, seed=int(cfg.seed), device=device)
+    kwargs: dict[str, Any] = {"seed": int(cfg.seed), "device": device}
+    checkpoint = None
+    if "checkpoint" in inspect.signature(module.run).parameters:
+        checkpoint = Checkpoint(run_dir / "checkpoint.pt", every=int(cfg.checkpoint_every), resume=bool(cfg.resume))
+        kwargs["checkpoint"] = checkpoint
+    metrics = module.run(exp_cfg, run_dir, **kwargs)
     metrics = {"experiment": name, "seed": int(cfg.seed), **metrics}
     atomic_write_json(run_dir / "metrics.json", metrics)
+    if checkpoint is not None:
+        checkpoint.remove()  # the run is complete: its results, not its checkpoint, stay
     log.info("metrics written to %s", run_dir / "metrics.json")
     return metrics

@@ -1,0 +1,122 @@
+"""Runs as researchers use them: reproducible metrics, atomic results, resumable learning,
+multirun sweeps and their summary, the cluster launcher configs, and config errors."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchgf.checkpoint import Checkpoint
+from torchgf.io import atomic_path, atomic_write_json
+
+CLI = [sys.executable, "-m", "torchgf.cli"]
+
+
+def run_cli(args, cwd, timeout=300, check=True):
+    proc = subprocess.run(CLI + args, capture_output=True, text=True, timeout=timeout, cwd=cwd)
+    if check:
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def test_same_config_and_seed_give_byte_identical_metrics(tmp_path):
+    for name in ("a", "b"):
+        run_cli(["debug=frame_transform", "seed=7", f"hydra.run.dir={tmp_path / name}"], cwd=tmp_path)
+    a, b = (tmp_path / "a" / "metrics.json").read_bytes(), (tmp_path / "b" / "metrics.json").read_bytes()
+    assert a == b, f"metrics differ between two identical runs:\n{a.decode()}\n---\n{b.decode()}"
+    run_cli(["debug=frame_transform", "seed=8", f"hydra.run.dir={tmp_path / 'c'}"], cwd=tmp_path)
+    assert (tmp_path / "c" / "metrics.json").read_bytes() != a
+    # the composed config is saved beside the results
+    assert "seed: 7" in (tmp_path / "a" / "config.yaml").read_text()
+
+
+def test_killed_run_leaves_no_metrics_and_resumes_to_the_same_metrics(tmp_path):
+    args = ["debug=frame_transform", "experiment.epochs=400", "seed=3"]
+    run_dir = tmp_path / "interrupted"
+    proc = subprocess.Popen(CLI + args + [f"hydra.run.dir={run_dir}"], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = run_dir / "checkpoint.pt"
+    deadline = time.time() + 120
+    while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert ckpt.exists(), "no checkpoint was written before the kill"
+    assert not (run_dir / "metrics.json").exists()
+    step = torch.load(ckpt, weights_only=True)["step"]
+    assert 0 < step < 400
+    run_cli(args + [f"hydra.run.dir={run_dir}", "resume=true"], cwd=tmp_path)
+    run_cli(args + [f"hydra.run.dir={tmp_path / 'straight'}"], cwd=tmp_path)
+    resumed = json.loads((run_dir / "metrics.json").read_text())
+    straight = json.loads((tmp_path / "straight" / "metrics.json").read_text())
+    assert resumed == straight
+    assert not ckpt.exists()  # a finished run removes its checkpoint
+
+
+def test_atomic_write_leaves_old_file_on_failure(tmp_path):
+    path = tmp_path / "metrics.json"
+    atomic_write_json(path, {"a": 1})
+    with pytest.raises(RuntimeError):
+        with atomic_path(path) as tmp:
+            tmp.write_text('{"a": ')  # half written...
+            raise RuntimeError("crash")  # ...then the process dies
+    assert json.loads(path.read_text()) == {"a": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["metrics.json"]
+    with pytest.raises(ValueError, match=r"metrics.b\[1\] is nan"):
+        atomic_write_json(path, {"b": [1.0, float("nan")]})
+    assert json.loads(path.read_text()) == {"a": 1}
+
+
+def test_checkpoint_refuses_pickled_objects(tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    torch.save({"step": 1, "evil": Path("x")}, path)  # an arbitrary object: not weights-only
+    with pytest.raises(ValueError, match="cannot resume"):
+        Checkpoint(path, resume=True).load()
+
+
+def test_multirun_in_parallel_then_summarize(tmp_path):
+    sweep = tmp_path / "multirun"
+    run_cli(["-m", "debug=frame_transform", "experiment.epochs=2", "seed=0,1", "experiment.mode=full,factored",
+             f"hydra.sweep.dir={sweep}"], cwd=tmp_path)
+    assert len(list(sweep.glob("*/metrics.json"))) == 4
+    proc = subprocess.run([sys.executable, "-m", "torchgf.summarize", str(sweep)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    import csv
+
+    rows = list(csv.DictReader((sweep / "summary.csv").open()))
+    median = {r["config"]: r for r in rows if r["metric"] == "decoding_error_deg.median"}
+    assert len(median) == 2 and all(r["n"] == "2" for r in median.values())
+    per_run = list(csv.DictReader((sweep / "runs.csv").open()))
+    for config, r in median.items():
+        values = [float(p["decoding_error_deg.median"]) for p in per_run if p["config"] == config]
+        assert float(r["mean"]) == pytest.approx(sum(values) / len(values))
+    assert (sweep / "summary.png").stat().st_size > 10_000
+
+
+def test_summarize_errors(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "torchgf.summarize", str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode != 0 and "no metrics.json" in proc.stderr
+
+
+def test_cluster_launcher_config_composes(tmp_path):
+    proc = run_cli(["hydra/launcher=slurm", "--cfg", "hydra", "-p", "hydra.launcher"], cwd=tmp_path)
+    assert "SlurmLauncher" in proc.stdout and "cpus_per_task: 2" in proc.stdout
+
+
+@pytest.mark.parametrize("override,message", [
+    ("experiment.foo=1", "Key 'foo' not in 'Config'"),
+    ("experiment.lr=abc", "Value 'abc' of type 'str' could not be converted to Float"),
+    ("foo=1", "Key 'foo' not in 'RunConfig'"),
+    ("experiment=nope", "Could not find 'experiment/nope'"),
+])
+def test_config_errors_are_one_clear_line(tmp_path, override, message):
+    proc = run_cli([override, f"hydra.run.dir={tmp_path / 'r'}"], cwd=tmp_path, check=False)
+    assert proc.returncode != 0
+    assert message in proc.stderr.splitlines()[0] + proc.stderr.splitlines()[1] + proc.stderr.splitlines()[2]
+    assert not (tmp_path / "r" / "metrics.json").exists()
