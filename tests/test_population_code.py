@@ -63,3 +63,12 @@ def test_state_dict_and_device_dtype():
     code = PopulationCode(7, low=-1.0, high=1.0)
     assert "centers" in code.state_dict()
     assert code.to(torch.float64).centers.dtype == torch.float64
+
+
+def test_truncated_code_is_exactly_sparse():
+    code = PopulationCode(100, low=0.0, high=99.0, truncate=3.0)
+    a = code(torch.tensor([50.0, 0.0]))
+    assert (a[0] > 0).sum() == 7 and (a[1] > 0).sum() == 4
+    full = PopulationCode(100, low=0.0, high=99.0)(torch.tensor([50.0, 0.0]))
+    torch.testing.assert_close(a[a > 0], full[a > 0])
+    assert abs(code.decode(a)[0] - 50.0) < 1e-4

@@ -9,7 +9,8 @@ from torch import Tensor
 from torchgf.functional._checks import check_finite, check_tensor
 
 
-def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: float, high: float, out_of_range: str = "clamp") -> Tensor:
+def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: float, high: float, out_of_range: str = "clamp",
+                      truncate: float | None = None) -> Tensor:
     """Gaussian tuning curves: ``exp(-(v - c_k)^2 / (2 sigma^2))``, peak 1.
 
     Args:
@@ -18,6 +19,8 @@ def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: flo
         sigma: tuning width, in the values' units.
         low, high: the coded range; values outside it are clamped into it
             (``out_of_range="clamp"``) or rejected (``"error"``).
+        truncate: if given, units farther than ``truncate`` sigmas from the value are exactly 0
+            (a sparse code: 3 sigmas leave 7 units at one spacing's width).
     Returns:
         ``(B, N)`` or ``(B, D, N)``.
     """
@@ -31,7 +34,11 @@ def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: flo
         values = values.clamp(low, high)
     else:
         raise ValueError(f"out_of_range must be 'clamp' or 'error', got {out_of_range!r}")
-    return torch.exp(-((values[..., None] - centers) ** 2) / (2 * sigma**2))
+    sq = ((values[..., None] - centers) / sigma) ** 2
+    activity = torch.exp(-0.5 * sq)
+    if truncate is not None:
+        activity = torch.where(sq <= truncate**2, activity, torch.zeros_like(activity))
+    return activity
 
 
 def population_decode(activity: Tensor, centers: Tensor, *, method: str = "peak") -> Tensor:

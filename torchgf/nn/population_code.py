@@ -18,6 +18,8 @@ class PopulationCode(nn.Module):
         sigma: tuning width in the same units; default one unit spacing, ``(high - low) / (N - 1)``.
         out_of_range: ``"clamp"`` (default) clamps values into ``[low, high]`` before encoding;
             ``"error"`` raises ``ValueError`` naming the offending value.
+        truncate: if given, units farther than ``truncate`` sigmas from the value are exactly 0
+            (a sparse code for :class:`GainField`'s ``"sparse"`` mode); None: every unit.
 
     Shape:
         - encode / forward: ``(B,)`` -> ``(B, N)``; ``(B, D)`` -> ``(B, D, N)``.
@@ -33,7 +35,7 @@ class PopulationCode(nn.Module):
     """
 
     def __init__(self, n_units: int = 100, low: float = 0.0, high: float = 1.0, sigma: float | None = None,
-                 *, out_of_range: str = "clamp", device=None, dtype=None) -> None:
+                 *, out_of_range: str = "clamp", truncate: float | None = None, device=None, dtype=None) -> None:
         super().__init__()
         if n_units < 3:
             raise ValueError(f"n_units must be >= 3, got {n_units}")
@@ -49,6 +51,9 @@ class PopulationCode(nn.Module):
         if not self.sigma > 0:
             raise ValueError(f"sigma must be > 0, got {sigma}")
         self.out_of_range = out_of_range
+        if truncate is not None and not truncate > 0:
+            raise ValueError(f"truncate must be > 0 sigmas or None, got {truncate}")
+        self.truncate = None if truncate is None else float(truncate)
         self.register_buffer("centers", torch.linspace(self.low, self.high, self.n_units, device=device, dtype=dtype))
 
     def forward(self, values: Tensor) -> Tensor:
@@ -56,11 +61,11 @@ class PopulationCode(nn.Module):
 
     def encode(self, values: Tensor) -> Tensor:
         return population_encode(values.to(self.centers.dtype), self.centers, self.sigma, low=self.low,
-                                 high=self.high, out_of_range=self.out_of_range)
+                                 high=self.high, out_of_range=self.out_of_range, truncate=self.truncate)
 
     def decode(self, activity: Tensor, method: str = "peak") -> Tensor:
         return population_decode(activity, self.centers, method=method)
 
     def extra_repr(self) -> str:
         return (f"n_units={self.n_units}, low={self.low}, high={self.high}, sigma={self.sigma:g}, "
-                f"out_of_range={self.out_of_range!r}")
+                f"out_of_range={self.out_of_range!r}" + (f", truncate={self.truncate:g}" if self.truncate else ""))

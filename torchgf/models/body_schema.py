@@ -1,0 +1,185 @@
+"""The body schema and peripersonal space of Pugach et al. 2019 (2.2.3-2.2.4), composed of
+torchgf.nn modules.
+
+Three parts, named as in the paper (Fig. 4, 5):
+
+- **HE, the arm in the eye-centred frame** (2.2.4.1): a :class:`~torchgf.nn.GainField` binds the
+  motor angle's population code (100 units) with the tactile vector (T taxels) into a visual
+  field of H x W perceptron units. It learns by SGD on touch events, touch being the go-signal
+  (no touch, no learning). Activating every taxel at one angle reads out the whole arm (the body
+  schema, Fig. 6), which two mean-field filters with thresholds denoise (Fig. 7). A Gaussian 2-D
+  mask on the output gives the arm a smooth receptive field: the peripersonal space.
+- **TE, the target in the eye-centred frame** (2.2.4.2): a Gaussian field centred on the target
+  that vision found (HSV band, winner-take-all; :mod:`torchgf.vision.color`).
+- **TH, the target in the arm-centred frame** (2.2.4.3): the product of the arm's field and the
+  target's field. Its winner is the mutual centre point; its amplitude there is the proximity in
+  [0, 1] (1 when the skin confirms a touch; 0 outside the peripersonal space); the vector from
+  the target to the mutual centre is the orientation (it points from the target to the arm).
+
+Shapes: angles ``(B,)`` degrees; touch ``(B, T)``; fields ``(B, H, W)``; pixel coordinates
+``(B, 2)`` as (x, y) = (column, row).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.nn import GainField, GaussianField2d, GaussianMask2d, GoSignalSGD, MeanFieldFilter, PopulationCode, WinnerTakeAll
+
+
+class PeripersonalReading(NamedTuple):
+    """TH's output for each sample.
+
+    Attributes:
+        field: ``(B, H, W)`` the product of the arm's and the target's fields.
+        mutual_centre: ``(B, 2)`` px, the winner of ``field``.
+        proximity: ``(B,)`` in [0, 1]: ``field``'s amplitude at the mutual centre, 1 on a touch.
+        orientation: ``(B, 2)`` px, mutual centre minus target position (toward the arm).
+        orientation_rad: ``(B,)`` the angle of ``orientation`` in the image (atan2(dy, dx), y down);
+            NaN where the mutual centre is within half a pixel of the target (no direction).
+    """
+
+    field: Tensor
+    mutual_centre: Tensor
+    proximity: Tensor
+    orientation: Tensor
+    orientation_rad: Tensor
+
+
+class BodySchema(nn.Module):
+    """HE, TE and TH of Pugach et al. 2019.
+
+    Args:
+        n_taxels: T, the skin's taxels (the tactile vector's size).
+        height, width: the visual field, H x W (the paper: 120 x 160, the camera's pixels).
+        n_motor_units: the motor angle's population code (the paper: 100 units).
+        motor_low_deg, motor_high_deg: the coded range of the motor angle (the paper: 0..100°).
+        motor_sigma_units: the motor code's tuning width, in unit spacings.
+        motor_truncate: the motor code is exactly zero beyond this many sigmas (sparse inputs).
+        mode, rank: the GainField's mode (``full``, ``sparse``, ``factored``) and rank.
+        lr: the go-signal SGD learning rate.
+        target_sigma_px: the width of the target's Gaussian field (TE), px.
+        mask_sigma_px: the Gaussian 2-D mask on HE's output (the peripersonal space's reach), px.
+        large_filter, large_threshold, small_filter, small_threshold: the denoising of Fig. 7:
+            a mean filter of ``large_filter`` px then a binary threshold, then a mean filter of
+            ``small_filter`` px and a threshold; thresholds are fractions of the field's maximum
+            for the first, of 1 for the second (its input is binary).
+        touch_threshold: a taxel activation above this is a touch (the go-signal and the
+            proximity's confirmation).
+
+    Attributes:
+        motor: the :class:`PopulationCode` of the angle.
+        arm_in_eye: HE, ``GainField(n_motor_units, n_taxels, height * width)``, no bias, weights
+            starting at zero (a visual unit is silent until touches teach it).
+    """
+
+    def __init__(self, n_taxels: int, height: int = 120, width: int = 160, *, n_motor_units: int = 100,
+                 motor_low_deg: float = 0.0, motor_high_deg: float = 100.0, motor_sigma_units: float = 1.5,
+                 motor_truncate: float = 3.0, mode: str = "sparse", rank: int | None = None, lr: float = 0.2,
+                 target_sigma_px: float = 2.0, mask_sigma_px: float = 6.0, large_filter: int = 5,
+                 large_threshold: float = 0.15, small_filter: int = 3, small_threshold: float = 0.5,
+                 touch_threshold: float = 0.05, device=None, dtype=None) -> None:
+        super().__init__()
+        if n_taxels < 1:
+            raise ValueError(f"n_taxels must be >= 1, got {n_taxels}")
+        for name, v in (("large_threshold", large_threshold), ("small_threshold", small_threshold), ("touch_threshold", touch_threshold)):
+            if not 0 <= v < 1:
+                raise ValueError(f"{name} must lie in [0, 1), got {v}")
+        self.n_taxels, self.height, self.width = int(n_taxels), int(height), int(width)
+        spacing = (motor_high_deg - motor_low_deg) / (n_motor_units - 1)
+        self.motor = PopulationCode(n_motor_units, low=motor_low_deg, high=motor_high_deg,
+                                    sigma=motor_sigma_units * spacing, out_of_range="error",
+                                    truncate=motor_truncate, device=device, dtype=dtype)
+        self.arm_in_eye = GainField(n_motor_units, n_taxels, height * width, bias=False, mode=mode,
+                                    rank=rank if mode == "factored" else None, device=device, dtype=dtype)
+        if mode != "factored":
+            nn.init.zeros_(self.arm_in_eye.weight)
+        self.rule = GoSignalSGD(lr=lr)
+        self.target_field_of = GaussianField2d(height, width, target_sigma_px)
+        self.mask = GaussianMask2d(mask_sigma_px)
+        self.large = MeanFieldFilter(large_filter, threshold=None)
+        self.large_threshold = float(large_threshold)
+        self.small = MeanFieldFilter(small_filter, threshold=small_threshold)
+        self.winner = WinnerTakeAll("hard")
+        self.touch_threshold = float(touch_threshold)
+
+    # -- HE -------------------------------------------------------------------------------------
+    def _angles(self, angle_deg: Tensor | float) -> Tensor:
+        angle = torch.as_tensor(angle_deg, dtype=self.motor.centers.dtype, device=self.motor.centers.device)
+        return angle.reshape(-1)
+
+    def _touch(self, touch: Tensor) -> Tensor:
+        check_tensor(touch, "touch", ndim=2, dims=f"(B, T={self.n_taxels})")
+        if touch.shape[1] != self.n_taxels:
+            raise ValueError(f"touch must have shape (B, T={self.n_taxels}), got shape {tuple(touch.shape)}")
+        check_finite(touch, "touch")
+        return touch.to(self.motor.centers.dtype)
+
+    def arm_field(self, angle_deg: Tensor | float, touch: Tensor) -> Tensor:
+        """HE's visual prediction ``(B, H, W)`` for the motor angle and the tactile vector."""
+        x = self.motor(self._angles(angle_deg))
+        return self.arm_in_eye(x, self._touch(touch)).view(-1, self.height, self.width)
+
+    def learn(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+        """One go-signal SGD step of HE toward ``target_field`` ``(B, H, W)``.
+
+        ``go`` defaults to the touch itself: 1 where any taxel exceeds ``touch_threshold``, else 0
+        (no touch, no learning). Returns the go-weighted error.
+        """
+        touch = self._touch(touch)
+        check_tensor(target_field, "target_field", ndim=3, dims=f"(B, H={self.height}, W={self.width})")
+        if go is None:
+            go = (touch.amax(1) > self.touch_threshold).to(touch.dtype)
+        x = self.motor(self._angles(angle_deg))
+        d = target_field.reshape(target_field.shape[0], -1).to(touch.dtype)
+        return self.rule.step(self.arm_in_eye, x, touch, d, go)
+
+    def body_schema(self, angle_deg: Tensor | float) -> Tensor:
+        """The whole arm in the visual field (Fig. 6): HE with every taxel active, ``(B, H, W)``."""
+        angle = self._angles(angle_deg)
+        return self.arm_field(angle, torch.ones(angle.shape[0], self.n_taxels, dtype=angle.dtype, device=angle.device))
+
+    def denoise(self, field: Tensor) -> Tensor:
+        """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``."""
+        peak = field.flatten(1).amax(1).clamp_min(torch.finfo(field.dtype).tiny).view(-1, 1, 1)
+        first = (self.large(field / peak) >= self.large_threshold).to(field.dtype)
+        return self.small(first)
+
+    def peripersonal_field(self, angle_deg: Tensor | float) -> Tensor:
+        """The arm's receptive field: the Gaussian 2-D mask over the denoised body schema,
+        peak 1 on the arm, falling off around it ``(B, H, W)``."""
+        return self.mask(self.denoise(self.body_schema(angle_deg)))
+
+    # -- TE -------------------------------------------------------------------------------------
+    def target_field(self, target_px: Tensor) -> Tensor:
+        """TE: the Gaussian field ``(B, H, W)`` of the target found at ``target_px`` ``(B, 2)``."""
+        return self.target_field_of(target_px.to(self.motor.centers.dtype))
+
+    # -- TH -------------------------------------------------------------------------------------
+    def relate(self, arm_field: Tensor, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:
+        """TH: the target relative to the arm, from the arm's receptive field ``(B, H, W)``
+        (e.g. :meth:`peripersonal_field`) and the target's position ``(B, 2)`` px."""
+        check_tensor(arm_field, "arm_field", ndim=3, dims="(B, H, W)")
+        check_tensor(target_px, "target_px", ndim=2, last=2, dims="(B, 2)")
+        product = arm_field * self.target_field(target_px)
+        win = self.winner(product)
+        proximity = win.value.clamp(0.0, 1.0)
+        if touch is not None:
+            touched = self._touch(touch).amax(1) > self.touch_threshold
+            proximity = torch.where(touched, torch.ones_like(proximity), proximity)
+        orientation = win.coords - target_px.to(win.coords.dtype)
+        angle = torch.atan2(orientation[:, 1], orientation[:, 0])
+        angle = torch.where(orientation.norm(dim=1) >= 0.5, angle, torch.full_like(angle, math.nan))
+        return PeripersonalReading(product, win.coords, proximity, orientation, angle)
+
+    def forward(self, angle_deg: Tensor | float, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:
+        """HE (whole arm, masked) x TE -> TH, for an angle and a target seen at ``target_px``."""
+        return self.relate(self.peripersonal_field(angle_deg), target_px, touch)
+
+    def extra_repr(self) -> str:
+        return f"n_taxels={self.n_taxels}, field={self.height}x{self.width}, mode={self.arm_in_eye.mode!r}"
