@@ -89,3 +89,11 @@ def test_errors():
         GoSignalSGD(lr=0)
     with pytest.raises(ValueError, match="target holds non-finite"):
         go_signal_sgd_step(layer, x, y, torch.full((2, 3), float("nan")), torch.ones(2), lr=0.1)
+
+
+def test_divergence_is_refused_before_the_update():
+    layer = GainField(4, 2, 3)
+    before = layer.weight.detach().clone()
+    with pytest.raises(FloatingPointError, match="weights were left unchanged"):
+        go_signal_sgd_step(layer, torch.full((1, 4), 1e30), torch.full((1, 2), 1e30), torch.zeros(1, 3), torch.ones(1), lr=0.1)
+    assert torch.equal(layer.weight, before)

@@ -63,26 +63,31 @@ class BodySchema(nn.Module):
         motor_truncate: the motor code is exactly zero beyond this many sigmas (sparse inputs).
         mode, rank: the GainField's mode (``full``, ``sparse``, ``factored``) and rank.
         lr: the go-signal SGD learning rate.
-        target_sigma_px: the width of the target's Gaussian field (TE), px.
+        teaching_sigma_px: the width of the Gaussian field of the touched target that HE learns
+            to predict (the desired output D), px: narrow, so that the learned arm is sharp.
+        target_sigma_px: the width of the target's Gaussian field (TE) in TH, px: the product
+            of two Gaussians peaks between their centres, closer to the narrower one, so a
+            wider TE makes the mutual centre (and so the orientation) move toward the arm.
         mask_sigma_px: the Gaussian 2-D mask on HE's output (the peripersonal space's reach), px.
         large_filter, large_threshold, small_filter, small_threshold: the denoising of Fig. 7:
-            a mean filter of ``large_filter`` px then a binary threshold, then a mean filter of
-            ``small_filter`` px and a threshold; thresholds are fractions of the field's maximum
-            for the first, of 1 for the second (its input is binary).
+            a mean filter of ``large_filter`` px then a binary threshold at ``large_threshold``
+            times the filtered field's maximum, then a mean filter of ``small_filter`` px and a
+            threshold at ``small_threshold`` (its input is binary).
         touch_threshold: a taxel activation above this is a touch (the go-signal and the
             proximity's confirmation).
 
     Attributes:
         motor: the :class:`PopulationCode` of the angle.
         arm_in_eye: HE, ``GainField(n_motor_units, n_taxels, height * width)``, no bias, weights
-            starting at zero (a visual unit is silent until touches teach it).
+            starting at zero (a visual unit is silent until touches teach it; in the factored
+            mode the output factors start at zero, the input factors at random).
     """
 
     def __init__(self, n_taxels: int, height: int = 120, width: int = 160, *, n_motor_units: int = 100,
                  motor_low_deg: float = 0.0, motor_high_deg: float = 100.0, motor_sigma_units: float = 1.5,
                  motor_truncate: float = 3.0, mode: str = "sparse", rank: int | None = None, lr: float = 0.2,
-                 target_sigma_px: float = 2.0, mask_sigma_px: float = 6.0, large_filter: int = 5,
-                 large_threshold: float = 0.15, small_filter: int = 3, small_threshold: float = 0.5,
+                 teaching_sigma_px: float = 1.5, target_sigma_px: float = 4.0, mask_sigma_px: float = 6.0, large_filter: int = 5,
+                 large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
                  touch_threshold: float = 0.05, device=None, dtype=None) -> None:
         super().__init__()
         if n_taxels < 1:
@@ -97,9 +102,10 @@ class BodySchema(nn.Module):
                                     truncate=motor_truncate, device=device, dtype=dtype)
         self.arm_in_eye = GainField(n_motor_units, n_taxels, height * width, bias=False, mode=mode,
                                     rank=rank if mode == "factored" else None, device=device, dtype=dtype)
-        if mode != "factored":
-            nn.init.zeros_(self.arm_in_eye.weight)
+        # a visual unit is silent until touches teach it: W = 0 (factored: the output factors)
+        nn.init.zeros_(self.arm_in_eye.factor_out if mode == "factored" else self.arm_in_eye.weight)
         self.rule = GoSignalSGD(lr=lr)
+        self.teaching_field_of = GaussianField2d(height, width, teaching_sigma_px)
         self.target_field_of = GaussianField2d(height, width, target_sigma_px)
         self.mask = GaussianMask2d(mask_sigma_px)
         self.large = MeanFieldFilter(large_filter, threshold=None)
@@ -125,8 +131,13 @@ class BodySchema(nn.Module):
         x = self.motor(self._angles(angle_deg))
         return self.arm_in_eye(x, self._touch(touch)).view(-1, self.height, self.width)
 
+    def teaching_field(self, target_px: Tensor) -> Tensor:
+        """The desired output D ``(B, H, W)`` for a touched target seen at ``target_px`` ``(B, 2)``."""
+        return self.teaching_field_of(target_px.to(self.motor.centers.dtype))
+
     def learn(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
-        """One go-signal SGD step of HE toward ``target_field`` ``(B, H, W)``.
+        """One go-signal SGD step of HE toward ``target_field`` ``(B, H, W)`` (e.g.
+        :meth:`teaching_field` of where vision found the touching target).
 
         ``go`` defaults to the touch itself: 1 where any taxel exceeds ``touch_threshold``, else 0
         (no touch, no learning). Returns the go-weighted error.
@@ -145,9 +156,13 @@ class BodySchema(nn.Module):
         return self.arm_field(angle, torch.ones(angle.shape[0], self.n_taxels, dtype=angle.dtype, device=angle.device))
 
     def denoise(self, field: Tensor) -> Tensor:
-        """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``."""
-        peak = field.flatten(1).amax(1).clamp_min(torch.finfo(field.dtype).tiny).view(-1, 1, 1)
-        first = (self.large(field / peak) >= self.large_threshold).to(field.dtype)
+        """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``.
+
+        The first threshold is a fraction of each filtered field's maximum (0.5: the half-maximum
+        contour, the edge of a blurred silhouette); the second applies to the binary field."""
+        smoothed = self.large(field)
+        peak = smoothed.flatten(1).amax(1).clamp_min(torch.finfo(field.dtype).tiny).view(-1, 1, 1)
+        first = (smoothed >= self.large_threshold * peak).to(field.dtype)
         return self.small(first)
 
     def peripersonal_field(self, angle_deg: Tensor | float) -> Tensor:

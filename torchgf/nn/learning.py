@@ -26,6 +26,13 @@ from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.functional.gain_field import _weight_rows, outer_product
 
 
+def _check_loss(loss: Tensor, lr: float) -> None:
+    """Refuse to apply an update computed from a non-finite error (the weights stay as they were)."""
+    if not torch.compiler.is_compiling() and not bool(torch.isfinite(loss)):
+        raise FloatingPointError(f"the go-weighted error is {loss.item()}: learning diverged or the inputs overflow; "
+                                 f"the weights were left unchanged (lower lr={lr})")
+
+
 def _select_go(input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     check_tensor(go, "go", ndim=1, dims="(B,)")
     b = input1.shape[0]
@@ -68,6 +75,7 @@ def _delta_rule_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tenso
     z = layer(x, y)
     err = z - d
     loss = 0.5 * (g * err.pow(2).sum(1)).sum()
+    _check_loss(loss, lr)
     delta = g[:, None] * err  # dE/dZ, (B', out)
     weight = layer.weight
     rows = _weight_rows(weight)
@@ -98,6 +106,7 @@ def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor,
     with torch.enable_grad():
         z = layer(x, y)
         loss = 0.5 * (g * (z - d).pow(2).sum(1)).sum()
+        _check_loss(loss, lr)
         grads = torch.autograd.grad(loss, params, allow_unused=True)
     with torch.no_grad():
         for p, grad in zip(params, grads):
