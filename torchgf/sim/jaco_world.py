@@ -1,0 +1,620 @@
+"""The world of Pugach et al. 2019 (2.1) in PyBullet: the JACO arm with its skin before a fixed camera.
+
+:class:`JacoSkinWorld` holds the ground, the arm (``urdf/jaco2_skin.urdf``) moved by the one-joint
+protocol (0..100 degrees), a coloured spherical target that protocols place and move, and three
+sensors on simulated time: the camera (160 x 120 at 30 Hz), the skin (taxel activations at 40 Hz)
+and proprioception (joint readings, optional noise). It also gives the ground truth every metric
+is measured against: silhouettes from the renderer's segmentation mask, the projected target and
+taxels, the distance from a point to the skin.
+
+The world is kinematic: the arm's joints and the target are set, not simulated (nothing falls);
+contacts come from PyBullet's collision detection between the target and the skin's link.
+
+Frames and units: world = the arm's base frame (z up, the arm on the floor at z = 0), metres,
+degrees for the protocol angle, radians for joint vectors, pixels (x = column, y = row) in images.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field, fields, replace
+from typing import NamedTuple, Sequence
+
+import torch
+from torch import Tensor
+
+from torchgf.robots.jaco import SKIN_LINK, JacoArm, OneJointProtocol
+from torchgf.sim.camera import PinholeCamera
+from torchgf.sim.skin import Skin
+from torchgf.vision.color import colour_band
+
+__all__ = ["JacoSkinWorld", "JacoWorldConfig", "Observation", "SkinDistance", "Touch"]
+
+_GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
+_LIGHT = {  # fixed, explicit lighting (the renderer's options are sticky: always pass them all)
+    "lightDirection": (-0.4, -1.0, 1.2),
+    "lightColor": (1.0, 1.0, 1.0),
+    "lightDistance": 3.0,
+    "lightAmbientCoeff": 0.6,
+    "lightDiffuseCoeff": 0.45,
+    "lightSpecularCoeff": 0.0,
+    "shadow": 0,
+}
+
+
+@dataclass
+class JacoWorldConfig:
+    """Every option of :class:`JacoSkinWorld`, with its one default.
+
+    Attributes:
+        gui: open PyBullet's GUI instead of DIRECT (headless) mode.
+        seed: seeds the skin's and the proprioception's noise.
+        urdf: the arm's URDF (path or text); None: the shipped ``urdf/jaco2_skin.urdf``.
+        taxel_rows, taxel_columns: the skin's taxel grid (along x around the upper arm).
+        skin_spread_taxels: the pressure's spread over neighbouring taxels, in taxel pitches.
+        skin_noise_std: the skin's sensor noise (std of additive Gaussian noise, activation units).
+        skin_rate_hz: the skin's read-out rate (the paper: 40 Hz).
+        contact_tolerance: m; the target within this distance of the skin touches it.
+        full_pressure_depth: m of penetration at which a contact's pressure reaches 1.
+        joint_noise_deg: the proprioception's noise (std, degrees) on every joint reading.
+        protocol: the one-joint protocol (which joint moves, its zero, the fixed pose of the others).
+        initial_angle_deg: the protocol angle at construction.
+        target_colour: the target's colour, a name of :data:`torchgf.vision.color.NAMED_COLOURS`.
+        target_radius: the spherical target's radius, m.
+        image_width, image_height: the camera's resolution (the paper: 160 x 120).
+        camera_fov_deg: the camera's vertical field of view, degrees.
+        camera_distance: m from the arm's motion plane to the camera, along joint_2's axis.
+        camera_look_at: (horizontal offset from the shoulder axis in the motion plane, height) m:
+            where the optical axis meets the motion plane (image right = +horizontal).
+        camera_rate_hz: the camera's frame rate (the paper: 30 frames/s).
+    """
+
+    gui: bool = False
+    seed: int = 0
+    urdf: str | None = None
+    taxel_rows: int = 8
+    taxel_columns: int = 2
+    skin_spread_taxels: float = 0.5
+    skin_noise_std: float = 0.0
+    skin_rate_hz: float = 40.0
+    contact_tolerance: float = 1e-3
+    full_pressure_depth: float = 1e-3
+    joint_noise_deg: float = 0.0
+    protocol: OneJointProtocol = field(default_factory=OneJointProtocol)
+    initial_angle_deg: float = 50.0
+    target_colour: str = "red"
+    target_radius: float = 0.03
+    image_width: int = 160
+    image_height: int = 120
+    camera_fov_deg: float = 40.0
+    camera_distance: float = 1.25
+    camera_look_at: tuple[float, float] = (-0.04, 0.41)
+    camera_rate_hz: float = 30.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.protocol, dict):  # from a YAML / Hydra config
+            self.protocol = OneJointProtocol(**self.protocol)
+        if not isinstance(self.protocol, OneJointProtocol):
+            raise TypeError(f"protocol must be a OneJointProtocol or a dict of its fields, got {type(self.protocol).__name__}")
+        self.camera_look_at = tuple(float(v) for v in self.camera_look_at)
+        if len(self.camera_look_at) != 2:
+            raise ValueError(f"camera_look_at must be (horizontal, height) in metres, got {self.camera_look_at}")
+        for name in ("target_radius", "camera_distance", "camera_rate_hz", "skin_rate_hz"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("skin_noise_std", "joint_noise_deg", "contact_tolerance"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        colour_band(self.target_colour)  # an unknown colour: ValueError listing the known ones
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One reading of the world's sensors.
+
+    Attributes:
+        rgb: ``(H, W, 3)`` uint8 camera frame (:func:`torchgf.vision.color.image_to_tensor` makes
+            it ``(1, 3, H, W)`` float).
+        skin: ``(T,)`` float32 taxel activations in [0, 1].
+        joint_angle_deg: proprioception of the protocol angle, degrees (with the joint noise).
+        joint_positions: ``(6,)`` float64 proprioception of every joint, radians (with the noise).
+        time: simulated time of the reading, s.
+        frame_time, skin_time: when the frame and the skin reading were taken, s (they are held
+            between their sensor's ticks in :meth:`JacoSkinWorld.step`).
+        new_frame, new_skin: whether this reading brought a new frame / skin sample.
+    """
+
+    rgb: Tensor
+    skin: Tensor
+    joint_angle_deg: float
+    joint_positions: Tensor
+    time: float
+    frame_time: float
+    skin_time: float
+    new_frame: bool = True
+    new_skin: bool = True
+
+
+class Touch(NamedTuple):
+    """Where :meth:`JacoSkinWorld.touch_taxel` put the target: ``taxel`` index; ``target_position``
+    ``(3,)`` m; ``contact_point`` ``(3,)`` m (the taxel's centre on the skin); ``contact_pixel`` and
+    ``target_pixel`` ``(2,)`` px (x, y)."""
+
+    taxel: int
+    target_position: Tensor
+    contact_point: Tensor
+    contact_pixel: Tensor
+    target_pixel: Tensor
+
+
+class SkinDistance(NamedTuple):
+    """The nearest point of the skin sleeve's surface to each query point (``...`` = the queries'
+    batch shape): ``distance`` ``(...,)`` m (negative inside the sleeve), ``point`` ``(..., 3)`` m,
+    ``normal`` ``(..., 3)`` the outward normal there, ``pixel`` ``(..., 2)`` where the camera sees
+    that point (x, y) px, ``s`` ``(...,)`` m along the sleeve and ``phi`` ``(...,)`` rad around it
+    (skin-frame coordinates, see :mod:`torchgf.robots.jaco`)."""
+
+    distance: Tensor
+    point: Tensor
+    normal: Tensor
+    pixel: Tensor
+    s: Tensor
+    phi: Tensor
+
+
+def _vector3(value, name: str) -> Tensor:
+    v = torch.as_tensor(value, dtype=torch.float64).reshape(-1)
+    if v.numel() != 3:
+        raise ValueError(f"{name} must be 3 numbers (x, y, z) in metres, got {value!r}")
+    if not bool(torch.isfinite(v).all()):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+class JacoSkinWorld:
+    """The JACO arm with its skin, a coloured target and a fixed camera, in PyBullet.
+
+    Build it from plain keyword arguments (the fields of :class:`JacoWorldConfig`) or from a
+    config: ``JacoSkinWorld(seed=1)``, ``JacoSkinWorld(cfg)``, ``JacoSkinWorld(cfg, gui=True)``.
+    Use it as a context manager or call :meth:`close`.
+
+    Sensors: :meth:`observe` reads all of them now; :meth:`step` advances simulated time and
+    samples the camera at ``camera_rate_hz`` and the skin at ``skin_rate_hz`` (holding each
+    reading until its next tick). Ground truth: :meth:`arm_silhouette`, :meth:`skin_silhouette`,
+    :meth:`target_silhouette` (segmentation mask), :meth:`target_pixel`, :meth:`taxel_pixels`,
+    :meth:`distance_to_skin`, :attr:`camera` (its ``project`` and ``unproject_to_plane``).
+
+    Examples:
+        >>> with JacoSkinWorld() as world:
+        ...     world.set_arm_angle(30.0)
+        ...     touch = world.touch_taxel(5)
+        ...     obs = world.observe()
+        ...     int(obs.skin.argmax()) == 5
+        True
+    """
+
+    def __init__(self, config: JacoWorldConfig | None = None, **overrides) -> None:
+        import pybullet
+        from pybullet_utils import bullet_client
+
+        if config is None:
+            config = JacoWorldConfig(**overrides)
+        elif overrides:
+            unknown = set(overrides) - {f.name for f in fields(JacoWorldConfig)}
+            if unknown:
+                raise TypeError(f"unknown JacoSkinWorld options {sorted(unknown)}; known: {[f.name for f in fields(JacoWorldConfig)]}")
+            config = replace(config, **overrides)
+        if not isinstance(config, JacoWorldConfig):
+            raise TypeError(f"config must be a JacoWorldConfig, got {type(config).__name__}")
+        self.config = config
+        self._pb = pybullet
+        self._client = None
+        self._temporary_urdf = None
+
+        self.arm = JacoArm(config.urdf, taxel_rows=config.taxel_rows, taxel_columns=config.taxel_columns, protocol=config.protocol, dtype=torch.float64)
+        self.skin = Skin(
+            config.taxel_rows, config.taxel_columns, radius=self.arm.skin_radius, length=self.arm.skin_length,
+            spread_taxels=config.skin_spread_taxels, noise_std=config.skin_noise_std, tolerance=config.contact_tolerance,
+            full_depth=config.full_pressure_depth, rate_hz=config.skin_rate_hz, seed=config.seed,
+        )
+        self.target_band = colour_band(config.target_colour)
+        self._joint_generator = torch.Generator().manual_seed(int(config.seed) + 1)
+
+        mode = pybullet.GUI if config.gui else pybullet.DIRECT
+        self._client = bullet_client.BulletClient(connection_mode=mode)
+        pb = self._client
+        if config.gui:
+            pb.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
+
+        ground_shape = pb.createCollisionShape(pybullet.GEOM_PLANE)
+        ground_visual = pb.createVisualShape(pybullet.GEOM_BOX, halfExtents=(4.0, 4.0, 0.001), rgbaColor=_GROUND_RGBA, specularColor=(0, 0, 0))
+        self.ground_id = pb.createMultiBody(0, ground_shape, ground_visual, basePosition=(0.0, 0.0, 0.0))
+        pb.resetBasePositionAndOrientation(self.ground_id, (0.0, 0.0, 0.0), (0, 0, 0, 1))
+
+        urdf_file = self.arm.urdf_source
+        if urdf_file == "<URDF text>":
+            handle = tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False)
+            handle.write(self.arm.urdf_text)
+            handle.close()
+            urdf_file = self._temporary_urdf = handle.name
+        self.arm_id = pb.loadURDF(urdf_file, useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_IMPLICIT_CYLINDER)
+        self._joint_index: dict[str, int] = {}
+        self._link_index: dict[str, int] = {}
+        for index in range(pb.getNumJoints(self.arm_id)):
+            info = pb.getJointInfo(self.arm_id, index)
+            self._joint_index[info[1].decode()] = index
+            self._link_index[info[12].decode()] = index
+        self.skin_link = self._link_index[SKIN_LINK]
+        self._arm_joints = [self._joint_index[name] for name in self.arm.joint_names]
+        for link in range(-1, pb.getNumJoints(self.arm_id)):
+            pb.changeVisualShape(self.arm_id, link, specularColor=(0, 0, 0))
+
+        radius = config.target_radius
+        target_shape = pb.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius)
+        target_visual = pb.createVisualShape(pybullet.GEOM_SPHERE, radius=radius, rgbaColor=(*self.target_band.rgb, 1.0), specularColor=(0, 0, 0))
+        self.target_id = pb.createMultiBody(0, target_shape, target_visual, basePosition=(0.0, 0.0, -10.0))
+
+        # the motion plane: through the upper arm's axis, normal along joint_2's axis toward the camera
+        q0 = self.arm.protocol_joint_positions(0.0)
+        skin_pose = self.arm.skin_pose(q0)[0]
+        self.plane_normal = skin_pose[:3, 1].clone()  # the skin's +y: joint_2's axis, the front
+        self.plane_point = self.arm.link_pose(q0, "link_2")[0, :3, 3].clone()  # the shoulder
+        up = torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)
+        horizontal = torch.linalg.cross(-self.plane_normal, up)
+        if float(horizontal.norm()) < 1e-6:
+            raise ValueError("the protocol's moving joint axis is vertical: the camera cannot look along it with z up")
+        self.plane_horizontal = horizontal / horizontal.norm()
+        u, height = config.camera_look_at
+        look_at = self.plane_point + u * self.plane_horizontal
+        look_at[2] = height
+        position = look_at + config.camera_distance * self.plane_normal
+        self.camera = PinholeCamera(
+            config.image_width, config.image_height, config.camera_fov_deg, position.tolist(), look_at.tolist(), (0.0, 0.0, 1.0),
+            dtype=torch.float64,
+        )
+        self._view = self.camera.view_matrix()
+        self._projection = self.camera.projection_matrix()
+        self._parking = (position + 2.0 * self.plane_normal).tolist()  # behind the camera: out of view, out of reach
+        if config.gui:
+            pb.resetDebugVisualizerCamera(config.camera_distance, 0.0, 0.0, look_at.tolist())
+
+        self.time = 0.0
+        self._frame_tick = 0
+        self._skin_tick = 0
+        self._held: dict[str, object] = {}
+        self._version = 0
+        self._segmentation_cache: tuple[int, Tensor] | None = None
+        self._q = torch.zeros(6, dtype=torch.float64)
+        self.arm_angle_deg = float("nan")
+        self.target_position = torch.tensor(self._parking, dtype=torch.float64)
+        self.hide_target()
+        self.set_arm_angle(config.initial_angle_deg)
+
+    # -- life cycle -------------------------------------------------------------------------
+    def close(self) -> None:
+        """Disconnect from PyBullet (idempotent)."""
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            except Exception:  # already disconnected
+                pass
+            self._client = None
+        if self._temporary_urdf is not None:
+            try:
+                os.unlink(self._temporary_urdf)
+            except OSError:
+                pass
+            self._temporary_urdf = None
+
+    def __enter__(self) -> "JacoSkinWorld":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    @property
+    def client(self):
+        """The PyBullet client (a ``BulletClient``: call ``pybullet`` functions as its methods)."""
+        if self._client is None:
+            raise RuntimeError("the world is closed")
+        return self._client
+
+    @property
+    def num_taxels(self) -> int:
+        return self.skin.num_taxels
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """(height, width) of the camera's frames, pixels."""
+        return self.camera.height, self.camera.width
+
+    # -- the arm ------------------------------------------------------------------------------
+    def set_arm_angle(self, angle_deg: float) -> None:
+        """Move the arm to the one-joint protocol's ``angle_deg`` in ``[0, sweep]`` degrees
+        (ValueError otherwise); the other joints take the protocol's fixed pose."""
+        if isinstance(angle_deg, Tensor):
+            if angle_deg.numel() != 1:
+                raise ValueError(f"angle_deg must be one number (degrees), got shape {tuple(angle_deg.shape)}")
+            angle_deg = float(angle_deg)
+        q = self.arm.protocol_joint_positions(float(angle_deg))[0]
+        pb = self.client
+        for index, value in zip(self._arm_joints, q.tolist()):
+            pb.resetJointState(self.arm_id, index, value)
+        self._q = q
+        self.arm_angle_deg = float(angle_deg)
+        self._version += 1
+
+    @property
+    def joint_positions(self) -> Tensor:
+        """The arm's true joint vector ``(6,)``, radians (float64)."""
+        return self._q.clone()
+
+    def link_pose(self, link: str) -> Tensor:
+        """A link's pose now as PyBullet has it (``(4, 4)`` float64, world frame)."""
+        if link not in self._link_index:
+            raise ValueError(f"link must be one of {sorted(self._link_index)}, got {link!r}")
+        state = self.client.getLinkState(self.arm_id, self._link_index[link], computeForwardKinematics=True)
+        pose = torch.eye(4, dtype=torch.float64)
+        pose[:3, :3] = torch.tensor(self.client.getMatrixFromQuaternion(state[5]), dtype=torch.float64).reshape(3, 3)
+        pose[:3, 3] = torch.tensor(state[4], dtype=torch.float64)
+        return pose
+
+    def _skin_pose(self) -> Tensor:
+        return self.arm.skin_pose(self._q[None])[0]
+
+    def taxel_positions(self) -> Tensor:
+        """Every taxel's centre now, ``(T, 3)`` m (world frame)."""
+        return self.arm.taxel_positions(self._q[None])[0]
+
+    def taxel_normals(self) -> Tensor:
+        """Every taxel's outward normal now, ``(T, 3)``."""
+        return self.arm.taxel_normals(self._q[None])[0]
+
+    def taxel_pixels(self) -> Tensor:
+        """Where the camera sees every taxel's centre now, ``(T, 2)`` (x, y) px."""
+        return self.camera.project(self.taxel_positions())
+
+    def visible_taxels(self) -> Tensor:
+        """``(T,)`` bool: the taxels on the camera's side of the sleeve (touchable in view)."""
+        return self.skin.visible_from_front()
+
+    # -- the target ---------------------------------------------------------------------------
+    def place_target(self, xyz: Sequence[float] | Tensor) -> None:
+        """Put the target's centre at ``xyz`` (3,) metres, world frame (no collision check)."""
+        position = _vector3(xyz, "xyz")
+        self.client.resetBasePositionAndOrientation(self.target_id, position.tolist(), (0.0, 0.0, 0.0, 1.0))
+        self.target_position = position
+        self.target_visible = True
+        self._version += 1
+
+    def hide_target(self) -> None:
+        """Move the target out of the camera's view and out of reach of the arm."""
+        self.client.resetBasePositionAndOrientation(self.target_id, self._parking, (0.0, 0.0, 0.0, 1.0))
+        self.target_position = torch.tensor(self._parking, dtype=torch.float64)
+        self.target_visible = False
+        self._version += 1
+
+    def touch_taxel(self, index: int, depth: float = 2e-3) -> Touch:
+        """Place the target so that it presses taxel ``index`` by ``depth`` metres, along the
+        taxel's normal: the contact is the taxel's centre, and the taxel is on the camera's side
+        of the sleeve (``visible_taxels``), so the camera sees the target there.
+
+        Returns:
+            :class:`Touch` ``(taxel, target_position, contact_point, contact_pixel, target_pixel)``.
+        """
+        if isinstance(index, bool) or int(index) != index:
+            raise TypeError(f"index must be an integer taxel index, got {index!r}")
+        index = int(index)
+        if not 0 <= index < self.num_taxels:
+            raise ValueError(f"index must be a taxel index in [0, {self.num_taxels - 1}], got {index}")
+        visible = self.visible_taxels()
+        if not bool(visible[index]):
+            raise ValueError(
+                f"taxel {index} is on the back of the sleeve, hidden from the camera; the visible taxels are "
+                f"{torch.nonzero(visible).flatten().tolist()}"
+            )
+        if not 0 <= depth < self.config.target_radius:
+            raise ValueError(f"depth must be in [0, target_radius={self.config.target_radius}) m, got {depth}")
+        positions, normals = self.arm.taxels(self._q[None])
+        contact, normal = positions[0, index], normals[0, index]
+        centre = contact + (self.config.target_radius - depth) * normal
+        self.place_target(centre)
+        return Touch(index, centre, contact, self.camera.project(contact), self.camera.project(centre))
+
+    def target_pixel(self) -> Tensor:
+        """Where the camera sees the target's centre, ``(2,)`` (x, y) px."""
+        return self.camera.project(self.target_position)
+
+    # -- the motion plane ---------------------------------------------------------------------
+    @property
+    def motion_plane(self) -> tuple[Tensor, Tensor]:
+        """The plane the protocol moves the arm in: ``(point (3,), unit normal (3,))`` (through the
+        upper arm's axis; the normal is joint_2's axis, pointing to the camera)."""
+        return self.plane_point.clone(), self.plane_normal.clone()
+
+    def pixel_to_plane(self, pixels: Tensor, offset: float = 0.0) -> Tensor:
+        """The world points seen at ``pixels`` ``(..., 2)`` px on the motion plane, or on the
+        parallel plane ``offset`` metres toward the camera: ``(..., 3)`` m."""
+        if not isinstance(pixels, Tensor):
+            pixels = torch.as_tensor(pixels, dtype=torch.float64)
+        point = self.plane_point + float(offset) * self.plane_normal
+        return self.camera.unproject_to_plane(pixels.to(torch.float64), point, self.plane_normal)
+
+    # -- ground truth: geometry ---------------------------------------------------------------
+    def distance_to_skin(self, xyz: Sequence[float] | Tensor) -> SkinDistance:
+        """The distance from points to the skin sleeve's surface (its lateral cylinder of radius
+        ``skin_radius``, ``s`` in ``[-L/2, L/2]``), and the nearest point of it.
+
+        Args:
+            xyz: ``(..., 3)`` m, world frame.
+        Returns:
+            :class:`SkinDistance` (distance, point, normal, pixel, s, phi).
+        """
+        points = torch.as_tensor(xyz, dtype=torch.float64)
+        if points.shape[-1:] != (3,):
+            raise ValueError(f"xyz must have shape (..., 3) in metres, got {tuple(points.shape)}")
+        if not bool(torch.isfinite(points).all()):
+            raise ValueError("xyz must be finite")
+        pose = self._skin_pose()
+        rotation, translation = pose[:3, :3], pose[:3, 3]
+        local = (points - translation) @ rotation  # R^T (p - t)
+        radius, half = self.skin.radius, self.skin.length / 2
+        s = local[..., 2].clamp(-half, half)
+        phi = torch.atan2(local[..., 0], local[..., 1])
+        rho = torch.hypot(local[..., 0], local[..., 1])
+        normal_local = torch.stack([torch.sin(phi), torch.cos(phi), torch.zeros_like(phi)], dim=-1)
+        nearest_local = torch.cat([radius * normal_local[..., :2], s[..., None]], dim=-1)
+        distance = (local - nearest_local).norm(dim=-1)
+        inside = (rho < radius) & (local[..., 2].abs() <= half)
+        distance = torch.where(inside, -distance, distance)
+        point = nearest_local @ rotation.T + translation
+        normal = normal_local @ rotation.T
+        return SkinDistance(distance, point, normal, self.camera.project(point), s, phi)
+
+    # -- ground truth: the renderer's segmentation mask -----------------------------------------
+    def _segmentation(self) -> Tensor:
+        if self._segmentation_cache is not None and self._segmentation_cache[0] == self._version:
+            return self._segmentation_cache[1]
+        pybullet = self._pb
+        _, _, _, _, mask = self.client.getCameraImage(
+            self.camera.width, self.camera.height, self._view, self._projection,
+            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, **_LIGHT,
+        )
+        segmentation = torch.as_tensor(mask, dtype=torch.int64).reshape(self.camera.height, self.camera.width)
+        self._segmentation_cache = (self._version, segmentation)
+        return segmentation
+
+    def segmentation(self) -> tuple[Tensor, Tensor]:
+        """The renderer's segmentation now: ``(body id (H, W), link index (H, W))`` int64; body
+        -1 is the background, link -1 a body's base."""
+        mask = self._segmentation()
+        body = torch.where(mask >= 0, mask & ((1 << 24) - 1), mask)
+        link = torch.where(mask >= 0, (mask >> 24) - 1, torch.full_like(mask, -1))
+        return body, link
+
+    def arm_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: the pixels where the camera sees the arm (skin included)."""
+        body, _ = self.segmentation()
+        return body == self.arm_id
+
+    def skin_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: the pixels where the camera sees the skin sleeve."""
+        body, link = self.segmentation()
+        return (body == self.arm_id) & (link == self.skin_link)
+
+    def target_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: the pixels where the camera sees the target (its visible part)."""
+        body, _ = self.segmentation()
+        return body == self.target_id
+
+    # -- sensors ------------------------------------------------------------------------------
+    def render(self) -> Tensor:
+        """A camera frame now: ``(H, W, 3)`` uint8 (no segmentation mask computed)."""
+        pybullet = self._pb
+        _, _, rgba, _, _ = self.client.getCameraImage(
+            self.camera.width, self.camera.height, self._view, self._projection,
+            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_NO_SEGMENTATION_MASK, **_LIGHT,
+        )
+        rgba = torch.from_numpy(rgba) if not isinstance(rgba, Tensor) else rgba
+        return rgba.reshape(self.camera.height, self.camera.width, 4)[..., :3].contiguous()
+
+    def _contacts(self) -> list[tuple[float, float, float, float]]:
+        """The target's contacts with the skin now, as ``(x, y, z, signed distance)`` in the skin
+        frame (m), from PyBullet's collision detection (plain floats: this runs every skin tick)."""
+        pb = self.client
+        found = pb.getClosestPoints(self.target_id, self.arm_id, self.skin.tolerance, -1, self.skin_link)
+        if not found:
+            return []
+        state = pb.getLinkState(self.arm_id, self.skin_link, computeForwardKinematics=True)
+        (ox, oy, oz), r = state[4], pb.getMatrixFromQuaternion(state[5])  # r: row-major 3 x 3
+        contacts = []
+        for contact in found:
+            dx, dy, dz = contact[6][0] - ox, contact[6][1] - oy, contact[6][2] - oz
+            contacts.append((
+                r[0] * dx + r[3] * dy + r[6] * dz,  # R^T d
+                r[1] * dx + r[4] * dy + r[7] * dz,
+                r[2] * dx + r[5] * dy + r[8] * dz,
+                contact[8],
+            ))
+        return contacts
+
+    def skin_contacts(self) -> tuple[Tensor, Tensor]:
+        """The target's contacts with the skin now: ``(points (N, 3) m in the skin frame,
+        signed distances (N,) m)``; N = 0 without contact."""
+        contacts = torch.tensor(self._contacts(), dtype=torch.float64).reshape(-1, 4)
+        return contacts[:, :3], contacts[:, 3]
+
+    def read_skin(self) -> Tensor:
+        """A skin reading now: ``(T,)`` float32 activations in [0, 1] (with the sensor noise)."""
+        contacts = self._contacts()
+        if not contacts:
+            return self.skin.add_noise(torch.zeros(self.num_taxels))
+        s = torch.tensor([c[2] for c in contacts])
+        phi = torch.tensor([math.atan2(c[0], c[1]) for c in contacts])
+        pressure = self.skin.pressure(torch.tensor([c[3] for c in contacts]))
+        return self.skin.add_noise(self.skin.from_surface(s, phi, pressure))
+
+    def read_proprioception(self) -> tuple[float, Tensor]:
+        """The joint readings now: ``(protocol angle, degrees; joint vector (6,) radians)``, with
+        ``joint_noise_deg`` of Gaussian noise on every joint."""
+        q = self._q.clone()
+        if self.config.joint_noise_deg > 0:
+            q = q + torch.randn(6, generator=self._joint_generator, dtype=torch.float64) * math.radians(self.config.joint_noise_deg)
+        protocol = self.config.protocol
+        angle = math.degrees(float(q[protocol.joint_index])) - protocol.zero_deg
+        return angle, q
+
+    def observe(self) -> Observation:
+        """Read every sensor now (a fresh frame, skin reading and joint reading)."""
+        rgb = self.render()
+        skin = self.read_skin()
+        angle, q = self.read_proprioception()
+        return Observation(rgb, skin, angle, q, self.time, self.time, self.time)
+
+    def step(self, dt: float) -> Observation:
+        """Advance simulated time by ``dt`` seconds, sampling the camera and the skin at their rates.
+
+        The camera's ticks are at ``k / camera_rate_hz``, the skin's at ``k / skin_rate_hz``
+        (k = 0, 1, ...). A sensor whose tick falls in the step is read once (the world does not
+        change within a step), and its reading is held until its next tick; proprioception is read
+        at every step.
+
+        Returns:
+            :class:`Observation` with the held frame and skin reading, their times, and
+            ``new_frame``/``new_skin`` telling whether they were taken during this step.
+        """
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.time += float(dt)
+        eps = 1e-9
+        new_frame = new_skin = False
+        frame_period, skin_period = 1.0 / self.config.camera_rate_hz, 1.0 / self.config.skin_rate_hz
+        while self._frame_tick * frame_period <= self.time + eps:
+            self._frame_tick += 1
+            new_frame = True
+        while self._skin_tick * skin_period <= self.time + eps:
+            self._skin_tick += 1
+            new_skin = True
+        if new_frame:
+            self._held["rgb"] = self.render()
+            self._held["frame_time"] = (self._frame_tick - 1) * frame_period
+        if new_skin:
+            self._held["skin"] = self.read_skin()
+            self._held["skin_time"] = (self._skin_tick - 1) * skin_period
+        angle, q = self.read_proprioception()
+        return Observation(
+            self._held["rgb"], self._held["skin"], angle, q, self.time,
+            self._held["frame_time"], self._held["skin_time"], new_frame, new_skin,
+        )
+
+    def __repr__(self) -> str:
+        state = "closed" if self._client is None else f"angle={self.arm_angle_deg:g} deg, t={self.time:.3f} s"
+        return f"JacoSkinWorld({state}, taxels={self.skin.rows}x{self.skin.columns}, camera={self.camera.width}x{self.camera.height})"

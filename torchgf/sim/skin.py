@@ -1,0 +1,195 @@
+"""The artificial skin: contacts on the sleeve -> taxel activations (Pugach et al. 2019, 2.1.1).
+
+The paper's skin is a 250 x 320 mm conductive fabric read by electrical impedance tomography at
+40 Hz: a press is localised on the sheet as a blurred spot. Here a contact at a point of the
+sleeve, with a pressure in [0, 1], activates the taxels around it with a Gaussian of the distance
+measured on the sleeve's surface (along the arm, and around it on the arc), ``spread_taxels``
+taxel pitches wide in each grid direction; several contacts combine by their maximum; sensor
+noise is added and the reading clipped to [0, 1]. The taxel grid is
+:func:`torchgf.robots.jaco.taxel_grid`'s (taxel ``t = row * columns + column``).
+
+Coordinates: points in the skin frame (metres; z along the arm, the sleeve of radius ``r`` around
+it), or surface coordinates ``(s, phi)``: ``s`` along z (m), ``phi`` around z from +y toward +x (rad).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.robots.jaco import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordinates
+
+
+def surface_coordinates(points: Tensor) -> tuple[Tensor, Tensor]:
+    """Skin-frame points ``(..., 3)`` m -> their sleeve coordinates ``(s (...,) m, phi (...,) rad)``:
+    ``s`` = z, ``phi = atan2(x, y)`` in ``(-pi, pi]``."""
+    check_tensor(points, "points", last=3, dims="(..., 3)")
+    check_floating(points, "points")
+    return points[..., 2], torch.atan2(points[..., 0], points[..., 1])
+
+
+def contact_pressure(distance: Tensor, tolerance: float = 1e-3, full_depth: float = 1e-3) -> Tensor:
+    """The pressure of a contact from the signed distance between the object and the skin
+    (``(N,)`` m, negative when they interpenetrate): 0 beyond ``tolerance``, rising linearly to 1
+    at ``full_depth`` of penetration (so a resting, just-touching object reads
+    ``tolerance / (tolerance + full_depth)``, 0.5 by default). ``(N,) -> (N,)`` in [0, 1]."""
+    if not tolerance >= 0 or not full_depth > 0:
+        raise ValueError(f"tolerance must be >= 0 m and full_depth > 0 m, got {tolerance}, {full_depth}")
+    return ((tolerance - distance) / (tolerance + full_depth)).clamp(0.0, 1.0)
+
+
+def taxel_activations(
+    contact_s: Tensor,
+    contact_phi: Tensor,
+    pressure: Tensor,
+    taxel_s: Tensor,
+    taxel_phi: Tensor,
+    *,
+    radius: float,
+    sigma_along: float,
+    sigma_around: float,
+) -> Tensor:
+    """The activation of every taxel by a set of contacts on the sleeve.
+
+    ``a_t = max_n pressure_n exp(-((s_n - s_t)^2 / sigma_along^2 + (r dphi_nt)^2 / sigma_around^2) / 2)``
+    with ``dphi`` wrapped to ``(-pi, pi]`` (the sleeve is closed around the arm).
+
+    Args:
+        contact_s, contact_phi, pressure: ``(N,)`` the contacts' sleeve coordinates (m, rad) and
+            pressures in [0, 1] (N may be 0: no contact, all zeros).
+        taxel_s, taxel_phi: ``(T,)`` the taxels' coordinates.
+        radius: the sleeve's, m. sigma_along, sigma_around: the spread along the arm and on the arc
+            around it, m.
+
+    Returns:
+        ``(T,)`` activations in [0, 1].
+    """
+    for name, value in (("contact_s", contact_s), ("contact_phi", contact_phi), ("pressure", pressure)):
+        check_tensor(value, name, ndim=1, dims="(N,)")
+    if not (contact_s.shape == contact_phi.shape == pressure.shape):
+        raise ValueError(f"contact_s, contact_phi, pressure must have one shape (N,), got {tuple(contact_s.shape)}, {tuple(contact_phi.shape)}, {tuple(pressure.shape)}")
+    if not sigma_along > 0 or not sigma_around > 0:
+        raise ValueError(f"sigma_along and sigma_around must be > 0 m, got {sigma_along}, {sigma_around}")
+    if contact_s.numel() == 0:
+        return torch.zeros_like(taxel_s)
+    ds = contact_s[:, None] - taxel_s[None, :]
+    dphi = torch.remainder(contact_phi[:, None] - taxel_phi[None, :] + math.pi, 2 * math.pi) - math.pi
+    exponent = (ds / sigma_along) ** 2 + (radius * dphi / sigma_around) ** 2
+    return (pressure[:, None] * torch.exp(-0.5 * exponent)).amax(dim=0)
+
+
+class Skin(nn.Module):
+    """The skin sleeve's taxels, read at ``rate_hz``: contacts -> ``(T,)`` activations.
+
+    Args:
+        rows, columns: the taxel grid (along x around the arm; default 8 x 2 = 16 taxels).
+        radius, length: the sleeve's, metres (default the JACO's: 250 mm around, 320 mm long).
+        spread_taxels: the pressure's Gaussian spread, in taxel pitches along each grid direction
+            (0.5: a press on a taxel gives its neighbours along the arm exp(-2) = 0.14).
+        noise_std: the sensor noise, the standard deviation of Gaussian noise added to each
+            activation before clipping to [0, 1] (0: noise-free).
+        tolerance, full_depth: the contact model of :func:`contact_pressure`, metres.
+        rate_hz: the read-out rate (the paper's skin: 40 Hz); the world samples the skin at it.
+        seed: the noise generator's seed.
+
+    Attributes:
+        taxel_s, taxel_phi: ``(T,)`` buffers, the taxels' sleeve coordinates (m, rad).
+
+    Shape:
+        ``forward(points (N, 3) skin frame m, pressure (N,))`` -> ``(T,)`` noise-free activations;
+        ``read(...)`` adds the sensor noise.
+    """
+
+    def __init__(
+        self,
+        rows: int = 8,
+        columns: int = 2,
+        radius: float = SKIN_RADIUS,
+        length: float = SKIN_LENGTH,
+        spread_taxels: float = 0.5,
+        noise_std: float = 0.0,
+        tolerance: float = 1e-3,
+        full_depth: float = 1e-3,
+        rate_hz: float = 40.0,
+        seed: int | None = 0,
+    ) -> None:
+        super().__init__()
+        if not radius > 0 or not length > 0:
+            raise ValueError(f"radius and length must be > 0 m, got {radius}, {length}")
+        if not spread_taxels > 0:
+            raise ValueError(f"spread_taxels must be > 0 taxel pitches, got {spread_taxels}")
+        if not noise_std >= 0:
+            raise ValueError(f"noise_std must be >= 0, got {noise_std}")
+        if not rate_hz > 0:
+            raise ValueError(f"rate_hz must be > 0 Hz, got {rate_hz}")
+        contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
+        s, phi = taxel_surface_coordinates(rows, columns, length)
+        self.rows, self.columns = int(rows), int(columns)
+        self.radius, self.length = float(radius), float(length)
+        self.spread_taxels, self.noise_std = float(spread_taxels), float(noise_std)
+        self.tolerance, self.full_depth, self.rate_hz = float(tolerance), float(full_depth), float(rate_hz)
+        self.sigma_along = self.spread_taxels * self.length / self.rows
+        self.sigma_around = self.spread_taxels * 2 * math.pi * self.radius / self.columns
+        self.register_buffer("taxel_s", s.float())
+        self.register_buffer("taxel_phi", phi.float())
+        self.seed = seed
+        self.generator = torch.Generator()
+        if seed is not None:
+            self.generator.manual_seed(int(seed))
+
+    @property
+    def num_taxels(self) -> int:
+        return self.rows * self.columns
+
+    @property
+    def period_s(self) -> float:
+        """Seconds between two read-outs."""
+        return 1.0 / self.rate_hz
+
+    def visible_from_front(self, tolerance_rad: float = 1e-6) -> Tensor:
+        """``(T,)`` bool: taxels on the front half of the sleeve (``|phi| <= pi/2``, the side the
+        camera looks at, edges included)."""
+        return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
+
+    def pressure(self, distance: Tensor) -> Tensor:
+        """Contact signed distances ``(N,)`` m -> pressures ``(N,)`` in [0, 1] (:func:`contact_pressure`)."""
+        return contact_pressure(distance, self.tolerance, self.full_depth)
+
+    def forward(self, points: Tensor, pressure: Tensor) -> Tensor:
+        """Noise-free activations ``(T,)`` from contacts at skin-frame ``points (N, 3)`` m with
+        ``pressure (N,)`` in [0, 1]."""
+        check_tensor(points, "points", ndim=2, last=3, dims="(N, 3)")
+        check_finite(points, "points")
+        check_tensor(pressure, "pressure", ndim=1, dims="(N,)")
+        if pressure.shape[0] != points.shape[0]:
+            raise ValueError(f"pressure must have shape (N,) = ({points.shape[0]},), got {tuple(pressure.shape)}")
+        s, phi = surface_coordinates(points.to(self.taxel_s))
+        return self.from_surface(s, phi, pressure.to(self.taxel_s))
+
+    def from_surface(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
+        """Noise-free activations ``(T,)`` from contacts given by their sleeve coordinates
+        ``s (N,)`` m, ``phi (N,)`` rad and ``pressure (N,)`` in [0, 1]."""
+        return taxel_activations(
+            s, phi, pressure, self.taxel_s, self.taxel_phi,
+            radius=self.radius, sigma_along=self.sigma_along, sigma_around=self.sigma_around,
+        )
+
+    def add_noise(self, activations: Tensor) -> Tensor:
+        """``(T,)`` -> ``(T,)``: plus Gaussian noise of ``noise_std``, clipped to [0, 1]."""
+        if self.noise_std == 0.0:
+            return activations.clamp(0.0, 1.0)
+        noise = torch.randn(activations.shape, generator=self.generator, dtype=activations.dtype) * self.noise_std
+        return (activations + noise.to(activations.device)).clamp(0.0, 1.0)
+
+    def read(self, points: Tensor, pressure: Tensor) -> Tensor:
+        """One sensor reading: :meth:`forward` plus the sensor noise, ``(T,)`` in [0, 1]."""
+        return self.add_noise(self.forward(points, pressure))
+
+    def extra_repr(self) -> str:
+        return (
+            f"rows={self.rows}, columns={self.columns}, radius={self.radius:.4f}, length={self.length}, "
+            f"spread_taxels={self.spread_taxels}, noise_std={self.noise_std}, rate_hz={self.rate_hz}"
+        )
