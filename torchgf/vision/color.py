@@ -1,0 +1,297 @@
+"""Colour vision (Pugach et al. 2019, 2.2.4.2): the target in the eye-centred frame (TE).
+
+RGB -> HSV (kornia; hue in radians, 0..2 pi) -> a binary field of the pixels whose hue lies in the
+target colour's band and whose saturation and value are high enough -> winner-take-all -> the
+target's (x, y) in pixels -> a Gaussian field centred there (the target field TE).
+
+Winner-take-all over a binary field would pick the blob's first pixel (row-major), not its
+centre; the field is therefore smoothed first by a Gaussian of ``smoothing_sigma`` pixels (about
+the blob's radius), whose unique maximum over a compact blob is its centre. The binary field
+returned is the unsmoothed one.
+
+Images are batch-first ``(B, 3, H, W)`` float RGB in [0, 1]; :func:`image_to_tensor` converts the
+simulator's ``(H, W, 3)`` / ``(B, H, W, 3)`` uint8 frames. Coordinates are (x, y) = (column, row) px.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional.fields import gaussian_field2d, winner_take_all
+
+__all__ = [
+    "NAMED_COLOURS",
+    "ColourBand",
+    "TargetField",
+    "TargetLocation",
+    "colour_band",
+    "colour_mask",
+    "image_to_tensor",
+    "locate_target",
+    "target_field",
+]
+
+
+@dataclass(frozen=True)
+class ColourBand:
+    """A colour to segment: the band ``hue_deg +- hue_tolerance_deg`` (degrees, 0 = red, 120 =
+    green, 240 = blue), saturation >= ``min_saturation`` and value >= ``min_value`` (in [0, 1]).
+    ``rgb`` (in [0, 1]) is the colour to paint an object that this band finds."""
+
+    name: str
+    rgb: tuple[float, float, float]
+    hue_deg: float
+    hue_tolerance_deg: float = 15.0
+    min_saturation: float = 0.5
+    min_value: float = 0.15
+
+    def __post_init__(self) -> None:
+        if not 0 < self.hue_tolerance_deg <= 180:
+            raise ValueError(f"hue_tolerance_deg must be in (0, 180] degrees, got {self.hue_tolerance_deg}")
+        for field_name in ("min_saturation", "min_value"):
+            if not 0 <= getattr(self, field_name) <= 1:
+                raise ValueError(f"{field_name} must be in [0, 1], got {getattr(self, field_name)}")
+        if len(self.rgb) != 3 or not all(0 <= c <= 1 for c in self.rgb):
+            raise ValueError(f"rgb must be 3 values in [0, 1], got {self.rgb}")
+
+
+NAMED_COLOURS: dict[str, ColourBand] = {
+    band.name: band
+    for band in (
+        ColourBand("red", (1.0, 0.0, 0.0), 0.0),
+        ColourBand("yellow", (1.0, 1.0, 0.0), 60.0),
+        ColourBand("green", (0.0, 1.0, 0.0), 120.0),
+        ColourBand("cyan", (0.0, 1.0, 1.0), 180.0),
+        ColourBand("blue", (0.0, 0.0, 1.0), 240.0),
+        ColourBand("magenta", (1.0, 0.0, 1.0), 300.0),
+    )
+}
+
+
+def colour_band(colour: str | ColourBand) -> ColourBand:
+    """A :class:`ColourBand` from a name in :data:`NAMED_COLOURS` (or the band itself)."""
+    if isinstance(colour, ColourBand):
+        return colour
+    if isinstance(colour, str) and colour.lower() in NAMED_COLOURS:
+        return NAMED_COLOURS[colour.lower()]
+    raise ValueError(f"unknown colour {colour!r}; known colours: {sorted(NAMED_COLOURS)} (or pass a ColourBand)")
+
+
+def image_to_tensor(image) -> Tensor:
+    """An image as batch-first float RGB ``(B, 3, H, W)`` in [0, 1].
+
+    Accepts ``(H, W, 3)`` or ``(B, H, W, 3)`` uint8 (an alpha channel, 4th, is dropped), as a torch
+    tensor or a numpy array; or a float tensor already ``(B, 3, H, W)`` (returned as it is).
+    """
+    if not isinstance(image, Tensor):
+        image = torch.as_tensor(image)
+    if image.dtype == torch.uint8:
+        if image.ndim == 3:
+            image = image[None]
+        if image.ndim != 4 or image.shape[-1] not in (3, 4):
+            raise ValueError(f"a uint8 image must have shape (H, W, 3) or (B, H, W, 3), got {tuple(image.shape)}")
+        # planar (B, 3, H, W) memory: the channel reductions that follow are 5-10x faster on it
+        return image[..., :3].permute(0, 3, 1, 2).to(torch.float32, memory_format=torch.contiguous_format).mul_(1.0 / 255.0)
+    if image.is_floating_point():
+        if image.ndim != 4 or image.shape[1] != 3:
+            raise ValueError(f"a float image must have shape (B, 3, H, W), got {tuple(image.shape)}")
+        return image
+    raise TypeError(f"image must be uint8 (H, W, 3) or float (B, 3, H, W), got dtype {image.dtype}")
+
+
+def _in_band(hsv: Tensor, band: ColourBand) -> Tensor:
+    """``hsv (3, N)`` (hue rad, saturation, value) -> ``(N,)`` bool: inside the band."""
+    hue, saturation, value = hsv[0], hsv[1], hsv[2]
+    distance = (hue - math.radians(band.hue_deg)).abs()
+    distance = torch.minimum(distance, 2 * math.pi - distance)  # the hue circle
+    return (distance <= math.radians(band.hue_tolerance_deg)) & (saturation >= band.min_saturation) & (value >= band.min_value)
+
+
+def colour_pixels(rgb: Tensor, colour: str | ColourBand = "red") -> Tensor:
+    """The pixels of ``colour``: ``(K, 3)`` long indices ``(b, row, column)`` into ``(B, H, W)``.
+
+    The HSV conversion is kornia's (``kornia.color.rgb_to_hsv``), applied to the pixels whose
+    saturation and value (computed as kornia does, ``S = (max - min) / max``, ``V = max``) can pass
+    the band's thresholds; the others cannot be in the band whatever their hue, so skipping them
+    changes nothing but the cost (the scene around the target is mostly grey).
+
+    Args:
+        rgb: ``(B, 3, H, W)`` float RGB in [0, 1] (or an image :func:`image_to_tensor` accepts).
+    """
+    band = colour_band(colour)
+    return _colour_pixels(_checked_image(rgb), band)
+
+
+def _checked_image(rgb) -> Tensor:
+    from_uint8 = not (isinstance(rgb, Tensor) and rgb.is_floating_point())
+    rgb = image_to_tensor(rgb)
+    if not from_uint8:  # a uint8 image is finite by construction
+        check_finite(rgb, "rgb")
+    return rgb
+
+
+def _colour_pixels(rgb: Tensor, band: ColourBand) -> Tensor:
+    import kornia
+
+    largest, smallest = rgb.amax(dim=1), rgb.amin(dim=1)  # (faster than aminmax here)
+    # S >= s_min  <=>  min <= (1 - s_min) max  (up to kornia's eps, covered by the 1e-6 slack)
+    possible = (smallest <= (1.0 - band.min_saturation + 1e-6) * largest) & (largest >= band.min_value - 1e-6)
+    candidates = torch.nonzero(possible)
+    if candidates.shape[0] == 0:
+        return candidates
+    b, row, column = candidates.unbind(dim=1)
+    values = rgb[b, :, row, column].T  # (3, K)
+    hsv = kornia.color.rgb_to_hsv(values[:, :, None])[:, :, 0]  # kornia wants (3, H, W): here (3, K, 1)
+    return candidates[_in_band(hsv, band)]
+
+
+def colour_mask(rgb: Tensor, colour: str | ColourBand = "red") -> Tensor:
+    """The binary field of the pixels of ``colour`` (RGB -> HSV by kornia -> hue/saturation/value band).
+
+    Args:
+        rgb: ``(B, 3, H, W)`` float RGB in [0, 1] (or an image :func:`image_to_tensor` accepts).
+        colour: a name in :data:`NAMED_COLOURS` or a :class:`ColourBand`.
+
+    Returns:
+        ``(B, H, W)`` float, 1 on the colour's pixels and 0 elsewhere.
+    """
+    band = colour_band(colour)
+    rgb = _checked_image(rgb)
+    return _field_from_pixels(_colour_pixels(rgb, band), rgb)
+
+
+def _field_from_pixels(pixels: Tensor, rgb: Tensor) -> Tensor:
+    b, _, h, w = rgb.shape
+    field = torch.zeros(b, h, w, dtype=rgb.dtype, device=rgb.device)
+    if pixels.shape[0]:
+        field[pixels[:, 0], pixels[:, 1], pixels[:, 2]] = 1.0
+    return field
+
+
+class TargetLocation(NamedTuple):
+    """``coords`` ``(B, 2)``: the target's (x, y) px (the winner of the smoothed field; NaN where
+    not found); ``field`` ``(B, H, W)``: the binary colour field; ``found`` ``(B,)`` bool: at
+    least one pixel of the colour; ``area`` ``(B,)``: the number of such pixels."""
+
+    coords: Tensor
+    field: Tensor
+    found: Tensor
+    area: Tensor
+
+
+@functools.lru_cache(maxsize=16)
+def _gaussian_taps(sigma: float, dtype: torch.dtype, device: torch.device) -> Tensor:
+    radius = max(1, int(math.ceil(3 * sigma)))
+    taps = torch.exp(-0.5 * (torch.arange(-radius, radius + 1, dtype=torch.float64) / sigma) ** 2)
+    return (taps / taps.sum()).to(dtype=dtype, device=device)
+
+
+def _smooth(field: Tensor, sigma: float) -> Tensor:
+    """``(B, H, W)`` -> ``(B, H, W)``: a normalised Gaussian blur of ``sigma`` px, zero padding
+    (separable: one pass along rows, one along columns)."""
+    taps = _gaussian_taps(float(sigma), field.dtype, field.device)
+    radius = taps.numel() // 2
+    x = torch.nn.functional.conv2d(field[:, None], taps.view(1, 1, 1, -1), padding=(0, radius))
+    return torch.nn.functional.conv2d(x, taps.view(1, 1, -1, 1), padding=(radius, 0))[:, 0]
+
+
+def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: float = 2.0) -> TargetLocation:
+    """Find the target of ``colour``: binary colour field, Gaussian smoothing, hard winner-take-all.
+
+    The smoothing (zero padding) and the winner-take-all run on the part of the field that can hold
+    the maximum: the box around the colour's pixels widened by the kernel's radius, clipped to the
+    image; outside it the smoothed field is 0, so the winner is the one of the whole field.
+
+    Args:
+        rgb: ``(B, 3, H, W)`` float in [0, 1], or ``(H, W, 3)`` / ``(B, H, W, 3)`` uint8.
+        colour: a name in :data:`NAMED_COLOURS` or a :class:`ColourBand`.
+        smoothing_sigma: the Gaussian smoothing before winner-take-all, pixels (about the
+            target's radius in the image; 0 disables it and the winner is the blob's first pixel).
+
+    Returns:
+        :class:`TargetLocation` ``(coords (B, 2) px, field (B, H, W), found (B,), area (B,))``.
+    """
+    if not smoothing_sigma >= 0:
+        raise ValueError(f"smoothing_sigma must be >= 0 pixels, got {smoothing_sigma}")
+    band = colour_band(colour)
+    rgb = _checked_image(rgb)
+    batch, _, height, width = rgb.shape
+    pixels = _colour_pixels(rgb, band)
+    field = _field_from_pixels(pixels, rgb)
+    area = torch.bincount(pixels[:, 0], minlength=batch).to(rgb.dtype) if pixels.shape[0] else torch.zeros(batch, dtype=rgb.dtype, device=rgb.device)
+    found = area > 0
+    coords = torch.full((batch, 2), float("nan"), dtype=rgb.dtype, device=rgb.device)
+    if pixels.shape[0] == 0:
+        return TargetLocation(coords, field, found, area)
+    margin = max(1, int(math.ceil(3 * smoothing_sigma))) if smoothing_sigma > 0 else 0
+    (row_lo, column_lo), (row_hi, column_hi) = pixels[:, 1:].amin(dim=0).tolist(), pixels[:, 1:].amax(dim=0).tolist()
+    r0, c0 = max(0, row_lo - margin), max(0, column_lo - margin)
+    r1, c1 = min(height, row_hi + margin + 1), min(width, column_hi + margin + 1)
+    window = field[:, r0:r1, c0:c1]
+    if smoothing_sigma > 0:
+        # the window's zero padding stands for the field's zeros around it (or the image's border)
+        window = _smooth(window, smoothing_sigma)
+    winner = winner_take_all(window, mode="hard").coords
+    winner[:, 0] += c0
+    winner[:, 1] += r0
+    coords = torch.where(found[:, None], winner, coords) if batch > 1 else winner
+    return TargetLocation(coords, field, found, area)
+
+
+def target_field(coords: Tensor, height: int, width: int, sigma: float, found: Tensor | None = None) -> Tensor:
+    """The target field TE: a Gaussian bump (peak 1, ``sigma`` px) at each target's ``coords``
+    ``(B, 2)`` (x, y) px; all zeros for the samples where ``found`` ``(B,)`` is False (or the
+    coordinates are NaN). Returns ``(B, H, W)``."""
+    check_tensor(coords, "coords", ndim=2, last=2, dims="(B, 2)")
+    missing = torch.isnan(coords).any(dim=1)
+    if found is not None:
+        missing = missing | ~found
+    safe = torch.where(missing[:, None], torch.zeros_like(coords), coords)
+    field = gaussian_field2d(safe, height, width, sigma)
+    return field * (~missing).to(field.dtype)[:, None, None]
+
+
+class TargetField(nn.Module):
+    """The target in the eye-centred frame (TE): image -> Gaussian field at the target.
+
+    Args:
+        colour: the target's colour (a name in :data:`NAMED_COLOURS` or a :class:`ColourBand`).
+        sigma: the width of the Gaussian target field, pixels.
+        height, width: the field's size (the paper's camera: 120 x 160).
+        smoothing_sigma: the smoothing before winner-take-all (:func:`locate_target`), pixels.
+
+    Shape:
+        ``forward(rgb)``: ``(B, 3, H, W)`` float (or uint8 ``(H, W, 3)``) -> ``(B, H, W)``.
+        ``locate(rgb)`` -> :class:`TargetLocation`.
+    """
+
+    def __init__(self, colour: str | ColourBand = "red", sigma: float = 5.0, height: int = 120, width: int = 160, smoothing_sigma: float = 2.0) -> None:
+        super().__init__()
+        self.band = colour_band(colour)
+        if not sigma > 0:
+            raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
+        if height < 1 or width < 1:
+            raise ValueError(f"height and width must be >= 1, got {height} x {width}")
+        if not smoothing_sigma >= 0:
+            raise ValueError(f"smoothing_sigma must be >= 0 pixels, got {smoothing_sigma}")
+        self.sigma, self.height, self.width, self.smoothing_sigma = float(sigma), int(height), int(width), float(smoothing_sigma)
+
+    def locate(self, rgb) -> TargetLocation:
+        rgb = image_to_tensor(rgb)
+        if tuple(rgb.shape[-2:]) != (self.height, self.width):
+            raise ValueError(f"rgb must be {self.height} x {self.width} pixels, got {tuple(rgb.shape[-2:])}")
+        return locate_target(rgb, self.band, smoothing_sigma=self.smoothing_sigma)
+
+    def forward(self, rgb) -> Tensor:
+        location = self.locate(rgb)
+        return target_field(location.coords, self.height, self.width, self.sigma, location.found)
+
+    def extra_repr(self) -> str:
+        return f"colour={self.band.name!r}, sigma={self.sigma}, height={self.height}, width={self.width}, smoothing_sigma={self.smoothing_sigma}"
