@@ -1,0 +1,292 @@
+"""JacoSkinWorld: the framing of the camera (segmentation mask), the skin's contacts and taxel
+activations (PyBullet's collision detection against our grid), ground truth, sensor rates, noise,
+and the errors for bad inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from torchgf.robots.urdf import URDFError
+from torchgf.sim.jaco_world import JacoSkinWorld, JacoWorldConfig, Observation
+
+ANGLES = (0.0, 25.0, 50.0, 75.0, 100.0)
+
+
+@pytest.fixture(scope="module")
+def world():
+    with JacoSkinWorld() as world:
+        yield world
+
+
+@pytest.fixture(autouse=True)
+def _clean_target(world):
+    world.hide_target()
+    yield
+
+
+def _dilate(mask: torch.Tensor, pixels: int = 1) -> torch.Tensor:
+    k = 2 * pixels + 1
+    return torch.nn.functional.max_pool2d(mask[None, None].float(), k, 1, pixels)[0, 0].bool()
+
+
+class TestCameraFraming:
+    @pytest.mark.parametrize("angle", ANGLES)
+    def test_whole_arm_in_view(self, world, angle):
+        world.set_arm_angle(angle)
+        arm = world.arm_silhouette()
+        rows, columns = torch.nonzero(arm, as_tuple=True)
+        assert rows.numel() > 500
+        # nothing of the arm on the image border: it is all in view
+        assert int(rows.min()) >= 2 and int(rows.max()) <= 117 and int(columns.min()) >= 2 and int(columns.max()) <= 157
+
+    @pytest.mark.parametrize("angle", ANGLES)
+    def test_skin_large_in_the_image(self, world, angle):
+        """The sleeve (80 mm across, 320 mm long) is more than 10 px wide: its visible area over
+        its projected length."""
+        world.set_arm_angle(angle)
+        skin = world.skin_silhouette()
+        taxels = world.taxel_pixels().view(world.skin.rows, world.skin.columns, 2)
+        # the first and last rows' centres are 280 mm apart: the sleeve's 320 mm scale by 320/280
+        length_px = float((taxels[-1].mean(0) - taxels[0].mean(0)).norm()) * 320 / 280
+        assert length_px > 38
+        assert int(skin.sum()) / length_px > 10.0
+
+    @pytest.mark.parametrize("angle", (0.0, 50.0, 100.0))
+    def test_taxels_project_onto_the_skin_silhouette(self, world, angle):
+        """Our kinematics (taxels, camera) against the renderer's segmentation mask: every taxel
+        of the default grid (on the sleeve's two edges) lies on the skin's silhouette (1 px)."""
+        world.set_arm_angle(angle)
+        skin = _dilate(world.skin_silhouette(), 1)
+        pixels = world.taxel_pixels().round().long()
+        assert bool(skin[pixels[:, 1], pixels[:, 0]].all())
+        arm = world.arm_silhouette()
+        assert not bool(world.skin_silhouette()[~arm].any())
+
+    def test_silhouettes_follow_the_arm(self, world):
+        world.set_arm_angle(0.0)
+        first = world.skin_silhouette().clone()
+        world.set_arm_angle(100.0)
+        assert (first & world.skin_silhouette()).sum() < 0.2 * first.sum()
+
+
+class TestSkin:
+    @pytest.mark.parametrize("angle", (10.0, 80.0))
+    def test_touching_each_taxel_activates_it(self, world, angle):
+        world.set_arm_angle(angle)
+        for taxel in range(world.num_taxels):
+            touch = world.touch_taxel(taxel)
+            reading = world.read_skin()
+            assert int(reading.argmax()) == taxel
+            assert float(reading[taxel]) == pytest.approx(1.0, abs=1e-3)
+            # the pressure spreads to the neighbours along the arm: exp(-(1 pitch / 0.5 pitch)^2 / 2)
+            row, column = divmod(taxel, world.skin.columns)
+            for neighbour_row in (row - 1, row + 1):
+                if 0 <= neighbour_row < world.skin.rows:
+                    assert float(reading[neighbour_row * world.skin.columns + column]) == pytest.approx(math.exp(-2), abs=0.01)
+            assert float(reading.sum()) < 1.6
+            assert int(world.target_silhouette().sum()) > 10  # the camera sees the target
+            target = world.target_silhouette()
+            x, y = touch.target_pixel.round().long().tolist()
+            assert bool(target[y, x])
+
+    def test_contact_anywhere_activates_the_nearest_taxel(self, world):
+        """The target pressed at random points of the sleeve (placed from PyBullet's own skin-link
+        pose, not from our kinematics): the most active taxel is the grid cell holding the point."""
+        world.set_arm_angle(35.0)
+        pose = world.link_pose("skin")
+        rng = np.random.default_rng(2)
+        radius, length = world.skin.radius, world.skin.length
+        rows, columns = world.skin.rows, world.skin.columns
+        for _ in range(30):
+            s = rng.uniform(-length / 2 + 0.005, length / 2 - 0.005)
+            phi = rng.uniform(-math.pi / 2, math.pi / 2)
+            row = int((s + length / 2) // (length / rows))
+            column = int((phi + math.pi) // (2 * math.pi / columns))
+            local_normal = torch.tensor([math.sin(phi), math.cos(phi), 0.0], dtype=torch.float64)
+            local_centre = torch.cat([(radius + world.config.target_radius - 0.002) * local_normal[:2], torch.tensor([s], dtype=torch.float64)])
+            world.place_target(pose[:3, :3] @ local_centre + pose[:3, 3])
+            reading = world.read_skin()
+            assert int(reading.argmax()) == row * columns + column, (s, phi)
+
+    def test_no_contact_no_activation(self, world):
+        world.set_arm_angle(50.0)
+        assert float(world.read_skin().abs().max()) == 0.0
+        touch = world.touch_taxel(6)
+        normal = world.taxel_normals()[6]
+        world.place_target(touch.target_position + 0.01 * normal)  # 8 mm clear of the skin
+        assert float(world.read_skin().abs().max()) == 0.0
+        points, distances = world.skin_contacts()
+        assert points.shape == (0, 3) and distances.shape == (0,)
+
+    def test_light_touch_and_press(self, world):
+        world.set_arm_angle(50.0)
+        world.touch_taxel(3, depth=0.0)  # just touching: half the pressure
+        assert float(world.read_skin()[3]) == pytest.approx(0.5, abs=0.01)
+        _, distances = world.skin_contacts()
+        assert float(distances[0]) == pytest.approx(0.0, abs=1e-4)  # PyBullet's exact cylinder
+
+    def test_a_touch_on_the_arm_is_not_on_the_skin(self, world):
+        world.set_arm_angle(50.0)
+        shoulder = world.link_pose("link_2")  # the bare upper arm beside the shoulder, before the sleeve
+        point = shoulder[:3, :3] @ torch.tensor([0.0, -0.02, 0.038 + world.config.target_radius - 0.002], dtype=torch.float64) + shoulder[:3, 3]
+        world.place_target(point)
+        assert float(world.read_skin().max()) == 0.0
+
+
+class TestGroundTruth:
+    def test_distance_to_skin(self, world):
+        world.set_arm_angle(60.0)
+        positions, normals = world.taxel_positions(), world.taxel_normals()
+        offsets = torch.tensor([0.0, 0.01, 0.05, 0.2], dtype=torch.float64)
+        for t in (0, 5, 15):
+            points = positions[t] + offsets[:, None] * normals[t]
+            result = world.distance_to_skin(points)
+            torch.testing.assert_close(result.distance, offsets)
+            torch.testing.assert_close(result.point, positions[t].expand(4, 3))
+            torch.testing.assert_close(result.normal, normals[t].expand(4, 3))
+            torch.testing.assert_close(result.pixel, world.camera.project(positions[t]).expand(4, 2))
+        inside = world.distance_to_skin(positions[2] - 0.01 * normals[2])
+        assert float(inside.distance) == pytest.approx(-0.01)
+
+    def test_distance_against_pybullet(self, world):
+        """Against PyBullet's closest points between a tiny sphere and the skin link."""
+        import pybullet
+
+        world.set_arm_angle(20.0)
+        client = world.client
+        probe = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_SPHERE, radius=1e-4), -1, (0, 0, -5))
+        rng = np.random.default_rng(1)
+        centre = world.link_pose("skin")[:3, 3]
+        checked = 0
+        for _ in range(40):
+            point = centre + torch.tensor(rng.uniform(-0.25, 0.25, 3), dtype=torch.float64)
+            client.resetBasePositionAndOrientation(probe, point.tolist(), (0, 0, 0, 1))
+            closest = client.getClosestPoints(probe, world.arm_id, 2.0, -1, world.skin_link)
+            ours = world.distance_to_skin(point)
+            if float(ours.distance) <= 0 or abs(float(ours.s)) >= world.skin.length / 2:
+                continue  # inside, or beyond an end: PyBullet measures to a solid with end caps, the sleeve is a tube
+            checked += 1
+            assert float(ours.distance) == pytest.approx(closest[0][8] + 1e-4, abs=2e-4)
+        client.removeBody(probe)
+        assert checked >= 10
+
+    def test_pixel_to_plane_round_trip(self, world):
+        pixels = torch.tensor([[10.0, 10.0], [80.0, 59.0], [150.0, 110.0]], dtype=torch.float64)
+        points = world.pixel_to_plane(pixels)
+        point, normal = world.motion_plane
+        torch.testing.assert_close((points - point) @ normal, torch.zeros(3, dtype=torch.float64), atol=1e-9, rtol=0)
+        torch.testing.assert_close(world.camera.project(points), pixels)
+        nearer = world.pixel_to_plane(pixels, offset=0.1)
+        torch.testing.assert_close((nearer - point) @ normal, torch.full((3,), 0.1, dtype=torch.float64))
+
+    def test_motion_plane_holds_the_upper_arm(self, world):
+        point, normal = world.motion_plane
+        for angle in ANGLES:
+            world.set_arm_angle(angle)
+            axis_points = torch.stack([world.link_pose("link_2")[:3, 3], world.link_pose("link_3")[:3, 3]])
+            torch.testing.assert_close((axis_points - point) @ normal, torch.zeros(2, dtype=torch.float64), atol=1e-6, rtol=0)
+
+    def test_target_pixel(self, world):
+        world.place_target((0.1, -0.05, 0.6))
+        target = world.target_silhouette()
+        rows, columns = torch.nonzero(target, as_tuple=True)
+        centroid = torch.stack([columns.double().mean(), rows.double().mean()])
+        assert float((centroid - world.target_pixel()).norm()) < 0.5
+
+
+class TestSensors:
+    def test_observation(self, world):
+        world.set_arm_angle(30.0)
+        obs = world.observe()
+        assert isinstance(obs, Observation)
+        assert obs.rgb.shape == (120, 160, 3) and obs.rgb.dtype == torch.uint8
+        assert obs.skin.shape == (16,) and obs.skin.dtype == torch.float32
+        assert obs.joint_angle_deg == pytest.approx(30.0)
+        torch.testing.assert_close(obs.joint_positions, world.joint_positions)
+        assert world.arm_angle_deg == 30.0
+
+    def test_rates_of_simulated_time(self):
+        with JacoSkinWorld(camera_rate_hz=30.0, skin_rate_hz=40.0) as world:
+            frames, skins = [], []
+            for _ in range(120):  # one second in steps of 1/120 s
+                obs = world.step(1 / 120)
+                if obs.new_frame:
+                    frames.append(obs.frame_time)
+                if obs.new_skin:
+                    skins.append(obs.skin_time)
+                assert obs.frame_time <= obs.time + 1e-12 and obs.time - obs.frame_time < 1 / 30
+            assert world.time == pytest.approx(1.0)
+            np.testing.assert_allclose(frames, np.arange(31) / 30, atol=1e-9)  # t = 0, 1/30, ..., 1
+            np.testing.assert_allclose(skins, np.arange(41) / 40, atol=1e-9)
+            # a reading is held between ticks: the target moves, the frame waits for its tick
+            world.touch_taxel(4)
+            obs = world.step(1e-3)
+            assert not obs.new_frame and not obs.new_skin and float(obs.skin.max()) == 0.0
+            obs = world.step(1 / 30)
+            assert obs.new_frame and obs.new_skin and int(obs.skin.argmax()) == 4
+
+    def test_noise(self):
+        config = JacoWorldConfig(skin_noise_std=0.05, joint_noise_deg=0.5, seed=3)
+        with JacoSkinWorld(config) as noisy, JacoSkinWorld(config) as twin:
+            noisy.set_arm_angle(40.0)
+            twin.set_arm_angle(40.0)
+            skins = torch.stack([noisy.read_skin() for _ in range(50)])
+            angles = torch.tensor([noisy.read_proprioception()[0] for _ in range(200)])
+            assert float(skins.min()) >= 0.0 and float(skins.max()) <= 1.0
+            assert 0.01 < float(skins.mean()) < 0.04  # clipped noise: E[max(0, N(0, 0.05))] = 0.02
+            assert float(angles.std()) == pytest.approx(0.5, rel=0.2)
+            assert float(angles.mean()) == pytest.approx(40.0, abs=0.15)
+            torch.testing.assert_close(twin.read_skin(), skins[0])  # seeded: the same readings
+
+
+class TestErrors:
+    def test_out_of_range_angle(self, world):
+        with pytest.raises(ValueError, match=r"angle_deg must be in \[0, 100\] degrees, got 120"):
+            world.set_arm_angle(120.0)
+        with pytest.raises(ValueError, match=r"got -5"):
+            world.set_arm_angle(-5.0)
+
+    def test_unknown_colour(self):
+        with pytest.raises(ValueError, match=r"unknown colour 'purple'; known colours: \["):
+            JacoSkinWorld(target_colour="purple")
+
+    def test_bad_urdf(self, tmp_path):
+        broken = tmp_path / "broken.urdf"
+        broken.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/><child link='b'/></joint></robot>")
+        with pytest.raises(URDFError, match=r"joint 'j' names a missing child link 'b'"):
+            JacoSkinWorld(urdf=str(broken))
+
+    def test_touch_errors(self, world):
+        with pytest.raises(ValueError, match=r"index must be a taxel index in \[0, 15\], got 16"):
+            world.touch_taxel(16)
+        with pytest.raises(TypeError, match="index must be an integer"):
+            world.touch_taxel(1.5)
+
+    def test_back_taxels_cannot_be_touched_in_view(self):
+        with JacoSkinWorld(taxel_rows=2, taxel_columns=4) as world:
+            assert world.visible_taxels().tolist() == [False, True, True, False] * 2
+            with pytest.raises(ValueError, match=r"taxel 0 is on the back of the sleeve.*visible taxels are \[1, 2, 5, 6\]"):
+                world.touch_taxel(0)
+            world.touch_taxel(5)
+            assert int(world.read_skin().argmax()) == 5
+
+    def test_options(self):
+        with pytest.raises(TypeError, match="unexpected keyword argument 'colour'"):
+            JacoSkinWorld(colour="red")
+        with pytest.raises(TypeError, match=r"unknown JacoSkinWorld options \['colour'\]"):
+            JacoSkinWorld(JacoWorldConfig(), colour="red")
+        with pytest.raises(ValueError, match="target_radius must be > 0"):
+            JacoWorldConfig(target_radius=0.0)
+        with pytest.raises(ValueError, match="dt must be a positive number of seconds"):
+            JacoSkinWorld().step(0.0)
+
+    def test_closed_world(self):
+        world = JacoSkinWorld()
+        world.close()
+        world.close()  # idempotent
+        with pytest.raises(RuntimeError, match="the world is closed"):
+            world.render()

@@ -1,0 +1,207 @@
+"""Colour vision (TE): the HSV band against Python's colorsys, winner-take-all at the blob's centre,
+target localisation on rendered frames against the projected true centre (<= 1.5 px)."""
+
+from __future__ import annotations
+
+import colorsys
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from torchgf.functional.fields import gaussian_field2d, winner_take_all
+from torchgf.vision.color import (
+    NAMED_COLOURS,
+    ColourBand,
+    TargetField,
+    _smooth,
+    colour_band,
+    colour_mask,
+    image_to_tensor,
+    locate_target,
+    target_field,
+)
+
+
+def _reference_mask(image: np.ndarray, band: ColourBand) -> tuple[np.ndarray, np.ndarray]:
+    """colorsys per pixel: the band membership, and which pixels are within 1e-4 of a threshold."""
+    h, w, _ = image.shape
+    inside, borderline = np.zeros((h, w), bool), np.zeros((h, w), bool)
+    for r in range(h):
+        for c in range(w):
+            hue, saturation, value = colorsys.rgb_to_hsv(*image[r, c])
+            distance = abs((hue * 360.0 - band.hue_deg + 180.0) % 360.0 - 180.0)
+            inside[r, c] = distance <= band.hue_tolerance_deg and saturation >= band.min_saturation and value >= band.min_value
+            borderline[r, c] = (
+                abs(distance - band.hue_tolerance_deg) < 1e-2 or abs(saturation - band.min_saturation) < 1e-4 or abs(value - band.min_value) < 1e-4
+            )
+    return inside, borderline
+
+
+class TestColourMask:
+    @pytest.mark.parametrize("name", sorted(NAMED_COLOURS))
+    def test_against_colorsys(self, name):
+        rng = np.random.default_rng(3)
+        image = rng.random((24, 32, 3))
+        image[:8] = np.asarray(NAMED_COLOURS[name].rgb) * rng.uniform(0.3, 1.0, (8, 32, 1))  # some of the colour itself
+        expected, borderline = _reference_mask(image, NAMED_COLOURS[name])
+        got = colour_mask(torch.tensor(image, dtype=torch.float32).permute(2, 0, 1)[None], name)[0].numpy().astype(bool)
+        assert expected.sum() >= 8
+        np.testing.assert_array_equal(got[~borderline], expected[~borderline])
+
+    def test_uint8_and_float_agree(self):
+        rng = np.random.default_rng(4)
+        image = (rng.random((12, 16, 3)) * 255).astype(np.uint8)
+        as_float = torch.tensor(image).permute(2, 0, 1)[None].float() / 255
+        torch.testing.assert_close(colour_mask(image, "green"), colour_mask(as_float, "green"))
+
+    def test_unknown_colour(self):
+        with pytest.raises(ValueError, match=r"unknown colour 'mauve'; known colours: \['blue', 'cyan', 'green', 'magenta', 'red', 'yellow'\]"):
+            colour_mask(torch.zeros(1, 3, 4, 4), "mauve")
+        with pytest.raises(ValueError, match="unknown colour"):
+            TargetField("mauve")
+
+    def test_custom_band(self):
+        band = ColourBand("teal", (0.0, 0.5, 0.5), 180.0, hue_tolerance_deg=10.0)
+        assert colour_band(band) is band
+        image = torch.zeros(1, 3, 4, 4)
+        image[0, 1:, 1, 2] = 0.5
+        assert colour_mask(image, band)[0].nonzero().tolist() == [[1, 2]]
+
+
+class TestImageToTensor:
+    def test_layouts(self):
+        frame = np.zeros((120, 160, 4), np.uint8)
+        frame[10, 20] = (255, 0, 0, 255)
+        x = image_to_tensor(frame)
+        assert x.shape == (1, 3, 120, 160) and x.dtype == torch.float32 and x.is_contiguous()
+        assert x[0, :, 10, 20].tolist() == [1.0, 0.0, 0.0]
+        assert image_to_tensor(torch.zeros(2, 5, 6, 3, dtype=torch.uint8)).shape == (2, 3, 5, 6)
+        y = torch.rand(2, 3, 5, 6)
+        assert image_to_tensor(y) is y
+
+    def test_errors(self):
+        with pytest.raises(ValueError, match=r"uint8 image must have shape \(H, W, 3\)"):
+            image_to_tensor(np.zeros((5, 6), np.uint8))
+        with pytest.raises(ValueError, match=r"float image must have shape \(B, 3, H, W\)"):
+            image_to_tensor(torch.zeros(5, 6, 3))
+        with pytest.raises(TypeError, match="image must be uint8"):
+            image_to_tensor(torch.zeros(1, 3, 4, 4, dtype=torch.long))
+
+
+def _disc_image(centres, radius=3.7, height=120, width=160) -> torch.Tensor:
+    """A grey image with red discs (anti-aliasing-free: pixel centres inside the disc)."""
+    image = torch.full((len(centres), 3, height, width), 0.5)
+    ys, xs = torch.meshgrid(torch.arange(height, dtype=torch.float64), torch.arange(width, dtype=torch.float64), indexing="ij")
+    for b, centre in enumerate(centres):
+        if centre is None:
+            continue
+        inside = (xs - centre[0]) ** 2 + (ys - centre[1]) ** 2 <= radius**2
+        image[b, 0][inside], image[b, 1][inside], image[b, 2][inside] = 0.9, 0.05, 0.05
+    return image
+
+
+class TestLocateTarget:
+    def test_winner_is_the_blob_centre_not_its_first_pixel(self):
+        centres = [(40.3, 30.6), (120.5, 90.2), (2.0, 2.0), (157.4, 117.6)]
+        location = locate_target(_disc_image(centres), "red")
+        assert location.found.all()
+        error = (location.coords.double() - torch.tensor(centres, dtype=torch.float64)).norm(dim=1)
+        assert float(error.max()) <= 1.0
+        first = locate_target(_disc_image(centres), "red", smoothing_sigma=0).coords
+        assert float((first[:2].double() - torch.tensor(centres[:2], dtype=torch.float64)).norm(dim=1).min()) > 2.5
+
+    def test_window_equals_the_whole_field(self):
+        """The winner from the smoothed window is the winner of the whole smoothed field
+        (torchgf's winner-take-all over kornia's Gaussian blur of the whole binary field)."""
+        import kornia
+
+        g = torch.Generator().manual_seed(5)
+        image = torch.full((3, 3, 120, 160), 0.4)
+        for b in range(3):  # several blobs and specks of red
+            for _ in range(4):
+                x, y = int(torch.randint(0, 156, (1,), generator=g)), int(torch.randint(0, 116, (1,), generator=g))
+                size = int(torch.randint(1, 5, (1,), generator=g))
+                image[b, :, y:y + size, x:x + size] = torch.tensor([1.0, 0.0, 0.0])[:, None, None]
+        for sigma in (1.0, 2.0, 3.5):
+            location = locate_target(image, "red", smoothing_sigma=sigma)
+            k = 2 * int(math.ceil(3 * sigma)) + 1
+            whole = kornia.filters.gaussian_blur2d(location.field[:, None], (k, k), (sigma, sigma), border_type="constant")[:, 0]
+            expected = winner_take_all(whole).coords
+            torch.testing.assert_close(location.coords, expected)
+            torch.testing.assert_close(_smooth(location.field, sigma), whole, atol=1e-6, rtol=0)
+
+    def test_not_found(self):
+        location = locate_target(_disc_image([None, (50.0, 50.0)]), "red")
+        assert location.found.tolist() == [False, True]
+        assert torch.isnan(location.coords[0]).all() and location.area[0] == 0
+        assert location.field.shape == (2, 120, 160)
+
+    def test_smoothing_argument(self):
+        with pytest.raises(ValueError, match="smoothing_sigma must be >= 0 pixels, got -1"):
+            locate_target(_disc_image([(5.0, 5.0)]), smoothing_sigma=-1)
+
+
+class TestTargetField:
+    def test_field_at_the_target(self):
+        module = TargetField("red", sigma=4.0)
+        image = _disc_image([(60.2, 40.7), None])
+        field = module(image)
+        assert field.shape == (2, 120, 160)
+        coords = module.locate(image).coords
+        torch.testing.assert_close(field[:1], gaussian_field2d(coords[:1], 120, 160, 4.0))
+        assert float(field[0].max()) == pytest.approx(1.0)
+        assert float(field[1].abs().max()) == 0.0  # nothing seen, no target field
+
+    def test_target_field_function(self):
+        coords = torch.tensor([[10.0, 20.0], [float("nan"), 3.0]])
+        field = target_field(coords, 30, 40, 2.0)
+        assert field[0, 20, 10] == 1.0 and float(field[1].abs().max()) == 0.0
+
+    def test_size_check(self):
+        with pytest.raises(ValueError, match=r"rgb must be 120 x 160 pixels, got \(60, 80\)"):
+            TargetField()(torch.zeros(1, 3, 60, 80))
+
+
+@pytest.fixture(scope="module")
+def world():
+    from torchgf.sim.jaco_world import JacoSkinWorld
+
+    with JacoSkinWorld() as world:
+        yield world
+
+
+class TestOnRenderedFrames:
+    def test_localisation_error_across_the_field(self, world):
+        """The target anywhere in the image (in front of the arm's plane, arm at 3 angles): the
+        winner is within 1.5 px of the projected true centre."""
+        rng = np.random.default_rng(0)
+        errors = []
+        for angle in (10.0, 50.0, 95.0):
+            world.set_arm_angle(angle)
+            for _ in range(20):
+                pixel = torch.tensor([rng.uniform(6, 154), rng.uniform(6, 114)], dtype=torch.float64)
+                world.place_target(world.pixel_to_plane(pixel, offset=0.12))
+                location = locate_target(world.render(), world.config.target_colour)
+                assert bool(location.found[0])
+                errors.append(float((location.coords[0].double() - world.target_pixel()).norm()))
+        world.hide_target()
+        assert max(errors) <= 1.5
+        assert np.mean(errors) <= 0.8
+
+    def test_target_touching_the_skin(self, world):
+        world.set_arm_angle(40.0)
+        for taxel in (0, 7, 9, 14):
+            touch = world.touch_taxel(taxel)
+            location = locate_target(world.observe().rgb, "red")
+            assert float((location.coords[0].double() - touch.target_pixel).norm()) <= 1.5
+        world.hide_target()
+
+    def test_nothing_red_without_the_target(self, world):
+        world.hide_target()
+        for angle in (0.0, 100.0):
+            world.set_arm_angle(angle)
+            assert not bool(locate_target(world.render(), "red").found[0])
+        for name in NAMED_COLOURS:  # the arm, skin, ground and sky are of no named colour
+            assert int(colour_mask(world.render(), name).sum()) == 0, name
