@@ -113,8 +113,8 @@ class TestLocateTarget:
         assert float((first[:2].double() - torch.tensor(centres[:2], dtype=torch.float64)).norm(dim=1).min()) > 2.5
 
     def test_window_equals_the_whole_field(self):
-        """The winner from the smoothed window is the winner of the whole smoothed field
-        (torchgf's winner-take-all over kornia's Gaussian blur of the whole binary field)."""
+        """The winner from the smoothed window is a winner of the whole smoothed field (torchgf's
+        winner-take-all over kornia's Gaussian blur of the whole binary field)."""
         import kornia
 
         g = torch.Generator().manual_seed(5)
@@ -128,8 +128,11 @@ class TestLocateTarget:
             location = locate_target(image, "red", smoothing_sigma=sigma)
             k = 2 * int(math.ceil(3 * sigma)) + 1
             whole = kornia.filters.gaussian_blur2d(location.field[:, None], (k, k), (sigma, sigma), border_type="constant")[:, 0]
-            expected = winner_take_all(whole).coords
-            torch.testing.assert_close(location.coords, expected)
+            expected = winner_take_all(whole)
+            x, y = location.coords.long().unbind(dim=1)
+            # a maximiser of the whole smoothed field (exact ties of square blobs may break either way)
+            torch.testing.assert_close(whole[torch.arange(3), y, x], expected.value, atol=1e-6, rtol=0)
+            assert float((location.coords - expected.coords).abs().max()) <= 1.0
             torch.testing.assert_close(_smooth(location.field, sigma), whole, atol=1e-6, rtol=0)
 
     def test_not_found(self):

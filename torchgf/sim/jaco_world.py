@@ -557,10 +557,11 @@ class JacoSkinWorld:
         contacts = self._contacts()
         if not contacts:
             return self.skin.add_noise(torch.zeros(self.num_taxels))
-        s = torch.tensor([c[2] for c in contacts])
-        phi = torch.tensor([math.atan2(c[0], c[1]) for c in contacts])
-        pressure = self.skin.pressure(torch.tensor([c[3] for c in contacts]))
-        return self.skin.add_noise(self.skin.from_surface(s, phi, pressure))
+        skin = self.skin
+        s, phi, pressure = torch.tensor(
+            [(c[2], math.atan2(c[0], c[1]), skin.pressure(c[3])) for c in contacts], dtype=torch.float32
+        ).unbind(dim=1)
+        return skin.add_noise(skin.from_surface(s, phi, pressure))
 
     def read_proprioception(self) -> tuple[float, Tensor]:
         """The joint readings now: ``(protocol angle, degrees; joint vector (6,) radians)``, with

@@ -31,14 +31,18 @@ def surface_coordinates(points: Tensor) -> tuple[Tensor, Tensor]:
     return points[..., 2], torch.atan2(points[..., 0], points[..., 1])
 
 
-def contact_pressure(distance: Tensor, tolerance: float = 1e-3, full_depth: float = 1e-3) -> Tensor:
+def contact_pressure(distance: Tensor | float, tolerance: float = 1e-3, full_depth: float = 1e-3) -> Tensor | float:
     """The pressure of a contact from the signed distance between the object and the skin
-    (``(N,)`` m, negative when they interpenetrate): 0 beyond ``tolerance``, rising linearly to 1
-    at ``full_depth`` of penetration (so a resting, just-touching object reads
-    ``tolerance / (tolerance + full_depth)``, 0.5 by default). ``(N,) -> (N,)`` in [0, 1]."""
+    (m, negative when they interpenetrate): 0 beyond ``tolerance``, rising linearly to 1 at
+    ``full_depth`` of penetration (so a resting, just-touching object reads
+    ``tolerance / (tolerance + full_depth)``, 0.5 by default). ``(N,) -> (N,)`` in [0, 1], or a
+    float -> a float."""
     if not tolerance >= 0 or not full_depth > 0:
         raise ValueError(f"tolerance must be >= 0 m and full_depth > 0 m, got {tolerance}, {full_depth}")
-    return ((tolerance - distance) / (tolerance + full_depth)).clamp(0.0, 1.0)
+    pressure = (tolerance - distance) / (tolerance + full_depth)
+    if isinstance(pressure, Tensor):
+        return pressure.clamp(0.0, 1.0)
+    return min(1.0, max(0.0, pressure))
 
 
 def taxel_activations(
@@ -75,10 +79,10 @@ def taxel_activations(
         raise ValueError(f"sigma_along and sigma_around must be > 0 m, got {sigma_along}, {sigma_around}")
     if contact_s.numel() == 0:
         return torch.zeros_like(taxel_s)
-    ds = contact_s[:, None] - taxel_s[None, :]
-    dphi = torch.remainder(contact_phi[:, None] - taxel_phi[None, :] + math.pi, 2 * math.pi) - math.pi
-    exponent = (ds / sigma_along) ** 2 + (radius * dphi / sigma_around) ** 2
-    return (pressure[:, None] * torch.exp(-0.5 * exponent)).amax(dim=0)
+    along = (contact_s[:, None] - taxel_s) / sigma_along
+    around = (torch.remainder(contact_phi[:, None] - taxel_phi + math.pi, 2 * math.pi) - math.pi) * (radius / sigma_around)
+    weight = torch.exp(-0.5 * (along * along + around * around))
+    return (pressure[:, None] * weight).amax(dim=0)
 
 
 class Skin(nn.Module):
@@ -154,8 +158,9 @@ class Skin(nn.Module):
         camera looks at, edges included)."""
         return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
 
-    def pressure(self, distance: Tensor) -> Tensor:
-        """Contact signed distances ``(N,)`` m -> pressures ``(N,)`` in [0, 1] (:func:`contact_pressure`)."""
+    def pressure(self, distance: Tensor | float) -> Tensor | float:
+        """Contact signed distances ``(N,)`` m (or one float) -> pressures in [0, 1]
+        (:func:`contact_pressure`)."""
         return contact_pressure(distance, self.tolerance, self.full_depth)
 
     def forward(self, points: Tensor, pressure: Tensor) -> Tensor:
@@ -178,9 +183,9 @@ class Skin(nn.Module):
         )
 
     def add_noise(self, activations: Tensor) -> Tensor:
-        """``(T,)`` -> ``(T,)``: plus Gaussian noise of ``noise_std``, clipped to [0, 1]."""
+        """``(T,)`` in [0, 1] -> ``(T,)``: plus Gaussian noise of ``noise_std``, clipped to [0, 1]."""
         if self.noise_std == 0.0:
-            return activations.clamp(0.0, 1.0)
+            return activations
         noise = torch.randn(activations.shape, generator=self.generator, dtype=activations.dtype) * self.noise_std
         return (activations + noise.to(activations.device)).clamp(0.0, 1.0)
 

@@ -106,21 +106,21 @@ def image_to_tensor(image) -> Tensor:
     raise TypeError(f"image must be uint8 (H, W, 3) or float (B, 3, H, W), got dtype {image.dtype}")
 
 
-def _in_band(hsv: Tensor, band: ColourBand) -> Tensor:
-    """``hsv (3, N)`` (hue rad, saturation, value) -> ``(N,)`` bool: inside the band."""
-    hue, saturation, value = hsv[0], hsv[1], hsv[2]
-    distance = (hue - math.radians(band.hue_deg)).abs()
-    distance = torch.minimum(distance, 2 * math.pi - distance)  # the hue circle
-    return (distance <= math.radians(band.hue_tolerance_deg)) & (saturation >= band.min_saturation) & (value >= band.min_value)
+def _hue_in_band(hue: Tensor, band: ColourBand) -> Tensor:
+    """``hue (...)`` rad in [0, 2 pi) -> ``(...)`` bool: within ``hue_tolerance_deg`` of the band's
+    hue on the hue circle."""
+    tolerance = math.radians(band.hue_tolerance_deg)
+    return torch.remainder(hue - (math.radians(band.hue_deg) - tolerance), 2 * math.pi) <= 2 * tolerance
 
 
 def colour_pixels(rgb: Tensor, colour: str | ColourBand = "red") -> Tensor:
     """The pixels of ``colour``: ``(K, 3)`` long indices ``(b, row, column)`` into ``(B, H, W)``.
 
-    The HSV conversion is kornia's (``kornia.color.rgb_to_hsv``), applied to the pixels whose
-    saturation and value (computed as kornia does, ``S = (max - min) / max``, ``V = max``) can pass
-    the band's thresholds; the others cannot be in the band whatever their hue, so skipping them
-    changes nothing but the cost (the scene around the target is mostly grey).
+    The HSV conversion is kornia's (``kornia.color.rgb_to_hsv``). Saturation and value are computed
+    on the whole image exactly as kornia computes them (``S = (max - min) / (max + 1e-8)``,
+    ``V = max``); the hue, the costly part, only for the pixels that pass the band's saturation and
+    value thresholds (the others cannot be in the band whatever their hue): the same field as
+    converting every pixel, at a fraction of the cost (the scene around the target is grey).
 
     Args:
         rgb: ``(B, 3, H, W)`` float RGB in [0, 1] (or an image :func:`image_to_tensor` accepts).
@@ -141,15 +141,15 @@ def _colour_pixels(rgb: Tensor, band: ColourBand) -> Tensor:
     import kornia
 
     largest, smallest = rgb.amax(dim=1), rgb.amin(dim=1)  # (faster than aminmax here)
-    # S >= s_min  <=>  min <= (1 - s_min) max  (up to kornia's eps, covered by the 1e-6 slack)
-    possible = (smallest <= (1.0 - band.min_saturation + 1e-6) * largest) & (largest >= band.min_value - 1e-6)
-    candidates = torch.nonzero(possible)
+    # saturation and value exactly as kornia.color.rgb_to_hsv computes them (eps = 1e-8)
+    saturation = (largest - smallest).div_(largest + 1e-8)
+    candidates = torch.nonzero((saturation >= band.min_saturation).logical_and_(largest >= band.min_value))
     if candidates.shape[0] == 0:
         return candidates
     b, row, column = candidates.unbind(dim=1)
     values = rgb[b, :, row, column].T  # (3, K)
-    hsv = kornia.color.rgb_to_hsv(values[:, :, None])[:, :, 0]  # kornia wants (3, H, W): here (3, K, 1)
-    return candidates[_in_band(hsv, band)]
+    hue = kornia.color.rgb_to_hsv(values[:, :, None])[0, :, 0]  # kornia wants (3, H, W): here (3, K, 1)
+    return candidates[_hue_in_band(hue, band)]
 
 
 def colour_mask(rgb: Tensor, colour: str | ColourBand = "red") -> Tensor:
@@ -187,19 +187,18 @@ class TargetLocation(NamedTuple):
 
 
 @functools.lru_cache(maxsize=16)
-def _gaussian_taps(sigma: float, dtype: torch.dtype, device: torch.device) -> Tensor:
+def _gaussian_kernel(sigma: float, dtype: torch.dtype, device: torch.device) -> Tensor:
+    """``(1, 1, k, k)``: the normalised 2-D Gaussian of ``sigma`` px, ``k = 2 ceil(3 sigma) + 1``."""
     radius = max(1, int(math.ceil(3 * sigma)))
     taps = torch.exp(-0.5 * (torch.arange(-radius, radius + 1, dtype=torch.float64) / sigma) ** 2)
-    return (taps / taps.sum()).to(dtype=dtype, device=device)
+    taps = taps / taps.sum()
+    return torch.outer(taps, taps).to(dtype=dtype, device=device)[None, None]
 
 
 def _smooth(field: Tensor, sigma: float) -> Tensor:
-    """``(B, H, W)`` -> ``(B, H, W)``: a normalised Gaussian blur of ``sigma`` px, zero padding
-    (separable: one pass along rows, one along columns)."""
-    taps = _gaussian_taps(float(sigma), field.dtype, field.device)
-    radius = taps.numel() // 2
-    x = torch.nn.functional.conv2d(field[:, None], taps.view(1, 1, 1, -1), padding=(0, radius))
-    return torch.nn.functional.conv2d(x, taps.view(1, 1, -1, 1), padding=(radius, 0))[:, 0]
+    """``(B, H, W)`` -> ``(B, H, W)``: a normalised Gaussian blur of ``sigma`` px, zero padding."""
+    kernel = _gaussian_kernel(float(sigma), field.dtype, field.device)
+    return torch.nn.functional.conv2d(field[:, None], kernel, padding=kernel.shape[-1] // 2)[:, 0]
 
 
 def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: float = 2.0) -> TargetLocation:
@@ -227,21 +226,19 @@ def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: flo
     field = _field_from_pixels(pixels, rgb)
     area = torch.bincount(pixels[:, 0], minlength=batch).to(rgb.dtype) if pixels.shape[0] else torch.zeros(batch, dtype=rgb.dtype, device=rgb.device)
     found = area > 0
-    coords = torch.full((batch, 2), float("nan"), dtype=rgb.dtype, device=rgb.device)
     if pixels.shape[0] == 0:
-        return TargetLocation(coords, field, found, area)
+        return TargetLocation(torch.full((batch, 2), float("nan"), dtype=rgb.dtype, device=rgb.device), field, found, area)
     margin = max(1, int(math.ceil(3 * smoothing_sigma))) if smoothing_sigma > 0 else 0
-    (row_lo, column_lo), (row_hi, column_hi) = pixels[:, 1:].amin(dim=0).tolist(), pixels[:, 1:].amax(dim=0).tolist()
+    lo, hi = torch.aminmax(pixels[:, 1:], dim=0)
+    (row_lo, column_lo), (row_hi, column_hi) = lo.tolist(), hi.tolist()
     r0, c0 = max(0, row_lo - margin), max(0, column_lo - margin)
     r1, c1 = min(height, row_hi + margin + 1), min(width, column_hi + margin + 1)
     window = field[:, r0:r1, c0:c1]
     if smoothing_sigma > 0:
         # the window's zero padding stands for the field's zeros around it (or the image's border)
         window = _smooth(window, smoothing_sigma)
-    winner = winner_take_all(window, mode="hard").coords
-    winner[:, 0] += c0
-    winner[:, 1] += r0
-    coords = torch.where(found[:, None], winner, coords) if batch > 1 else winner
+    winner = winner_take_all(window, mode="hard").coords + torch.tensor([c0, r0], dtype=rgb.dtype, device=rgb.device)
+    coords = winner if batch == 1 else torch.where(found[:, None], winner, torch.full_like(winner, float("nan")))
     return TargetLocation(coords, field, found, area)
 
 
