@@ -14,6 +14,9 @@ from __future__ import annotations
 
 EXPERIMENTS: dict[str, str] = {
     "frame_transform": "torchgf.experiments.frame_transform",
+    "exp1_body_schema": "torchgf.experiments.exp1_body_schema",
+    "exp2_arm_moves": "torchgf.experiments.exp2_arm_moves",
+    "exp3_target_moves": "torchgf.experiments.exp3_target_moves",
 }
 
 from torchgf.experiments.runner import register_configs, run_experiment  # noqa: E402

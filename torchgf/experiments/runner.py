@@ -8,7 +8,7 @@ import logging
 import random
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import torch
 
@@ -26,6 +26,7 @@ class RunConfig:
     device: str = "cpu"
     resume: bool = False  # continue a learning run from run_dir/checkpoint.pt (same hydra.run.dir)
     checkpoint_every: int = 1  # epochs (or the experiment's learning steps) between checkpoints; 0: none
+    threads: Optional[int] = None  # torch's CPU threads; None: 1 per job in a sweep (-m), torch's default otherwise
     experiment: Any = None
 
 
@@ -53,6 +54,16 @@ def seed_everything(seed: int) -> None:
         pass
 
 
+def _in_sweep() -> bool:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+    except Exception:  # pragma: no cover - outside Hydra
+        return False
+
+
 def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
     """Run the experiment that ``cfg.experiment`` describes; return (and write) its metrics."""
     from omegaconf import OmegaConf
@@ -74,6 +85,14 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
     device = torch.device(cfg.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ValueError(f"device={cfg.device!r} was asked for but CUDA is not available here")
+
+    threads = cfg.get("threads")
+    if threads is None and _in_sweep():
+        threads = 1  # parallel jobs share the cores: one thread each avoids oversubscription
+    if threads is not None:
+        if threads < 1:
+            raise ValueError(f"threads must be >= 1 or null, got {threads}")
+        torch.set_num_threads(int(threads))
 
     atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     module = importlib.import_module(EXPERIMENTS[name])

@@ -74,7 +74,8 @@ class BodySchema(nn.Module):
             times the filtered field's maximum, then a mean filter of ``small_filter`` px and a
             threshold at ``small_threshold`` (its input is binary).
         touch_threshold: a taxel activation above this is a touch (the go-signal and the
-            proximity's confirmation).
+            proximity's confirmation); activations at or below it are read as 0 (the skin's
+            detection threshold, which keeps the tactile vector sparse).
 
     Attributes:
         motor: the :class:`PopulationCode` of the angle.
@@ -124,7 +125,9 @@ class BodySchema(nn.Module):
         if touch.shape[1] != self.n_taxels:
             raise ValueError(f"touch must have shape (B, T={self.n_taxels}), got shape {tuple(touch.shape)}")
         check_finite(touch, "touch")
-        return touch.to(self.motor.centers.dtype)
+        touch = touch.to(self.motor.centers.dtype)
+        # a taxel below the detection threshold is silent: the tactile vector stays sparse
+        return torch.where(touch > self.touch_threshold, touch, torch.zeros_like(touch))
 
     def arm_field(self, angle_deg: Tensor | float, touch: Tensor) -> Tensor:
         """HE's visual prediction ``(B, H, W)`` for the motor angle and the tactile vector."""

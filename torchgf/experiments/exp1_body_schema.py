@@ -1,0 +1,92 @@
+"""``experiment=exp1_body_schema``: Experiment 1 of Pugach et al. 2019 (3.1), the representation
+of space around the body.
+
+HE learns from touch events; then, for the arm at 20, 50, 70 and 100°:
+
+- Fig. 6: the body schema, HE's output with every taxel active;
+- Fig. 7: the body schema denoised by the larger then the smaller mean filter with thresholds,
+  against the true skin silhouette (the renderer's segmentation mask);
+- Fig. 8: the receptive-field vector map: for target locations over the whole view, TH's
+  orientation (arrow direction) and proximity (arrow length).
+
+Beyond the paper, measured against the simulator's ground truth: the body schema's IoU at each
+angle, the Spearman correlation of proximity with the true target-to-skin distance, the
+orientation's angular error against the direction to the nearest skin point, and the events
+needed to reach IoU 0.7 with and without the touch gate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from torchgf.checkpoint import Checkpoint
+from torchgf.experiments import jaco_protocol as P
+from torchgf.io import atomic_savefig
+
+
+@dataclass
+class Config:
+    name: str = "exp1_body_schema"
+    world: P.WorldSettings = field(default_factory=P.WorldSettings)
+    model: P.ModelSettings = field(default_factory=P.ModelSettings)
+    learning: P.LearningSettings = field(default_factory=P.LearningSettings)
+    angles_deg: list = field(default_factory=lambda: list(P.EVAL_ANGLES_DEG))  # Figs. 6-8
+    map_step_px: int = 8  # the vector map's target grid
+    iou_level: float = 0.7
+
+
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
+    from torchgf.plotting import body_schema as plots
+
+    gen = torch.Generator().manual_seed(seed)
+    with P.make_world(cfg.world, seed) as world:
+        height, width = world.image_size
+        truths = P.true_skin_silhouettes(world, sorted(set(cfg.learning.eval_angles_deg) | set(cfg.angles_deg)))
+        eval_truths = {a: truths[float(a)] for a in cfg.learning.eval_angles_deg}
+        stream = P.record_stream(world, cfg.learning, cfg.world, gen)
+        learned = P.learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, eval_truths, device)
+        model = learned["model"]
+
+        angles = torch.tensor(cfg.angles_deg, dtype=torch.float32)
+        with torch.no_grad():
+            schema = model.body_schema(angles).cpu()
+            denoised = model.denoise(schema)
+            fields = model.peripersonal_field(angles)
+        frames = []
+        for a in cfg.angles_deg:
+            world.set_arm_angle(float(a))
+            world.hide_target()
+            frames.append(world.render())
+
+        # the vector map: targets on a grid over the view, in front of the arm's plane
+        xs = torch.arange(cfg.map_step_px / 2, width, cfg.map_step_px, dtype=torch.float64)
+        ys = torch.arange(cfg.map_step_px / 2, height, cfg.map_step_px, dtype=torch.float64)
+        grid = torch.stack(torch.meshgrid(xs, ys, indexing="xy"), -1).reshape(-1, 2)
+        positions = world.pixel_to_plane(grid, offset=P.front_offset(world))
+        readings = []
+        for k, a in enumerate(tqdm(cfg.angles_deg, desc="receptive-field map", leave=False)):
+            readings.append(P.read_targets(world, model, float(a), positions, cfg.world.target_colour, fields[k:k + 1]))
+
+    iou_final = {a: P.iou(denoised[k] > 0.5, truths[float(a)]) for k, a in enumerate(cfg.angles_deg)}
+    atomic_savefig(plots.body_schema_fields(angles.tolist(), schema, frames), run_dir / "fig6_body_schema.png", dpi=110)
+    atomic_savefig(plots.denoised_body_schema(angles.tolist(), denoised, [truths[float(a)] for a in cfg.angles_deg], iou_final),
+                   run_dir / "fig7_denoised_body_schema.png", dpi=110)
+    atomic_savefig(plots.receptive_field_map(angles.tolist(), readings, fields.cpu(), [truths[float(a)] for a in cfg.angles_deg]),
+                   run_dir / "fig8_receptive_fields.png", dpi=110)
+    atomic_savefig(plots.learning_curves(learned["curves"], cfg.iou_level), run_dir / "learning_curves.png", dpi=110)
+
+    all_readings = P.concat_readings(readings)
+    metrics = {
+        "mode": cfg.model.mode,
+        **P.iou_metrics(learned),
+        "iou_by_angle": {f"{a:g}": v for a, v in iou_final.items()},
+        **P.reading_metrics(all_readings),
+        "samples_to_iou_0.7": P.samples_to_iou(learned["curves"], cfg.iou_level, cfg.learning.n_events),
+        "iou_curves": {k: [[e, v] for e, v in c] for k, c in learned["curves"].items()},
+        "reading_by_angle": {f"{a:g}": P.reading_metrics(r) for a, r in zip(cfg.angles_deg, readings)},
+    }
+    return metrics

@@ -1,0 +1,113 @@
+"""``experiment=exp2_arm_moves``: Experiment 2 of Pugach et al. 2019 (3.2): targets fixed, the arm
+moves over 0..100° every 10°, and TH reads the proximity and orientation of each target relative
+to the arm (Figs. 9-11; the target-centred gain-field neurons of Bremner & Andersen 2014).
+
+The four targets are placed as the paper describes them: A stays in the peripersonal space over
+the whole sweep, in front of the skin without touching it (its activity peaks where the arm
+passes in front of it); B is far from the arm (weak activity); C lies on the arm's path, so the
+arm touches it on its way (about 70°) and goes beyond; D is outside the peripersonal space at
+first and enters it late in the sweep. Positions are given around the shoulder in the arm's
+plane (radius, angle of the sweep, offset toward the camera).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from torchgf.checkpoint import Checkpoint
+from torchgf.experiments import jaco_protocol as P
+from torchgf.io import atomic_savefig
+from torchgf.metrics import finite_or_none, spearman
+
+
+@dataclass
+class PolarTarget:
+    name: str = "A"
+    radius_m: float = 0.2  # from the shoulder
+    angle_deg: float = 35.0  # of the sweep (0: the upper arm's direction at 0°)
+    offset_m: float = 0.0  # toward the camera from the arm's plane
+
+
+def _default_targets() -> list:
+    return [
+        PolarTarget("A", 0.20, 35.0, 0.07),
+        PolarTarget("B", 0.62, 125.0, 0.07),
+        PolarTarget("C", 0.24, 70.0, 0.0),
+        PolarTarget("D", 0.42, 118.0, 0.0),
+    ]
+
+
+@dataclass
+class Config:
+    name: str = "exp2_arm_moves"
+    world: P.WorldSettings = field(default_factory=P.WorldSettings)
+    model: P.ModelSettings = field(default_factory=P.ModelSettings)
+    learning: P.LearningSettings = field(default_factory=lambda: P.LearningSettings(compare_ungated=False, compare_factored=False))
+    targets: list = field(default_factory=_default_targets)
+    sweep_step_deg: float = 10.0
+
+
+def sweep_metrics(name: str, angles, r: P.TargetReading) -> dict:
+    out = {
+        "angles_deg": list(angles),
+        "proximity": [finite_or_none(v) for v in r.proximity.tolist()],
+        "orientation_rad": [finite_or_none(v) for v in r.orientation_rad.tolist()],
+        "true_distance_m": r.true_distance_m.tolist(),
+        "true_direction_rad": torch.atan2(r.true_direction_px[:, 1], r.true_direction_px[:, 0]).tolist(),
+        "touched": [bool(v) for v in r.touched.tolist()],
+    }
+    ok = torch.isfinite(r.proximity)
+    out["proximity_distance_spearman"] = finite_or_none(spearman(r.proximity[ok], r.true_distance_m[ok])) if int(ok.sum()) >= 3 else None
+    return out
+
+
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
+    from torchgf.plotting import body_schema as plots
+
+    if not cfg.targets:
+        raise ValueError("experiment.targets must name at least one target")
+    gen = torch.Generator().manual_seed(seed)
+    targets = [t if isinstance(t, PolarTarget) else PolarTarget(**t) for t in cfg.targets]
+    angles = [float(a) for a in torch.arange(0.0, 100.0 + 1e-6, cfg.sweep_step_deg).tolist()]
+    with P.make_world(cfg.world, seed) as world:
+        height, width = world.image_size
+        truths = P.true_skin_silhouettes(world, cfg.learning.eval_angles_deg)
+        stream = P.record_stream(world, cfg.learning, cfg.world, gen)
+        learned = P.learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, truths, device)
+        model = learned["model"]
+        positions = torch.stack([P.polar_position(world, t.radius_m, t.angle_deg, t.offset_m) for t in targets])
+        per_angle = []
+        for a in tqdm(angles, desc="arm sweep", leave=False):
+            per_angle.append(P.read_targets(world, model, a, positions, cfg.world.target_colour))
+        world.set_arm_angle(50.0)
+        world.hide_target()
+        frame = world.render()
+        target_px = world.camera.project(positions).float()
+        arm_frames = {}
+        for a in (0.0, 50.0, 100.0):
+            world.set_arm_angle(a)
+            arm_frames[a] = world.skin_silhouette().clone()
+
+    # readings per target (rows: angles)
+    per_target = [P.TargetReading(*(torch.stack([getattr(r, f)[k] for r in per_angle]) for f in P.TargetReading._fields))
+                  for k in range(len(targets))]
+    names = [t.name for t in targets]
+    atomic_savefig(plots.scene(frame, target_px.tolist(), names, "Fig. 9 - targets A-D fixed; the arm moves over 0..100°"),
+                   run_dir / "fig9_targets.png", dpi=110)
+    c = names.index("C") if "C" in names else 0
+    atomic_savefig(plots.arrows_over_sweep(frame, target_px[c], per_target[c], angles,
+                                           f"Fig. 10 - target {names[c]}: orientation, length ∝ proximity (x10)"),
+                   run_dir / "fig10_target_C_arrows.png", dpi=110)
+    atomic_savefig(plots.proximity_orientation_panels(names, angles, per_target, "arm angle (°)",
+                                                      "Fig. 11 - proximity and orientation of each target as the arm moves"),
+                   run_dir / "fig11_proximity_orientation.png", dpi=100)
+    return {
+        "mode": cfg.model.mode,
+        **P.iou_metrics(learned),
+        **P.reading_metrics(P.concat_readings(per_target)),
+        "targets": {n: sweep_metrics(n, angles, r) for n, r in zip(names, per_target)},
+    }

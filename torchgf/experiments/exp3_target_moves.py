@@ -1,0 +1,110 @@
+"""``experiment=exp3_target_moves``: Experiment 3 of Pugach et al. 2019 (3.3): the arm fixed at
+30°, three targets move toward it along straight paths inside the peripersonal space, each
+ending in contact with the skin; TH reads their proximity and orientation along the way
+(Figs. 12-14; the arm-centred gain-field neurons of Graziano & Botvinick 2002).
+
+Each path starts at a point around the shoulder (radius, sweep angle, in the arm's plane) and
+ends with the target pressing the skin at a point of the sleeve (``end_s``: the fraction of its
+length from the shoulder end) on the side the path comes from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from torchgf.checkpoint import Checkpoint
+from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments.exp2_arm_moves import sweep_metrics
+from torchgf.io import atomic_savefig
+
+
+@dataclass
+class TargetPath:
+    name: str = "A"
+    start_radius_m: float = 0.35
+    start_angle_deg: float = 75.0
+    end_s: float = 0.5  # where along the sleeve the path ends (0: shoulder end, 1: elbow end)
+
+
+def _default_paths() -> list:
+    return [TargetPath("A", 0.40, 70.0, 0.75), TargetPath("B", 0.30, -15.0, 0.45), TargetPath("C", 0.20, 85.0, 0.2)]
+
+
+@dataclass
+class Config:
+    name: str = "exp3_target_moves"
+    world: P.WorldSettings = field(default_factory=P.WorldSettings)
+    model: P.ModelSettings = field(default_factory=P.ModelSettings)
+    learning: P.LearningSettings = field(default_factory=lambda: P.LearningSettings(compare_ungated=False, compare_factored=False))
+    arm_angle_deg: float = 30.0
+    paths: list = field(default_factory=_default_paths)
+    steps: int = 25
+
+
+def path_points(world, path: TargetPath, arm_angle_deg: float, steps: int) -> torch.Tensor:
+    """``(steps, 3)`` m: from the start to the target's centre pressing the skin by 1 mm."""
+    start = P.polar_position(world, path.start_radius_m, path.start_angle_deg, 0.0)
+    world.set_arm_angle(arm_angle_deg)
+    shoulder, normal = world.motion_plane
+    pose = world.arm.skin_pose(world.joint_positions[None])[0]
+    centre, along = pose[:3, 3], pose[:3, 2]
+    if (centre + along - shoulder).norm() < (centre - along - shoulder).norm():
+        along = -along  # along: from the shoulder end toward the elbow end
+    point_on_axis = centre + (path.end_s - 0.5) * world.arm.skin_length * along
+    side = start - point_on_axis  # the sleeve's side that faces the start, in the arm's plane
+    side = side - side.dot(along) * along - side.dot(normal) * normal
+    side = side / side.norm().clamp_min(1e-9)
+    end = point_on_axis + (world.arm.skin_radius + world.config.target_radius - 1e-3) * side
+    t = torch.linspace(0.0, 1.0, steps, dtype=torch.float64)[:, None]
+    return start[None] * (1 - t) + end[None] * t
+
+
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
+    from torchgf.plotting import body_schema as plots
+
+    if not cfg.paths or cfg.steps < 2:
+        raise ValueError(f"experiment.paths must hold at least one path and steps >= 2, got {len(cfg.paths)} paths, {cfg.steps} steps")
+    gen = torch.Generator().manual_seed(seed)
+    paths = [p if isinstance(p, TargetPath) else TargetPath(**p) for p in cfg.paths]
+    with P.make_world(cfg.world, seed) as world:
+        height, width = world.image_size
+        truths = P.true_skin_silhouettes(world, cfg.learning.eval_angles_deg)
+        stream = P.record_stream(world, cfg.learning, cfg.world, gen)
+        learned = P.learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, truths, device)
+        model = learned["model"]
+        readings, fields = [], []
+        for path in tqdm(paths, desc="target paths", leave=False):
+            points = path_points(world, path, cfg.arm_angle_deg, cfg.steps)
+            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, cfg.world.target_colour, keep_fields=True)
+            readings.append(r)
+            fields.append(f)
+        world.set_arm_angle(cfg.arm_angle_deg)
+        world.hide_target()
+        frame = world.render()
+        starts = [r.true_px[0].tolist() for r in readings]
+
+    names = [p.name for p in paths]
+    steps = list(range(cfg.steps))
+    fig = plots.scene(frame, starts, names, f"Fig. 12 - the arm fixed at {cfg.arm_angle_deg:g}°; three targets move to it")
+    ax = fig.axes[0]
+    for r in readings:
+        ax.plot(r.true_px[:, 0].numpy(), r.true_px[:, 1].numpy(), "y:", lw=1)
+    atomic_savefig(fig, run_dir / "fig12_target_paths.png", dpi=110)
+    atomic_savefig(plots.proximity_orientation_panels(names, steps, readings, "step along the path",
+                                                      "Fig. 13 - orientation and proximity of the approaching targets"),
+                   run_dir / "fig13_proximity_orientation.png", dpi=100)
+    snap = sorted({int(round(k)) for k in torch.linspace(0, cfg.steps - 1, 8).tolist()})
+    atomic_savefig(plots.field_snapshots(fields[0].cpu(), readings[0].target_px, snap,
+                                         f"Fig. 14 - TH's field along path {names[0]} (cyan +: target; arrow: orientation)"),
+                   run_dir / "fig14_field_snapshots.png", dpi=100)
+    return {
+        "mode": cfg.model.mode,
+        **P.iou_metrics(learned),
+        **P.reading_metrics(P.concat_readings(readings)),
+        "paths": {n: {**sweep_metrics(n, steps, r), "steps": steps} for n, r in zip(names, readings)},
+        "contact_at_end": {n: bool(r.touched[-1]) for n, r in zip(names, readings)},
+    }

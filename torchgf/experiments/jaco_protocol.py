@@ -1,0 +1,357 @@
+"""What the three body-schema experiments of Pugach et al. 2019 share: the world, the model, the
+learning protocol (touch events gate HE's learning, section 3.1), and the reading of TH against
+the simulator's ground truth.
+
+The learning stream: at each event the arm is held at a random angle in 0..100°, and the target
+either touches a random skin taxel on the camera's side (with probability ``p_touch``) or is put
+anywhere else in the view, in front of the arm's plane, touching nothing. Each event yields one
+(proprioception, skin, vision) reading: the joint reading, the taxel activations, and where
+vision (HSV band, winner-take-all) finds the target. HE learns from the touch events only: the
+skin is the go-signal. The ungated learner of the comparison (section 3.1: learning "without
+tactile information, as in Abrossimoff et al. 2018") sees the same stream without touch: a gain
+field of the motor code alone learns from every event where the target was seen.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import torch
+from torch import Tensor
+from tqdm import tqdm
+
+from torchgf.metrics import angle_between_deg, finite_or_none, iou, spearman
+from torchgf.models.body_schema import BodySchema
+from torchgf.nn import GainField, GoSignalSGD
+
+log = logging.getLogger("torchgf")
+
+EVAL_ANGLES_DEG = [20.0, 50.0, 70.0, 100.0]
+
+
+@dataclass
+class WorldSettings:
+    """The JACO world of these experiments (the other options keep JacoWorldConfig's defaults)."""
+
+    taxel_rows: int = 12  # along the sleeve: 320 mm / 12, about 4 px apart in the image
+    taxel_columns: int = 8  # around it: the 4 facing the camera are touched
+    touch_max_phi_deg: float = 80.0  # touch only taxels whose normal is within this of the camera's
+    target_radius: float = 0.015  # m: a small ball, about 2 px in radius in the image
+    target_colour: str = "red"
+    skin_noise_std: float = 0.0
+    joint_noise_deg: float = 0.0
+    gui: bool = False
+
+
+@dataclass
+class ModelSettings:
+    """BodySchema's options (see :class:`torchgf.models.body_schema.BodySchema`)."""
+
+    mode: str = "sparse"  # the GainField's mode: full, sparse or factored
+    rank: int = 64  # factored mode only
+    n_motor_units: int = 100
+    motor_sigma_units: float = 1.5
+    lr: float = 0.2
+    teaching_sigma_px: float = 2.0
+    target_sigma_px: float = 4.0
+    mask_sigma_px: float = 6.0
+    large_filter: int = 5
+    small_filter: int = 3
+
+
+@dataclass
+class LearningSettings:
+    n_events: int = 3000  # events of the learning stream
+    p_touch: float = 0.25  # the fraction of events in which the target touches the skin
+    batch_size: int = 16  # events per SGD step (each event's update is its own, summed)
+    eval_every: int = 200  # events between two measurements of the body schema's IoU
+    eval_angles_deg: list = field(default_factory=lambda: list(EVAL_ANGLES_DEG))
+    compare_ungated: bool = True  # also learn without the touch gate from the same stream
+    ungated_lrs: list = field(default_factory=lambda: [0.2, 0.05, 0.01])  # the ungated learner's best is kept
+    compare_factored: bool = True  # also learn a factored-mode HE from the same stream
+    factored_lr: float = 0.1
+
+
+def make_world(settings: WorldSettings, seed: int):
+    from torchgf.sim.jaco_world import JacoSkinWorld
+
+    return JacoSkinWorld(gui=settings.gui, seed=seed, taxel_rows=settings.taxel_rows, taxel_columns=settings.taxel_columns,
+                         target_radius=settings.target_radius, target_colour=settings.target_colour,
+                         skin_noise_std=settings.skin_noise_std, joint_noise_deg=settings.joint_noise_deg)
+
+
+def make_model(settings: ModelSettings, n_taxels: int, height: int, width: int, device, *, mode: str | None = None,
+               lr: float | None = None) -> BodySchema:
+    mode = mode or settings.mode
+    return BodySchema(n_taxels, height, width, n_motor_units=settings.n_motor_units,
+                      motor_sigma_units=settings.motor_sigma_units, mode=mode,
+                      rank=settings.rank if mode == "factored" else None, lr=lr if lr is not None else settings.lr,
+                      teaching_sigma_px=settings.teaching_sigma_px, target_sigma_px=settings.target_sigma_px,
+                      mask_sigma_px=settings.mask_sigma_px, large_filter=settings.large_filter,
+                      small_filter=settings.small_filter, device=device)
+
+
+def touchable_taxels(world, max_phi_deg: float) -> Tensor:
+    """The taxels facing the camera within ``max_phi_deg`` (phi = 0 is the sleeve's front)."""
+    from torchgf.robots.jaco import taxel_surface_coordinates
+
+    _, phi = taxel_surface_coordinates(world.arm.taxel_rows, world.arm.taxel_columns, world.arm.skin_length)
+    ok = (phi.abs() <= math.radians(max_phi_deg)) & world.visible_taxels().to(phi.device)
+    index = ok.nonzero().flatten()
+    if index.numel() == 0:
+        raise ValueError(f"no taxel faces the camera within touch_max_phi_deg={max_phi_deg}")
+    return index
+
+
+def front_offset(world) -> float:
+    """How far in front of the arm's plane a free target must be to touch nothing: m."""
+    return world.arm.skin_radius + world.config.target_radius + 0.01
+
+
+class Stream(NamedTuple):
+    """The learning stream, one row per event: ``angle_deg`` (proprioception), ``skin`` ``(N, T)``,
+    ``target_px`` ``(N, 2)`` (vision; NaN where not seen), ``seen`` ``(N,)``, ``touched`` ``(N,)``
+    (the taxel touched, -1 for none)."""
+
+    angle_deg: Tensor
+    skin: Tensor
+    target_px: Tensor
+    seen: Tensor
+    touched: Tensor
+
+
+def record_stream(world, settings: LearningSettings, world_settings: WorldSettings, generator: torch.Generator) -> Stream:
+    from torchgf.vision.color import image_to_tensor, locate_target
+
+    n = settings.n_events
+    if not 0 <= settings.p_touch <= 1:
+        raise ValueError(f"p_touch must lie in [0, 1], got {settings.p_touch}")
+    touchable = touchable_taxels(world, world_settings.touch_max_phi_deg)
+    height, width = world.image_size
+    offset = front_offset(world)
+    angles, skins, coords, seen, touched = [], [], [], [], []
+    for _ in tqdm(range(n), desc="learning stream: touch events", leave=False):
+        angle = float(torch.rand((), generator=generator, dtype=torch.float64)) * 100.0
+        world.set_arm_angle(angle)
+        if float(torch.rand((), generator=generator)) < settings.p_touch:
+            taxel = int(touchable[torch.randint(touchable.numel(), (), generator=generator)])
+            world.touch_taxel(taxel)
+        else:
+            taxel = -1
+            pixel = torch.rand(2, generator=generator, dtype=torch.float64) * torch.tensor([width - 1.0, height - 1.0], dtype=torch.float64)
+            world.place_target(world.pixel_to_plane(pixel, offset=offset))
+        obs = world.observe()
+        where = locate_target(image_to_tensor(obs.rgb), world_settings.target_colour)
+        angles.append(min(max(obs.joint_angle_deg, 0.0), 100.0))
+        skins.append(obs.skin)
+        coords.append(where.coords[0].to(torch.float32))
+        seen.append(bool(where.found[0]))
+        touched.append(taxel)
+    world.hide_target()
+    return Stream(torch.tensor(angles, dtype=torch.float32), torch.stack(skins).float(), torch.stack(coords),
+                  torch.tensor(seen), torch.tensor(touched))
+
+
+def true_skin_silhouettes(world, angles_deg) -> dict[float, Tensor]:
+    world.hide_target()
+    out = {}
+    for a in angles_deg:
+        world.set_arm_angle(float(a))
+        out[float(a)] = world.skin_silhouette().clone()
+    return out
+
+
+def schema_iou(model: BodySchema, truths: dict[float, Tensor]) -> dict[float, float]:
+    with torch.no_grad():
+        angles = torch.tensor(list(truths), dtype=torch.float32)
+        schema = model.denoise(model.body_schema(angles)) > 0.5
+    return {a: iou(schema[k].cpu(), truth) for k, (a, truth) in enumerate(truths.items())}
+
+
+class UngatedLearner:
+    """HE without the touch gate: a gain field of the motor code alone (one constant second
+    input), learning the seen target's field at every event, as the go-signal SGD of the gated
+    one with go = 1 wherever the target was seen."""
+
+    def __init__(self, model: BodySchema, lr: float) -> None:
+        self.model = model  # only its motor code, fields, filters and denoising are used
+        self.layer = GainField(model.motor.n_units, 1, model.height * model.width, bias=False, mode="sparse",
+                               device=model.motor.centers.device)
+        torch.nn.init.zeros_(self.layer.weight)
+        self.rule = GoSignalSGD(lr=lr)
+
+    def learn(self, angle, target_px, seen) -> None:
+        x = self.model.motor(angle)
+        d = self.model.teaching_field(torch.nan_to_num(target_px)).flatten(1)
+        self.rule.step(self.layer, x, torch.ones(x.shape[0], 1, device=x.device), d, seen.to(x.dtype))
+
+    def body_schema(self, angle_deg) -> Tensor:
+        x = self.model.motor(torch.as_tensor(angle_deg, dtype=torch.float32).reshape(-1))
+        return self.layer(x, torch.ones(x.shape[0], 1)).view(-1, self.model.height, self.model.width)
+
+    def iou(self, truths: dict[float, Tensor]) -> dict[float, float]:
+        with torch.no_grad():
+            schema = self.model.denoise(self.body_schema(list(truths))) > 0.5
+        return {a: iou(schema[k].cpu(), t) for k, (a, t) in enumerate(truths.items())}
+
+
+def _first_reaching(curve: list[tuple[int, float]], level: float) -> int | None:
+    for events, value in curve:
+        if value >= level:
+            return events
+    return None
+
+
+def learn_body_schema(stream: Stream, settings: LearningSettings, model_settings: ModelSettings, n_taxels: int,
+                      height: int, width: int, truths: dict[float, Tensor], device) -> dict:
+    """HE learned from the stream with the touch gate, and the comparisons (ungated, factored).
+
+    Returns a dict with ``model`` (the gated BodySchema), ``curves`` {learner: [(events, min IoU)]},
+    ``final_iou`` {learner: {angle: IoU}}, and the extra learners.
+    """
+    gated = make_model(model_settings, n_taxels, height, width, device)
+    learners: dict[str, object] = {"touch_gated": gated}
+    if settings.compare_factored and model_settings.mode != "factored":
+        learners["touch_gated_factored"] = make_model(model_settings, n_taxels, height, width, device, mode="factored",
+                                                      lr=settings.factored_lr)
+    if settings.compare_ungated:
+        for lr in settings.ungated_lrs:
+            learners[f"ungated_lr{lr:g}"] = UngatedLearner(gated, lr)
+
+    def measure(learner) -> dict[float, float]:
+        return learner.iou(truths) if isinstance(learner, UngatedLearner) else schema_iou(learner, truths)
+
+    curves: dict[str, list[tuple[int, float]]] = {name: [(0, min(measure(l).values()))] for name, l in learners.items()}
+    n = stream.angle_deg.shape[0]
+    touched_seen = stream.seen & (stream.skin.amax(1) > gated.touch_threshold)
+    for start in tqdm(range(0, n, settings.batch_size), desc="learning HE", leave=False):
+        sl = slice(start, min(n, start + settings.batch_size))
+        angle, skin, px = stream.angle_deg[sl].to(device), stream.skin[sl].to(device), stream.target_px[sl].to(device)
+        go = touched_seen[sl].to(device).float()
+        for name, learner in learners.items():
+            if isinstance(learner, UngatedLearner):
+                learner.learn(angle, px, stream.seen[sl].to(device))
+            else:
+                learner.learn(angle, skin, learner.teaching_field(torch.nan_to_num(px)), go)
+        done = sl.stop
+        if done % settings.eval_every < settings.batch_size or done == n:
+            for name, learner in learners.items():
+                curves[name].append((done, min(measure(learner).values())))
+    final = {name: measure(l) for name, l in learners.items()}
+    return {"model": gated, "learners": learners, "curves": curves, "final_iou": final,
+            "touch_events": int(touched_seen.sum())}
+
+
+def samples_to_iou(curves: dict[str, list[tuple[int, float]]], level: float, budget: int) -> dict:
+    gated = _first_reaching(curves["touch_gated"], level)
+    ungated = {k: _first_reaching(v, level) for k, v in curves.items() if k.startswith("ungated")}
+    reached = [v for v in ungated.values() if v is not None]
+    return {"touch_gated": gated, "ungated": min(reached) if reached else None,
+            "ungated_by_lr": ungated, "sample_budget": budget}
+
+
+class TargetReading(NamedTuple):
+    """TH's reading of targets against the ground truth (one row per target): ``proximity``,
+    ``orientation_rad`` (NaN: none), ``orientation_px`` ``(N, 2)``, ``mutual_centre`` ``(N, 2)``,
+    ``target_px`` (vision) and ``true_px`` (projection) ``(N, 2)``, ``true_distance_m``,
+    ``true_direction_px`` ``(N, 2)`` (to the nearest skin point), ``touched`` ``(N,)``."""
+
+    proximity: Tensor
+    orientation_rad: Tensor
+    orientation_px: Tensor
+    mutual_centre: Tensor
+    target_px: Tensor
+    true_px: Tensor
+    true_distance_m: Tensor
+    true_direction_px: Tensor
+    touched: Tensor
+
+
+def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, colour: str, arm_field: Tensor | None = None,
+                 keep_fields: bool = False):
+    """Place the target at each of ``positions`` ``(N, 3)`` m with the arm at ``angle_deg``;
+    read vision and skin, compute TH; compare with the ground truth. Returns a TargetReading
+    (and the TH fields ``(N, H, W)`` when ``keep_fields``)."""
+    from torchgf.vision.color import image_to_tensor, locate_target
+
+    world.set_arm_angle(angle_deg)
+    if arm_field is None:
+        with torch.no_grad():
+            arm_field = model.peripersonal_field(torch.tensor([angle_deg]))
+    rows, fields = [], []
+    for p in positions:
+        world.place_target(p)
+        obs = world.observe()
+        where = locate_target(image_to_tensor(obs.rgb), colour)
+        truth = world.distance_to_skin(p)
+        true_px = world.target_pixel().float()
+        px = where.coords.float()
+        if not bool(where.found[0]):
+            px = torch.full((1, 2), float("nan"))
+        with torch.no_grad():
+            r = model.relate(arm_field, torch.nan_to_num(px, nan=-1e4), obs.skin[None].float())
+        rows.append((r.proximity[0] if bool(where.found[0]) else torch.tensor(float("nan")), r.orientation_rad[0], r.orientation[0],
+                     r.mutual_centre[0], px[0], true_px, torch.tensor(float(truth.distance)),
+                     truth.pixel.float() - true_px, torch.tensor(bool(obs.skin.max() > model.touch_threshold))))
+        if keep_fields:
+            fields.append(r.field[0])
+    world.hide_target()
+    cols = list(zip(*rows))
+    reading = TargetReading(*(torch.stack(c) for c in cols))
+    return (reading, torch.stack(fields)) if keep_fields else reading
+
+
+def concat_readings(readings: list[TargetReading]) -> TargetReading:
+    return TargetReading(*(torch.cat(parts) for parts in zip(*readings)))
+
+
+def reading_metrics(r: TargetReading) -> dict:
+    """``proximity_distance_spearman`` over targets inside the peripersonal space (proximity
+    >= 0.01, not touching), ``orientation_error_deg_median`` over targets with proximity >= 0.05
+    and a defined orientation."""
+    seen = torch.isfinite(r.proximity)
+    inside = seen & (r.proximity >= 0.01) & ~r.touched
+    rho = spearman(r.proximity[inside], r.true_distance_m[inside]) if int(inside.sum()) >= 3 else None
+    oriented = seen & (r.proximity >= 0.05) & torch.isfinite(r.orientation_rad) & (r.true_direction_px.norm(dim=1) >= 1.0) & ~r.touched
+    errors = angle_between_deg(r.orientation_px[oriented], r.true_direction_px[oriented])
+    return {
+        "proximity_distance_spearman": finite_or_none(rho),
+        "n_targets_inside_peripersonal_space": int(inside.sum()),
+        "orientation_error_deg_median": finite_or_none(float(errors.median())) if errors.numel() else None,
+        "orientation_error_deg_p90": finite_or_none(float(errors.quantile(0.9))) if errors.numel() else None,
+        "n_targets_oriented": int(oriented.sum()),
+        "n_targets": int(r.proximity.numel()),
+    }
+
+
+def in_plane_basis(world) -> tuple[Tensor, Tensor, Tensor]:
+    """The shoulder (3,), and unit vectors u (the upper arm at 0°) and v (at 90°) in the motion plane."""
+    shoulder, _ = world.motion_plane
+    centres = []
+    for a in (0.0, 90.0):
+        world.set_arm_angle(a)
+        centres.append(world.taxel_positions().mean(0))
+    u = (centres[0] - shoulder) / (centres[0] - shoulder).norm()
+    v = (centres[1] - shoulder) / (centres[1] - shoulder).norm()
+    return shoulder, u, v
+
+
+def polar_position(world, radius_m: float, angle_deg: float, offset_m: float) -> Tensor:
+    """A point ``radius_m`` from the shoulder at ``angle_deg`` of the protocol's sweep (0: the
+    upper arm's direction at 0°), ``offset_m`` toward the camera from the motion plane."""
+    shoulder, u, v = in_plane_basis(world)
+    _, normal = world.motion_plane
+    a = math.radians(angle_deg)
+    return shoulder + radius_m * (math.cos(a) * u + math.sin(a) * v) + offset_m * normal
+
+
+def iou_metrics(learned: dict) -> dict:
+    final = learned["final_iou"]
+    out = {"iou_by_angle": {f"{a:g}": v for a, v in final["touch_gated"].items()}}
+    if "touch_gated_factored" in final:
+        out["iou_by_angle_factored"] = {f"{a:g}": v for a, v in final["touch_gated_factored"].items()}
+    out["touch_events"] = learned["touch_events"]
+    return out
