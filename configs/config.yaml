@@ -2,7 +2,7 @@
 # (torchgf.experiments.runner.RunConfig and each experiment's Config); YAML only selects and overrides.
 defaults:
   - run_schema
-  - experiment: frame_transform
+  - experiment: exp1_body_schema
   - debug: null
   # sweeps (-m) run in parallel over the local cores; clusters: hydra/launcher=slurm or ray
   - override hydra/launcher: joblib

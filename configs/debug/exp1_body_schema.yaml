@@ -5,5 +5,5 @@ experiment:
     n_events: 400
     p_touch: 0.5
     eval_every: 100
-    ungated_lrs: [0.05]
+    ungated_lrs: [0.01]
   map_step_px: 24

@@ -33,7 +33,7 @@ class Config:
     name: str = "exp1_body_schema"
     world: P.WorldSettings = field(default_factory=P.WorldSettings)
     model: P.ModelSettings = field(default_factory=P.ModelSettings)
-    learning: P.LearningSettings = field(default_factory=P.LearningSettings)
+    learning: P.LearningSettings = field(default_factory=lambda: P.LearningSettings(n_events=6000))
     angles_deg: list = field(default_factory=lambda: list(P.EVAL_ANGLES_DEG))  # Figs. 6-8
     map_step_px: int = 8  # the vector map's target grid
     iou_level: float = 0.7

@@ -37,7 +37,7 @@ def _default_targets() -> list:
         PolarTarget("A", 0.20, 35.0, 0.07),
         PolarTarget("B", 0.62, 125.0, 0.07),
         PolarTarget("C", 0.24, 70.0, 0.0),
-        PolarTarget("D", 0.42, 118.0, 0.0),
+        PolarTarget("D", 0.40, 118.0, 0.07),
     ]
 
 

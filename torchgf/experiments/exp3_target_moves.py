@@ -31,7 +31,7 @@ class TargetPath:
 
 
 def _default_paths() -> list:
-    return [TargetPath("A", 0.40, 70.0, 0.75), TargetPath("B", 0.30, -15.0, 0.45), TargetPath("C", 0.20, 85.0, 0.2)]
+    return [TargetPath("A", 0.36, 105.0, 0.6), TargetPath("B", 0.30, -15.0, 0.45), TargetPath("C", 0.45, 8.0, 0.9)]
 
 
 @dataclass

@@ -36,9 +36,10 @@ EVAL_ANGLES_DEG = [20.0, 50.0, 70.0, 100.0]
 class WorldSettings:
     """The JACO world of these experiments (the other options keep JacoWorldConfig's defaults)."""
 
-    taxel_rows: int = 12  # along the sleeve: 320 mm / 12, about 4 px apart in the image
-    taxel_columns: int = 8  # around it: the 4 facing the camera are touched
-    touch_max_phi_deg: float = 80.0  # touch only taxels whose normal is within this of the camera's
+    taxel_rows: int = 8  # along the sleeve: 40 mm apart, about 6 px in the image
+    taxel_columns: int = 12  # around it, 21 mm apart: those at +-15 and +-45 degrees face the camera
+    touch_max_phi_deg: float = 50.0  # touch only taxels whose normal is within this of the camera's:
+    # a ball touching there is seen inside the sleeve's silhouette (at 45 degrees, on its edge)
     target_radius: float = 0.015  # m: a small ball, about 2 px in radius in the image
     target_colour: str = "red"
     skin_noise_std: float = 0.0
@@ -53,24 +54,24 @@ class ModelSettings:
     mode: str = "sparse"  # the GainField's mode: full, sparse or factored
     rank: int = 64  # factored mode only
     n_motor_units: int = 100
-    motor_sigma_units: float = 1.5
-    lr: float = 0.2
+    motor_sigma_units: float = 2.0
+    lr: float = 0.1
     teaching_sigma_px: float = 2.0
     target_sigma_px: float = 4.0
-    mask_sigma_px: float = 6.0
-    large_filter: int = 5
+    mask_sigma_px: float = 10.0
+    large_filter: int = 7
     small_filter: int = 3
 
 
 @dataclass
 class LearningSettings:
-    n_events: int = 3000  # events of the learning stream
-    p_touch: float = 0.25  # the fraction of events in which the target touches the skin
+    n_events: int = 4000  # events of the learning stream
+    p_touch: float = 0.5  # the fraction of events in which the target touches the skin
     batch_size: int = 16  # events per SGD step (each event's update is its own, summed)
     eval_every: int = 200  # events between two measurements of the body schema's IoU
     eval_angles_deg: list = field(default_factory=lambda: list(EVAL_ANGLES_DEG))
     compare_ungated: bool = True  # also learn without the touch gate from the same stream
-    ungated_lrs: list = field(default_factory=lambda: [0.2, 0.05, 0.01])  # the ungated learner's best is kept
+    ungated_lrs: list = field(default_factory=lambda: [0.01, 0.002, 0.0005])  # the ungated learner's best is kept
     compare_factored: bool = True  # also learn a factored-mode HE from the same stream
     factored_lr: float = 0.1
 
@@ -293,9 +294,12 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
             px = torch.full((1, 2), float("nan"))
         with torch.no_grad():
             r = model.relate(arm_field, torch.nan_to_num(px, nan=-1e4), obs.skin[None].float())
-        rows.append((r.proximity[0] if bool(where.found[0]) else torch.tensor(float("nan")), r.orientation_rad[0], r.orientation[0],
+        touched = bool(obs.skin.max() > model.touch_threshold)
+        # proximity needs the target seen, or felt: a touch confirms it (1) even when the arm hides it
+        proximity = r.proximity[0] if bool(where.found[0]) or touched else torch.tensor(float("nan"))
+        rows.append((proximity, r.orientation_rad[0], r.orientation[0],
                      r.mutual_centre[0], px[0], true_px, torch.tensor(float(truth.distance)),
-                     truth.pixel.float() - true_px, torch.tensor(bool(obs.skin.max() > model.touch_threshold))))
+                     truth.pixel.float() - true_px, torch.tensor(touched)))
         if keep_fields:
             fields.append(r.field[0])
     world.hide_target()

@@ -50,25 +50,31 @@ def denoised_body_schema(angles, denoised, truths, ious):
 def receptive_field_map(angles, readings, fields, truths):
     """Fig. 8: at each target location, an arrow along TH's orientation with a length
     proportional to the proximity; the background is the arm's receptive field."""
-    fig, axes = plt.subplots(1, len(angles), figsize=(4.4 * len(angles), 3.6), squeeze=False)
-    for ax, a, r, f, t in zip(axes[0], angles, readings, fields, truths):
+    ncols = 2 if len(angles) > 2 else len(angles)
+    nrows = math.ceil(len(angles) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 * ncols, 4.9 * nrows), squeeze=False)
+    for ax, a, r, f, t in zip(axes.flat, angles, readings, fields, truths):
         ax.imshow(f.numpy(), cmap="Blues", vmin=0, vmax=1)
         _outline(ax, t, "k", 0.6)
-        ok = torch.isfinite(r.proximity) & (r.proximity > 0.005)
+        seen = torch.isfinite(r.proximity) & (r.proximity > 0.005)
+        ok = seen & (r.orientation_px.norm(dim=1) >= 1.0)
+        on_arm = seen & ~ok  # the mutual centre is the target itself: no orientation (as in the paper)
+        ax.scatter(r.target_px[on_arm, 0], r.target_px[on_arm, 1], c=r.proximity[on_arm], cmap="autumn_r", vmin=0, vmax=1, s=10)
         direction = r.orientation_px[ok] / r.orientation_px[ok].norm(dim=1, keepdim=True).clamp_min(1e-9)
-        length = 12.0 * r.proximity[ok]
+        length = 14.0 * r.proximity[ok]
         p = r.target_px[ok]
         q = ax.quiver(p[:, 0], p[:, 1], direction[:, 0] * length, direction[:, 1] * length, r.proximity[ok],
                       angles="xy", scale_units="xy", scale=1, cmap="autumn_r", width=0.006, clim=(0, 1))
-        far = torch.isfinite(r.proximity) & ~ok
+        far = torch.isfinite(r.proximity) & ~seen
         ax.plot(r.target_px[far, 0], r.target_px[far, 1], ".", color="0.6", ms=2)
         ax.set_title(f"{a:g}°")
         ax.set_xlim(0, f.shape[1])
         ax.set_ylim(f.shape[0], 0)
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.colorbar(q, ax=axes[0].tolist(), fraction=0.02, label="proximity")
-    fig.suptitle("Fig. 8 - receptive fields of TH: arrows point from each target to the arm, length ∝ proximity (grey: 0)")
+    fig.colorbar(q, ax=axes.ravel().tolist(), fraction=0.025, label="proximity")
+    fig.suptitle("Fig. 8 - receptive fields of TH: arrows point from each target to the arm, length ∝ proximity\n"
+                 "(dots: targets over the arm, no orientation; grey: proximity 0)")
     return fig
 
 

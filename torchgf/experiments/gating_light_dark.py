@@ -1,0 +1,446 @@
+"""``experiment=gating_light_dark``: the learned visual/tactile gate of Strösslin et al. 2002 (Fig. 3).
+
+A Khepera explores an 80 x 80 cm arena with one rectangular object (PyBullet). Three phases:
+
+1. Exploration, light on. At every new location (no idiothetic place cell active above its
+   creation threshold) the robot turns on the spot and takes ``views_per_place`` snapshots; each
+   snapshot creates a view cell (Gabor magnitudes), a tactile cell (the 8 scaled IR values) and an
+   allothetic place cell linked to the most active view and tactile cells, with its field centre
+   at the odometry position; one idiothetic (path-integration) place cell marks the location.
+   At every step the allothetic synapses learn by eq. (2) with the idiothetic code as postsynaptic
+   rate, and the superior colliculus creates unimodal and multimodal cells on strong simultaneous
+   visual and tactile input and learns by eq. (2).
+2. Gate learning: the robot wanders on while the light switches at each step with probability
+   ``P_L``; at each step the gating network's gates (plus exploratory noise) weigh eq. (5), the
+   reward of eq. (6) rates the resulting place code and modulates the Hebbian update.
+3. Evaluation in good light and at 80 % reduced light (no switching, no learning): the learned
+   gates along the trajectory (Fig. 3a, 3b) and the localisation error of the population vector
+   of the allothetic code with the learned gates and with fixed weightings (vision only, touch
+   only, equal).
+
+The constants of eq. (6) are calibrated against the idiothetic reference code (unless given):
+``sigma_opt`` and ``act_opt`` are the spread and mean activity of the path-integration code during
+exploration; ``sigma_size`` is half the distance from ``sigma_opt`` to the spread of a uniform code
+over all place cells, and ``d_size`` makes the spread bracket vanish for such a uniform code;
+``sigma_act = act_opt / 2``; ``d_act = 0`` (with both offsets positive, the product of eq. (6)
+would reward codes that are disperse *and* at a wrong activity).
+
+A step is "border" when an IR sensor reads anything (an obstacle within its range), "open" else.
+
+Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
+``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic}`` (mean
+distance of the decoded from the true position, m), ``targets`` (the paper's orderings, checked),
+cell counts, the reward before and after learning, the calibrated reward constants.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import List, NamedTuple, Optional
+
+import torch
+from torch import Tensor, nn
+from tqdm import tqdm
+
+from torchgf.io import atomic_savefig
+from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs
+from torchgf.nn.place_cells import (
+    AllotheticPlaceCells,
+    IdiotheticPlaceCells,
+    allothetic_place_rate,
+    idiothetic_place_rate,
+    place_code_spread,
+    population_activity,
+    population_vector,
+)
+from torchgf.nn.sensory_cells import TactileCells, ViewCells, scale_proximity
+from torchgf.nn.superior_colliculus import SuperiorColliculus
+from torchgf.vision.gabor import GaborFilterBank
+
+#: The fixed weightings ``(g_VC, g_TC)`` the learned gate is compared with.
+FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal": (0.5, 0.5)}
+
+
+@dataclass
+class Config:
+    name: str = "gating_light_dark"
+    # -- the world (section 4) --
+    arena_size: float = 0.8  # m, inner side
+    object_x: float = 0.17  # m, centre of the rectangular object
+    object_y: float = -0.12
+    object_width: float = 0.16  # m along x; 0 leaves the object out
+    object_depth: float = 0.10  # m along y
+    wall_segments: int = 10  # grey segments per wall
+    landmarks: int = 12  # taller grey blocks outside the arena (the office)
+    camera_width: int = 64  # px
+    camera_height: int = 48  # px
+    camera_fov: float = 60.0  # degrees, horizontal
+    dt: float = 0.2  # s per step
+    speed: float = 0.08  # m/s, exploration speed
+    dark_brightness: float = 0.2  # light off: brightness reduced by 80 %
+    camera_noise_std: float = 0.02  # camera sensor noise (brightness units)
+    wheel_slip_std: float = 0.005  # relative wheel slip per step (odometry drift)
+    light_switch_probability: float = 0.01  # P_L, during gate learning
+    # -- phases --
+    explore_steps: int = 3000
+    learn_steps: int = 8000
+    eval_steps: int = 1000  # per illumination
+    # -- sensory coding (3.1) --
+    gabor_wavelengths: List[float] = field(default_factory=lambda: [8.0, 16.0])  # px
+    gabor_orientations: int = 4
+    gabor_stride: int = 4  # px between retinotopic grid points
+    gabor_pool: int = 4  # grid points pooled per feature
+    view_sigma: float = 0.003  # eq. (1) for view cells, Gabor-magnitude units
+    tactile_sigma: float = 0.005  # eq. (1) for tactile cells, scaled-proximity units
+    views_per_place: int = 24  # snapshots taken on the spot at each new location
+    # -- superior colliculus (3.2) --
+    sc_visual_threshold: float = 0.2  # mean brightness above which vision is "strong"
+    sc_tactile_threshold: float = 0.1  # largest scaled proximity above which touch is "strong"
+    sc_novelty_threshold: float = 0.5  # new SC cells only while no multimodal cell fires above this
+    sc_k: float = 3.0  # eq. (4)
+    sc_fan_in: int = 8  # sensory cells per unimodal cell
+    sc_multimodal_fan_in: int = 4  # unimodal cells (per modality) per multimodal cell
+    sc_lr: float = 0.05  # eq. (2)
+    # -- place code (3.3) --
+    place_sigma: float = 0.06  # m, idiothetic field width
+    place_creation_threshold: float = 0.5  # a location is new when no idiothetic cell fires above this
+    place_fan_in: int = 8  # view (and tactile) cells per allothetic place cell
+    place_min_rate: float = 0.5  # only sensory cells firing above this at creation connect
+    place_lr: float = 0.05  # eq. (2), exploration
+    code_threshold: float = 0.5  # spread and population vector use activity above this fraction of the peak
+    # -- gating network (3.3, Fig. 2b) --
+    gate_initial_weight: float = 0.3
+    gate_lr: float = 0.1
+    gate_exploration_std: float = 0.1
+    gate_post: str = "fluctuation"  # "fluctuation" (exploratory part of the gate) or "rate" (eq. 2 literally)
+    gate_baseline_rate: float = 0.05  # running-mean reward baseline (0: raw reward)
+    max_gate: float = 4.0
+    # -- reward, eq. (6); None: calibrated against the idiothetic code (see the module doc) --
+    sigma_opt: Optional[float] = None
+    sigma_size: Optional[float] = None
+    d_size: Optional[float] = None
+    act_opt: Optional[float] = None
+    sigma_act: Optional[float] = None
+    d_act: float = 0.0
+    # -- evaluation and output --
+    equal_tolerance: float = 0.25  # "about equal": |g_VC - g_TC| <= tolerance * max(g_VC, g_TC)
+    figure_steps: int = 400  # evaluation steps shown in Fig. 3a/3b
+    threads: int = 1  # torch CPU threads in this run (small tensors: one thread is fastest)
+    progress: bool = True
+
+
+def _check_config(cfg: Config) -> None:
+    positive_ints = ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "gabor_orientations",
+                     "gabor_stride", "gabor_pool", "sc_fan_in", "sc_multimodal_fan_in", "place_fan_in",
+                     "figure_steps", "threads")
+    for name in positive_ints:
+        if getattr(cfg, name) < 1:
+            raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
+    for name in ("view_sigma", "tactile_sigma", "place_sigma", "speed", "dt", "max_gate"):
+        if not getattr(cfg, name) > 0:
+            raise ValueError(f"{name} must be > 0, got {getattr(cfg, name)}")
+    if not 0 <= cfg.code_threshold < 1:
+        raise ValueError(f"code_threshold must lie in [0, 1), got {cfg.code_threshold}")
+    if not cfg.gabor_wavelengths:
+        raise ValueError("gabor_wavelengths must not be empty")
+
+
+class StepOutput(NamedTuple):
+    """One model step: the gating inputs ``(B, 5)``, the gates ``(B, 2)`` and the place-cell terms."""
+
+    inputs: Tensor
+    gates: Tensor
+    visual_term: Tensor
+    tactile_term: Tensor
+
+
+class SpatialLearningModel(nn.Module):
+    r"""The model of Fig. 1: view and tactile cells, the superior colliculus, allothetic and
+    idiothetic place cells, the gating network and its reward, as one Module.
+
+    Usable without the simulator: :meth:`sense` takes images and IR readings, :meth:`step` their
+    features. All state is in buffers (``state_dict`` round-trips the grown populations).
+    """
+
+    def __init__(self, cfg: Config, image_height: int, image_width: int, *, device=None) -> None:
+        super().__init__()
+        self.code_threshold = float(cfg.code_threshold)
+        self.place_sigma = float(cfg.place_sigma)
+        self.gabor = GaborFilterBank(tuple(cfg.gabor_wavelengths), cfg.gabor_orientations, cfg.gabor_stride,
+                                     cfg.gabor_pool, device=device)
+        n_features = self.gabor.n_features(image_height, image_width)
+        self.view_cells = ViewCells(n_features, cfg.view_sigma, capacity=256, device=device)
+        self.tactile_cells = TactileCells(cfg.tactile_sigma, capacity=256, device=device)
+        self.colliculus = SuperiorColliculus(cfg.sc_visual_threshold, cfg.sc_tactile_threshold,
+                                             cfg.sc_novelty_threshold, cfg.sc_k, cfg.sc_fan_in,
+                                             cfg.sc_multimodal_fan_in, cfg.sc_lr, device=device)
+        self.place_cells = AllotheticPlaceCells(cfg.place_fan_in, cfg.place_fan_in, cfg.place_min_rate,
+                                                cfg.place_lr, capacity=256, device=device)
+        self.path_integration = IdiotheticPlaceCells(cfg.place_sigma, cfg.place_creation_threshold, device=device)
+        self.gating = GatingNetwork(initial_weight=cfg.gate_initial_weight, lr=cfg.gate_lr,
+                                    exploration_std=cfg.gate_exploration_std, max_gate=cfg.max_gate,
+                                    post=cfg.gate_post, baseline_rate=cfg.gate_baseline_rate, device=device)
+        self.reward = PlaceCodeReward()
+
+    # -- sensing ---------------------------------------------------------------------------------
+    def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Images ``(B, H, W)`` and IR readings ``(B, 8)`` -> Gabor features ``(B, D)``, scaled
+        proximity ``(B, 8)`` and mean brightness ``(B,)``."""
+        dev = self.gabor.kernels.device
+        images = images.to(dev)
+        return self.gabor.features(images), scale_proximity(ir.to(dev)), images.flatten(1).mean(-1)
+
+    # -- exploration -----------------------------------------------------------------------------
+    @torch.no_grad()
+    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
+        """A new location: one view cell, one tactile cell and one allothetic place cell per
+        snapshot (``features (S, D)``, ``proximity (S, 8)``), one idiothetic cell at ``position``."""
+        self.view_cells.create(features)
+        self.tactile_cells.create(proximity)
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        self.path_integration.create(position)
+        for s in range(features.shape[0]):
+            self.place_cells.create(vc[s], tc[s], position)
+
+    @torch.no_grad()
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
+        """Hebbian learning at one exploration step (batch of 1)."""
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        post = idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
+        self.place_cells.learn_(vc, tc, post)
+        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
+
+    # -- localisation ----------------------------------------------------------------------------
+    def step(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> StepOutput:
+        """Sensory cells -> SC -> gating inputs and gates; the place cells' visual and tactile terms."""
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        sc = self.colliculus(vc, tc)
+        inputs = gating_inputs(*sc, brightness, proximity)
+        visual, tactile = self.place_cells.terms(vc, tc)
+        return StepOutput(inputs, self.gating(inputs), visual, tactile)
+
+    def place_code(self, out: StepOutput, gates: Tensor) -> Tensor:
+        """Eq. (5) with the given gates ``(B, 2)`` or ``(2,)``: ``(B, N)``."""
+        return allothetic_place_rate(out.visual_term, out.tactile_term, gates)
+
+    def decode(self, rates: Tensor) -> Tensor:
+        """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
+        return population_vector(rates, self.place_cells.active_centres, threshold=self.code_threshold)
+
+    def code_reward(self, rates: Tensor) -> Tensor:
+        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
+        spread, _ = place_code_spread(rates, self.place_cells.active_centres, threshold=self.code_threshold)
+        return self.reward(spread, population_activity(rates))
+
+    @torch.no_grad()
+    def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
+                      generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """One gate-learning step: gates + exploration -> place code -> reward -> Hebbian update.
+
+        Returns the noise-free gates ``(B, 2)``, the emitted gates and the rewards ``(B,)``.
+        """
+        out = self.step(features, proximity, brightness)
+        emitted = self.gating.explore(out.gates, generator)
+        reward = self.code_reward(self.place_code(out, emitted))
+        self.gating.learn_(out.inputs, emitted, reward, out.gates)
+        return out.gates, emitted, reward
+
+    # -- calibration of eq. (6) ------------------------------------------------------------------
+    @torch.no_grad()
+    def calibrate_reward(self, positions: Tensor, cfg: Config) -> dict:
+        """Set the constants of eq. (6) from the idiothetic code at ``positions`` ``(T, 2)`` (those
+        given in ``cfg`` win) and return them."""
+        centres = self.path_integration.active_centres
+        rates = self.path_integration(positions.to(centres.device))
+        spread, _ = place_code_spread(rates, centres, threshold=self.code_threshold)
+        sigma_opt = float(spread.mean()) if cfg.sigma_opt is None else cfg.sigma_opt
+        act_opt = float(population_activity(rates).mean()) if cfg.act_opt is None else cfg.act_opt
+        allo = self.place_cells.active_centres
+        uniform, _ = place_code_spread(torch.ones(1, allo.shape[0], device=allo.device), allo)
+        uniform = float(uniform[0])
+        sigma_size = max((uniform - sigma_opt) / 2, 1e-3) if cfg.sigma_size is None else cfg.sigma_size
+        d_size = math.exp(-((uniform - sigma_opt) ** 2) / (2 * sigma_size**2)) if cfg.d_size is None else cfg.d_size
+        sigma_act = max(act_opt / 2, 1e-6) if cfg.sigma_act is None else cfg.sigma_act
+        self.reward = PlaceCodeReward(sigma_opt, sigma_size, d_size, act_opt, sigma_act, cfg.d_act)
+        return {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size, "act_opt": act_opt,
+                "sigma_act": sigma_act, "d_act": cfg.d_act, "uniform_spread": uniform}
+
+
+# ---------------------------------------------------------------------------------------------------
+def make_world(cfg: Config, seed: int):
+    from torchgf.sim.khepera_world import KheperaWorld
+
+    return KheperaWorld(arena_size=cfg.arena_size, wall_segments=cfg.wall_segments,
+                        object_center=(cfg.object_x, cfg.object_y), object_size=(cfg.object_width, cfg.object_depth),
+                        landmarks=cfg.landmarks, camera_width=cfg.camera_width, camera_height=cfg.camera_height,
+                        camera_fov=cfg.camera_fov, dt=cfg.dt, dark_brightness=cfg.dark_brightness,
+                        camera_noise_std=cfg.camera_noise_std, wheel_slip_std=cfg.wheel_slip_std, seed=seed)
+
+
+@contextlib.contextmanager
+def _torch_threads(n: int):
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+def _sense(model: SpatialLearningModel, obs) -> tuple[Tensor, Tensor, Tensor]:
+    return model.sense(obs.image[None], obs.ir[None])
+
+
+def explore(cfg: Config, world, model: SpatialLearningModel, policy, obs, progress: bool) -> tuple[object, dict]:
+    """Phase 1: build the place code. Returns the last observation and exploration statistics."""
+    dev = model.gabor.kernels.device
+    positions, true_centres, centres = [], [], []
+    for _ in tqdm(range(cfg.explore_steps), desc="exploration", leave=False, disable=not progress):
+        obs = world.step(policy(obs.ir))
+        position = obs.odometry[:2].to(dev)
+        positions.append(position)
+        if model.path_integration.is_new(position):
+            snaps = [world.observe(heading_offset=2 * math.pi * s / cfg.views_per_place)
+                     for s in range(cfg.views_per_place)]
+            feats, prox, _ = model.sense(torch.stack([s.image for s in snaps]), torch.stack([s.ir for s in snaps]))
+            model.create_place(feats, prox, position)
+            true_centres.append(obs.pose[:2])
+            centres.append(obs.odometry[:2])
+        feats, prox, bright = _sense(model, obs)
+        model.explore_step(feats, prox, float(bright), position)
+    err = (torch.stack(true_centres) - torch.stack(centres)).norm(dim=-1)
+    stats = {"odometry_positions": torch.stack(positions), "place_centre_error_m": float(err.mean()),
+             "place_centre_error_max_m": float(err.max())}
+    return obs, stats
+
+
+def learn_gates(cfg: Config, world, model: SpatialLearningModel, policy, obs, gen: torch.Generator,
+                progress: bool) -> tuple[object, dict]:
+    """Phase 2: the lights switch with probability P_L; the gating network learns."""
+    world.light_switch_probability = cfg.light_switch_probability
+    rewards, gates, light = [], [], []
+    for _ in tqdm(range(cfg.learn_steps), desc="gate learning", leave=False, disable=not progress):
+        obs = world.step(policy(obs.ir))
+        g, _, q = model.learning_step(*_sense(model, obs), gen)
+        rewards.append(float(q[0]))
+        gates.append(g[0].cpu())
+        light.append(obs.light_on)
+    world.light_switch_probability = 0.0
+    return obs, {"reward": torch.tensor(rewards), "gates": torch.stack(gates), "light": torch.tensor(light)}
+
+
+@torch.no_grad()
+def evaluate(cfg: Config, world, model: SpatialLearningModel, policy, obs, light_on: bool, progress: bool) -> tuple[object, dict]:
+    """Phase 3: one illumination, no learning: gates, border flags, decoded positions."""
+    world.set_light(light_on)
+    dev = model.gabor.kernels.device
+    rec = {k: [] for k in ("gates", "border", "true", "odometry", "learned", *FIXED_WEIGHTINGS)}
+    fixed = {k: torch.tensor(v, device=dev) for k, v in FIXED_WEIGHTINGS.items()}
+    for _ in tqdm(range(cfg.eval_steps), desc=f"evaluation, light {'on' if light_on else 'off'}", leave=False,
+                  disable=not progress):
+        obs = world.step(policy(obs.ir))
+        out = model.step(*_sense(model, obs))
+        rec["gates"].append(out.gates[0].cpu())
+        rec["border"].append(bool(obs.ir.max() > 0))
+        rec["true"].append(obs.pose[:2])
+        rec["odometry"].append(obs.odometry[:2])
+        rec["learned"].append(model.decode(model.place_code(out, out.gates))[0].cpu())
+        for name, g in fixed.items():
+            rec[name].append(model.decode(model.place_code(out, g))[0].cpu())
+    res = {k: torch.stack(v) if k != "border" else torch.tensor(v) for k, v in rec.items()}
+    pi_rates = model.path_integration(res["odometry"].to(dev))
+    res["idiothetic"] = population_vector(pi_rates, model.path_integration.active_centres,
+                                          threshold=model.code_threshold).cpu()
+    return obs, res
+
+
+def _mean_or_none(x: Tensor) -> float | None:
+    return float(x.mean()) if x.numel() else None
+
+
+def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
+    """The metrics of the two evaluation runs."""
+    gates, errors, fractions = {}, {}, {}
+    for cond, res in evals.items():
+        border = res["border"]
+        gates[cond] = {}
+        for place, mask in (("open", ~border), ("border", border)):
+            g = res["gates"][mask]
+            gates[cond][place] = {"vision": _mean_or_none(g[:, 0]), "touch": _mean_or_none(g[:, 1])}
+        errors[cond] = {name: float((res[name] - res["true"]).norm(dim=-1).mean())
+                        for name in ("learned", *FIXED_WEIGHTINGS, "idiothetic")}
+        fractions[cond] = float(border.float().mean())
+
+    def above(a, b):
+        return None if a is None or b is None else bool(a > b)
+
+    def about_equal(a, b):
+        return None if a is None or b is None else bool(abs(a - b) <= cfg.equal_tolerance * max(a, b, 1e-12))
+
+    lo, lb, do, db = gates["light"]["open"], gates["light"]["border"], gates["dark"]["open"], gates["dark"]["border"]
+    best_fixed_dark = min(errors["dark"][k] for k in FIXED_WEIGHTINGS)
+    targets = {
+        "light_open_vision_above_touch": above(lo["vision"], lo["touch"]),
+        "light_border_touch_above_vision": above(lb["touch"], lb["vision"]),
+        "dark_open_about_equal": about_equal(do["vision"], do["touch"]),
+        "dark_border_touch_above_vision": above(db["touch"], db["vision"]),
+        "dark_learned_no_worse_than_best_fixed": bool(errors["dark"]["learned"] <= best_fixed_dark),
+    }
+    return {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets}
+
+
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
+    from torchgf.plotting import gating as plots
+    from torchgf.sim.khepera_world import RandomExploration
+
+    _check_config(cfg)
+    run_dir = Path(run_dir)
+    with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
+        gen = torch.Generator(device=device).manual_seed(seed)
+        model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width, device=device)
+        policy = RandomExploration(world.robot, speed=cfg.speed, seed=seed)
+        obs = world.reset()
+        obs, explored = explore(cfg, world, model, policy, obs, cfg.progress)
+        reward_constants = model.calibrate_reward(explored["odometry_positions"], cfg)
+        obs, learned = learn_gates(cfg, world, model, policy, obs, gen, cfg.progress)
+        evals = {}
+        for cond, light_on in (("light", True), ("dark", False)):
+            obs, evals[cond] = evaluate(cfg, world, model, policy, obs, light_on, cfg.progress)
+
+    metrics = summarise(cfg, evals)
+    q = learned["reward"]
+    tenth = max(len(q) // 10, 1)
+    metrics.update({
+        "cells": {"place": model.place_cells.n_cells, "locations": model.path_integration.n_cells,
+                  "view": model.view_cells.n_cells, "tactile": model.tactile_cells.n_cells,
+                  "unimodal_visual": model.colliculus.unimodal_visual.n_cells,
+                  "unimodal_tactile": model.colliculus.unimodal_tactile.n_cells,
+                  "multimodal": model.colliculus.multimodal.n_cells},
+        "place_centre_error_m": explored["place_centre_error_m"],
+        "reward": {"first_tenth": float(q[:tenth].mean()), "last_tenth": float(q[-tenth:].mean())},
+        "reward_constants": reward_constants,
+        "gating_weights": model.gating.weight.cpu().tolist(),
+    })
+
+    n = min(cfg.figure_steps, cfg.eval_steps)
+    for cond, fname, title in (("light", "fig3a_gates_light.png", "(a) good illumination"),
+                               ("dark", "fig3b_gates_dark.png", "(b) illumination reduced by 80 %")):
+        res = evals[cond]
+        fig = plots.gates_along_trajectory(res["gates"][:n], res["border"][:n], title=title)
+        atomic_savefig(fig, run_dir / fname, dpi=110)
+        plots.close(fig)
+    fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
+    atomic_savefig(fig, run_dir / "gate_learning.png", dpi=110)
+    plots.close(fig)
+    fig = plots.localisation(metrics["localisation_error_m"], evals["light"], model.place_cells.active_centres.cpu(),
+                             arena_size=cfg.arena_size,
+                             obstacle=(cfg.object_x, cfg.object_y, cfg.object_width, cfg.object_depth))
+    atomic_savefig(fig, run_dir / "localisation.png", dpi=110)
+    plots.close(fig)
+    return metrics

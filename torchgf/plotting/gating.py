@@ -1,0 +1,125 @@
+"""The figures of the gating experiment (Strösslin et al. 2002, Fig. 3), as functions of its results."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+VISION_COLOUR = "tab:blue"
+TOUCH_COLOUR = "tab:red"
+BORDER_COLOUR = "0.85"
+
+
+def close(fig) -> None:
+    plt.close(fig)
+
+
+def _stretches(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` of the runs of True in ``mask``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[0::2], edges[1::2]))
+
+
+def gates_along_trajectory(gates: torch.Tensor, border: torch.Tensor, *, title: str = "", dt: float | None = None):
+    """Fig. 3a/3b: the gate values ``g_VC`` and ``g_TC`` along a trajectory, border stretches shaded.
+
+    Args:
+        gates: ``(T, 2)`` the gates at each step.
+        border: ``(T,)`` bool, whether the robot was near an obstacle (an IR sensor read something).
+        title: the panel's title.
+        dt: seconds per step (the x axis is in steps without it).
+    """
+    g = np.asarray(gates, dtype=float)
+    b = np.asarray(border, dtype=bool)
+    t = np.arange(len(g)) * (dt or 1.0)
+    fig, ax = plt.subplots(figsize=(9.5, 3.2))
+    for start, stop in _stretches(b):
+        ax.axvspan(t[start] - 0.5 * (dt or 1.0), t[stop - 1] + 0.5 * (dt or 1.0), color=BORDER_COLOUR, lw=0)
+    ax.step(t, g[:, 0], where="mid", color=VISION_COLOUR, lw=1.3, label="$g^{VC}$ (vision)")
+    ax.step(t, g[:, 1], where="mid", color=TOUCH_COLOUR, lw=1.3, label="$g^{TC}$ (touch)")
+    top = max(float(g.max()) * 1.1, 1e-3)
+    ax.set_ylim(0, top)
+    ax.set_xlim(t[0], t[-1] if len(t) > 1 else 1)
+    ax.set_xlabel("time (s)" if dt else "step")
+    ax.set_ylabel("gate value")
+    handles, labels = ax.get_legend_handles_labels()
+    handles.append(plt.Rectangle((0, 0), 1, 1, color=BORDER_COLOUR))
+    labels.append("border (obstacle within IR range)")
+    ax.legend(handles, labels, loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
+    open_mask = ~b
+    parts = []
+    for name, m in (("open field", open_mask), ("border", b)):
+        if m.any():
+            parts.append(f"{name}: VC {g[m, 0].mean():.2f}, TC {g[m, 1].mean():.2f}")
+    ax.set_title(f"Gate values in open-field and border positions {title}\n" + "; ".join(parts), fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def gate_learning(reward: torch.Tensor, gates: torch.Tensor, light: torch.Tensor, window: int = 200):
+    """The reward of eq. (6) and the gates during learning (running means), light on/off marked."""
+    q = np.asarray(reward, dtype=float)
+    g = np.asarray(gates, dtype=float)
+    on = np.asarray(light, dtype=bool)
+    w = max(1, min(window, len(q)))
+    kernel = np.ones(w) / w
+    t = np.arange(len(q))
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.2), sharex=True)
+    for ax in axes:
+        for start, stop in _stretches(~on):
+            ax.axvspan(start, stop, color="0.9", lw=0)
+    axes[0].plot(t, q, color="0.7", lw=0.4)
+    axes[0].plot(t[w - 1:], np.convolve(q, kernel, "valid"), color="k", lw=1.2, label=f"running mean ({w} steps)")
+    axes[0].set_ylabel("reward q (eq. 6)")
+    axes[0].legend(loc="lower right", fontsize=8)
+    axes[0].set_title("Gate learning (grey background: light off)", fontsize=10)
+    axes[1].plot(t[w - 1:], np.convolve(g[:, 0], kernel, "valid"), color=VISION_COLOUR, label="$g^{VC}$")
+    axes[1].plot(t[w - 1:], np.convolve(g[:, 1], kernel, "valid"), color=TOUCH_COLOUR, label="$g^{TC}$")
+    axes[1].set_ylabel("gate (running mean)")
+    axes[1].set_xlabel("learning step")
+    axes[1].legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def localisation(errors: dict, trajectory: dict, centres: torch.Tensor, *, arena_size: float,
+                 obstacle: tuple[float, float, float, float] | None = None, max_points: int = 400):
+    """The localisation error of each weighting and illumination (bars), and the arena with the
+    place-cell centres and a stretch of the evaluation trajectory with its decoded positions."""
+    fig, (ax_bar, ax_map) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1.2, 1]})
+    names = [n for n in ("learned", "vision_only", "touch_only", "equal", "idiothetic") if n in errors["light"]]
+    x = np.arange(len(names))
+    for k, (cond, colour) in enumerate((("light", "gold"), ("dark", "0.3"))):
+        vals = [errors[cond][n] for n in names]
+        bars = ax_bar.bar(x + (k - 0.5) * 0.38, vals, 0.38, color=colour, edgecolor="k", label=cond)
+        for rect, v in zip(bars, vals):
+            ax_bar.text(rect.get_x() + rect.get_width() / 2, v, f"{v:.2f}", ha="center", va="bottom", fontsize=7)
+    ax_bar.set_xticks(x, [n.replace("_", " ") for n in names], fontsize=8)
+    ax_bar.set_ylabel("mean localisation error (m)")
+    ax_bar.set_title("Population-vector decoding of the allothetic place code", fontsize=10)
+    ax_bar.legend(fontsize=8)
+
+    h = arena_size / 2
+    ax_map.add_patch(plt.Rectangle((-h, -h), arena_size, arena_size, fill=False, lw=1.5))
+    if obstacle is not None and obstacle[2] > 0 and obstacle[3] > 0:
+        ox, oy, sx, sy = obstacle
+        ax_map.add_patch(plt.Rectangle((ox - sx / 2, oy - sy / 2), sx, sy, color="0.4"))
+    c = np.unique(np.asarray(centres, dtype=float).round(5), axis=0)
+    ax_map.scatter(c[:, 0], c[:, 1], s=8, color="tab:green", label="place-field centres")
+    true = np.asarray(trajectory["true"][:max_points], dtype=float)
+    dec = np.asarray(trajectory["learned"][:max_points], dtype=float)
+    ax_map.plot(true[:, 0], true[:, 1], color="k", lw=0.8, label="true path (light)")
+    ax_map.scatter(dec[:, 0], dec[:, 1], s=4, color="tab:orange", alpha=0.6, label="decoded, learned gates")
+    ax_map.set_aspect("equal")
+    ax_map.set_xlim(-h - 0.02, h + 0.02)
+    ax_map.set_ylim(-h - 0.02, h + 0.02)
+    ax_map.set_xlabel("x (m)")
+    ax_map.set_ylabel("y (m)")
+    ax_map.legend(fontsize=7, loc="upper right")
+    ax_map.set_title("Arena, place cells and decoding", fontsize=10)
+    fig.tight_layout()
+    return fig
