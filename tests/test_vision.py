@@ -50,11 +50,24 @@ class TestColourMask:
         assert expected.sum() >= 8
         np.testing.assert_array_equal(got[~borderline], expected[~borderline])
 
-    def test_uint8_and_float_agree(self):
+    def test_colour_table_equals_kornia_on_every_pixel(self):
+        """8-bit frames go through the colour table; it equals kornia's HSV of each pixel tested
+        against the band (the float path), on random colours and on red's neighbourhood."""
+        import kornia
+
         rng = np.random.default_rng(4)
-        image = (rng.random((12, 16, 3)) * 255).astype(np.uint8)
-        as_float = torch.tensor(image).permute(2, 0, 1)[None].float() / 255
-        torch.testing.assert_close(colour_mask(image, "green"), colour_mask(as_float, "green"))
+        image = (rng.random((2, 40, 50, 3)) * 255).astype(np.uint8)
+        image[1] = np.clip(np.array([200, 40, 40]) + rng.integers(-60, 60, (40, 50, 3)), 0, 255)  # reds, near the band's edges
+        as_float = image_to_tensor(image)
+        hsv = kornia.color.rgb_to_hsv(as_float)
+        band = NAMED_COLOURS["red"]
+        hue_distance = torch.remainder(hsv[:, 0] - math.radians(band.hue_deg) + math.pi, 2 * math.pi) - math.pi
+        expected = (hue_distance.abs() <= math.radians(band.hue_tolerance_deg)) & (hsv[:, 1] >= band.min_saturation) & (hsv[:, 2] >= band.min_value)
+        torch.testing.assert_close(colour_mask(image, "red"), expected.float())  # the table
+        torch.testing.assert_close(colour_mask(as_float, "red"), expected.float())  # kornia on candidates
+        assert 50 < int(expected.sum()) < 3000
+        rgba = np.concatenate([image, np.full((2, 40, 50, 1), 255, np.uint8)], axis=-1)
+        torch.testing.assert_close(colour_mask(torch.from_numpy(rgba)[..., :3], "red"), expected.float())  # an RGBA buffer's view
 
     def test_unknown_colour(self):
         with pytest.raises(ValueError, match=r"unknown colour 'mauve'; known colours: \['blue', 'cyan', 'green', 'magenta', 'red', 'yellow'\]"):
@@ -206,5 +219,15 @@ class TestOnRenderedFrames:
         for angle in (0.0, 100.0):
             world.set_arm_angle(angle)
             assert not bool(locate_target(world.render(), "red").found[0])
+        frame = image_to_tensor(world.render())  # float: kornia on the pixels that could be coloured
         for name in NAMED_COLOURS:  # the arm, skin, ground and sky are of no named colour
-            assert int(colour_mask(world.render(), name).sum()) == 0, name
+            assert int(colour_mask(frame, name).sum()) == 0, name
+
+    def test_frames_and_floats_locate_alike(self, world):
+        world.set_arm_angle(60.0)
+        world.touch_taxel(9)
+        frame = world.render()
+        by_table, by_kornia = locate_target(frame, "red"), locate_target(image_to_tensor(frame), "red")
+        torch.testing.assert_close(by_table.field, by_kornia.field)
+        torch.testing.assert_close(by_table.coords, by_kornia.coords)
+        world.hide_target()

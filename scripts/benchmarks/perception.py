@@ -4,9 +4,12 @@
 (b) ``perception``: the paper's per-frame work, render + RGB -> HSV + colour band + smoothing +
     winner-take-all (the target's (x, y)) + a skin reading (contacts -> 16 taxels) + proprioception.
 
-The target presses a taxel (so the skin read has a contact to process); nothing is cached
-between calls (every call renders a new frame). Records: ``{"case", "method": "render" | "perception", "ms", "hz"}``;
-the summary gives (b) / (a) (target <= 1.25) and (b)'s rate (target >= 90 Hz, 3x the camera).
+The target presses a taxel (so the skin read has a contact to process); every call renders a
+new frame (the target colour's look-up table, built once per colour, is built in the warm-up).
+Records: ``{"case", "method": "render" | "perception", "ms", "hz"}`` (medians; the perception
+record also has ``paired_ratio``, the median over alternating pairs of calls of perception /
+render, less sensitive to the load of these shared machines); the summary gives (b) / (a)
+(target <= 1.25) and (b)'s rate (target >= 90 Hz, 3x the paper's camera).
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import statistics
 
 from benchmarks._timing import median_ms
 
-columns = ["case", "method", "ms", "hz"]
+columns = ["case", "method", "ms", "hz", "paired_ratio"]
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -60,9 +63,13 @@ def _run(JacoSkinWorld, locate_target, rounds: int) -> list[dict]:
         for _ in range(rounds):
             render_ms.append(median_ms(render, repeats=1, warmup=0))
             perception_ms.append(median_ms(perception, repeats=1, warmup=0))
+        paired = statistics.median(p / r for p, r in zip(perception_ms, render_ms))
         for method, values in (("render", render_ms), ("perception", perception_ms)):
             ms = statistics.median(values)
-            records.append({"case": case, "method": method, "ms": ms, "hz": 1e3 / ms})
+            record = {"case": case, "method": method, "ms": ms, "hz": 1e3 / ms}
+            if method == "perception":
+                record["paired_ratio"] = paired  # median over the pairs of perception / render
+            records.append(record)
     return records
 
 
@@ -70,7 +77,8 @@ def summary(records: list[dict]) -> str:
     by_method = {r["method"]: r["ms"] for r in records}
     ratio = by_method["perception"] / by_method["render"]
     hz = 1e3 / by_method["perception"]
+    paired = next((r["paired_ratio"] for r in records if "paired_ratio" in r), float("nan"))
     return (
-        f"perception / render = {ratio:.3f} (target <= 1.25); perception at {hz:.0f} Hz "
-        f"(target >= 90 Hz, 3x the paper's 30 frames/s)"
+        f"perception / render = {ratio:.3f} (median of the pairs, less sensitive to the machine's load: "
+        f"{paired:.3f}; target <= 1.25); perception at {hz:.0f} Hz (target >= 90 Hz, 3x the paper's 30 frames/s)"
     )

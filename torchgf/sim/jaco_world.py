@@ -115,8 +115,9 @@ class Observation:
     """One reading of the world's sensors.
 
     Attributes:
-        rgb: ``(H, W, 3)`` uint8 camera frame (:func:`torchgf.vision.color.image_to_tensor` makes
-            it ``(1, 3, H, W)`` float).
+        rgb: ``(H, W, 3)`` uint8 camera frame (a view of the renderer's RGBA buffer);
+            :func:`torchgf.vision.color.locate_target` takes it as it is (fastest), and
+            :func:`torchgf.vision.color.image_to_tensor` makes it ``(1, 3, H, W)`` float.
         skin: ``(T,)`` float32 taxel activations in [0, 1].
         joint_angle_deg: proprioception of the protocol angle, degrees (with the joint noise).
         joint_positions: ``(6,)`` float64 proprioception of every joint, radians (with the noise).
@@ -350,6 +351,8 @@ class JacoSkinWorld:
             pb.resetJointState(self.arm_id, index, value)
         self._q = q
         self.arm_angle_deg = float(angle_deg)
+        state = pb.getLinkState(self.arm_id, self.skin_link, computeForwardKinematics=True)
+        self._skin_frame = (state[4], pb.getMatrixFromQuaternion(state[5]))  # PyBullet's, for the contacts
         self._version += 1
 
     @property
@@ -517,14 +520,15 @@ class JacoSkinWorld:
 
     # -- sensors ------------------------------------------------------------------------------
     def render(self) -> Tensor:
-        """A camera frame now: ``(H, W, 3)`` uint8 (no segmentation mask computed)."""
+        """A camera frame now: ``(H, W, 3)`` uint8 (no segmentation mask computed); a view of the
+        renderer's fresh RGBA buffer (strides ``(4 W, 4, 1)``; ``.contiguous()`` copies it)."""
         pybullet = self._pb
         _, _, rgba, _, _ = self.client.getCameraImage(
             self.camera.width, self.camera.height, self._view, self._projection,
             renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_NO_SEGMENTATION_MASK, **_LIGHT,
         )
         rgba = torch.from_numpy(rgba) if not isinstance(rgba, Tensor) else rgba
-        return rgba.reshape(self.camera.height, self.camera.width, 4)[..., :3].contiguous()
+        return rgba.reshape(self.camera.height, self.camera.width, 4)[..., :3]
 
     def _contacts(self) -> list[tuple[float, float, float, float]]:
         """The target's contacts with the skin now, as ``(x, y, z, signed distance)`` in the skin
@@ -533,8 +537,7 @@ class JacoSkinWorld:
         found = pb.getClosestPoints(self.target_id, self.arm_id, self.skin.tolerance, -1, self.skin_link)
         if not found:
             return []
-        state = pb.getLinkState(self.arm_id, self.skin_link, computeForwardKinematics=True)
-        (ox, oy, oz), r = state[4], pb.getMatrixFromQuaternion(state[5])  # r: row-major 3 x 3
+        (ox, oy, oz), r = self._skin_frame  # the skin link's origin and rotation (row-major 3 x 3)
         contacts = []
         for contact in found:
             dx, dy, dz = contact[6][0] - ox, contact[6][1] - oy, contact[6][2] - oz
@@ -554,14 +557,9 @@ class JacoSkinWorld:
 
     def read_skin(self) -> Tensor:
         """A skin reading now: ``(T,)`` float32 activations in [0, 1] (with the sensor noise)."""
-        contacts = self._contacts()
-        if not contacts:
-            return self.skin.add_noise(torch.zeros(self.num_taxels))
         skin = self.skin
-        s, phi, pressure = torch.tensor(
-            [(c[2], math.atan2(c[0], c[1]), skin.pressure(c[3])) for c in contacts], dtype=torch.float32
-        ).unbind(dim=1)
-        return skin.add_noise(skin.from_surface(s, phi, pressure))
+        contacts = [(c[2], math.atan2(c[0], c[1]), skin.pressure(c[3])) for c in self._contacts()]
+        return skin.add_noise(skin.from_contacts(contacts))
 
     def read_proprioception(self) -> tuple[float, Tensor]:
         """The joint readings now: ``(protocol angle, degrees; joint vector (6,) radians)``, with

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -33,6 +34,8 @@ __all__ = [
     "TargetLocation",
     "colour_band",
     "colour_mask",
+    "colour_pixels",
+    "colour_table",
     "image_to_tensor",
     "locate_target",
     "target_field",
@@ -116,17 +119,95 @@ def _hue_in_band(hue: Tensor, band: ColourBand) -> Tensor:
 def colour_pixels(rgb: Tensor, colour: str | ColourBand = "red") -> Tensor:
     """The pixels of ``colour``: ``(K, 3)`` long indices ``(b, row, column)`` into ``(B, H, W)``.
 
-    The HSV conversion is kornia's (``kornia.color.rgb_to_hsv``). Saturation and value are computed
-    on the whole image exactly as kornia computes them (``S = (max - min) / (max + 1e-8)``,
-    ``V = max``); the hue, the costly part, only for the pixels that pass the band's saturation and
-    value thresholds (the others cannot be in the band whatever their hue): the same field as
-    converting every pixel, at a fraction of the cost (the scene around the target is grey).
+    The HSV conversion is kornia's (``kornia.color.rgb_to_hsv``) and the band test is
+    :func:`colour_band`'s, in one of two exact ways:
+
+    - 8-bit frames (the simulator's, ``uint8``): a look-up in :func:`colour_table`, the band test
+      of every 8-bit colour through kornia, computed once per colour.
+    - float images: saturation and value computed on the whole image exactly as kornia computes
+      them (``S = (max - min) / (max + 1e-8)``, ``V = max``), kornia's hue only for the pixels that
+      pass the band's saturation and value thresholds (the others cannot be in the band whatever
+      their hue).
+
+    Both give the field of converting every pixel with kornia and testing its HSV against the band.
 
     Args:
-        rgb: ``(B, 3, H, W)`` float RGB in [0, 1] (or an image :func:`image_to_tensor` accepts).
+        rgb: ``(B, 3, H, W)`` float RGB in [0, 1], or ``(H, W, 3)`` / ``(B, H, W, 3)`` uint8.
     """
     band = colour_band(colour)
+    frames = _uint8_frames(rgb)
+    if frames is not None:
+        return torch.nonzero(_table_lookup(band, frames))
     return _colour_pixels(_checked_image(rgb), band)
+
+
+def _in_band(hsv: Tensor, band: ColourBand) -> Tensor:
+    """``hsv (3, ...)`` (hue rad, saturation, value) -> ``(...)`` bool: inside the band."""
+    return _hue_in_band(hsv[0], band) & (hsv[1] >= band.min_saturation) & (hsv[2] >= band.min_value)
+
+
+@functools.lru_cache(maxsize=8)
+def colour_table(colour: str | ColourBand) -> Tensor:
+    """Which 8-bit colours are in the band: ``(2**24,)`` bool, indexed by ``r + 256 g + 65536 b``.
+
+    Every 8-bit colour is converted as :func:`image_to_tensor` converts a frame (``/ 255`` in
+    float32) and by ``kornia.color.rgb_to_hsv``, then tested against the band. Built once per
+    colour and process (about 2 s, 16 MB), then a frame's binary field is one look-up per pixel.
+    """
+    import kornia
+
+    band = colour_band(colour)
+    table = torch.empty(1 << 24, dtype=torch.bool)
+    chunk = 1 << 20
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # measured: one thread is 4x faster than two on a loaded 2-core machine
+    try:
+        for start in range(0, 1 << 24, chunk):
+            codes = torch.arange(start, start + chunk, dtype=torch.int32)
+            channels = torch.stack([codes & 255, (codes >> 8) & 255, codes >> 16]).to(torch.uint8)  # (3, N)
+            rgb = channels.to(torch.float32).mul_(1.0 / 255.0)
+            table[start:start + chunk] = _in_band(kornia.color.rgb_to_hsv(rgb[:, :, None])[:, :, 0], band)
+    finally:
+        torch.set_num_threads(threads)
+    return table
+
+
+def _uint8_frames(image) -> Tensor | None:
+    """``(B, H, W, 3)`` uint8 (a view) for an 8-bit image, None for a float one."""
+    if isinstance(image, Tensor) and image.is_floating_point():
+        return None
+    frames = image if isinstance(image, Tensor) else torch.as_tensor(image)
+    if frames.dtype != torch.uint8:
+        return None
+    if frames.ndim == 3:
+        frames = frames[None]
+    if frames.ndim != 4 or frames.shape[-1] not in (3, 4):
+        raise ValueError(f"a uint8 image must have shape (H, W, 3) or (B, H, W, 3), got {tuple(frames.shape)}")
+    return frames
+
+
+def _colour_codes(frames: Tensor) -> Tensor:
+    """``(B, H, W, 3 or 4)`` uint8 -> ``(B, H, W)`` int32 colour codes ``r + 256 g + 65536 b``.
+
+    An RGBA buffer (or an RGB view of one, as :meth:`torchgf.sim.JacoSkinWorld.render` returns) is
+    read as one int32 per pixel with the alpha byte masked off: no per-channel arithmetic.
+    """
+    b, h, w, c = frames.shape
+    rgba_strides = (h * w * 4, w * 4, 4, 1)
+    if sys.byteorder == "little" and frames.device.type == "cpu" and frames.stride() == rgba_strides and frames.storage_offset() % 4 == 0:
+        if c == 3 and frames.untyped_storage().nbytes() >= (frames.storage_offset() + b * h * w * 4):
+            frames = frames.as_strided((b, h, w, 4), rgba_strides)  # the RGB view's own RGBA buffer
+        if frames.shape[-1] == 4:
+            return frames.view(torch.int32)[..., 0] & 0xFFFFFF
+    padded = torch.zeros(b, h, w, 4, dtype=torch.uint8, device=frames.device)
+    padded[..., :3] = frames[..., :3]
+    return padded.view(torch.int32)[..., 0] if sys.byteorder == "little" else (padded[..., :3].to(torch.int32) * torch.tensor([1, 256, 65536], dtype=torch.int32)).sum(-1, dtype=torch.int32)
+
+
+def _table_lookup(band: ColourBand, frames: Tensor) -> Tensor:
+    """``(B, H, W, 3+)`` uint8 -> ``(B, H, W)`` bool: each pixel's colour in the band."""
+    codes = _colour_codes(frames)
+    return colour_table(band).index_select(0, codes.flatten()).view(codes.shape)  # (faster than table[codes])
 
 
 def _checked_image(rgb) -> Tensor:
@@ -153,16 +234,20 @@ def _colour_pixels(rgb: Tensor, band: ColourBand) -> Tensor:
 
 
 def colour_mask(rgb: Tensor, colour: str | ColourBand = "red") -> Tensor:
-    """The binary field of the pixels of ``colour`` (RGB -> HSV by kornia -> hue/saturation/value band).
+    """The binary field of the pixels of ``colour`` (RGB -> HSV by kornia -> hue/saturation/value
+    band; see :func:`colour_pixels` for how).
 
     Args:
-        rgb: ``(B, 3, H, W)`` float RGB in [0, 1] (or an image :func:`image_to_tensor` accepts).
+        rgb: ``(B, 3, H, W)`` float RGB in [0, 1], or ``(H, W, 3)`` / ``(B, H, W, 3)`` uint8.
         colour: a name in :data:`NAMED_COLOURS` or a :class:`ColourBand`.
 
     Returns:
         ``(B, H, W)`` float, 1 on the colour's pixels and 0 elsewhere.
     """
     band = colour_band(colour)
+    frames = _uint8_frames(rgb)
+    if frames is not None:
+        return _table_lookup(band, frames).to(torch.float32)
     rgb = _checked_image(rgb)
     return _field_from_pixels(_colour_pixels(rgb, band), rgb)
 
@@ -187,18 +272,20 @@ class TargetLocation(NamedTuple):
 
 
 @functools.lru_cache(maxsize=16)
-def _gaussian_kernel(sigma: float, dtype: torch.dtype, device: torch.device) -> Tensor:
-    """``(1, 1, k, k)``: the normalised 2-D Gaussian of ``sigma`` px, ``k = 2 ceil(3 sigma) + 1``."""
+def _gaussian_taps(sigma: float, dtype: torch.dtype, device: torch.device) -> Tensor:
+    """``(k,)``: the normalised 1-D Gaussian of ``sigma`` px, ``k = 2 ceil(3 sigma) + 1``."""
     radius = max(1, int(math.ceil(3 * sigma)))
     taps = torch.exp(-0.5 * (torch.arange(-radius, radius + 1, dtype=torch.float64) / sigma) ** 2)
-    taps = taps / taps.sum()
-    return torch.outer(taps, taps).to(dtype=dtype, device=device)[None, None]
+    return (taps / taps.sum()).to(dtype=dtype, device=device)
 
 
 def _smooth(field: Tensor, sigma: float) -> Tensor:
-    """``(B, H, W)`` -> ``(B, H, W)``: a normalised Gaussian blur of ``sigma`` px, zero padding."""
-    kernel = _gaussian_kernel(float(sigma), field.dtype, field.device)
-    return torch.nn.functional.conv2d(field[:, None], kernel, padding=kernel.shape[-1] // 2)[:, 0]
+    """``(B, H, W)`` -> ``(B, H, W)``: a normalised Gaussian blur of ``sigma`` px, zero padding
+    (separable: along the rows, then along the columns)."""
+    taps = _gaussian_taps(float(sigma), field.dtype, field.device)
+    radius = taps.numel() // 2
+    x = torch.nn.functional.conv2d(field[:, None], taps.view(1, 1, 1, -1), padding=(0, radius))
+    return torch.nn.functional.conv2d(x, taps.view(1, 1, -1, 1), padding=(radius, 0))[:, 0]
 
 
 def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: float = 2.0) -> TargetLocation:
@@ -220,14 +307,23 @@ def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: flo
     if not smoothing_sigma >= 0:
         raise ValueError(f"smoothing_sigma must be >= 0 pixels, got {smoothing_sigma}")
     band = colour_band(colour)
-    rgb = _checked_image(rgb)
-    batch, _, height, width = rgb.shape
-    pixels = _colour_pixels(rgb, band)
-    field = _field_from_pixels(pixels, rgb)
-    area = torch.bincount(pixels[:, 0], minlength=batch).to(rgb.dtype) if pixels.shape[0] else torch.zeros(batch, dtype=rgb.dtype, device=rgb.device)
+    frames = _uint8_frames(rgb)
+    if frames is not None:  # 8-bit frames: the colour table
+        batch, height, width = frames.shape[:3]
+        inside = _table_lookup(band, frames)
+        pixels, field = torch.nonzero(inside), inside.to(torch.float32)
+    else:
+        rgb = _checked_image(rgb)
+        batch, _, height, width = rgb.shape
+        pixels = _colour_pixels(rgb, band)
+        field = _field_from_pixels(pixels, rgb)
+    if batch == 1:
+        area = torch.tensor([float(pixels.shape[0])], dtype=field.dtype, device=field.device)
+    else:
+        area = torch.bincount(pixels[:, 0], minlength=batch).to(field.dtype)
     found = area > 0
     if pixels.shape[0] == 0:
-        return TargetLocation(torch.full((batch, 2), float("nan"), dtype=rgb.dtype, device=rgb.device), field, found, area)
+        return TargetLocation(torch.full((batch, 2), float("nan"), dtype=field.dtype, device=field.device), field, found, area)
     margin = max(1, int(math.ceil(3 * smoothing_sigma))) if smoothing_sigma > 0 else 0
     lo, hi = torch.aminmax(pixels[:, 1:], dim=0)
     (row_lo, column_lo), (row_hi, column_hi) = lo.tolist(), hi.tolist()
@@ -237,7 +333,7 @@ def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: flo
     if smoothing_sigma > 0:
         # the window's zero padding stands for the field's zeros around it (or the image's border)
         window = _smooth(window, smoothing_sigma)
-    winner = winner_take_all(window, mode="hard").coords + torch.tensor([c0, r0], dtype=rgb.dtype, device=rgb.device)
+    winner = winner_take_all(window, mode="hard").coords + torch.tensor([c0, r0], dtype=field.dtype, device=field.device)
     coords = winner if batch == 1 else torch.where(found[:, None], winner, torch.full_like(winner, float("nan")))
     return TargetLocation(coords, field, found, area)
 
@@ -281,10 +377,12 @@ class TargetField(nn.Module):
         self.sigma, self.height, self.width, self.smoothing_sigma = float(sigma), int(height), int(width), float(smoothing_sigma)
 
     def locate(self, rgb) -> TargetLocation:
-        rgb = image_to_tensor(rgb)
-        if tuple(rgb.shape[-2:]) != (self.height, self.width):
-            raise ValueError(f"rgb must be {self.height} x {self.width} pixels, got {tuple(rgb.shape[-2:])}")
-        return locate_target(rgb, self.band, smoothing_sigma=self.smoothing_sigma)
+        """The target's location (:func:`locate_target`) in ``rgb``."""
+        frames = _uint8_frames(rgb)
+        size = tuple(frames.shape[1:3]) if frames is not None else tuple(image_to_tensor(rgb).shape[-2:])
+        if size != (self.height, self.width):
+            raise ValueError(f"rgb must be {self.height} x {self.width} pixels, got {size}")
+        return locate_target(rgb if frames is None else frames, self.band, smoothing_sigma=self.smoothing_sigma)
 
     def forward(self, rgb) -> Tensor:
         location = self.locate(rgb)
