@@ -137,6 +137,35 @@ class TestSkin:
         assert float(world.read_skin().max()) == 0.0
 
 
+class TestSkinModel:
+    def test_fast_reading_equals_the_tensor_formula(self):
+        from torchgf.sim.skin import Skin, taxel_activations
+
+        skin = Skin(rows=6, columns=4, spread_taxels=0.7)
+        g = torch.Generator().manual_seed(0)
+        for n in (0, 1, 3):
+            s = (torch.rand(n, generator=g) - 0.5) * skin.length
+            phi = (torch.rand(n, generator=g) * 2 - 1) * math.pi
+            pressure = torch.rand(n, generator=g)
+            expected = taxel_activations(s, phi, pressure, skin.taxel_s, skin.taxel_phi, radius=skin.radius,
+                                         sigma_along=skin.sigma_along, sigma_around=skin.sigma_around)
+            fast = skin.from_contacts(list(zip(s.tolist(), phi.tolist(), pressure.tolist())))
+            torch.testing.assert_close(fast, expected)
+            torch.testing.assert_close(skin.from_surface(s, phi, pressure), expected)
+
+    def test_points_and_wrapping(self):
+        from torchgf.sim.skin import Skin
+
+        skin = Skin()
+        # a press at the back seam (phi = pi) spreads to both sides of the seam alike
+        points = torch.tensor([[0.0, -skin.radius, 0.0]])
+        reading = skin(points, torch.ones(1))
+        torch.testing.assert_close(reading[0::2], reading[1::2])
+        assert float(skin(torch.zeros(0, 3), torch.zeros(0)).abs().max()) == 0.0
+        with pytest.raises(ValueError, match=r"pressure must have shape \(N,\) = \(1,\)"):
+            skin(points, torch.ones(2))
+
+
 class TestGroundTruth:
     def test_distance_to_skin(self, world):
         world.set_arm_angle(60.0)

@@ -139,6 +139,7 @@ class Skin(nn.Module):
         self.sigma_around = self.spread_taxels * 2 * math.pi * self.radius / self.columns
         self.register_buffer("taxel_s", s.float())
         self.register_buffer("taxel_phi", phi.float())
+        self._taxels: list[tuple[float, float]] | None = None  # (s, phi) as floats, for from_contacts
         self.seed = seed
         self.generator = torch.Generator()
         if seed is not None:
@@ -181,6 +182,29 @@ class Skin(nn.Module):
             s, phi, pressure, self.taxel_s, self.taxel_phi,
             radius=self.radius, sigma_along=self.sigma_along, sigma_around=self.sigma_around,
         )
+
+    def from_contacts(self, contacts: list[tuple[float, float, float]]) -> Tensor:
+        """Noise-free activations ``(T,)`` from a few contacts ``[(s m, phi rad, pressure), ...]``.
+
+        The formula of :func:`taxel_activations`, in plain Python floats: a skin tick has one or
+        two contacts and 16 taxels, where a dozen tensor operations on such tiny tensors cost
+        more than the arithmetic (checked equal to :func:`taxel_activations` in the tests).
+        """
+        if not contacts:
+            return torch.zeros(self.num_taxels)
+        if self._taxels is None:
+            self._taxels = list(zip(self.taxel_s.tolist(), self.taxel_phi.tolist()))
+        along, around = 1.0 / self.sigma_along, self.radius / self.sigma_around
+        two_pi, exp = 2 * math.pi, math.exp
+        activations = []
+        for taxel_s, taxel_phi in self._taxels:
+            best = 0.0
+            for s, phi, pressure in contacts:
+                a = (s - taxel_s) * along
+                b = ((phi - taxel_phi + math.pi) % two_pi - math.pi) * around
+                best = max(best, pressure * exp(-0.5 * (a * a + b * b)))
+            activations.append(best)
+        return torch.tensor(activations, dtype=self.taxel_s.dtype)
 
     def add_noise(self, activations: Tensor) -> Tensor:
         """``(T,)`` in [0, 1] -> ``(T,)``: plus Gaussian noise of ``noise_std``, clipped to [0, 1]."""
