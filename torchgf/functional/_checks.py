@@ -24,8 +24,8 @@ def check_floating(x: Tensor, name: str) -> None:
 
 def check_finite(x: Tensor, name: str) -> None:
     """Raise ``ValueError`` if ``x`` holds NaN or inf (skipped while tracing for torch.compile)."""
-    if torch.compiler.is_compiling() or not x.is_floating_point():
-        return
+    if torch.compiler.is_compiling() or not x.is_floating_point() or x.device.type == "meta":
+        return  # traced, integral, or data-less (meta) tensors hold no NaN to look for
     if not bool(torch.isfinite(x).all()):
         n_nan = int(torch.isnan(x).sum())
         n_inf = int(torch.isinf(x).sum())

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
 
 
 class WinnerTakeAllResult(NamedTuple):
@@ -42,6 +42,7 @@ def gaussian_field2d(coords: Tensor, height: int, width: int, sigma: float | Ten
         ``(B, H, W)``: ``exp(-((u - x)^2 + (v - y)^2) / (2 sigma^2))`` at column u, row v.
     """
     check_tensor(coords, "coords", ndim=2, last=2, dims="(B, 2)")
+    check_floating(coords, "coords")
     check_finite(coords, "coords")
     sigma_t = torch.as_tensor(sigma, dtype=coords.dtype, device=coords.device)
     if bool((sigma_t <= 0).any()):
@@ -67,6 +68,7 @@ def winner_take_all(field: Tensor, *, mode: str = "hard", temperature: float = 1
         field: ``(B, H, W)`` activities.
     """
     check_tensor(field, "field", ndim=3, dims="(B, H, W)")
+    check_floating(field, "field")
     check_finite(field, "field")
     b, h, w = field.shape
     if h * w == 0:
@@ -103,11 +105,14 @@ def mean_field_filter(field: Tensor, kernel_size: int, threshold: float | None =
     import kornia
 
     check_tensor(field, "field", ndim=3, dims="(B, H, W)")
+    check_floating(field, "field")
     check_finite(field, "field")
     if kernel_size < 1 or kernel_size % 2 == 0:
         raise ValueError(f"kernel_size must be an odd positive integer, got {kernel_size}")
     if min(field.shape[1:]) < kernel_size // 2 + 1:
         raise ValueError(f"the field {tuple(field.shape[1:])} is too small for a {kernel_size} mean filter")
+    if field.shape[0] == 0:  # an empty batch
+        return field.clone()
     smoothed = kornia.filters.box_blur(field[:, None], (kernel_size, kernel_size), border_type="reflect")[:, 0]
     if threshold is None:
         return smoothed
@@ -130,9 +135,14 @@ def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True) -> T
     import kornia
 
     check_tensor(field, "field", ndim=3, dims="(B, H, W)")
+    check_floating(field, "field")
     check_finite(field, "field")
     if not sigma > 0:
         raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
+    if min(field.shape[1:]) < 1:
+        raise ValueError(f"field must have at least one unit, got shape {tuple(field.shape)}")
+    if field.shape[0] == 0:  # an empty batch
+        return field.clone()
     k = 2 * int(3 * sigma) + 1
     spread = kornia.filters.gaussian_blur2d(field[:, None], (k, k), (sigma, sigma), border_type="constant")[:, 0]
     if normalize:

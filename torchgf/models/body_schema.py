@@ -116,12 +116,25 @@ class BodySchema(nn.Module):
         self.touch_threshold = float(touch_threshold)
 
     # -- HE -------------------------------------------------------------------------------------
+    def _on_device(self, t: Tensor, name: str) -> None:
+        if t.device != self.motor.centers.device:
+            raise ValueError(f"{name} is on {t.device} but the model is on {self.motor.centers.device}; move one of them")
+
     def _angles(self, angle_deg: Tensor | float) -> Tensor:
+        if isinstance(angle_deg, Tensor):
+            self._on_device(angle_deg, "angle_deg")
+            if angle_deg.ndim > 1:
+                raise ValueError(f"angle_deg must be a number or have shape (B,), got shape {tuple(angle_deg.shape)}")
+            if angle_deg.dtype == torch.bool or angle_deg.is_complex():
+                raise TypeError(f"angle_deg must be real degrees, got dtype {angle_deg.dtype}")
+        elif not isinstance(angle_deg, (int, float, list, tuple)):
+            raise TypeError(f"angle_deg must be a number, a sequence or a tensor of degrees, got {type(angle_deg).__name__}")
         angle = torch.as_tensor(angle_deg, dtype=self.motor.centers.dtype, device=self.motor.centers.device)
         return angle.reshape(-1)
 
     def _touch(self, touch: Tensor) -> Tensor:
         check_tensor(touch, "touch", ndim=2, dims=f"(B, T={self.n_taxels})")
+        self._on_device(touch, "touch")
         if touch.shape[1] != self.n_taxels:
             raise ValueError(f"touch must have shape (B, T={self.n_taxels}), got shape {tuple(touch.shape)}")
         check_finite(touch, "touch")
@@ -182,8 +195,15 @@ class BodySchema(nn.Module):
     def relate(self, arm_field: Tensor, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:
         """TH: the target relative to the arm, from the arm's receptive field ``(B, H, W)``
         (e.g. :meth:`peripersonal_field`) and the target's position ``(B, 2)`` px."""
-        check_tensor(arm_field, "arm_field", ndim=3, dims="(B, H, W)")
-        check_tensor(target_px, "target_px", ndim=2, last=2, dims="(B, 2)")
+        dims = f"(B, H={self.height}, W={self.width})"
+        check_tensor(arm_field, "arm_field", ndim=3, dims=dims)
+        if tuple(arm_field.shape[1:]) != (self.height, self.width):
+            raise ValueError(f"arm_field must have shape {dims}, got shape {tuple(arm_field.shape)}")
+        check_tensor(target_px, "target_px", ndim=2, last=2, dims=f"(B={arm_field.shape[0]}, 2)")
+        if target_px.shape[0] != arm_field.shape[0]:
+            raise ValueError(f"target_px must have shape (B={arm_field.shape[0]}, 2), got shape {tuple(target_px.shape)}")
+        self._on_device(arm_field, "arm_field")
+        self._on_device(target_px, "target_px")
         product = arm_field * self.target_field(target_px)
         win = self.winner(product)
         proximity = win.value.clamp(0.0, 1.0)

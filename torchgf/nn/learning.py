@@ -22,7 +22,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
 from torchgf.functional.gain_field import _weight_rows, outer_product
 
 
@@ -34,7 +34,17 @@ def _check_loss(loss: Tensor, lr: float) -> None:
 
 
 def _select_go(input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    check_tensor(input1, "input1", ndim=2, dims="(B, in1)")
+    check_tensor(input2, "input2", ndim=2, dims="(B, in2)")
+    check_tensor(target, "target", ndim=2, dims="(B, out)")
     check_tensor(go, "go", ndim=1, dims="(B,)")
+    for name, t in (("input2", input2), ("target", target), ("go", go)):
+        if t.device != input1.device:
+            raise ValueError(f"{name} is on {t.device} but input1 is on {input1.device}; move them to one device")
+    if go.dtype == torch.bool:
+        go = go.to(input1.dtype if input1.is_floating_point() else torch.float32)
+    check_floating(go, "go")
+    check_floating(target, "target")
     b = input1.shape[0]
     for name, t in (("input2", input2), ("target", target)):
         if t.shape[0] != b:

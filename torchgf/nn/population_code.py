@@ -59,11 +59,21 @@ class PopulationCode(nn.Module):
     def forward(self, values: Tensor) -> Tensor:
         return self.encode(values)
 
+    def _same_device(self, t: Tensor, name: str) -> None:
+        if isinstance(t, Tensor) and t.device != self.centers.device:
+            raise ValueError(f"{name} is on {t.device} but the code's centers are on {self.centers.device}; move one of them")
+
     def encode(self, values: Tensor) -> Tensor:
+        if not isinstance(values, Tensor):
+            raise TypeError(f"values must be a torch.Tensor, got {type(values).__name__}")
+        self._same_device(values, "values")
+        if not (values.is_floating_point() or values.dtype in (torch.int32, torch.int64, torch.int16, torch.int8, torch.uint8)):
+            raise TypeError(f"values must be a real tensor, got dtype {values.dtype}")
         return population_encode(values.to(self.centers.dtype), self.centers, self.sigma, low=self.low,
                                  high=self.high, out_of_range=self.out_of_range, truncate=self.truncate)
 
     def decode(self, activity: Tensor, method: str = "peak") -> Tensor:
+        self._same_device(activity, "activity")
         return population_decode(activity, self.centers, method=method)
 
     def extra_repr(self) -> str:

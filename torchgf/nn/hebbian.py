@@ -1,0 +1,273 @@
+"""Hebbian synapses of Strösslin et al. 2002: the learning rule of eq. (2), the weighted-mean rate
+of eq. (3), and a bank of sparse synapses onto a growing population of cells.
+
+Eq. (2):  ``dw_ij = eta * r_i * (r_j - w_ij)``, with ``r_i`` the postsynaptic and ``r_j`` the
+presynaptic rate; its fixed point is ``w_ij = r_j`` (for ``r_i > 0``). Modulated by a reward ``q``
+(the gating network, section 3.3): ``dw_ij = eta * q * r_i * (r_j - w_ij)``.
+
+Eq. (3):  ``r_i = sum_j w_ij r_j / sum_j w_ij``, the weighted mean of the presynaptic rates.
+
+The cells of the model are created while the robot explores ("the most active sensory cells
+establish connections to a newly created cell"), so every population grows. :class:`HebbianSynapses`
+keeps such a population's synapses in buffers with a preallocated ``capacity`` that doubles when
+full; ``state_dict``/``load_state_dict`` round-trip a grown population into a fresh module.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+
+__all__ = [
+    "HebbianSynapses",
+    "hebbian_update",
+    "reward_modulated_hebbian_update",
+    "weighted_mean_rate",
+]
+
+
+def hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, lr: float) -> Tensor:
+    r"""The weight change of eq. (2): ``lr * post_i * (pre_ij - weight_ij)``.
+
+    Args:
+        weight: ``(N, K)`` synaptic weights ``w_ij`` of N postsynaptic cells with K synapses each.
+        pre: ``(N, K)`` (or broadcastable) presynaptic rates ``r_j`` seen by each synapse.
+        post: ``(N,)`` postsynaptic rates ``r_i``.
+        lr: the learning rate ``eta`` (>= 0).
+    Returns:
+        ``(N, K)``, the change ``dw_ij`` (the caller adds it).
+    """
+    check_tensor(weight, "weight", ndim=2, dims="(N, K)")
+    check_tensor(post, "post", ndim=1, dims="(N,)")
+    check_tensor(pre, "pre")
+    if post.shape[0] != weight.shape[0]:
+        raise ValueError(f"post must have shape ({weight.shape[0]},) to match weight {tuple(weight.shape)}, "
+                         f"got {tuple(post.shape)}")
+    if lr < 0:
+        raise ValueError(f"lr must be >= 0, got {lr}")
+    return lr * post[:, None] * (pre - weight)
+
+
+def reward_modulated_hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, reward: float | Tensor,
+                                    lr: float) -> Tensor:
+    r"""Eq. (2) modulated by a reward (section 3.3): ``lr * reward * post_i * (pre_j - weight_ij)``.
+
+    A zero reward changes no weight; a negative one moves the weights away from the input.
+
+    Args:
+        weight: ``(N, K)`` weights (for the gating network: 2 outputs x 5 inputs).
+        pre: ``(K,)`` or ``(N, K)`` presynaptic rates.
+        post: ``(N,)`` postsynaptic rates (or the part of them the learning credits, e.g. an
+            exploratory fluctuation).
+        reward: the scalar reward ``q`` (a float or a 0-dim tensor).
+        lr: the learning rate (>= 0).
+    Returns:
+        ``(N, K)``, the change of the weights.
+    """
+    if isinstance(reward, Tensor):
+        if reward.numel() != 1:
+            raise ValueError(f"reward must be a scalar, got shape {tuple(reward.shape)}")
+        check_finite(reward, "reward")
+    elif not isinstance(reward, (int, float)) or reward != reward or abs(reward) == float("inf"):
+        raise ValueError(f"reward must be a finite number, got {reward!r}")
+    return reward * hebbian_update(weight, pre, post, lr)
+
+
+def weighted_mean_rate(weight: Tensor, pre: Tensor, *, eps: float = 1e-12) -> Tensor:
+    r"""Eq. (3): ``r_i = sum_j w_ij r_j / sum_j w_ij``, zero for a cell whose weights sum to zero.
+
+    Args:
+        weight: ``(N, K)`` non-negative weights.
+        pre: ``(B, N, K)`` presynaptic rates of each synapse.
+    Returns:
+        ``(B, N)``.
+    """
+    check_tensor(weight, "weight", ndim=2, dims="(N, K)")
+    check_tensor(pre, "pre", ndim=3, dims="(B, N, K)")
+    if pre.shape[1:] != weight.shape:
+        raise ValueError(f"pre must have shape (B, {weight.shape[0]}, {weight.shape[1]}), got {tuple(pre.shape)}")
+    total = weight.sum(-1)
+    return (pre * weight).sum(-1) / total.clamp_min(eps)
+
+
+def _grow_rows(t: Tensor, rows: int, fill: float | bool | int = 0) -> Tensor:
+    """``t`` with its first dimension extended to ``rows`` (new rows filled with ``fill``)."""
+    out = torch.full((rows, *t.shape[1:]), fill, dtype=t.dtype, device=t.device)
+    out[: t.shape[0]] = t
+    return out
+
+
+class GrowingBuffersMixin:
+    """Helpers for a Module whose buffers named in ``_growing`` grow along their first dimension.
+
+    ``_load_from_state_dict`` resizes those buffers to the loaded shapes first, so a grown
+    population loads into a module built with a smaller capacity; ``_after_load`` refreshes caches.
+    """
+
+    _growing: tuple[str, ...] = ()
+
+    def _grow_buffers(self, rows: int) -> None:
+        for name in self._growing:
+            buf = getattr(self, name)
+            fill = False if buf.dtype == torch.bool else 0
+            setattr(self, name, _grow_rows(buf, rows, fill))
+
+    def _load_from_state_dict(self, state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys,
+                              error_msgs):
+        for name in self._growing:
+            key = prefix + name
+            if key in state_dict:
+                incoming = state_dict[key]
+                buf = getattr(self, name)
+                if incoming.shape != buf.shape:
+                    if incoming.shape[1:] != buf.shape[1:]:
+                        error_msgs.append(f"{key}: the loaded shape {tuple(incoming.shape)} differs from this "
+                                          f"module's {tuple(buf.shape)} beyond the number of cells")
+                        continue
+                    setattr(self, name, torch.empty(incoming.shape, dtype=buf.dtype, device=buf.device))
+        super()._load_from_state_dict(state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys,
+                                      error_msgs)
+        self._after_load()
+
+    def _after_load(self) -> None:  # pragma: no cover - overridden
+        pass
+
+
+class HebbianSynapses(GrowingBuffersMixin, nn.Module):
+    r"""Sparse synapses from a presynaptic population onto a growing population of cells.
+
+    Every postsynaptic cell is created by :meth:`connect`, which links it to the (at most)
+    ``fan_in`` most active presynaptic cells of that moment with weights equal to their rates (the
+    fixed point of eq. 2). :meth:`weighted_mean` is eq. (3); :meth:`learn_` applies eq. (2).
+
+    Args:
+        fan_in: K, the most synapses per cell.
+        capacity: rows preallocated; the buffers double when a new cell does not fit.
+        min_rate: only presynaptic cells with a rate above this are connected.
+
+    Shape:
+        - pre_rates: ``(B, M)``, the rates of the M presynaptic cells.
+        - weighted_mean: ``(B, N)``, N = :attr:`n_cells`.
+
+    Attributes:
+        pre_index: buffer ``(capacity, K)`` long, the presynaptic cell of each synapse.
+        weight: buffer ``(capacity, K)``, the synaptic weights ``w_ij`` (0 on unused slots).
+        mask: buffer ``(capacity, K)`` bool, which slots hold a synapse.
+        n_active: buffer ``()`` long, the number of cells created.
+    """
+
+    _growing = ("pre_index", "weight", "mask")
+
+    def __init__(self, fan_in: int, capacity: int = 64, *, min_rate: float = 0.0, device=None, dtype=None) -> None:
+        super().__init__()
+        if fan_in < 1:
+            raise ValueError(f"fan_in must be >= 1, got {fan_in}")
+        if capacity < 1:
+            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        self.fan_in = int(fan_in)
+        self.min_rate = float(min_rate)
+        factory = {"device": device}
+        self.register_buffer("pre_index", torch.zeros(capacity, fan_in, dtype=torch.long, **factory))
+        self.register_buffer("weight", torch.zeros(capacity, fan_in, dtype=dtype, **factory))
+        self.register_buffer("mask", torch.zeros(capacity, fan_in, dtype=torch.bool, **factory))
+        self.register_buffer("n_active", torch.zeros((), dtype=torch.long, **factory))
+        self._n = 0
+        self._n_pre = 0  # one more than the highest presynaptic index in use
+
+    @property
+    def n_cells(self) -> int:
+        """The number of postsynaptic cells created so far."""
+        return self._n
+
+    @property
+    def capacity(self) -> int:
+        return self.weight.shape[0]
+
+    def _after_load(self) -> None:
+        self._n = int(self.n_active)
+        used = self.pre_index[: self._n][self.mask[: self._n]]
+        self._n_pre = int(used.max()) + 1 if used.numel() else 0
+
+    def reset_state(self) -> None:
+        """Forget every cell (the buffers keep their capacity)."""
+        self.pre_index.zero_()
+        self.weight.zero_()
+        self.mask.zero_()
+        self.n_active.zero_()
+        self._n = 0
+        self._n_pre = 0
+
+    @torch.no_grad()
+    def connect(self, pre_rates: Tensor) -> int:
+        """Create a cell linked to the most active presynaptic cells; return its index.
+
+        Args:
+            pre_rates: ``(M,)`` the presynaptic rates now (M >= 1).
+        """
+        check_tensor(pre_rates, "pre_rates", ndim=1, dims="(M,)")
+        check_finite(pre_rates, "pre_rates")
+        if pre_rates.shape[0] == 0:
+            raise ValueError("pre_rates is empty: there is no presynaptic cell to connect to")
+        k = min(self.fan_in, pre_rates.shape[0])
+        rates, index = torch.topk(pre_rates, k)
+        keep = rates > self.min_rate
+        if not bool(keep.any()):  # nothing above min_rate: connect to the single most active cell
+            keep[0] = True
+        row = self._n
+        if row >= self.capacity:
+            self._grow_buffers(2 * self.capacity)
+        self.pre_index[row].zero_()
+        self.weight[row].zero_()
+        self.mask[row].zero_()
+        n_keep = int(keep.sum())
+        self.pre_index[row, :n_keep] = index[keep]
+        self.weight[row, :n_keep] = rates[keep].to(self.weight.dtype)
+        self.mask[row, :n_keep] = True
+        self._n_pre = max(self._n_pre, int(index[keep].max()) + 1)
+        self._n = row + 1
+        self.n_active.fill_(self._n)
+        return row
+
+    def gather(self, pre_rates: Tensor) -> Tensor:
+        """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 on unused slots)."""
+        check_tensor(pre_rates, "pre_rates", ndim=2, dims="(B, M)")
+        if pre_rates.shape[1] < self._n_pre:
+            raise ValueError(f"pre_rates must have at least {self._n_pre} presynaptic cells (the synapses reach "
+                             f"cell {self._n_pre - 1}), got shape {tuple(pre_rates.shape)}")
+        return pre_rates[:, self.pre_index[: self._n]]
+
+    def weighted_mean(self, pre_rates: Tensor) -> Tensor:
+        """Eq. (3) for every cell: ``(B, M)`` -> ``(B, N)``."""
+        n = self._n
+        if n == 0:
+            return pre_rates.new_zeros(pre_rates.shape[0], 0)
+        w = self.weight[:n]
+        pre = self.gather(pre_rates)
+        return (pre * w).sum(-1) / w.sum(-1).clamp_min(1e-12)
+
+    @torch.no_grad()
+    def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
+        """Apply eq. (2) in place, averaged over the batch.
+
+        Args:
+            pre_rates: ``(B, M)`` presynaptic rates.
+            post_rates: ``(B, N)`` postsynaptic rates.
+            lr: the learning rate ``eta``.
+        """
+        n = self._n
+        if n == 0:
+            return
+        check_tensor(post_rates, "post_rates", ndim=2, dims="(B, N)")
+        if post_rates.shape[1] != n:
+            raise ValueError(f"post_rates must have shape (B, {n}), got {tuple(post_rates.shape)}")
+        if lr < 0:
+            raise ValueError(f"lr must be >= 0, got {lr}")
+        pre = self.gather(pre_rates)  # (B, N, K)
+        w = self.weight[:n]
+        delta = (lr * post_rates[..., None] * (pre - w)).mean(0)
+        w.add_(delta * self.mask[:n])
+
+    def extra_repr(self) -> str:
+        return f"fan_in={self.fan_in}, n_cells={self._n}, capacity={self.capacity}, min_rate={self.min_rate}"

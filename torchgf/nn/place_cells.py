@@ -1,0 +1,300 @@
+"""Place cells of Strösslin et al. 2002, section 3.3, and the idiothetic place code they are
+calibrated against (Arleo & Gerstner 2000).
+
+- Allothetic place cells: at each new location a place cell is created and linked to the most
+  active view cells and tactile cells; its synapses learn by eq. (2). Its rate is eq. (5), the
+  gated sum of the weighted means of its visual and its tactile inputs:
+
+      r_i = g_VC * sum_{j in VC} w_ij r_j / sum_{j in VC} w_ij + g_TC * sum_{j in TC} w_ij r_j / sum_{j in TC} w_ij
+
+- Idiothetic place cells: Gaussian tuning to the path-integrated (odometry) position,
+  ``r_i = exp(-|p - c_i|^2 / (2 sigma^2))``, with ``c_i`` the position estimate at the cell's creation.
+  They are the reference: they say when a location is new, teach the allothetic synapses, and
+  give every place cell its field centre.
+- Reading the code: the population vector (:func:`population_vector`), the spread of the
+  activity around its centre of mass (:func:`place_code_spread`, ``sigma_pc`` of eq. 6) and the
+  population activity (:func:`population_activity`, ``act_pc`` of eq. 6).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
+
+__all__ = [
+    "AllotheticPlaceCells",
+    "IdiotheticPlaceCells",
+    "allothetic_place_rate",
+    "idiothetic_place_rate",
+    "place_code_spread",
+    "population_activity",
+    "population_vector",
+]
+
+
+def allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tensor) -> Tensor:
+    r"""Eq. (5): ``g_VC * visual_term + g_TC * tactile_term``.
+
+    Args:
+        visual_term: ``(B, N)`` each place cell's weighted mean view-cell input (eq. 3 form).
+        tactile_term: ``(B, N)`` its weighted mean tactile-cell input.
+        gates: ``(B, 2)`` or ``(2,)``, the gate values ``(g_VC, g_TC)``.
+    Returns:
+        ``(B, N)``.
+    """
+    check_tensor(visual_term, "visual_term", ndim=2, dims="(B, N)")
+    check_tensor(tactile_term, "tactile_term", ndim=2, dims="(B, N)")
+    check_tensor(gates, "gates", ndim=(1, 2), last=2, dims="(B, 2) or (2,)")
+    if visual_term.shape != tactile_term.shape:
+        raise ValueError(f"visual_term {tuple(visual_term.shape)} and tactile_term {tuple(tactile_term.shape)} "
+                         "must have the same shape")
+    gates = gates if gates.ndim == 2 else gates[None]
+    return gates[:, :1] * visual_term + gates[:, 1:] * tactile_term
+
+
+def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Tensor:
+    r"""Gaussian tuning to the path-integrated position: ``exp(-|p - c_i|^2 / (2 sigma^2))``.
+
+    Args:
+        position: ``(B, 2)`` the odometry position (m).
+        centres: ``(N, 2)`` the field centres (m).
+        sigma: the field width (m, > 0).
+    Returns:
+        ``(B, N)`` rates in ``(0, 1]``.
+    """
+    check_tensor(position, "position", ndim=2, last=2, dims="(B, 2)")
+    check_tensor(centres, "centres", ndim=2, last=2, dims="(N, 2)")
+    check_finite(position, "position")
+    if not sigma > 0:
+        raise ValueError(f"sigma must be > 0, got {sigma}")
+    d2 = (position[:, None, :].to(centres.dtype) - centres[None]).square().sum(-1)
+    return torch.exp(-d2 / (2 * sigma**2))
+
+
+def _check_code(activity: Tensor, centres: Tensor) -> None:
+    check_tensor(activity, "activity", ndim=2, dims="(B, N)")
+    check_tensor(centres, "centres", ndim=2, dims="(N, 2)")
+    if activity.shape[1] != centres.shape[0]:
+        raise ValueError(f"activity has {activity.shape[1]} cells but centres has {centres.shape[0]}")
+
+
+def _weights(activity: Tensor, threshold: float) -> Tensor:
+    if not 0 <= threshold < 1:
+        raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
+    activity = activity.clamp_min(0)
+    if threshold == 0:
+        return activity
+    peak = activity.amax(-1, keepdim=True)
+    return (activity - threshold * peak).clamp_min(0)
+
+
+def population_vector(activity: Tensor, centres: Tensor, *, threshold: float = 0.0) -> Tensor:
+    r"""The position a place code stands for: ``sum_i a_i c_i / sum_i a_i``.
+
+    Args:
+        activity: ``(B, N)`` non-negative place-cell rates.
+        centres: ``(N, 2)`` the cells' field centres (m).
+        threshold: only the activity above ``threshold * max_i r_i`` counts
+            (``a_i = max(r_i - threshold * max r, 0)``); 0 keeps every cell.
+    Returns:
+        ``(B, 2)`` positions (m); the mean of the centres where all activity is zero.
+    """
+    _check_code(activity, centres)
+    a = _weights(activity, threshold)
+    total = a.sum(-1, keepdim=True)
+    flat = total <= 0
+    a = torch.where(flat, torch.ones_like(a), a)
+    return (a @ centres) / a.sum(-1, keepdim=True)
+
+
+def place_code_spread(activity: Tensor, centres: Tensor, *, threshold: float = 0.0) -> tuple[Tensor, Tensor]:
+    r"""The spread of a place code around its centre of mass (``sigma_pc`` of eq. 6).
+
+    ``sigma_pc = sqrt(sum_i a_i |c_i - m|^2 / sum_i a_i)``, with ``m`` the centre of mass
+    (the population vector) and ``a_i`` the activities (above ``threshold * max``).
+
+    Args:
+        activity: ``(B, N)`` non-negative rates.
+        centres: ``(N, 2)`` field centres (m).
+    Returns:
+        ``(sigma_pc (B,), centre_of_mass (B, 2))``, both in m.
+    """
+    _check_code(activity, centres)
+    a = _weights(activity, threshold)
+    total = a.sum(-1, keepdim=True)
+    a = torch.where(total <= 0, torch.ones_like(a), a)
+    total = a.sum(-1, keepdim=True)
+    com = (a @ centres) / total
+    sq = (centres[None] - com[:, None]).square().sum(-1)  # (B, N)
+    spread = ((a * sq).sum(-1) / total[:, 0]).clamp_min(0).sqrt()
+    return spread, com
+
+
+def population_activity(activity: Tensor) -> Tensor:
+    """The mean rate of the population (``act_pc`` of eq. 6): ``(B, N)`` -> ``(B,)``."""
+    check_tensor(activity, "activity", ndim=2, dims="(B, N)")
+    if activity.shape[1] == 0:
+        return activity.new_zeros(activity.shape[0])
+    return activity.mean(-1)
+
+
+class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
+    r"""The path-integration place code: Gaussian tuning to the odometry position.
+
+    Args:
+        sigma: the field width (m).
+        creation_threshold: :meth:`is_new` says a location is new when no cell's rate reaches it.
+        capacity: cells preallocated (grows when full).
+
+    Shape:
+        - forward: positions ``(B, 2)`` (m) -> ``(B, N)``.
+
+    Attributes:
+        centres: buffer ``(capacity, 2)``, the field centres (m).
+        n_active: buffer ``()`` long.
+    """
+
+    _growing = ("centres",)
+
+    def __init__(self, sigma: float = 0.06, creation_threshold: float = 0.5, capacity: int = 128, *,
+                 device=None, dtype=None) -> None:
+        super().__init__()
+        if not sigma > 0:
+            raise ValueError(f"sigma must be > 0, got {sigma}")
+        if not 0 < creation_threshold < 1:
+            raise ValueError(f"creation_threshold must lie in (0, 1), got {creation_threshold}")
+        self.sigma = float(sigma)
+        self.creation_threshold = float(creation_threshold)
+        self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))
+        self.register_buffer("n_active", torch.zeros((), dtype=torch.long, device=device))
+        self._n = 0
+
+    @property
+    def n_cells(self) -> int:
+        return self._n
+
+    @property
+    def active_centres(self) -> Tensor:
+        """``(N, 2)``: the centres of the cells created so far (m)."""
+        return self.centres[: self._n]
+
+    def _after_load(self) -> None:
+        self._n = int(self.n_active)
+
+    def reset_state(self) -> None:
+        self.centres.zero_()
+        self.n_active.zero_()
+        self._n = 0
+
+    def forward(self, position: Tensor) -> Tensor:
+        return idiothetic_place_rate(position, self.centres[: self._n], self.sigma)
+
+    def is_new(self, position: Tensor) -> bool:
+        """Whether ``position`` ``(2,)`` is a new location (no cell active above the threshold)."""
+        check_tensor(position, "position", ndim=1, last=2, dims="(2,)")
+        if self._n == 0:
+            return True
+        return float(self(position[None]).max()) < self.creation_threshold
+
+    @torch.no_grad()
+    def create(self, position: Tensor) -> int:
+        """Create a cell centred on ``position`` ``(2,)`` (m); return its index."""
+        check_tensor(position, "position", ndim=1, last=2, dims="(2,)")
+        check_finite(position, "position")
+        row = self._n
+        if row >= self.centres.shape[0]:
+            self._grow_buffers(2 * self.centres.shape[0])
+        self.centres[row] = position.to(self.centres.dtype)
+        self._n = row + 1
+        self.n_active.fill_(self._n)
+        return row
+
+    def extra_repr(self) -> str:
+        return f"sigma={self.sigma:g}, creation_threshold={self.creation_threshold:g}, n_cells={self._n}"
+
+
+class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
+    r"""Allothetic place cells, eq. (5): gated view-cell and tactile-cell inputs.
+
+    Args:
+        visual_fan_in: the most view cells one place cell listens to.
+        tactile_fan_in: the most tactile cells one place cell listens to.
+        min_rate: only sensory cells with a rate above this at the place cell's creation connect
+            ("the most active sensory cells").
+        lr: the learning rate of eq. (2) for :meth:`learn_`.
+        capacity: cells preallocated.
+
+    Shape:
+        - forward: view-cell rates ``(B, N_vc)``, tactile-cell rates ``(B, N_tc)``, gates
+          ``(B, 2)`` -> ``(B, N)``.
+        - terms: the same inputs -> ``(visual_term, tactile_term)``, each ``(B, N)``.
+
+    Attributes:
+        visual, tactile: :class:`~torchgf.nn.hebbian.HebbianSynapses` from the view and tactile cells.
+        centres: buffer ``(capacity, 2)``, the field centre (the idiothetic position estimate at
+            creation, m) of each place cell.
+    """
+
+    _growing = ("centres",)
+
+    def __init__(self, visual_fan_in: int = 8, tactile_fan_in: int = 8, min_rate: float = 0.5, lr: float = 0.05,
+                 capacity: int = 128, *, device=None, dtype=None) -> None:
+        super().__init__()
+        if lr < 0:
+            raise ValueError(f"lr must be >= 0, got {lr}")
+        self.lr = float(lr)
+        self.visual = HebbianSynapses(visual_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
+        self.tactile = HebbianSynapses(tactile_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
+        self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))
+
+    @property
+    def n_cells(self) -> int:
+        return self.visual.n_cells
+
+    @property
+    def active_centres(self) -> Tensor:
+        return self.centres[: self.n_cells]
+
+    def _after_load(self) -> None:  # the synapse banks keep the cell count
+        pass
+
+    def reset_state(self) -> None:
+        self.visual.reset_state()
+        self.tactile.reset_state()
+        self.centres.zero_()
+
+    def terms(self, vc_rates: Tensor, tc_rates: Tensor) -> tuple[Tensor, Tensor]:
+        """The weighted mean visual and tactile input of every place cell, each ``(B, N)``."""
+        check_tensor(vc_rates, "vc_rates", ndim=2, dims="(B, N_vc)")
+        check_tensor(tc_rates, "tc_rates", ndim=2, dims="(B, N_tc)")
+        return self.visual.weighted_mean(vc_rates), self.tactile.weighted_mean(tc_rates)
+
+    def forward(self, vc_rates: Tensor, tc_rates: Tensor, gates: Tensor) -> Tensor:
+        visual, tactile = self.terms(vc_rates, tc_rates)
+        return allothetic_place_rate(visual, tactile, gates.to(visual.dtype))
+
+    @torch.no_grad()
+    def create(self, vc_rates: Tensor, tc_rates: Tensor, centre: Tensor) -> int:
+        """Create a place cell linked to the most active view cells ``(N_vc,)`` and tactile cells
+        ``(N_tc,)``, with field centre ``centre`` ``(2,)`` (m); return its index."""
+        check_tensor(centre, "centre", ndim=1, last=2, dims="(2,)")
+        check_finite(centre, "centre")
+        row = self.visual.connect(vc_rates)
+        self.tactile.connect(tc_rates)
+        if row >= self.centres.shape[0]:
+            self._grow_buffers(max(2 * self.centres.shape[0], row + 1))
+        self.centres[row] = centre.to(self.centres.dtype)
+        return row
+
+    @torch.no_grad()
+    def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
+        """Eq. (2) on both synapse groups, with ``post_rates`` ``(B, N)`` as postsynaptic activity
+        (during exploration: the idiothetic place code)."""
+        self.visual.learn_(vc_rates, post_rates, self.lr)
+        self.tactile.learn_(tc_rates, post_rates, self.lr)
+
+    def extra_repr(self) -> str:
+        return f"lr={self.lr}, n_cells={self.n_cells}"

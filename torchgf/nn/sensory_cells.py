@@ -1,0 +1,184 @@
+"""Sensory cells of Strösslin et al. 2002, section 3.1: view cells and tactile cells.
+
+At each new location the robot creates a view cell (VC), storing the magnitudes of its Gabor
+filter responses, and a tactile cell (TC), storing its eight infrared proximity values scaled to
+``[0, 1]``. A cell's activity is eq. (1), a Gaussian of the mean absolute difference between the
+current input ``x`` and the stored values ``w_i``:
+
+    r_i = exp(-(1/N sum_j |w_ij - x_j|)^2 / (2 sigma^2))
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.nn.hebbian import GrowingBuffersMixin
+
+__all__ = [
+    "SensoryCells",
+    "TactileCells",
+    "ViewCells",
+    "scale_proximity",
+    "sensory_cell_activity",
+]
+
+
+def sensory_cell_activity(x: Tensor, stored: Tensor, sigma: float) -> Tensor:
+    r"""Eq. (1): ``exp(-(mean_j |stored_ij - x_j|)^2 / (2 sigma^2))``.
+
+    Args:
+        x: ``(B, D)`` the current sensor values.
+        stored: ``(N, D)`` the values stored at each cell's creation (its weights ``w_ij``).
+        sigma: the tuning width, in the units of the inputs (> 0).
+    Returns:
+        ``(B, N)`` activities in ``(0, 1]`` (1 where the input equals the stored values).
+    """
+    check_tensor(x, "x", ndim=2, dims="(B, D)")
+    check_tensor(stored, "stored", ndim=2, dims="(N, D)")
+    if x.shape[1] != stored.shape[1]:
+        raise ValueError(f"x has {x.shape[1]} sensor values per sample but the cells store {stored.shape[1]} "
+                         f"(x {tuple(x.shape)}, stored {tuple(stored.shape)})")
+    if not sigma > 0:
+        raise ValueError(f"sigma must be > 0, got {sigma}")
+    if stored.shape[0] == 0:
+        return x.new_zeros(x.shape[0], 0)
+    distance = torch.cdist(x, stored, p=1) / x.shape[1]
+    return torch.exp(-distance.square() / (2 * sigma**2))
+
+
+def scale_proximity(readings: Tensor, max_reading: float = 1023.0) -> Tensor:
+    """Infrared proximity readings (10-bit, 0 .. 1023, higher = closer) scaled to ``[0, 1]``.
+
+    Args:
+        readings: ``(..., 8)`` raw readings.
+        max_reading: the full-scale reading (1023 for the Khepera's 10-bit converter).
+    """
+    check_tensor(readings, "readings")
+    check_floating(readings, "readings")
+    check_finite(readings, "readings")
+    return (readings / max_reading).clamp(0.0, 1.0)
+
+
+class SensoryCells(GrowingBuffersMixin, nn.Module):
+    r"""A growing population of sensory cells with activity eq. (1).
+
+    Args:
+        n_inputs: D, the number of sensor values each cell stores.
+        sigma: the tuning width of eq. (1), in the inputs' units.
+        capacity: cells preallocated; the buffers double when full.
+
+    Shape:
+        - forward: ``(B, D)`` -> ``(B, N)``, N = :attr:`n_cells`.
+
+    Attributes:
+        stored: buffer ``(capacity, D)``, the sensor values stored at each cell's creation.
+        n_active: buffer ``()`` long, the number of cells created.
+
+    Examples:
+        >>> cells = TactileCells(sigma=0.05)
+        >>> cells.create(torch.zeros(8))
+        0
+        >>> cells(torch.zeros(1, 8))
+        tensor([[1.]])
+    """
+
+    _growing = ("stored",)
+
+    def __init__(self, n_inputs: int, sigma: float, capacity: int = 64, *, device=None, dtype=None) -> None:
+        super().__init__()
+        if n_inputs < 1:
+            raise ValueError(f"n_inputs must be >= 1, got {n_inputs}")
+        if not sigma > 0:
+            raise ValueError(f"sigma must be > 0, got {sigma}")
+        if capacity < 1:
+            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        self.n_inputs = int(n_inputs)
+        self.sigma = float(sigma)
+        self.register_buffer("stored", torch.zeros(capacity, n_inputs, device=device, dtype=dtype))
+        self.register_buffer("n_active", torch.zeros((), dtype=torch.long, device=device))
+        self._n = 0
+
+    @property
+    def n_cells(self) -> int:
+        return self._n
+
+    @property
+    def capacity(self) -> int:
+        return self.stored.shape[0]
+
+    def _after_load(self) -> None:
+        self._n = int(self.n_active)
+
+    def reset_state(self) -> None:
+        """Forget every cell."""
+        self.stored.zero_()
+        self.n_active.zero_()
+        self._n = 0
+
+    def _check_input(self, x: Tensor, name: str) -> None:
+        check_floating(x, name)
+        check_finite(x, name)
+
+    def forward(self, x: Tensor) -> Tensor:
+        check_tensor(x, "x", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
+        self._check_input(x, "x")
+        return sensory_cell_activity(x.to(self.stored.dtype), self.stored[: self._n], self.sigma)
+
+    @torch.no_grad()
+    def create(self, x: Tensor) -> int | list[int]:
+        """Create cells storing ``x``: ``(D,)`` -> the new index; ``(B, D)`` -> a list of B indices."""
+        check_tensor(x, "x", ndim=(1, 2), dims=f"({self.n_inputs},) or (B, {self.n_inputs})")
+        if x.shape[-1] != self.n_inputs:
+            raise ValueError(f"x must have {self.n_inputs} values per cell, got shape {tuple(x.shape)}")
+        self._check_input(x, "x")
+        rows = x[None] if x.ndim == 1 else x
+        first = self._n
+        needed = first + rows.shape[0]
+        if needed > self.capacity:
+            cap = self.capacity
+            while cap < needed:
+                cap *= 2
+            self._grow_buffers(cap)
+        self.stored[first:needed] = rows.to(self.stored.dtype)
+        self._n = needed
+        self.n_active.fill_(needed)
+        return first if x.ndim == 1 else list(range(first, needed))
+
+    def extra_repr(self) -> str:
+        return f"n_inputs={self.n_inputs}, sigma={self.sigma:g}, n_cells={self._n}, capacity={self.capacity}"
+
+
+class ViewCells(SensoryCells):
+    r"""View cells (VCs): each stores the magnitudes of the Gabor filter responses of one view.
+
+    Args:
+        n_features: D, the length of a view's Gabor feature vector
+            (:class:`torchgf.vision.gabor.GaborFilterBank` gives ``n_filters * grid_h * grid_w``).
+        sigma: the tuning width of eq. (1), in units of the Gabor magnitudes.
+        capacity: cells preallocated.
+    """
+
+    def __init__(self, n_features: int, sigma: float = 0.02, capacity: int = 64, *, device=None, dtype=None) -> None:
+        super().__init__(n_features, sigma, capacity, device=device, dtype=dtype)
+
+
+class TactileCells(SensoryCells):
+    r"""Tactile cells (TCs): each stores the eight infrared proximity values scaled to ``[0, 1]``
+    (:func:`scale_proximity`).
+
+    Args:
+        sigma: the tuning width of eq. (1), in units of the scaled proximity.
+        n_sensors: the number of proximity sensors (8 on the Khepera).
+        capacity: cells preallocated.
+    """
+
+    def __init__(self, sigma: float = 0.02, n_sensors: int = 8, capacity: int = 64, *, device=None, dtype=None) -> None:
+        super().__init__(n_sensors, sigma, capacity, device=device, dtype=dtype)
+
+    def _check_input(self, x: Tensor, name: str) -> None:
+        super()._check_input(x, name)
+        if not torch.compiler.is_compiling() and bool(((x < 0) | (x > 1)).any()):
+            raise ValueError(f"{name} must hold proximity values scaled to [0, 1] (see scale_proximity), "
+                             f"got values in [{float(x.min()):g}, {float(x.max()):g}]")

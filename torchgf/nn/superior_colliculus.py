@@ -1,0 +1,239 @@
+"""The superior colliculus (SC) model of Strösslin et al. 2002, section 3.2 and Fig. 2a.
+
+Sensory cells project to the SC's input layer of unimodal visual (UV) and unimodal tactile (UT)
+cells, which project to multimodal (MM) cells in its output layer. Whenever the robot receives
+strong visual and strong tactile input at once (and no multimodal cell codes the situation yet),
+it creates a UV cell linked to the most active view cells, a UT cell linked to the most active
+tactile cells, and an MM cell linked to the most active unimodal cells. Synapses learn by eq. (2).
+
+- unimodal rate, eq. (3): ``r_i = sum_j w_ij r_j / sum_j w_ij``;
+- multimodal rate, eq. (4): ``r_i = tanh(k * UV_i * UT_i)``, with ``UV_i`` and ``UT_i`` the
+  weighted means (eq. 3) of the cell's UV and UT inputs, so both modalities must be active.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.nn.hebbian import HebbianSynapses
+
+__all__ = [
+    "MultimodalCells",
+    "SuperiorColliculus",
+    "SuperiorColliculusActivity",
+    "UnimodalCells",
+    "multimodal_rate",
+]
+
+
+def multimodal_rate(visual_term: Tensor, tactile_term: Tensor, k: float) -> Tensor:
+    r"""Eq. (4): ``tanh(k * visual_term * tactile_term)``.
+
+    Args:
+        visual_term: ``(B, N)`` the weighted mean (eq. 3) of each MM cell's UV inputs.
+        tactile_term: ``(B, N)`` the weighted mean of its UT inputs.
+        k: the gain constant (> 0).
+    """
+    check_tensor(visual_term, "visual_term", ndim=2, dims="(B, N)")
+    check_tensor(tactile_term, "tactile_term", ndim=2, dims="(B, N)")
+    if visual_term.shape != tactile_term.shape:
+        raise ValueError(f"visual_term {tuple(visual_term.shape)} and tactile_term {tuple(tactile_term.shape)} "
+                         "must have the same shape")
+    if not k > 0:
+        raise ValueError(f"k must be > 0, got {k}")
+    return torch.tanh(k * visual_term * tactile_term)
+
+
+class UnimodalCells(nn.Module):
+    r"""Unimodal SC cells (UV or UT): each linked to the most active sensory cells of one modality
+    at its creation; rate eq. (3), learning eq. (2).
+
+    Args:
+        fan_in: the most sensory cells one unimodal cell listens to.
+        capacity: cells preallocated (the buffers grow when full).
+
+    Shape:
+        - forward: sensory rates ``(B, M)`` -> ``(B, N)``.
+
+    Attributes:
+        synapses: :class:`~torchgf.nn.hebbian.HebbianSynapses`, the sensory -> unimodal synapses.
+    """
+
+    def __init__(self, fan_in: int = 8, capacity: int = 32, *, device=None, dtype=None) -> None:
+        super().__init__()
+        self.synapses = HebbianSynapses(fan_in, capacity, device=device, dtype=dtype)
+
+    @property
+    def n_cells(self) -> int:
+        return self.synapses.n_cells
+
+    def reset_state(self) -> None:
+        self.synapses.reset_state()
+
+    def forward(self, sensory_rates: Tensor) -> Tensor:
+        check_tensor(sensory_rates, "sensory_rates", ndim=2, dims="(B, M)")
+        return self.synapses.weighted_mean(sensory_rates)
+
+    def create(self, sensory_rates: Tensor) -> int:
+        """Create a cell linked to the most active sensory cells of ``sensory_rates`` ``(M,)``."""
+        return self.synapses.connect(sensory_rates)
+
+    def learn_(self, sensory_rates: Tensor, lr: float) -> Tensor:
+        """Eq. (2) with the cells' own rates as postsynaptic activity; returns those rates ``(B, N)``."""
+        rates = self(sensory_rates)
+        self.synapses.learn_(sensory_rates, rates, lr)
+        return rates
+
+
+class MultimodalCells(nn.Module):
+    r"""Multimodal SC cells: each linked to the most active UV and UT cells at its creation;
+    rate eq. (4), learning eq. (2).
+
+    Args:
+        k: the gain constant of eq. (4).
+        fan_in: the most UV (and, separately, UT) cells one multimodal cell listens to.
+        capacity: cells preallocated.
+
+    Shape:
+        - forward: ``(B, N_uv)``, ``(B, N_ut)`` -> ``(B, N)``.
+    """
+
+    def __init__(self, k: float = 3.0, fan_in: int = 4, capacity: int = 32, *, device=None, dtype=None) -> None:
+        super().__init__()
+        if not k > 0:
+            raise ValueError(f"k must be > 0, got {k}")
+        self.k = float(k)
+        self.visual = HebbianSynapses(fan_in, capacity, device=device, dtype=dtype)
+        self.tactile = HebbianSynapses(fan_in, capacity, device=device, dtype=dtype)
+
+    @property
+    def n_cells(self) -> int:
+        return self.visual.n_cells
+
+    def reset_state(self) -> None:
+        self.visual.reset_state()
+        self.tactile.reset_state()
+
+    def forward(self, uv_rates: Tensor, ut_rates: Tensor) -> Tensor:
+        check_tensor(uv_rates, "uv_rates", ndim=2, dims="(B, N_uv)")
+        check_tensor(ut_rates, "ut_rates", ndim=2, dims="(B, N_ut)")
+        return multimodal_rate(self.visual.weighted_mean(uv_rates), self.tactile.weighted_mean(ut_rates), self.k)
+
+    def create(self, uv_rates: Tensor, ut_rates: Tensor) -> int:
+        """Create a cell linked to the most active UV cells ``(N_uv,)`` and UT cells ``(N_ut,)``."""
+        i = self.visual.connect(uv_rates)
+        j = self.tactile.connect(ut_rates)
+        assert i == j
+        return i
+
+    def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float) -> Tensor:
+        """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity."""
+        rates = self(uv_rates, ut_rates)
+        self.visual.learn_(uv_rates, rates, lr)
+        self.tactile.learn_(ut_rates, rates, lr)
+        return rates
+
+
+class SuperiorColliculusActivity(NamedTuple):
+    """The rates of the three SC populations, each ``(B, N_population)``."""
+
+    unimodal_visual: Tensor
+    unimodal_tactile: Tensor
+    multimodal: Tensor
+
+    def means(self) -> Tensor:
+        """``(B, 3)``: the mean UV, UT and MM activity (mUV, mUT, mMM; 0 for an empty population)."""
+        cols = [r.mean(-1) if r.shape[-1] else r.new_zeros(r.shape[0]) for r in self]
+        return torch.stack(cols, dim=-1)
+
+
+class SuperiorColliculus(nn.Module):
+    r"""The SC model of Fig. 2a: unimodal visual and tactile cells and multimodal cells.
+
+    Args:
+        visual_threshold: the visual input strength (the mean image brightness, in ``[0, 1]``)
+            above which the visual input counts as strong.
+        tactile_threshold: the tactile input strength (the largest scaled proximity value, in
+            ``[0, 1]``) above which the tactile input counts as strong.
+        novelty_threshold: new cells are made only while every multimodal cell's rate is below this.
+        k: the gain constant of eq. (4).
+        unimodal_fan_in: the most sensory cells a unimodal cell listens to.
+        multimodal_fan_in: the most UV (and UT) cells a multimodal cell listens to.
+        lr: the learning rate of eq. (2) for all SC synapses.
+        capacity: cells preallocated per population.
+
+    Shape:
+        - forward: view-cell rates ``(B, N_vc)``, tactile-cell rates ``(B, N_tc)`` ->
+          :class:`SuperiorColliculusActivity`.
+    """
+
+    def __init__(self, visual_threshold: float = 0.2, tactile_threshold: float = 0.1, novelty_threshold: float = 0.5,
+                 k: float = 3.0, unimodal_fan_in: int = 8, multimodal_fan_in: int = 4, lr: float = 0.05,
+                 capacity: int = 32, *, device=None, dtype=None) -> None:
+        super().__init__()
+        for name, value in (("visual_threshold", visual_threshold), ("tactile_threshold", tactile_threshold),
+                            ("novelty_threshold", novelty_threshold)):
+            if not 0 <= value <= 1:
+                raise ValueError(f"{name} must lie in [0, 1], got {value}")
+        if lr < 0:
+            raise ValueError(f"lr must be >= 0, got {lr}")
+        self.visual_threshold = float(visual_threshold)
+        self.tactile_threshold = float(tactile_threshold)
+        self.novelty_threshold = float(novelty_threshold)
+        self.lr = float(lr)
+        self.unimodal_visual = UnimodalCells(unimodal_fan_in, capacity, device=device, dtype=dtype)
+        self.unimodal_tactile = UnimodalCells(unimodal_fan_in, capacity, device=device, dtype=dtype)
+        self.multimodal = MultimodalCells(k, multimodal_fan_in, capacity, device=device, dtype=dtype)
+
+    def reset_state(self) -> None:
+        self.unimodal_visual.reset_state()
+        self.unimodal_tactile.reset_state()
+        self.multimodal.reset_state()
+
+    def forward(self, vc_rates: Tensor, tc_rates: Tensor) -> SuperiorColliculusActivity:
+        uv = self.unimodal_visual(vc_rates)
+        ut = self.unimodal_tactile(tc_rates)
+        return SuperiorColliculusActivity(uv, ut, self.multimodal(uv, ut))
+
+    @torch.no_grad()
+    def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float) -> bool:
+        """One exploration step for one sample: create cells on strong simultaneous input, then learn.
+
+        Args:
+            vc_rates: ``(N_vc,)`` view-cell rates.
+            tc_rates: ``(N_tc,)`` tactile-cell rates.
+            visual_strength: the visual input strength (mean image brightness, ``[0, 1]``).
+            tactile_strength: the tactile input strength (largest scaled proximity, ``[0, 1]``).
+        Returns:
+            whether new UV, UT and MM cells were created.
+        """
+        check_tensor(vc_rates, "vc_rates", ndim=1, dims="(N_vc,)")
+        check_tensor(tc_rates, "tc_rates", ndim=1, dims="(N_tc,)")
+        check_finite(vc_rates, "vc_rates")
+        check_finite(tc_rates, "tc_rates")
+        created = False
+        if (visual_strength > self.visual_threshold and tactile_strength > self.tactile_threshold
+                and vc_rates.numel() and tc_rates.numel()):
+            act = self(vc_rates[None], tc_rates[None])
+            if act.multimodal.shape[1] == 0 or float(act.multimodal.max()) < self.novelty_threshold:
+                self.unimodal_visual.create(vc_rates)
+                self.unimodal_tactile.create(tc_rates)
+                uv = self.unimodal_visual(vc_rates[None])[0]
+                ut = self.unimodal_tactile(tc_rates[None])[0]
+                self.multimodal.create(uv, ut)
+                created = True
+        if self.multimodal.n_cells:
+            uv = self.unimodal_visual.learn_(vc_rates[None], self.lr)
+            ut = self.unimodal_tactile.learn_(tc_rates[None], self.lr)
+            self.multimodal.learn_(uv, ut, self.lr)
+        return created
+
+    def extra_repr(self) -> str:
+        return (f"visual_threshold={self.visual_threshold}, tactile_threshold={self.tactile_threshold}, "
+                f"novelty_threshold={self.novelty_threshold}, lr={self.lr}, n_unimodal_visual="
+                f"{self.unimodal_visual.n_cells}, n_unimodal_tactile={self.unimodal_tactile.n_cells}, "
+                f"n_multimodal={self.multimodal.n_cells}")
