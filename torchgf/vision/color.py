@@ -279,13 +279,24 @@ def _gaussian_taps(sigma: float, dtype: torch.dtype, device: torch.device) -> Te
     return (taps / taps.sum()).to(dtype=dtype, device=device)
 
 
+@functools.lru_cache(maxsize=64)
+def _gaussian_matrix(n: int, sigma: float, dtype: torch.dtype, device: torch.device) -> Tensor:
+    """``(n, n)``: the 1-D Gaussian blur of ``n`` samples with zero padding as a (symmetric, banded)
+    matrix, ``M[i, j] = taps[i - j]``."""
+    taps = _gaussian_taps(sigma, torch.float64, torch.device("cpu"))
+    radius = taps.numel() // 2
+    index = torch.arange(n)
+    offset = index[:, None] - index[None, :]
+    matrix = torch.where(offset.abs() <= radius, taps[(offset + radius).clamp(0, 2 * radius)], torch.zeros((), dtype=torch.float64))
+    return matrix.to(dtype=dtype, device=device)
+
+
 def _smooth(field: Tensor, sigma: float) -> Tensor:
     """``(B, H, W)`` -> ``(B, H, W)``: a normalised Gaussian blur of ``sigma`` px, zero padding
-    (separable: along the rows, then along the columns)."""
-    taps = _gaussian_taps(float(sigma), field.dtype, field.device)
-    radius = taps.numel() // 2
-    x = torch.nn.functional.conv2d(field[:, None], taps.view(1, 1, 1, -1), padding=(0, radius))
-    return torch.nn.functional.conv2d(x, taps.view(1, 1, -1, 1), padding=(radius, 0))[:, 0]
+    (separable: ``M_H @ field @ M_W``, the two 1-D blurs as matrices; two products instead of a
+    dozen convolution steps on the small windows :func:`locate_target` smooths)."""
+    _, h, w = field.shape
+    return _gaussian_matrix(h, float(sigma), field.dtype, field.device) @ field @ _gaussian_matrix(w, float(sigma), field.dtype, field.device)
 
 
 def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: float = 2.0) -> TargetLocation:
