@@ -112,9 +112,10 @@ class Config:
     place_lr: float = 0.05  # eq. (2), exploration
     code_threshold: float = 0.5  # spread and population vector use activity above this fraction of the peak
     # -- gating network (3.3, Fig. 2b) --
-    gate_initial_weight: float = 0.3
-    gate_lr: float = 0.1
-    gate_exploration_std: float = 0.1
+    gate_initial_weight: float = 0.05
+    gate_gain: float = 2.0  # the output neurons' gain: gates = gain * W x
+    gate_lr: float = 1.0
+    gate_exploration_std: float = 0.02
     gate_post: str = "fluctuation"  # "fluctuation" (exploratory part of the gate) or "rate" (eq. 2 literally)
     gate_baseline_rate: float = 0.05  # running-mean reward baseline (0: raw reward)
     max_gate: float = 4.0
@@ -180,7 +181,7 @@ class SpatialLearningModel(nn.Module):
         self.place_cells = AllotheticPlaceCells(cfg.place_fan_in, cfg.place_fan_in, cfg.place_min_rate,
                                                 cfg.place_lr, capacity=256, device=device)
         self.path_integration = IdiotheticPlaceCells(cfg.place_sigma, cfg.place_creation_threshold, device=device)
-        self.gating = GatingNetwork(initial_weight=cfg.gate_initial_weight, lr=cfg.gate_lr,
+        self.gating = GatingNetwork(initial_weight=cfg.gate_initial_weight, gain=cfg.gate_gain, lr=cfg.gate_lr,
                                     exploration_std=cfg.gate_exploration_std, max_gate=cfg.max_gate,
                                     post=cfg.gate_post, baseline_rate=cfg.gate_baseline_rate, device=device)
         self.reward = PlaceCodeReward()

@@ -19,3 +19,22 @@ __all__ = [
 
 # Strösslin et al. 2002: sensory cells, superior colliculus, place cells, the gating network
 # (added below by the module that implements them)
+from torchgf.nn.gating import GatingNetwork, PlaceCodeReward  # noqa: E402
+from torchgf.nn.hebbian import HebbianSynapses  # noqa: E402
+from torchgf.nn.place_cells import AllotheticPlaceCells, IdiotheticPlaceCells  # noqa: E402
+from torchgf.nn.sensory_cells import SensoryCells, TactileCells, ViewCells  # noqa: E402
+from torchgf.nn.superior_colliculus import MultimodalCells, SuperiorColliculus, UnimodalCells  # noqa: E402
+
+__all__ += [
+    "AllotheticPlaceCells",
+    "GatingNetwork",
+    "HebbianSynapses",
+    "IdiotheticPlaceCells",
+    "MultimodalCells",
+    "PlaceCodeReward",
+    "SensoryCells",
+    "SuperiorColliculus",
+    "TactileCells",
+    "UnimodalCells",
+    "ViewCells",
+]

@@ -118,12 +118,15 @@ class PlaceCodeReward(nn.Module):
 class GatingNetwork(nn.Module):
     r"""Five inputs fully connected to two gates, trained by reward-modulated Hebbian learning.
 
-    The gates are ``g = clamp(W x, 0, max_gate)``.
+    The gates are ``g = clamp(gain * W x, 0, max_gate)``: linear output neurons with gain ``gain``.
+    (The Hebbian fixed point ``w_ij -> r_j`` keeps the weights on the scale of the inputs; the gain
+    sets the scale of the gates.)
 
     Args:
         n_inputs: 5 (mUV, mUT, mMM, rV, rT).
         n_outputs: 2 (g_VC, g_TC).
         initial_weight: every weight's value after :meth:`reset_state` (equal gates at the start).
+        gain: the output neurons' gain.
         lr: the learning rate ``eta``.
         exploration_std: the spread of the exploratory noise added to the gates while learning.
         max_gate: the largest gate value.
@@ -147,16 +150,16 @@ class GatingNetwork(nn.Module):
         tensor([[0.3000, 0.3000]])
     """
 
-    def __init__(self, n_inputs: int = 5, n_outputs: int = 2, *, initial_weight: float = 0.5, lr: float = 0.05,
-                 exploration_std: float = 0.1, max_gate: float = 2.0, post: str = "rate",
+    def __init__(self, n_inputs: int = 5, n_outputs: int = 2, *, initial_weight: float = 0.5, gain: float = 1.0,
+                 lr: float = 0.05, exploration_std: float = 0.1, max_gate: float = 2.0, post: str = "rate",
                  baseline_rate: float = 0.0, min_weight: float = -5.0, max_weight: float = 5.0,
                  device=None, dtype=None) -> None:
         super().__init__()
         if n_inputs < 1 or n_outputs < 1:
             raise ValueError(f"n_inputs and n_outputs must be >= 1, got {n_inputs} and {n_outputs}")
-        if lr < 0 or exploration_std < 0 or not max_gate > 0:
-            raise ValueError(f"need lr >= 0, exploration_std >= 0 and max_gate > 0; got {lr}, {exploration_std}, "
-                             f"{max_gate}")
+        if lr < 0 or exploration_std < 0 or not max_gate > 0 or not gain > 0:
+            raise ValueError(f"need lr >= 0, exploration_std >= 0, max_gate > 0 and gain > 0; got {lr}, "
+                             f"{exploration_std}, {max_gate}, {gain}")
         if post not in ("rate", "fluctuation"):
             raise ValueError(f"post must be 'rate' or 'fluctuation', got {post!r}")
         if not 0 <= baseline_rate <= 1:
@@ -166,6 +169,7 @@ class GatingNetwork(nn.Module):
         self.n_inputs = int(n_inputs)
         self.n_outputs = int(n_outputs)
         self.initial_weight = float(initial_weight)
+        self.gain = float(gain)
         self.lr = float(lr)
         self.exploration_std = float(exploration_std)
         self.max_gate = float(max_gate)
@@ -187,7 +191,7 @@ class GatingNetwork(nn.Module):
 
     def forward(self, inputs: Tensor) -> Tensor:
         check_tensor(inputs, "inputs", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
-        return (inputs.to(self.weight.dtype) @ self.weight.T).clamp(0.0, self.max_gate)
+        return (self.gain * (inputs.to(self.weight.dtype) @ self.weight.T)).clamp(0.0, self.max_gate)
 
     def explore(self, gates: Tensor, generator: torch.Generator | None = None) -> Tensor:
         """The gates with exploratory Gaussian noise (std ``exploration_std``), clipped to ``[0, max_gate]``."""
@@ -233,6 +237,6 @@ class GatingNetwork(nn.Module):
         return modulation
 
     def extra_repr(self) -> str:
-        return (f"n_inputs={self.n_inputs}, n_outputs={self.n_outputs}, lr={self.lr}, "
+        return (f"n_inputs={self.n_inputs}, n_outputs={self.n_outputs}, gain={self.gain}, lr={self.lr}, "
                 f"exploration_std={self.exploration_std}, max_gate={self.max_gate}, post={self.post!r}, "
                 f"baseline_rate={self.baseline_rate}")

@@ -41,7 +41,7 @@ def gates_along_trajectory(gates: torch.Tensor, border: torch.Tensor, *, title: 
         ax.axvspan(t[start] - 0.5 * (dt or 1.0), t[stop - 1] + 0.5 * (dt or 1.0), color=BORDER_COLOUR, lw=0)
     ax.step(t, g[:, 0], where="mid", color=VISION_COLOUR, lw=1.3, label="$g^{VC}$ (vision)")
     ax.step(t, g[:, 1], where="mid", color=TOUCH_COLOUR, lw=1.3, label="$g^{TC}$ (touch)")
-    top = max(float(g.max()) * 1.1, 1e-3)
+    top = max(float(g.max()) * 1.35, 1e-3)  # room for the legend
     ax.set_ylim(0, top)
     ax.set_xlim(t[0], t[-1] if len(t) > 1 else 1)
     ax.set_xlabel("time (s)" if dt else "step")

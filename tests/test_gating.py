@@ -1,0 +1,139 @@
+"""The gating network: eq. (6) against a hand computation, the reward-modulated Hebbian rule
+(reward 0 -> no change, hand values), the network's forward, a toy task it must learn, state_dict."""
+
+import math
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from torchgf.nn.gating import GATING_INPUTS, GatingNetwork, PlaceCodeReward, gating_inputs, gating_reward
+from torchgf.nn.hebbian import reward_modulated_hebbian_update
+
+
+class TestEquation6:
+    def test_hand_computation(self):
+        kw = dict(sigma_opt=0.05, sigma_size=0.1, d_size=0.3, act_opt=0.2, sigma_act=0.05, d_act=0.1)
+        q = gating_reward(torch.tensor([0.15], dtype=torch.float64), torch.tensor([0.1], dtype=torch.float64), **kw)
+        size = math.exp(-(0.15 - 0.05) ** 2 / (2 * 0.1**2)) - 0.3
+        act = math.exp(-(0.1 - 0.2) ** 2 / (2 * 0.05**2)) - 0.1
+        assert q.item() == pytest.approx(size * act, rel=1e-12)
+        # at the optimum the reward is (1 - d_size)(1 - d_act)
+        assert gating_reward(torch.tensor([0.05]), torch.tensor([0.2]), **kw).item() == pytest.approx(0.7 * 0.9)
+
+    def test_as_written_two_negative_brackets_make_a_positive_reward(self):
+        kw = dict(sigma_opt=0.05, sigma_size=0.01, d_size=0.5, act_opt=0.2, sigma_act=0.01, d_act=0.5)
+        q = gating_reward(torch.tensor([0.5]), torch.tensor([0.9]), **kw)  # very disperse, far too active
+        assert q.item() == pytest.approx(0.25, rel=1e-6)
+
+    def test_module_equals_function(self):
+        reward = PlaceCodeReward(0.05, 0.1, 0.3, 0.2, 0.05, 0.1)
+        s, a = torch.rand(5), torch.rand(5)
+        torch.testing.assert_close(reward(s, a), gating_reward(s, a, sigma_opt=0.05, sigma_size=0.1, d_size=0.3,
+                                                               act_opt=0.2, sigma_act=0.05, d_act=0.1))
+
+    def test_errors(self):
+        with pytest.raises(ValueError, match="sigma_size"):
+            PlaceCodeReward(sigma_size=0.0)
+        with pytest.raises(ValueError, match="non-finite"):
+            PlaceCodeReward()(torch.tensor([float("nan")]), torch.tensor([0.1]))
+
+
+class TestRewardModulatedHebbianRule:
+    def test_hand_computation(self):
+        w = torch.tensor([[0.5, 0.1]], dtype=torch.float64)
+        pre = torch.tensor([[0.2, 0.9]], dtype=torch.float64)
+        post = torch.tensor([0.4], dtype=torch.float64)
+        dw = reward_modulated_hebbian_update(w, pre, post, -0.5, 0.1)
+        expected = [[-0.5 * 0.1 * 0.4 * (0.2 - 0.5), -0.5 * 0.1 * 0.4 * (0.9 - 0.1)]]
+        torch.testing.assert_close(dw, torch.tensor(expected, dtype=torch.float64))
+
+    @settings(max_examples=30, deadline=None)
+    @given(st.lists(st.floats(0, 1), min_size=5, max_size=5), st.lists(st.floats(0, 2), min_size=2, max_size=2),
+           st.sampled_from(["rate", "fluctuation"]))
+    def test_zero_reward_changes_no_weight(self, x, emitted, post):
+        net = GatingNetwork(post=post)
+        net.weight.uniform_(-1, 1)
+        before = net.weight.clone()
+        net.learn_(torch.tensor([x]), torch.tensor([emitted]), 0.0)
+        assert torch.equal(net.weight, before)
+        assert reward_modulated_hebbian_update(before, torch.tensor([x]), torch.rand(2), 0.0, 0.3).abs().max() == 0
+
+    def test_no_exploration_no_learning_with_fluctuation_credit(self):
+        net = GatingNetwork(post="fluctuation")
+        x = torch.tensor([[0.1, 0.2, 0.3, 0.4, 0.5]])
+        g = net(x)
+        before = net.weight.clone()
+        net.learn_(x, g, 1.0, g)
+        assert torch.equal(net.weight, before)
+
+    def test_a_learning_step_by_hand(self):
+        net = GatingNetwork(initial_weight=0.2, lr=0.5, post="rate")
+        x = torch.tensor([[1.0, 0.0, 0.0, 0.5, 0.0]])
+        emitted = torch.tensor([[0.3, 0.1]])
+        net.learn_(x, emitted, 2.0)
+        expected = 0.2 + 0.5 * 2.0 * emitted[0][:, None] * (x[0][None] - 0.2)
+        torch.testing.assert_close(net.weight, expected)
+
+    def test_baseline_subtracts_the_running_mean_reward(self):
+        net = GatingNetwork(baseline_rate=0.5, post="rate", lr=0.1)
+        x = torch.rand(1, 5)
+        first = net.learn_(x, torch.ones(1, 2), 1.0)  # baseline 0 -> modulation 1
+        second = net.learn_(x, torch.ones(1, 2), 1.0)  # baseline 0.5 -> modulation 0.5
+        assert first.item() == pytest.approx(1.0) and second.item() == pytest.approx(0.5)
+        assert net.reward_baseline.item() == pytest.approx(0.75)
+
+
+class TestGatingNetwork:
+    def test_forward_is_clamped_linear(self):
+        net = GatingNetwork(max_gate=1.0)
+        net.weight.copy_(torch.tensor([[1.0, 0, 0, 2.0, 0], [0, -1.0, 0, 0, 1.0]]))
+        x = torch.tensor([[0.1, 0.5, 0.0, 0.3, 0.2], [0.0, 0.0, 0.0, 0.9, 0.0]])
+        torch.testing.assert_close(net(x), torch.tensor([[0.7, 0.0], [1.0, 0.0]]))
+
+    def test_inputs_in_the_papers_order(self):
+        assert GATING_INPUTS == ("mUV", "mUT", "mMM", "rV", "rT")
+        x = gating_inputs(torch.tensor([[0.2, 0.4]]), torch.zeros(1, 0), torch.tensor([[1.0]]), torch.tensor([0.6]),
+                          torch.tensor([[0.8, 0, 0, 0, 0, 0, 0, 0]]))
+        torch.testing.assert_close(x, torch.tensor([[0.3, 0.0, 1.0, 0.6, 0.1]]))
+
+    def test_learns_a_context_dependent_gate(self):
+        """A toy world: context A (light) rewards vision, context B (dark) touch. Exploration plus
+        the reward-modulated rule must order the gates accordingly."""
+        torch.manual_seed(0)
+        gen = torch.Generator().manual_seed(0)
+        net = GatingNetwork(initial_weight=0.2, lr=1.0, exploration_std=0.05, post="fluctuation", baseline_rate=0.05)
+        light = torch.tensor([[0.1, 0.0, 0.0, 0.8, 0.0]])
+        dark = torch.tensor([[0.1, 0.0, 0.0, 0.1, 0.6]])
+        for step in range(4000):
+            x = light if step % 2 else dark
+            g = net(x)
+            emitted = net.explore(g, gen)
+            good, bad = (emitted[0, 0], emitted[0, 1]) if step % 2 else (emitted[0, 1], emitted[0, 0])
+            reward = torch.exp(-(good - 0.5) ** 2 / 0.02) - bad
+            net.learn_(x, emitted, reward, g)
+        g_light, g_dark = net(light)[0], net(dark)[0]
+        assert g_light[0] > g_light[1] + 0.1
+        assert g_dark[1] > g_dark[0] + 0.1
+
+    def test_state_dict_round_trip(self):
+        net = GatingNetwork(baseline_rate=0.1)
+        net.learn_(torch.rand(3, 5), torch.rand(3, 2), torch.rand(3))
+        fresh = GatingNetwork(baseline_rate=0.1)
+        fresh.load_state_dict(net.state_dict())
+        x = torch.rand(4, 5)
+        torch.testing.assert_close(fresh(x), net(x))
+        assert fresh.n_updates.item() == 1
+        net.reset_state()
+        assert torch.all(net.weight == net.initial_weight)
+
+    def test_errors(self):
+        with pytest.raises(ValueError, match="post"):
+            GatingNetwork(post="gradient")
+        with pytest.raises(ValueError, match=r"\(B, 5\)"):
+            GatingNetwork()(torch.zeros(1, 4))
+        with pytest.raises(ValueError, match="one value per sample"):
+            GatingNetwork().learn_(torch.zeros(2, 5), torch.zeros(2, 2), torch.zeros(3))
+        with pytest.raises(ValueError, match="non-finite"):
+            GatingNetwork().learn_(torch.zeros(1, 5), torch.zeros(1, 2), float("nan"))

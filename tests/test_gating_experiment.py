@@ -1,0 +1,141 @@
+"""The gating experiment: the debug run through the Hydra config tree (metrics, figures and the
+paper's gate ordering in a simplified scene), the model without the simulator, state_dict round
+trips of the grown model, reproducibility, config errors."""
+
+import json
+import math
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+
+from torchgf.experiments import EXPERIMENTS, register_configs, run_experiment
+from torchgf.experiments.gating_light_dark import Config, SpatialLearningModel, explore, make_world, run
+from torchgf.resources import config_dir
+
+
+def _compose(*overrides):
+    register_configs()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose(config_name="config", overrides=["experiment=gating_light_dark", *overrides])
+
+
+@pytest.fixture(scope="module")
+def debug_run(tmp_path_factory):
+    path = tmp_path_factory.mktemp("gating_light_dark")
+    metrics = run_experiment(_compose("debug=gating_light_dark"), run_dir=path)
+    return metrics, path
+
+
+def _finite(obj):
+    if isinstance(obj, dict):
+        return all(_finite(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_finite(v) for v in obj)
+    return obj is None or isinstance(obj, (bool, str)) or math.isfinite(obj)
+
+
+def test_debug_run_writes_metrics_and_figures(debug_run):
+    metrics, path = debug_run
+    written = json.loads((path / "metrics.json").read_text())
+    assert written["experiment"] == "gating_light_dark"
+    for cond in ("light", "dark"):
+        for place in ("open", "border"):
+            assert set(written["gates"][cond][place]) == {"vision", "touch"}
+        assert set(written["localisation_error_m"][cond]) >= {"learned", "vision_only", "touch_only", "equal"}
+    assert _finite(written)
+    for fig in ("fig3a_gates_light", "fig3b_gates_dark", "gate_learning", "localisation"):
+        assert (path / f"{fig}.png").stat().st_size > 15_000
+    # the scene was explored: one place per location and snapshot, cells in the superior colliculus
+    cells = metrics["cells"]
+    assert cells["place"] == cells["view"] == cells["tactile"] == 12 * cells["locations"] > 0
+    assert cells["multimodal"] > 0
+
+
+def test_debug_run_orders_the_gates_as_the_paper(debug_run):
+    """Fig. 3: in good light vision dominates in the open field; in the dark touch dominates near
+    obstacles. And learning raised the reward of eq. (6)."""
+    metrics, _ = debug_run
+    g = metrics["gates"]
+    assert g["light"]["open"]["vision"] > 2 * g["light"]["open"]["touch"]
+    assert g["dark"]["border"]["touch"] > 2 * g["dark"]["border"]["vision"]
+    assert metrics["reward"]["last_tenth"] > metrics["reward"]["first_tenth"]
+    # vision localises better than touch in good light, whatever the gates
+    err = metrics["localisation_error_m"]["light"]
+    assert err["vision_only"] < err["touch_only"]
+
+
+def test_registered_and_yaml_overrides_only():
+    assert EXPERIMENTS["gating_light_dark"] == "torchgf.experiments.gating_light_dark"
+    cfg = _compose()
+    assert cfg.experiment.name == "gating_light_dark"
+    assert cfg.experiment.learn_steps == Config().learn_steps  # the experiment YAML restates nothing
+    debug = _compose("debug=gating_light_dark")
+    assert debug.experiment.learn_steps < Config().learn_steps and debug.experiment.object_width == 0.0
+
+
+def test_config_errors_are_one_line():
+    with pytest.raises(Exception, match="learn_steps"):
+        _compose("experiment.learn_steps=abc")
+    with pytest.raises(Exception, match="no_such_key"):
+        _compose("experiment.no_such_key=1")
+    with pytest.raises(ValueError, match="views_per_place must be >= 1"):
+        run(Config(views_per_place=0), None, seed=0, device=torch.device("cpu"))
+
+
+def _synthetic_model(n_places=5, views=3):
+    """The model fed with made-up images and IR readings: no simulator."""
+    torch.manual_seed(0)
+    cfg = Config(views_per_place=views)
+    model = SpatialLearningModel(cfg, 48, 64)
+    for k in range(n_places):
+        images = torch.rand(views, 48, 64) * 0.6
+        ir = torch.zeros(views, 8)
+        ir[:, k % 8] = 200.0 * (k % 2)
+        feats, prox, _ = model.sense(images, ir)
+        model.create_place(feats, prox, torch.tensor([0.1 * k, -0.05 * k]))
+    for _ in range(3):
+        feats, prox, bright = model.sense(torch.rand(1, 48, 64), torch.full((1, 8), 150.0))
+        model.explore_step(feats, prox, float(bright), torch.tensor([0.1, 0.0]))
+    return cfg, model
+
+
+def test_model_without_the_simulator_and_state_dict_round_trip():
+    cfg, model = _synthetic_model()
+    assert model.place_cells.n_cells == 15 and model.path_integration.n_cells == 5
+    model.calibrate_reward(torch.tensor([[0.0, 0.0], [0.2, -0.1]]), cfg)
+    gen = torch.Generator().manual_seed(0)
+    feats, prox, bright = model.sense(torch.rand(2, 48, 64), torch.full((2, 8), 100.0))
+    gates, emitted, reward = model.learning_step(feats, prox, bright, gen)
+    assert gates.shape == emitted.shape == (2, 2) and reward.shape == (2,)
+
+    fresh = SpatialLearningModel(cfg, 48, 64)
+    fresh.load_state_dict(model.state_dict())
+    a, b = model.step(feats, prox, bright), fresh.step(feats, prox, bright)
+    for x, y in zip(a, b):
+        torch.testing.assert_close(x, y)
+    torch.testing.assert_close(fresh.decode(fresh.place_code(b, b.gates)), model.decode(model.place_code(a, a.gates)))
+
+
+def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
+    from torchgf.sim.khepera_world import RandomExploration
+
+    cfg = Config(explore_steps=80, views_per_place=4, progress=False)
+    states = []
+    for _ in range(2):
+        with torch.no_grad(), make_world(cfg, seed=5) as world:
+            model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width)
+            policy = RandomExploration(world.robot, speed=cfg.speed, seed=5)
+            _, stats = explore(cfg, world, model, policy, world.reset(), progress=False)
+            states.append(model.state_dict())
+    assert states[0].keys() == states[1].keys()
+    for k in states[0]:
+        assert torch.equal(states[0][k], states[1][k]), k
+    n = int(states[0]["path_integration.n_active"])
+    assert n >= 2 and int(states[0]["view_cells.n_active"]) == 4 * n
+    # locations are at least the creation distance apart (where the idiothetic rate halves)
+    c = states[0]["path_integration.centres"][:n]
+    d = torch.cdist(c, c) + torch.eye(n)
+    assert d.min() > cfg.place_sigma * math.sqrt(2 * math.log(1 / cfg.place_creation_threshold)) - 1e-6

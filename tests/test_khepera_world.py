@@ -1,0 +1,178 @@
+"""The Khepera (geometry from our URDF, kinematics, encoders, IR curve and noise) and its PyBullet
+arena (ray-cast IR against known distances, illumination, light switching, exploration, odometry)."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from torchgf.robots.khepera import IR_CURVE_DISTANCES_M, IR_CURVE_READINGS, Khepera
+
+# the sensor table of the facts file (mm, degrees)
+SENSORS = [(12, 24.5, 85), (21, 18.5, 45), (27, 7.5, 0), (27, -7.5, 0), (21, -18.5, -45), (12, -24.5, -85),
+           (-26, -9, 180), (-26, 9, 180)]
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Khepera()
+
+
+@pytest.fixture(scope="module")
+def world():
+    from torchgf.sim.khepera_world import KheperaWorld
+
+    w = KheperaWorld(ir_noise=False, camera_noise_std=0.0, wheel_slip_std=0.0, seed=0)
+    yield w
+    w.close()
+
+
+class TestKhepera:
+    def test_geometry_from_the_urdf(self, robot):
+        assert robot.body_radius == pytest.approx(0.0275)
+        assert robot.wheel_base == pytest.approx(0.053)
+        assert robot.wheel_radius == pytest.approx(0.0076)
+        assert robot.sensor_height == pytest.approx(0.0145)
+        expected_xy = torch.tensor([[x / 1000, y / 1000] for x, y, _ in SENSORS])
+        torch.testing.assert_close(robot.sensor_positions, expected_xy)
+        facing = torch.tensor([math.radians(a) for _, _, a in SENSORS])
+        # compare directions as unit vectors (180 degrees may come back as -180)
+        torch.testing.assert_close(torch.cos(robot.sensor_directions), torch.cos(facing), atol=1e-6, rtol=0)
+        torch.testing.assert_close(torch.sin(robot.sensor_directions), torch.sin(facing), atol=1e-6, rtol=0)
+        assert robot.metres_per_pulse == pytest.approx(0.08e-3, rel=0.01)  # 0.08 mm per pulse
+
+    def test_straight_line_and_turn_on_the_spot(self, robot):
+        pose = torch.tensor([[0.1, -0.2, 0.5]], dtype=torch.float64)
+        moved = robot(pose, torch.tensor([[0.05, 0.05]], dtype=torch.float64), 2.0)
+        torch.testing.assert_close(moved, torch.tensor([[0.1 + 0.1 * math.cos(0.5), -0.2 + 0.1 * math.sin(0.5), 0.5]],
+                                                       dtype=torch.float64))
+        turned = robot(pose, torch.tensor([[-0.02, 0.02]], dtype=torch.float64), 0.5)
+        torch.testing.assert_close(turned, torch.tensor([[0.1, -0.2, 0.5 + 2 * 0.02 * 0.5 / 0.053]], dtype=torch.float64))
+
+    def test_arc_against_the_instantaneous_centre_of_rotation(self, robot):
+        vl, vr, dt, th = 0.03, 0.07, 1.5, 0.3
+        b = robot.wheel_base
+        radius = b / 2 * (vr + vl) / (vr - vl)
+        omega = (vr - vl) / b
+        icc = np.array([-radius * math.sin(th), radius * math.cos(th)])  # from a start at the origin
+        end = icc + radius * np.array([math.sin(th + omega * dt), -math.cos(th + omega * dt)])
+        pose = robot(torch.tensor([[0.0, 0.0, th]], dtype=torch.float64), torch.tensor([[vl, vr]], dtype=torch.float64), dt)
+        np.testing.assert_allclose(pose[0, :2].numpy(), end, atol=1e-12)
+        assert pose[0, 2].item() == pytest.approx(th + omega * dt)
+
+    def test_speed_is_clamped_and_checked(self, robot):
+        fast = robot(torch.zeros(1, 3), torch.tensor([[5.0, 5.0]]), 1.0)
+        assert fast[0, 0].item() == pytest.approx(robot.max_speed)
+        with pytest.raises(ValueError, match="non-finite"):
+            robot(torch.zeros(1, 3), torch.tensor([[float("nan"), 0.0]]), 1.0)
+        with pytest.raises(ValueError, match="dt"):
+            robot(torch.zeros(1, 3), torch.zeros(1, 2), 0.0)
+        with pytest.raises(ValueError, match=r"\(B, 2\)"):
+            robot(torch.zeros(1, 3), torch.zeros(1, 3), 0.1)
+
+    def test_encoders_count_600_pulses_per_turn(self, robot):
+        pulses = robot.encoder_pulses(torch.tensor([2 * math.pi, 4 * math.pi - 1e-6, -2 * math.pi]))
+        assert pulses.tolist() == [600.0, 1199.0, -600.0]
+        moved = robot.odometry(torch.zeros(1, 3, dtype=torch.float64), torch.tensor([[600.0, 600.0]], dtype=torch.float64))
+        assert moved[0, 0].item() == pytest.approx(2 * math.pi * robot.wheel_radius)
+
+    def test_ir_response_curve(self, robot):
+        d = torch.tensor(IR_CURVE_DISTANCES_M, dtype=torch.float64)
+        torch.testing.assert_close(robot.ir_response(d), torch.tensor(IR_CURVE_READINGS, dtype=torch.float64))
+        mid = robot.ir_response(torch.tensor([0.0075, 0.001, 0.0501, float("inf")], dtype=torch.float64))
+        assert mid.tolist() == [pytest.approx((1000 + 450) / 2), 1023.0, 0.0, 0.0]
+        with pytest.raises(ValueError, match="NaN"):
+            robot.ir_response(torch.tensor([float("nan")]))
+
+    def test_ir_noise_is_kiks_relative_noise(self, robot):
+        gen = torch.Generator().manual_seed(0)
+        for level, amplitude in ((20.0, 0.25 - 0.05 * math.log10(20.0)), (1000.0, 0.10), (100.0, 0.15)):
+            noisy = robot.ir_noise(torch.full((4000,), level), gen)
+            rel = (noisy - level).abs().max().item() / level
+            assert rel <= amplitude + 0.5 / level + 1e-9  # rounding to whole readings adds half a count
+            assert rel >= 0.8 * amplitude  # the noise reaches close to its bound
+        assert robot.ir_noise(torch.zeros(10), gen).abs().max() == 0  # no obstacle: a clean 0
+        assert robot.ir_noise(torch.full((50,), 1020.0), gen).max() <= 1023  # 10 bits
+
+
+class TestWorld:
+    def test_ir_against_a_wall_at_a_known_distance(self, world, robot):
+        gap = 0.012  # from the front sensors to the wall
+        x = world.half - robot.sensor_positions[2, 0].item() - gap
+        obs = world.reset([x, 0.0, 0.0])
+        expected = robot.ir_response(torch.tensor([gap]))[0].item()
+        assert obs.ir[2].item() == pytest.approx(expected, abs=1e-3)
+        assert obs.ir[3].item() == pytest.approx(expected, abs=1e-3)
+        assert obs.ir[6].item() == 0 and obs.ir[7].item() == 0  # nothing behind
+        assert obs.obstacle_distance == pytest.approx(world.half - x - robot.body_radius)
+
+    def test_ir_sees_the_object(self, world, robot):
+        ox, oy = world.object_center
+        sx, _ = world.object_size
+        x = ox - sx / 2 - robot.sensor_positions[2, 0].item() - 0.02
+        obs = world.reset([x, oy, 0.0])
+        assert obs.ir[2].item() == pytest.approx(robot.ir_response(torch.tensor([0.02]))[0].item(), abs=1e-3)
+
+    def test_illumination(self, world):
+        obs = world.reset([0.0, 0.1, 1.0])
+        world.set_light(True)
+        light = world.camera_image(world.pose)
+        world.set_light(False)
+        dark = world.camera_image(world.pose)
+        world.set_light(True)
+        assert light.shape == (world.camera_height, world.camera_width)
+        assert 0 <= float(light.min()) and float(light.max()) <= 1
+        # 80 % less brightness (up to 8-bit rounding)
+        assert float(dark.mean()) == pytest.approx(world.dark_brightness * float(light.mean()), abs=2 / 255)
+        assert obs.brightness == pytest.approx(float(obs.image.mean()))
+
+    def test_light_switches_with_probability_p_l(self, world):
+        world.reset([0.0, 0.0, 0.0])
+        world.set_light(True)
+        world.light_switch_probability = 1.0
+        seen = [world.step(torch.zeros(2)).light_on for _ in range(4)]
+        world.light_switch_probability = 0.0
+        assert seen == [False, True, False, True]
+        assert all(world.step(torch.zeros(2)).light_on for _ in range(5))
+
+    def test_exploration_avoids_walls_and_odometry_follows(self, world):
+        from torchgf.sim.khepera_world import RandomExploration
+
+        obs = world.reset([-0.2, 0.2, 0.3])
+        policy = RandomExploration(world.robot, seed=1)
+        poses = []
+        for _ in range(600):
+            obs = world.step(policy(obs.ir))
+            poses.append(obs.pose[:2].numpy())
+            assert obs.obstacle_distance >= 0
+        poses = np.array(poses)
+        assert world.n_collisions == 0
+        assert np.abs(poses).max() < world.half - world.robot.body_radius
+        assert poses.std(axis=0).min() > 0.08  # it wanders over the arena
+        # no slip: odometry differs from the truth by encoder quantisation only
+        assert np.linalg.norm(world.odometry[:2] - world.pose[:2]) < 0.01
+
+    def test_snapshots_turn_on_the_spot(self, world):
+        world.reset([0.0, 0.1, 0.0])
+        a = world.observe(heading_offset=math.pi / 2)
+        world.reset([0.0, 0.1, math.pi / 2])
+        b = world.observe()
+        torch.testing.assert_close(a.image, b.image)
+        torch.testing.assert_close(a.pose, b.pose)
+
+    def test_bad_input(self, world):
+        with pytest.raises(ValueError, match="inside a wall or the object"):
+            world.reset([world.object_center[0], world.object_center[1], 0.0])
+        with pytest.raises(ValueError, match="two finite speeds"):
+            world.step(torch.tensor([0.1, float("nan")]))
+        with pytest.raises(ValueError, match="pose"):
+            world.reset([0.0, 0.0])
+
+    def test_bad_construction(self):
+        from torchgf.sim.khepera_world import KheperaWorld
+
+        with pytest.raises(ValueError, match="light_switch_probability"):
+            KheperaWorld(light_switch_probability=1.5)
+        with pytest.raises(ValueError, match="inside the arena"):
+            KheperaWorld(object_center=(0.39, 0.0))

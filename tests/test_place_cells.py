@@ -1,0 +1,131 @@
+"""Place cells: eq. (5) against a hand computation, the idiothetic code, population-vector
+decoding, the spread around the centre of mass, growth and state_dict round trips."""
+
+import math
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from torchgf.nn.place_cells import (
+    AllotheticPlaceCells,
+    IdiotheticPlaceCells,
+    allothetic_place_rate,
+    idiothetic_place_rate,
+    place_code_spread,
+    population_activity,
+    population_vector,
+)
+
+
+class TestEquation5:
+    def test_hand_computation(self):
+        visual = torch.tensor([[0.8, 0.1]])
+        tactile = torch.tensor([[0.2, 1.0]])
+        gates = torch.tensor([[0.7, 0.3]])
+        expected = torch.tensor([[0.7 * 0.8 + 0.3 * 0.2, 0.7 * 0.1 + 0.3 * 1.0]])
+        torch.testing.assert_close(allothetic_place_rate(visual, tactile, gates), expected)
+        torch.testing.assert_close(allothetic_place_rate(visual, tactile, gates[0]), expected)
+
+    def test_place_cell_rate_from_its_synapses(self):
+        cells = AllotheticPlaceCells(visual_fan_in=2, tactile_fan_in=2, min_rate=0.0)
+        vc_at_creation = torch.tensor([0.9, 0.0, 0.3])  # links to VCs 0 (w 0.9) and 2 (w 0.3)
+        tc_at_creation = torch.tensor([0.5, 1.0])  # links to TCs 1 (w 1.0) and 0 (w 0.5)
+        cells.create(vc_at_creation, tc_at_creation, torch.tensor([0.1, -0.2]))
+        vc, tc = torch.tensor([[0.4, 0.7, 1.0]]), torch.tensor([[0.6, 0.2]])
+        visual = (0.9 * 0.4 + 0.3 * 1.0) / 1.2
+        tactile = (1.0 * 0.2 + 0.5 * 0.6) / 1.5
+        gates = torch.tensor([[0.25, 2.0]])
+        assert cells(vc, tc, gates)[0, 0].item() == pytest.approx(0.25 * visual + 2.0 * tactile, rel=1e-6)
+        torch.testing.assert_close(cells.active_centres, torch.tensor([[0.1, -0.2]]))
+
+    def test_learning_moves_weights_toward_the_inputs(self):
+        cells = AllotheticPlaceCells(visual_fan_in=1, tactile_fan_in=1, min_rate=0.0, lr=0.5)
+        cells.create(torch.tensor([1.0]), torch.tensor([1.0]), torch.zeros(2))
+        cells.learn_(torch.tensor([[0.2]]), torch.tensor([[0.6]]), torch.tensor([[1.0]]))
+        assert cells.visual.weight[0, 0].item() == pytest.approx(1.0 + 0.5 * (0.2 - 1.0))
+        assert cells.tactile.weight[0, 0].item() == pytest.approx(1.0 + 0.5 * (0.6 - 1.0))
+
+    def test_errors(self):
+        with pytest.raises(ValueError, match="gates"):
+            allothetic_place_rate(torch.zeros(1, 3), torch.zeros(1, 3), torch.zeros(1, 3))
+        with pytest.raises(ValueError, match="same shape"):
+            allothetic_place_rate(torch.zeros(1, 3), torch.zeros(1, 2), torch.zeros(1, 2))
+
+
+class TestIdiotheticCode:
+    def test_gaussian_tuning(self):
+        r = idiothetic_place_rate(torch.tensor([[0.0, 0.0]]), torch.tensor([[0.0, 0.0], [0.03, 0.04]]), 0.05)
+        torch.testing.assert_close(r, torch.tensor([[1.0, math.exp(-0.0025 / (2 * 0.0025))]]))
+
+    def test_new_locations_and_growth(self):
+        code = IdiotheticPlaceCells(sigma=0.05, creation_threshold=0.5, capacity=1)
+        assert code.is_new(torch.zeros(2))
+        code.create(torch.zeros(2))
+        half_max = 0.05 * math.sqrt(2 * math.log(2))  # where the rate falls to the threshold
+        assert not code.is_new(torch.tensor([0.9 * half_max, 0.0]))
+        assert code.is_new(torch.tensor([1.1 * half_max, 0.0]))
+        for x in (0.1, 0.2, 0.3):
+            code.create(torch.tensor([x, 0.0]))
+        fresh = IdiotheticPlaceCells(sigma=0.05)
+        fresh.load_state_dict(code.state_dict())
+        assert fresh.n_cells == 4
+        p = torch.tensor([[0.12, 0.01]])
+        torch.testing.assert_close(fresh(p), code(p))
+
+
+class TestReadout:
+    def test_population_vector_hand_computation(self):
+        centres = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]])
+        a = torch.tensor([[1.0, 1.0, 2.0]])
+        torch.testing.assert_close(population_vector(a, centres), torch.tensor([[0.25, 1.0]]))
+        # threshold 0.5: only the activity above half the peak counts -> only cell 2 (2 - 1 = 1)
+        torch.testing.assert_close(population_vector(a, centres, threshold=0.5), torch.tensor([[0.0, 2.0]]))
+        # silent code: the mean of the centres
+        torch.testing.assert_close(population_vector(torch.zeros(1, 3), centres), centres.mean(0, keepdim=True))
+
+    def test_spread_hand_computation(self):
+        centres = torch.tensor([[-1.0, 0.0], [1.0, 0.0], [0.0, 3.0]])
+        a = torch.tensor([[1.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+        spread, com = place_code_spread(a, centres)
+        torch.testing.assert_close(com, torch.tensor([[0.0, 0.0], [-1.0, 0.0]]))
+        torch.testing.assert_close(spread, torch.tensor([1.0, 0.0]))
+
+    def test_population_activity(self):
+        torch.testing.assert_close(population_activity(torch.tensor([[0.2, 0.4, 0.0]])), torch.tensor([0.2]))
+        assert population_activity(torch.zeros(2, 0)).tolist() == [0.0, 0.0]
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3))
+    def test_decoding_recovers_the_position_from_a_dense_idiothetic_code(self, x, y):
+        g = torch.linspace(-0.45, 0.45, 19, dtype=torch.float64)
+        centres = torch.stack(torch.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+        p = torch.tensor([[x, y]], dtype=torch.float64)
+        rates = idiothetic_place_rate(p, centres, 0.06)
+        torch.testing.assert_close(population_vector(rates, centres), p, atol=2e-3, rtol=0)
+        # the spread of a Gaussian bump sampled on a fine grid is sqrt(2) sigma
+        spread, _ = place_code_spread(rates, centres)
+        assert spread.item() == pytest.approx(math.sqrt(2) * 0.06, rel=0.05)
+
+    def test_threshold_checked(self):
+        with pytest.raises(ValueError, match="threshold"):
+            population_vector(torch.zeros(1, 2), torch.zeros(2, 2), threshold=1.0)
+        with pytest.raises(ValueError, match="centres has 3"):
+            population_vector(torch.zeros(1, 2), torch.zeros(3, 2))
+
+
+class TestGrownPopulation:
+    def test_state_dict_round_trip_and_reset(self):
+        torch.manual_seed(0)
+        cells = AllotheticPlaceCells(visual_fan_in=3, tactile_fan_in=2, capacity=2)
+        for k in range(7):
+            cells.create(torch.rand(20), torch.rand(9), torch.tensor([0.01 * k, 0.0]))
+        fresh = AllotheticPlaceCells(visual_fan_in=3, tactile_fan_in=2, capacity=1)
+        fresh.load_state_dict(cells.state_dict())
+        assert fresh.n_cells == 7
+        vc, tc, g = torch.rand(4, 20), torch.rand(4, 9), torch.rand(4, 2)
+        torch.testing.assert_close(fresh(vc, tc, g), cells(vc, tc, g))
+        torch.testing.assert_close(fresh.active_centres, cells.active_centres)
+        cells.reset_state()
+        assert cells.n_cells == 0

@@ -1,0 +1,187 @@
+"""Eqs. (2)-(4): the Hebbian rule and its fixed point, unimodal and multimodal rates against hand
+computations, the sparse growing synapses, cell creation on strong simultaneous input, state_dict."""
+
+import math
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from torchgf.nn.hebbian import HebbianSynapses, hebbian_update, weighted_mean_rate
+from torchgf.nn.superior_colliculus import (
+    MultimodalCells,
+    SuperiorColliculus,
+    SuperiorColliculusActivity,
+    UnimodalCells,
+    multimodal_rate,
+)
+
+
+class TestEquation2:
+    def test_hand_computation(self):
+        w = torch.tensor([[0.2, 0.8], [0.5, 0.0]], dtype=torch.float64)
+        pre = torch.tensor([[1.0, 0.4], [0.1, 0.3]], dtype=torch.float64)
+        post = torch.tensor([0.5, 2.0], dtype=torch.float64)
+        expected = [[0.1 * 0.5 * (1.0 - 0.2), 0.1 * 0.5 * (0.4 - 0.8)], [0.1 * 2.0 * (0.1 - 0.5), 0.1 * 2.0 * 0.3]]
+        torch.testing.assert_close(hebbian_update(w, pre, post, 0.1), torch.tensor(expected, dtype=torch.float64))
+
+    @settings(max_examples=30, deadline=None)
+    @given(st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.2, 1.0), st.floats(0.1, 0.9))
+    def test_fixed_point_is_the_presynaptic_rate(self, w0, r_pre, r_post, lr):
+        """Repeated eq. (2) with constant rates: w_n = r_j + (w0 - r_j)(1 - lr r_i)^n -> r_j."""
+        w = torch.tensor([[w0]], dtype=torch.float64)
+        pre = torch.tensor([[r_pre]], dtype=torch.float64)
+        post = torch.tensor([r_post], dtype=torch.float64)
+        for _ in range(50):
+            w = w + hebbian_update(w, pre, post, lr)
+        closed_form = r_pre + (w0 - r_pre) * (1 - lr * r_post) ** 50
+        assert w.item() == pytest.approx(closed_form, abs=1e-12)
+        for _ in range(2000):
+            w = w + hebbian_update(w, pre, post, lr)
+        assert w.item() == pytest.approx(r_pre, abs=1e-9)
+
+    def test_silent_postsynaptic_cell_does_not_learn(self):
+        w = torch.rand(3, 4)
+        assert hebbian_update(w, torch.rand(3, 4), torch.zeros(3), 0.5).abs().max() == 0
+
+    def test_errors(self):
+        with pytest.raises(ValueError, match="post must have shape"):
+            hebbian_update(torch.zeros(2, 3), torch.zeros(2, 3), torch.zeros(3), 0.1)
+        with pytest.raises(ValueError, match="lr"):
+            hebbian_update(torch.zeros(2, 3), torch.zeros(2, 3), torch.zeros(2), -0.1)
+
+
+class TestEquation3:
+    def test_weighted_mean_hand_computation(self):
+        w = torch.tensor([[1.0, 3.0], [0.0, 0.0]], dtype=torch.float64)
+        pre = torch.tensor([[[0.2, 0.6], [0.9, 0.9]]], dtype=torch.float64)
+        r = weighted_mean_rate(w, pre)
+        assert r[0, 0].item() == pytest.approx((1.0 * 0.2 + 3.0 * 0.6) / 4.0)
+        assert r[0, 1].item() == 0.0  # no weight: no rate
+
+    def test_unimodal_cell_rate(self):
+        cells = UnimodalCells(fan_in=3)
+        sensory = torch.tensor([0.1, 0.9, 0.0, 0.5, 0.7], dtype=torch.float32)
+        cells.create(sensory)  # links to cells 1, 4, 3 with weights 0.9, 0.7, 0.5
+        assert sorted(cells.synapses.pre_index[0].tolist()) == [1, 3, 4]
+        now = torch.tensor([[0.3, 0.2, 1.0, 0.4, 0.6]])
+        expected = (0.9 * 0.2 + 0.7 * 0.6 + 0.5 * 0.4) / (0.9 + 0.7 + 0.5)
+        assert cells(now)[0, 0].item() == pytest.approx(expected, rel=1e-6)
+
+
+class TestEquation4:
+    def test_hand_computation(self):
+        uv = torch.tensor([[0.5, 0.0, 1.0]])
+        ut = torch.tensor([[0.8, 1.0, 0.0]])
+        expected = torch.tensor([[math.tanh(3.0 * 0.5 * 0.8), 0.0, 0.0]])
+        torch.testing.assert_close(multimodal_rate(uv, ut, 3.0), expected)
+
+    def test_multimodal_cell_needs_both_modalities(self):
+        mm = MultimodalCells(k=2.0, fan_in=2)
+        mm.create(torch.tensor([1.0, 0.5]), torch.tensor([0.25, 1.0]))
+        uv = torch.tensor([[0.6, 0.2]])
+        ut = torch.tensor([[0.4, 0.8]])
+        visual = (1.0 * 0.6 + 0.5 * 0.2) / 1.5
+        tactile = (1.0 * 0.8 + 0.25 * 0.4) / 1.25
+        assert mm(uv, ut)[0, 0].item() == pytest.approx(math.tanh(2.0 * visual * tactile), rel=1e-6)
+        assert mm(uv, torch.zeros(1, 2))[0, 0].item() == 0.0
+        assert mm(torch.zeros(1, 2), ut)[0, 0].item() == 0.0
+
+    def test_errors(self):
+        with pytest.raises(ValueError, match="same shape"):
+            multimodal_rate(torch.zeros(1, 2), torch.zeros(1, 3), 1.0)
+        with pytest.raises(ValueError, match="k must be > 0"):
+            multimodal_rate(torch.zeros(1, 2), torch.zeros(1, 2), 0.0)
+
+
+class TestHebbianSynapses:
+    def test_connect_most_active_with_rate_floor(self):
+        syn = HebbianSynapses(fan_in=3, capacity=1, min_rate=0.3)
+        rates = torch.tensor([0.2, 0.9, 0.35, 0.1])
+        syn.connect(rates)
+        assert syn.mask[0].tolist() == [True, True, False]  # only 0.9 and 0.35 exceed 0.3
+        assert syn.pre_index[0, :2].tolist() == [1, 2]
+        torch.testing.assert_close(syn.weight[0, :2], torch.tensor([0.9, 0.35]))
+        # nothing above the floor: the single most active cell still connects
+        syn.connect(torch.tensor([0.1, 0.2, 0.05, 0.0]))
+        assert syn.mask[1].tolist() == [True, False, False] and syn.pre_index[1, 0].item() == 1
+        assert syn.capacity >= 2
+
+    def test_learning_touches_only_real_synapses(self):
+        syn = HebbianSynapses(fan_in=3, min_rate=0.5)
+        syn.connect(torch.tensor([1.0, 0.0, 0.0]))
+        syn.learn_(torch.tensor([[0.5, 1.0, 1.0]]), torch.tensor([[1.0]]), lr=0.5)
+        assert syn.weight[0].tolist() == [0.75, 0.0, 0.0]
+
+    def test_state_dict_round_trip_of_a_grown_bank(self):
+        torch.manual_seed(0)
+        syn = HebbianSynapses(fan_in=4, capacity=2)
+        for _ in range(9):
+            syn.connect(torch.rand(12))
+        fresh = HebbianSynapses(fan_in=4, capacity=1)
+        fresh.load_state_dict(syn.state_dict())
+        pre = torch.rand(3, 12)
+        assert fresh.n_cells == 9
+        torch.testing.assert_close(fresh.weighted_mean(pre), syn.weighted_mean(pre))
+
+    def test_too_few_presynaptic_cells(self):
+        syn = HebbianSynapses(fan_in=2)
+        syn.connect(torch.tensor([0.1, 0.2, 0.9]))
+        with pytest.raises(ValueError, match="at least 3 presynaptic cells"):
+            syn.weighted_mean(torch.rand(1, 2))
+
+
+class TestSuperiorColliculus:
+    @staticmethod
+    def _rates(n, hot):
+        r = torch.full((n,), 0.05)
+        r[hot] = 1.0
+        return r
+
+    def test_cells_are_created_only_on_strong_simultaneous_input(self):
+        sc = SuperiorColliculus(visual_threshold=0.2, tactile_threshold=0.1, novelty_threshold=0.5)
+        vc, tc = self._rates(6, [1, 2]), self._rates(5, [3])
+        assert not sc.explore(vc, tc, visual_strength=0.1, tactile_strength=0.9)  # dark
+        assert not sc.explore(vc, tc, visual_strength=0.6, tactile_strength=0.0)  # open field
+        assert sc.multimodal.n_cells == 0
+        assert sc.explore(vc, tc, visual_strength=0.6, tactile_strength=0.4)
+        assert (sc.unimodal_visual.n_cells, sc.unimodal_tactile.n_cells, sc.multimodal.n_cells) == (1, 1, 1)
+        # the same situation again is no longer new: no second set of cells
+        assert not sc.explore(vc, tc, visual_strength=0.6, tactile_strength=0.4)
+        assert sc.multimodal.n_cells == 1
+        # a different view-touch pair is new
+        assert sc.explore(self._rates(6, [4]), self._rates(5, [0]), 0.6, 0.4)
+        assert sc.multimodal.n_cells == 2
+
+    def test_rates_and_means(self):
+        sc = SuperiorColliculus(k=3.0, unimodal_fan_in=2)
+        vc, tc = self._rates(4, [0, 1]), self._rates(4, [2, 3])
+        sc.explore(vc, tc, 0.6, 0.4)
+        act = sc(vc[None], tc[None])
+        assert isinstance(act, SuperiorColliculusActivity)
+        uv, ut = act.unimodal_visual[0, 0].item(), act.unimodal_tactile[0, 0].item()
+        assert act.multimodal[0, 0].item() == pytest.approx(math.tanh(3.0 * uv * ut), rel=1e-6)
+        means = act.means()
+        assert means.shape == (1, 3)
+        torch.testing.assert_close(means[0], torch.tensor([uv, ut, act.multimodal[0, 0].item()]))
+        assert SuperiorColliculus()(vc[None], tc[None]).means().tolist() == [[0.0, 0.0, 0.0]]
+
+    def test_state_dict_round_trip(self):
+        torch.manual_seed(1)
+        sc = SuperiorColliculus(novelty_threshold=0.99)
+        for _ in range(5):
+            sc.explore(torch.rand(10), torch.rand(7), 0.6, 0.4)
+        fresh = SuperiorColliculus()
+        fresh.load_state_dict(sc.state_dict())
+        vc, tc = torch.rand(2, 10), torch.rand(2, 7)
+        for a, b in zip(fresh(vc, tc), sc(vc, tc)):
+            torch.testing.assert_close(a, b)
+        sc.reset_state()
+        assert sc.multimodal.n_cells == 0
+
+    def test_bad_arguments(self):
+        with pytest.raises(ValueError, match="visual_threshold"):
+            SuperiorColliculus(visual_threshold=2.0)
+        with pytest.raises(ValueError, match="non-finite"):
+            SuperiorColliculus().explore(torch.full((3,), float("nan")), torch.zeros(3), 0.5, 0.5)
