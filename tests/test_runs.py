@@ -27,17 +27,17 @@ def run_cli(args, cwd, timeout=300, check=True):
 
 def test_same_config_and_seed_give_byte_identical_metrics(tmp_path):
     for name in ("a", "b"):
-        run_cli(["debug=frame_transform", "seed=7", f"hydra.run.dir={tmp_path / name}"], cwd=tmp_path)
+        run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=7", f"hydra.run.dir={tmp_path / name}"], cwd=tmp_path)
     a, b = (tmp_path / "a" / "metrics.json").read_bytes(), (tmp_path / "b" / "metrics.json").read_bytes()
     assert a == b, f"metrics differ between two identical runs:\n{a.decode()}\n---\n{b.decode()}"
-    run_cli(["debug=frame_transform", "seed=8", f"hydra.run.dir={tmp_path / 'c'}"], cwd=tmp_path)
+    run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=8", f"hydra.run.dir={tmp_path / 'c'}"], cwd=tmp_path)
     assert (tmp_path / "c" / "metrics.json").read_bytes() != a
     # the composed config is saved beside the results
     assert "seed: 7" in (tmp_path / "a" / "config.yaml").read_text()
 
 
 def test_killed_run_leaves_no_metrics_and_resumes_to_the_same_metrics(tmp_path):
-    args = ["debug=frame_transform", "experiment.epochs=400", "seed=3"]
+    args = ["experiment=frame_transform", "debug=frame_transform", "experiment.epochs=400", "seed=3"]
     run_dir = tmp_path / "interrupted"
     proc = subprocess.Popen(CLI + args + [f"hydra.run.dir={run_dir}"], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -82,7 +82,7 @@ def test_checkpoint_refuses_pickled_objects(tmp_path):
 
 def test_multirun_in_parallel_then_summarize(tmp_path):
     sweep = tmp_path / "multirun"
-    run_cli(["-m", "debug=frame_transform", "experiment.epochs=2", "seed=0,1", "experiment.mode=full,factored",
+    run_cli(["-m", "experiment=frame_transform", "debug=frame_transform", "experiment.epochs=2", "seed=0,1", "experiment.mode=full,factored",
              f"hydra.sweep.dir={sweep}"], cwd=tmp_path)
     assert len(list(sweep.glob("*/metrics.json"))) == 4
     proc = subprocess.run([sys.executable, "-m", "torchgf.summarize", str(sweep)], capture_output=True, text=True, timeout=120)
@@ -116,7 +116,7 @@ def test_cluster_launcher_config_composes(tmp_path):
     ("experiment=nope", "Could not find 'experiment/nope'"),
 ])
 def test_config_errors_are_one_clear_line(tmp_path, override, message):
-    proc = run_cli([override, f"hydra.run.dir={tmp_path / 'r'}"], cwd=tmp_path, check=False)
+    proc = run_cli(["experiment=frame_transform", override, f"hydra.run.dir={tmp_path / 'r'}"], cwd=tmp_path, check=False)
     assert proc.returncode != 0
     assert message in proc.stderr.splitlines()[0] + proc.stderr.splitlines()[1] + proc.stderr.splitlines()[2]
     assert not (tmp_path / "r" / "metrics.json").exists()
