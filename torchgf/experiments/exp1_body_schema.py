@@ -42,13 +42,9 @@ class Config:
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     from torchgf.plotting import body_schema as plots
 
-    gen = torch.Generator().manual_seed(seed)
     with P.make_world(cfg.world, seed) as world:
         height, width = world.image_size
-        truths = P.true_skin_silhouettes(world, sorted(set(cfg.learning.eval_angles_deg) | set(cfg.angles_deg)))
-        eval_truths = {a: truths[float(a)] for a in cfg.learning.eval_angles_deg}
-        stream = P.record_stream(world, cfg.learning, cfg.world, gen)
-        learned = P.learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, eval_truths, device)
+        learned, truths = P.learn_in_world(world, cfg, seed, device, extra_angles_deg=cfg.angles_deg)
         model = learned["model"]
 
         angles = torch.tensor(cfg.angles_deg, dtype=torch.float32)

@@ -42,11 +42,8 @@ def _default_targets() -> list:
 
 
 @dataclass
-class Config:
+class Config(P.SweepExperiment):
     name: str = "exp2_arm_moves"
-    world: P.WorldSettings = field(default_factory=P.WorldSettings)
-    model: P.ModelSettings = field(default_factory=P.ModelSettings)
-    learning: P.LearningSettings = field(default_factory=lambda: P.LearningSettings(compare_ungated=False, compare_factored=False))
     targets: list = field(default_factory=_default_targets)
     sweep_step_deg: float = 10.0
 
@@ -70,14 +67,10 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
 
     if not cfg.targets:
         raise ValueError("experiment.targets must name at least one target")
-    gen = torch.Generator().manual_seed(seed)
     targets = [t if isinstance(t, PolarTarget) else PolarTarget(**t) for t in cfg.targets]
     angles = [float(a) for a in torch.arange(0.0, 100.0 + 1e-6, cfg.sweep_step_deg).tolist()]
     with P.make_world(cfg.world, seed) as world:
-        height, width = world.image_size
-        truths = P.true_skin_silhouettes(world, cfg.learning.eval_angles_deg)
-        stream = P.record_stream(world, cfg.learning, cfg.world, gen)
-        learned = P.learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, truths, device)
+        learned, _ = P.learn_in_world(world, cfg, seed, device)
         model = learned["model"]
         positions = torch.stack([P.polar_position(world, t.radius_m, t.angle_deg, t.offset_m) for t in targets])
         per_angle = []

@@ -35,11 +35,8 @@ def _default_paths() -> list:
 
 
 @dataclass
-class Config:
+class Config(P.SweepExperiment):
     name: str = "exp3_target_moves"
-    world: P.WorldSettings = field(default_factory=P.WorldSettings)
-    model: P.ModelSettings = field(default_factory=P.ModelSettings)
-    learning: P.LearningSettings = field(default_factory=lambda: P.LearningSettings(compare_ungated=False, compare_factored=False))
     arm_angle_deg: float = 30.0
     paths: list = field(default_factory=_default_paths)
     steps: int = 25
@@ -68,13 +65,9 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
 
     if not cfg.paths or cfg.steps < 2:
         raise ValueError(f"experiment.paths must hold at least one path and steps >= 2, got {len(cfg.paths)} paths, {cfg.steps} steps")
-    gen = torch.Generator().manual_seed(seed)
     paths = [p if isinstance(p, TargetPath) else TargetPath(**p) for p in cfg.paths]
     with P.make_world(cfg.world, seed) as world:
-        height, width = world.image_size
-        truths = P.true_skin_silhouettes(world, cfg.learning.eval_angles_deg)
-        stream = P.record_stream(world, cfg.learning, cfg.world, gen)
-        learned = P.learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, truths, device)
+        learned, _ = P.learn_in_world(world, cfg, seed, device)
         model = learned["model"]
         readings, fields = [], []
         for path in tqdm(paths, desc="target paths", leave=False):

@@ -76,6 +76,16 @@ class LearningSettings:
     factored_lr: float = 0.1
 
 
+@dataclass
+class SweepExperiment:
+    """The settings shared by Experiments 2 and 3: the world, the model and a learning phase
+    without the comparisons of Experiment 1."""
+
+    world: WorldSettings = field(default_factory=WorldSettings)
+    model: ModelSettings = field(default_factory=ModelSettings)
+    learning: LearningSettings = field(default_factory=lambda: LearningSettings(compare_ungated=False, compare_factored=False))
+
+
 def make_world(settings: WorldSettings, seed: int):
     from torchgf.sim.jaco_world import JacoSkinWorld
 
@@ -125,7 +135,7 @@ class Stream(NamedTuple):
 
 
 def record_stream(world, settings: LearningSettings, world_settings: WorldSettings, generator: torch.Generator) -> Stream:
-    from torchgf.vision.color import image_to_tensor, locate_target
+    from torchgf.vision.color import locate_target
 
     n = settings.n_events
     if not 0 <= settings.p_touch <= 1:
@@ -145,7 +155,7 @@ def record_stream(world, settings: LearningSettings, world_settings: WorldSettin
             pixel = torch.rand(2, generator=generator, dtype=torch.float64) * torch.tensor([width - 1.0, height - 1.0], dtype=torch.float64)
             world.place_target(world.pixel_to_plane(pixel, offset=offset))
         obs = world.observe()
-        where = locate_target(image_to_tensor(obs.rgb), world_settings.target_colour)
+        where = locate_target(obs.rgb, world_settings.target_colour)
         angles.append(min(max(obs.joint_angle_deg, 0.0), 100.0))
         skins.append(obs.skin)
         coords.append(where.coords[0].to(torch.float32))
@@ -246,6 +256,23 @@ def learn_body_schema(stream: Stream, settings: LearningSettings, model_settings
             "touch_events": int(touched_seen.sum())}
 
 
+def learn_in_world(world, cfg, seed: int, device, extra_angles_deg=()) -> tuple[dict, dict[float, Tensor]]:
+    """The learning phase every body-schema experiment starts with: the true skin silhouettes at
+    the evaluation angles (and ``extra_angles_deg``), the learning stream recorded in ``world``,
+    and HE learned from it. ``cfg`` holds ``world``, ``model`` and ``learning`` settings.
+
+    Returns (the :func:`learn_body_schema` dict, {angle: true skin silhouette}).
+    """
+    generator = torch.Generator().manual_seed(seed)
+    height, width = world.image_size
+    angles = sorted({float(a) for a in cfg.learning.eval_angles_deg} | {float(a) for a in extra_angles_deg})
+    truths = true_skin_silhouettes(world, angles)
+    eval_truths = {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg}
+    stream = record_stream(world, cfg.learning, cfg.world, generator)
+    learned = learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, eval_truths, device)
+    return learned, truths
+
+
 def samples_to_iou(curves: dict[str, list[tuple[int, float]]], level: float, budget: int) -> dict:
     gated = _first_reaching(curves["touch_gated"], level)
     ungated = {k: _first_reaching(v, level) for k, v in curves.items() if k.startswith("ungated")}
@@ -276,7 +303,7 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
     """Place the target at each of ``positions`` ``(N, 3)`` m with the arm at ``angle_deg``;
     read vision and skin, compute TH; compare with the ground truth. Returns a TargetReading
     (and the TH fields ``(N, H, W)`` when ``keep_fields``)."""
-    from torchgf.vision.color import image_to_tensor, locate_target
+    from torchgf.vision.color import locate_target
 
     world.set_arm_angle(angle_deg)
     if arm_field is None:
@@ -286,7 +313,7 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
     for p in positions:
         world.place_target(p)
         obs = world.observe()
-        where = locate_target(image_to_tensor(obs.rgb), colour)
+        where = locate_target(obs.rgb, colour)
         truth = world.distance_to_skin(p)
         true_px = world.target_pixel().float()
         px = where.coords.float()

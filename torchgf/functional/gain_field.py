@@ -42,6 +42,14 @@ def _check_inputs(x: Tensor, y: Tensor, in1: int, in2: int, out: int, weight: Te
     check_finite(y, "y")
 
 
+def _check_dense(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None) -> tuple[int, int, int]:
+    if not isinstance(weight, Tensor) or weight.ndim != 3:
+        raise ValueError(f"weight must have shape (out, in1, in2), got {getattr(weight, 'shape', type(weight).__name__)}")
+    out, in1, in2 = weight.shape
+    _check_inputs(x, y, in1, in2, out, weight, bias)
+    return out, in1, in2
+
+
 def _weight_rows(weight: Tensor) -> Tensor:
     """``weight (out, in1, in2)`` as rows ``(in1*in2, out)``; a view for (in1, in2, out) storage."""
     out, in1, in2 = weight.shape
@@ -64,10 +72,7 @@ def gain_field(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None = None)
     Returns:
         ``(B, out)``.
     """
-    if not isinstance(weight, Tensor) or weight.ndim != 3:
-        raise ValueError(f"weight must have shape (out, in1, in2), got {getattr(weight, 'shape', type(weight).__name__)}")
-    out, in1, in2 = weight.shape
-    _check_inputs(x, y, in1, in2, out, weight, bias)
+    out, in1, in2 = _check_dense(x, y, weight, bias)
     rows = _weight_rows(weight)
     p = outer_product(x, y)
     if bias is None:
@@ -95,10 +100,7 @@ def gain_field_sparse(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None 
     Returns:
         ``(B, out)``.
     """
-    if not isinstance(weight, Tensor) or weight.ndim != 3:
-        raise ValueError(f"weight must have shape (out, in1, in2), got {getattr(weight, 'shape', type(weight).__name__)}")
-    out, in1, in2 = weight.shape
-    _check_inputs(x, y, in1, in2, out, weight, bias)
+    out, in1, in2 = _check_dense(x, y, weight, bias)
     b = x.shape[0]
     p = x[:, :, None] * y[:, None, :]  # (B, in1, in2)
     read = p != 0
