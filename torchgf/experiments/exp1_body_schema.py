@@ -47,11 +47,12 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         learned, truths = P.learn_in_world(world, cfg, seed, device, extra_angles_deg=cfg.angles_deg)
         model = learned["model"]
 
-        angles = torch.tensor(cfg.angles_deg, dtype=torch.float32)
+        angles = torch.tensor(cfg.angles_deg, dtype=torch.float32, device=device)
         with torch.no_grad():
-            schema = model.body_schema(angles).cpu()
-            denoised = model.denoise(schema)
+            schema = model.body_schema(angles)
+            denoised = model.denoise(schema).cpu()
             fields = model.peripersonal_field(angles)
+            schema = schema.cpu()
         frames = []
         for a in cfg.angles_deg:
             world.set_arm_angle(float(a))
@@ -68,10 +69,10 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
             readings.append(P.read_targets(world, model, float(a), positions, cfg.world.target_colour, fields[k:k + 1]))
 
     iou_final = {a: P.iou(denoised[k] > 0.5, truths[float(a)]) for k, a in enumerate(cfg.angles_deg)}
-    atomic_savefig(plots.body_schema_fields(angles.tolist(), schema, frames), run_dir / "fig6_body_schema.png", dpi=110)
-    atomic_savefig(plots.denoised_body_schema(angles.tolist(), denoised, [truths[float(a)] for a in cfg.angles_deg], iou_final),
+    atomic_savefig(plots.body_schema_fields(cfg.angles_deg, schema, frames), run_dir / "fig6_body_schema.png", dpi=110)
+    atomic_savefig(plots.denoised_body_schema(cfg.angles_deg, denoised, [truths[float(a)] for a in cfg.angles_deg], iou_final),
                    run_dir / "fig7_denoised_body_schema.png", dpi=110)
-    atomic_savefig(plots.receptive_field_map(angles.tolist(), readings, fields.cpu(), [truths[float(a)] for a in cfg.angles_deg]),
+    atomic_savefig(plots.receptive_field_map(cfg.angles_deg, readings, fields.cpu(), [truths[float(a)] for a in cfg.angles_deg]),
                    run_dir / "fig8_receptive_fields.png", dpi=110)
     atomic_savefig(plots.learning_curves(learned["curves"], cfg.iou_level), run_dir / "learning_curves.png", dpi=110)
 

@@ -45,12 +45,13 @@ import torch
 from torch import Tensor, nn
 from tqdm import tqdm
 
+from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.io import atomic_savefig
-from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs
+from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, _gating_inputs
+from torchgf.nn.hebbian import FusedWeightedMean
 from torchgf.nn.place_cells import (
     AllotheticPlaceCells,
     IdiotheticPlaceCells,
-    allothetic_place_rate,
     idiothetic_place_rate,
     place_code_spread,
     population_activity,
@@ -185,6 +186,11 @@ class SpatialLearningModel(nn.Module):
                                     exploration_std=cfg.gate_exploration_std, max_gate=cfg.max_gate,
                                     post=cfg.gate_post, baseline_rate=cfg.gate_baseline_rate, device=device)
         self.reward = PlaceCodeReward()
+        sc = self.colliculus
+        self._sensory_readout = FusedWeightedMean(
+            [sc.unimodal_visual.synapses, sc.unimodal_tactile.synapses, self.place_cells.visual, self.place_cells.tactile],
+            [0, 1, 0, 1])
+        self._unimodal_readout = FusedWeightedMean([sc.multimodal.visual, sc.multimodal.tactile], [0, 1])
 
     # -- sensing ---------------------------------------------------------------------------------
     def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -217,27 +223,52 @@ class SpatialLearningModel(nn.Module):
         self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
 
     # -- localisation ----------------------------------------------------------------------------
+    def _check_sensory(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> None:
+        b = features.shape[0] if features.ndim == 2 else -1
+        check_tensor(features, "features", ndim=2, last=self.view_cells.n_inputs, dims=f"(B, {self.view_cells.n_inputs})")
+        check_tensor(proximity, "proximity", ndim=2, last=8, dims=f"({b}, 8)")
+        check_tensor(brightness, "brightness", ndim=1, dims=f"({b},)")
+        if proximity.shape[0] != b or brightness.shape[0] != b:
+            raise ValueError(f"features, proximity and brightness must share the batch size, got "
+                             f"{tuple(features.shape)}, {tuple(proximity.shape)} and {tuple(brightness.shape)}")
+        # one device sync on the fast path (NaN and inf propagate into the sum, min and max)
+        total, low, high = torch.stack([features.sum() + brightness.sum(), *torch.aminmax(proximity)]).tolist()
+        if not (math.isfinite(total) and 0.0 <= low and high <= 1.0):  # find the culprit
+            check_finite(features, "features")
+            check_finite(brightness, "brightness")
+            raise ValueError(f"proximity must hold values scaled to [0, 1] (no NaN), got values in "
+                             f"[{float(proximity.min()):g}, {float(proximity.max()):g}]")
+
     def step(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> StepOutput:
-        """Sensory cells -> SC -> gating inputs and gates; the place cells' visual and tactile terms."""
-        vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
-        sc = self.colliculus(vc, tc)
-        inputs = gating_inputs(*sc, brightness, proximity)
-        visual, tactile = self.place_cells.terms(vc, tc)
-        return StepOutput(inputs, self.gating(inputs), visual, tactile)
+        """Sensory cells -> SC -> gating inputs and gates; the place cells' visual and tactile terms.
+
+        Args:
+            features: ``(B, D)`` Gabor features; proximity: ``(B, 8)`` scaled IR values;
+            brightness: ``(B,)`` mean image brightness (all from :meth:`sense`).
+        """
+        self._check_sensory(features, proximity, brightness)
+        vc = self.view_cells._rates(features)
+        tc = self.tactile_cells._rates(proximity)
+        # eq. (3) for the UV, UT and place cells in one gather, then for the MM cells' two inputs
+        uv, ut, visual, tactile = self._sensory_readout([vc, tc])
+        mm_visual, mm_tactile = self._unimodal_readout([uv, ut])
+        mm = (mm_visual * mm_tactile).mul_(self.colliculus.multimodal.k).tanh_()  # eq. (4)
+        inputs = _gating_inputs((uv, ut, mm), brightness, proximity)
+        return StepOutput(inputs, self.gating._gates(inputs), visual, tactile)
 
     def place_code(self, out: StepOutput, gates: Tensor) -> Tensor:
         """Eq. (5) with the given gates ``(B, 2)`` or ``(2,)``: ``(B, N)``."""
-        return allothetic_place_rate(out.visual_term, out.tactile_term, gates)
+        gates = gates if gates.ndim == 2 else gates[None]
+        return torch.addcmul(out.tactile_term * gates[:, 1:], out.visual_term, gates[:, :1])
 
     def decode(self, rates: Tensor) -> Tensor:
         """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
-        return population_vector(rates, self.place_cells.active_centres, threshold=self.code_threshold)
+        return self.place_cells._readout(rates, self.code_threshold)[0]
 
     def code_reward(self, rates: Tensor) -> Tensor:
         """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
-        spread, _ = place_code_spread(rates, self.place_cells.active_centres, threshold=self.code_threshold)
-        return self.reward(spread, population_activity(rates))
+        _, spread, activity = self.place_cells._readout(rates, self.code_threshold)
+        return self.reward._reward(spread, activity)
 
     @torch.no_grad()
     def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
@@ -249,7 +280,7 @@ class SpatialLearningModel(nn.Module):
         out = self.step(features, proximity, brightness)
         emitted = self.gating.explore(out.gates, generator)
         reward = self.code_reward(self.place_code(out, emitted))
-        self.gating.learn_(out.inputs, emitted, reward, out.gates)
+        self.gating._learn(out.inputs, emitted, reward, out.gates)
         return out.gates, emitted, reward
 
     # -- calibration of eq. (6) ------------------------------------------------------------------

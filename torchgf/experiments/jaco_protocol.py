@@ -177,7 +177,7 @@ def true_skin_silhouettes(world, angles_deg) -> dict[float, Tensor]:
 
 def schema_iou(model: BodySchema, truths: dict[float, Tensor]) -> dict[float, float]:
     with torch.no_grad():
-        angles = torch.tensor(list(truths), dtype=torch.float32)
+        angles = torch.tensor(list(truths), dtype=torch.float32, device=model.motor.centers.device)
         schema = model.denoise(model.body_schema(angles)) > 0.5
     return {a: iou(schema[k].cpu(), truth) for k, (a, truth) in enumerate(truths.items())}
 
@@ -200,8 +200,9 @@ class UngatedLearner:
         self.rule.step(self.layer, x, torch.ones(x.shape[0], 1, device=x.device), d, seen.to(x.dtype))
 
     def body_schema(self, angle_deg) -> Tensor:
-        x = self.model.motor(torch.as_tensor(angle_deg, dtype=torch.float32).reshape(-1))
-        return self.layer(x, torch.ones(x.shape[0], 1)).view(-1, self.model.height, self.model.width)
+        device = self.model.motor.centers.device
+        x = self.model.motor(torch.as_tensor(angle_deg, dtype=torch.float32, device=device).reshape(-1))
+        return self.layer(x, torch.ones(x.shape[0], 1, device=device)).view(-1, self.model.height, self.model.width)
 
     def iou(self, truths: dict[float, Tensor]) -> dict[float, float]:
         with torch.no_grad():
@@ -305,10 +306,12 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
     (and the TH fields ``(N, H, W)`` when ``keep_fields``)."""
     from torchgf.vision.color import locate_target
 
+    device = model.motor.centers.device
     world.set_arm_angle(angle_deg)
     if arm_field is None:
         with torch.no_grad():
-            arm_field = model.peripersonal_field(torch.tensor([angle_deg]))
+            arm_field = model.peripersonal_field(torch.tensor([angle_deg], device=device))
+    arm_field = arm_field.to(device)
     rows, fields = [], []
     for p in positions:
         world.place_target(p)
@@ -320,7 +323,8 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
         if not bool(where.found[0]):
             px = torch.full((1, 2), float("nan"))
         with torch.no_grad():
-            r = model.relate(arm_field, torch.nan_to_num(px, nan=-1e4), obs.skin[None].float())
+            r = model.relate(arm_field, torch.nan_to_num(px, nan=-1e4).to(device), obs.skin[None].float().to(device))
+            r = type(r)(*(t.cpu() for t in r))
         touched = bool(obs.skin.max() > model.touch_threshold)
         # proximity needs the target seen, or felt: a touch confirms it (1) even when the arm hides it
         proximity = r.proximity[0] if bool(where.found[0]) or touched else torch.tensor(float("nan"))
