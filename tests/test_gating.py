@@ -137,3 +137,20 @@ class TestGatingNetwork:
             GatingNetwork().learn_(torch.zeros(2, 5), torch.zeros(2, 2), torch.zeros(3))
         with pytest.raises(ValueError, match="non-finite"):
             GatingNetwork().learn_(torch.zeros(1, 5), torch.zeros(1, 2), float("nan"))
+
+
+def test_batch_update_is_the_mean_of_the_papers_rule_per_sample():
+    torch.manual_seed(4)
+    net = GatingNetwork(lr=0.3, post="rate", min_weight=-100, max_weight=100)
+    net.weight.uniform_(-1, 1)
+    w0 = net.weight.clone()
+    x, emitted, q = torch.rand(4, 5), torch.rand(4, 2), torch.randn(4)
+    net.learn_(x, emitted, q)
+    expected = w0 + sum(reward_modulated_hebbian_update(w0, x[b][None], emitted[b], q[b], 0.3) for b in range(4)) / 4
+    torch.testing.assert_close(net.weight, expected)
+
+
+def test_fast_reward_equals_equation_6():
+    reward = PlaceCodeReward(0.05, 0.1, 0.3, 0.2, 0.05, 0.1)
+    s, a = torch.rand(6), torch.rand(6)
+    torch.testing.assert_close(reward._reward(s, a), reward(s, a))

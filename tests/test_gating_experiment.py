@@ -139,3 +139,22 @@ def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
     c = states[0]["path_integration.centres"][:n]
     d = torch.cdist(c, c) + torch.eye(n)
     assert d.min() > cfg.place_sigma * math.sqrt(2 * math.log(1 / cfg.place_creation_threshold)) - 1e-6
+
+
+def test_the_models_fused_step_equals_the_modules_one_by_one():
+    cfg, model = _synthetic_model()
+    feats, prox, bright = model.sense(torch.rand(2, 48, 64), torch.full((2, 8), 120.0))
+    out = model.step(feats, prox, bright)
+    vc, tc = model.view_cells(feats), model.tactile_cells(prox)
+    sc = model.colliculus(vc, tc)
+    from torchgf.nn.gating import gating_inputs
+
+    torch.testing.assert_close(out.inputs, gating_inputs(*sc, bright, prox))
+    visual, tactile = model.place_cells.terms(vc, tc)
+    torch.testing.assert_close(out.visual_term, visual)
+    torch.testing.assert_close(out.tactile_term, tactile)
+    torch.testing.assert_close(model.place_code(out, out.gates), model.place_cells(vc, tc, out.gates))
+    with pytest.raises(ValueError, match="scaled to"):
+        model.step(feats, prox * 10, bright)
+    with pytest.raises(ValueError, match="non-finite"):
+        model.step(feats * float("nan"), prox, bright)

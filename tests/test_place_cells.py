@@ -129,3 +129,19 @@ class TestGrownPopulation:
         torch.testing.assert_close(fresh.active_centres, cells.active_centres)
         cells.reset_state()
         assert cells.n_cells == 0
+
+
+class TestFastReadout:
+    @pytest.mark.parametrize("threshold", [0.0, 0.5])
+    def test_readout_equals_the_reference_functions(self, threshold):
+        torch.manual_seed(2)
+        cells = AllotheticPlaceCells(capacity=4)
+        for _ in range(30):
+            cells.create(torch.rand(6), torch.rand(5), torch.rand(2) - 0.5)
+        rates = torch.rand(3, 30, dtype=torch.float32)
+        rates[2] = 0.0  # a silent code
+        position, spread, activity = cells.readout(rates, threshold)
+        ref_spread, _ = place_code_spread(rates, cells.active_centres, threshold=threshold)
+        torch.testing.assert_close(position, population_vector(rates, cells.active_centres, threshold=threshold))
+        torch.testing.assert_close(spread, ref_spread, atol=1e-5, rtol=1e-4)
+        torch.testing.assert_close(activity, population_activity(rates))

@@ -185,3 +185,24 @@ class TestSuperiorColliculus:
             SuperiorColliculus(visual_threshold=2.0)
         with pytest.raises(ValueError, match="non-finite"):
             SuperiorColliculus().explore(torch.full((3,), float("nan")), torch.zeros(3), 0.5, 0.5)
+
+
+def test_fused_weighted_means_equal_the_banks_one_by_one():
+    from torchgf.nn.hebbian import FusedWeightedMean
+
+    torch.manual_seed(3)
+    a, b, c = HebbianSynapses(3), HebbianSynapses(5), HebbianSynapses(2)
+    for _ in range(4):
+        a.connect(torch.rand(7))
+        b.connect(torch.rand(9))
+        c.connect(torch.rand(7))
+    fused = FusedWeightedMean([a, b, c], [0, 1, 0])
+    x, y = torch.rand(2, 7), torch.rand(2, 9)
+    for got, want in zip(fused([x, y]), [a.weighted_mean(x), b.weighted_mean(y), c.weighted_mean(x)]):
+        torch.testing.assert_close(got, want)
+    # learning changes the weights: the fused read-out follows
+    b.learn_(y, torch.ones(2, 4), lr=0.5)
+    a.connect(torch.rand(7))
+    got = fused([x, y])
+    torch.testing.assert_close(got[0], a.weighted_mean(x))
+    torch.testing.assert_close(got[1], b.weighted_mean(y))

@@ -263,7 +263,7 @@ class SpatialLearningModel(nn.Module):
 
     def decode(self, rates: Tensor) -> Tensor:
         """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
-        return self.place_cells._readout(rates, self.code_threshold)[0]
+        return self.place_cells._position(rates, self.code_threshold)
 
     def code_reward(self, rates: Tensor) -> Tensor:
         """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""

@@ -84,6 +84,14 @@ def gating_inputs(unimodal_visual: Tensor, unimodal_tactile: Tensor, multimodal:
     return torch.stack(cols, dim=-1)
 
 
+def _gating_inputs(sc_rates, brightness: Tensor, proximity: Tensor) -> Tensor:
+    b = proximity.shape[0]
+    cols = [r.mean(-1, keepdim=True) if r.shape[-1] else proximity.new_zeros(b, 1) for r in sc_rates]
+    brightness = brightness[:, None] if brightness.dtype == proximity.dtype else brightness[:, None].to(proximity.dtype)
+    cols += [brightness, proximity.mean(-1, keepdim=True)]
+    return torch.cat(cols, dim=-1)
+
+
 class PlaceCodeReward(nn.Module):
     r"""Eq. (6) with its six constants: ``forward(spread, activity) -> q``.
 
@@ -109,6 +117,19 @@ class PlaceCodeReward(nn.Module):
     def forward(self, spread: Tensor, activity: Tensor) -> Tensor:
         return gating_reward(spread, activity, sigma_opt=self.sigma_opt, sigma_size=self.sigma_size,
                              d_size=self.d_size, act_opt=self.act_opt, sigma_act=self.sigma_act, d_act=self.d_act)
+
+    def _reward(self, spread: Tensor, activity: Tensor) -> Tensor:
+        """Eq. (6) without the input checks (both brackets at once)."""
+        x = torch.stack([spread, activity], dim=-1)
+        key = (x.dtype, x.device)
+        if getattr(self, "_consts_key", None) != key:
+            self._consts = torch.tensor([[self.sigma_opt, self.act_opt],
+                                         [-0.5 / self.sigma_size**2, -0.5 / self.sigma_act**2],
+                                         [self.d_size, self.d_act]], dtype=x.dtype, device=x.device)
+            self._consts_key = key
+        opt, coef, d = self._consts
+        brackets = (x - opt).square_().mul_(coef).exp_().sub_(d)
+        return brackets[..., 0] * brackets[..., 1]
 
     def extra_repr(self) -> str:
         return (f"sigma_opt={self.sigma_opt:g}, sigma_size={self.sigma_size:g}, d_size={self.d_size:g}, "
@@ -191,7 +212,11 @@ class GatingNetwork(nn.Module):
 
     def forward(self, inputs: Tensor) -> Tensor:
         check_tensor(inputs, "inputs", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
-        return (self.gain * (inputs.to(self.weight.dtype) @ self.weight.T)).clamp(0.0, self.max_gate)
+        check_finite(inputs, "inputs")
+        return self._gates(inputs.to(self.weight.dtype))
+
+    def _gates(self, inputs: Tensor) -> Tensor:
+        return (inputs @ self.weight.T).mul_(self.gain).clamp_(0.0, self.max_gate)
 
     def explore(self, gates: Tensor, generator: torch.Generator | None = None) -> Tensor:
         """The gates with exploratory Gaussian noise (std ``exploration_std``), clipped to ``[0, max_gate]``."""
@@ -213,6 +238,8 @@ class GatingNetwork(nn.Module):
         """
         check_tensor(inputs, "inputs", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
         check_tensor(emitted, "emitted", ndim=2, last=self.n_outputs, dims=f"(B, {self.n_outputs})")
+        check_finite(inputs, "inputs")
+        check_finite(emitted, "emitted")
         reward = torch.as_tensor(reward, dtype=self.weight.dtype, device=self.weight.device).reshape(-1)
         check_finite(reward, "reward")
         if reward.numel() == 1:
@@ -220,20 +247,25 @@ class GatingNetwork(nn.Module):
         if reward.shape[0] != inputs.shape[0]:
             raise ValueError(f"reward must hold one value per sample ({inputs.shape[0]}), got {reward.numel()}")
         inputs = inputs.to(self.weight.dtype)
-        emitted = emitted.to(self.weight.dtype)
+        if gates is not None:
+            check_tensor(gates, "gates", ndim=2, last=self.n_outputs, dims=f"(B, {self.n_outputs})")
+            gates = gates.to(self.weight.dtype)
+        return self._learn(inputs, emitted.to(self.weight.dtype), reward, gates)
+
+    def _learn(self, inputs: Tensor, emitted: Tensor, reward: Tensor, gates: Tensor | None) -> Tensor:
+        """:meth:`learn_` without the input checks: ``dw_ij = lr mean_b q_b post_bi (x_bj - w_ij)``."""
         modulation = reward - self.reward_baseline if self.baseline_rate > 0 else reward
         if self.post == "fluctuation":
-            gates = self(inputs) if gates is None else gates.to(self.weight.dtype)
-            post = emitted - gates
+            post = emitted - (self._gates(inputs) if gates is None else gates)
         else:
             post = emitted
-        delta = torch.zeros_like(self.weight)
-        for b in range(inputs.shape[0]):
-            delta += reward_modulated_hebbian_update(self.weight, inputs[b][None, :], post[b], modulation[b], self.lr)
-        self.weight.add_(delta / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
+        credit = post * modulation[:, None]  # (B, 2)
+        # sum_b credit_bi (x_bj - w_ij), then the batch mean
+        delta = (credit.T @ inputs).sub_(credit.sum(0)[:, None] * self.weight)
+        self.weight.add_(delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
         if self.baseline_rate > 0:
             self.reward_baseline.lerp_(reward.mean(), self.baseline_rate)
-        self.n_updates += 1
+        self.n_updates.add_(1)
         return modulation
 
     def extra_repr(self) -> str:

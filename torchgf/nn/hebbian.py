@@ -175,6 +175,8 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self.register_buffer("n_active", torch.zeros((), dtype=torch.long, **factory))
         self._n = 0
         self._n_pre = 0  # one more than the highest presynaptic index in use
+        self._cache_key = None
+        self._cache = None
 
     @property
     def n_cells(self) -> int:
@@ -232,20 +234,42 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
 
     def gather(self, pre_rates: Tensor) -> Tensor:
         """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 on unused slots)."""
+        self._check_pre(pre_rates)
+        return self._gather(pre_rates)
+
+    def _check_pre(self, pre_rates: Tensor) -> None:
         check_tensor(pre_rates, "pre_rates", ndim=2, dims="(B, M)")
         if pre_rates.shape[1] < self._n_pre:
             raise ValueError(f"pre_rates must have at least {self._n_pre} presynaptic cells (the synapses reach "
                              f"cell {self._n_pre - 1}), got shape {tuple(pre_rates.shape)}")
-        return pre_rates[:, self.pre_index[: self._n]]
+
+    def _gather(self, pre_rates: Tensor) -> Tensor:
+        flat, _ = self._readout()
+        return pre_rates.index_select(1, flat).view(pre_rates.shape[0], self._n, self.fan_in)
+
+    def _readout(self) -> tuple[Tensor, Tensor]:
+        """The flat presynaptic index ``(N K,)`` and the normalised weights ``w / sum w`` ``(N, K)``,
+        cached until the weights change (tracked by the tensor's version counter)."""
+        w = self.weight
+        key = (self._n, w.data_ptr(), w._version, w.dtype, w.device)
+        if self._cache_key != key:
+            n = self._n
+            flat = self.pre_index[:n].reshape(-1)
+            norm = w[:n] / w[:n].sum(-1, keepdim=True).clamp_min(1e-12)
+            self._cache = (flat, norm)
+            self._cache_key = key
+        return self._cache
 
     def weighted_mean(self, pre_rates: Tensor) -> Tensor:
-        """Eq. (3) for every cell: ``(B, M)`` -> ``(B, N)``."""
-        n = self._n
-        if n == 0:
+        """Eq. (3) for every cell: ``(B, M)`` -> ``(B, N)`` (0 for a cell whose weights sum to 0)."""
+        self._check_pre(pre_rates)
+        return self._weighted_mean(pre_rates)
+
+    def _weighted_mean(self, pre_rates: Tensor) -> Tensor:
+        if self._n == 0:
             return pre_rates.new_zeros(pre_rates.shape[0], 0)
-        w = self.weight[:n]
-        pre = self.gather(pre_rates)
-        return (pre * w).sum(-1) / w.sum(-1).clamp_min(1e-12)
+        _, norm = self._readout()
+        return (self._gather(pre_rates) * norm).sum(-1)
 
     @torch.no_grad()
     def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
@@ -264,10 +288,71 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             raise ValueError(f"post_rates must have shape (B, {n}), got {tuple(post_rates.shape)}")
         if lr < 0:
             raise ValueError(f"lr must be >= 0, got {lr}")
-        pre = self.gather(pre_rates)  # (B, N, K)
+        self._check_pre(pre_rates)
+        pre = self._gather(pre_rates)  # (B, N, K)
         w = self.weight[:n]
-        delta = (lr * post_rates[..., None] * (pre - w)).mean(0)
-        w.add_(delta * self.mask[:n])
+        delta = (post_rates[..., None] * (pre - w)).mean(0)
+        w.add_(delta.mul_(self.mask[:n]), alpha=lr)
 
     def extra_repr(self) -> str:
         return f"fan_in={self.fan_in}, n_cells={self._n}, capacity={self.capacity}, min_rate={self.min_rate}"
+
+
+class FusedWeightedMean:
+    r"""Eq. (3) of several :class:`HebbianSynapses` banks in one gather.
+
+    The banks read presynaptic populations that are concatenated, in the order given by
+    ``sources`` (bank ``b`` reads population ``sources[b]``); one ``index_select`` over the
+    concatenated rates and one weighted sum give every bank's rates. The combined index and
+    weights are rebuilt whenever a bank's weights or a population's size change.
+
+    Args:
+        banks: the synapse banks.
+        sources: for each bank, the index of the presynaptic population it reads.
+
+    Shape:
+        - ``__call__(pre_rates)``: a list of ``(B, M_p)`` rates, one per population -> a list of
+          ``(B, N_b)`` rates, one per bank.
+    """
+
+    def __init__(self, banks: list[HebbianSynapses], sources: list[int]) -> None:
+        if len(banks) != len(sources) or not banks:
+            raise ValueError(f"need one source per bank, got {len(banks)} banks and {len(sources)} sources")
+        self.banks = list(banks)
+        self.sources = [int(s) for s in sources]
+        self._key = None
+
+    def _build(self, sizes: list[int]) -> None:
+        offsets = [0]
+        for m in sizes[:-1]:
+            offsets.append(offsets[-1] + m)
+        k = max(b.fan_in for b in self.banks)
+        index, norm = [], []
+        for bank, src in zip(self.banks, self.sources):
+            flat, w = bank._readout()
+            idx = flat.view(bank.n_cells, bank.fan_in) + offsets[src]
+            pad = k - bank.fan_in
+            if pad:
+                idx = torch.nn.functional.pad(idx, (0, pad))
+                w = torch.nn.functional.pad(w, (0, pad))
+            index.append(idx)
+            norm.append(w)
+        self._index = torch.cat(index).reshape(-1)
+        self._norm = torch.cat(norm)
+        self._rows = [b.n_cells for b in self.banks]
+        self._k = k
+
+    def __call__(self, pre_rates: list[Tensor]) -> list[Tensor]:
+        for bank, src in zip(self.banks, self.sources):
+            bank._check_pre(pre_rates[src])
+        sizes = [p.shape[1] for p in pre_rates]
+        key = (tuple(sizes), tuple((b._n, b.weight.data_ptr(), b.weight._version) for b in self.banks))
+        if key != self._key:
+            self._build(sizes)
+            self._key = key
+        pre = torch.cat(pre_rates, dim=1) if len(pre_rates) > 1 else pre_rates[0]
+        b = pre.shape[0]
+        if self._index.numel() == 0:
+            return [pre.new_zeros(b, 0) for _ in self.banks]
+        out = (pre.index_select(1, self._index).view(b, -1, self._k) * self._norm).sum(-1)
+        return list(out.split(self._rows, dim=1))

@@ -272,6 +272,54 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         check_tensor(tc_rates, "tc_rates", ndim=2, dims="(B, N_tc)")
         return self.visual.weighted_mean(vc_rates), self.tactile.weighted_mean(tc_rates)
 
+    def _terms(self, vc_rates: Tensor, tc_rates: Tensor) -> tuple[Tensor, Tensor]:
+        return self.visual._weighted_mean(vc_rates), self.tactile._weighted_mean(tc_rates)
+
+    def readout(self, rates: Tensor, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
+        """Population vector, spread and activity of place-cell ``rates`` ``(B, N)`` in one pass.
+
+        The same numbers as :func:`population_vector`, :func:`place_code_spread` and
+        :func:`population_activity` (``threshold`` as there), from the first two moments of the
+        centres: ``sigma_pc^2 = sum a |c|^2 / sum a - |m|^2``.
+
+        Returns:
+            ``(position (B, 2), spread (B,), activity (B,))``.
+        """
+        check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
+        if not 0 <= threshold < 1:
+            raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
+        return self._readout(rates, threshold)
+
+    def _readout(self, rates: Tensor, threshold: float) -> tuple[Tensor, Tensor, Tensor]:
+        m = self._mean_moments(rates, threshold)
+        position = m[:, :2]
+        spread = m[:, 2].sub(position.square().sum(-1)).clamp_min_(0).sqrt_()
+        return position, spread, rates.mean(-1)
+
+    def _position(self, rates: Tensor, threshold: float) -> Tensor:
+        """The population vector alone (:meth:`readout`'s first output)."""
+        return self._mean_moments(rates, threshold)[:, :2]
+
+    def _mean_moments(self, rates: Tensor, threshold: float) -> Tensor:
+        """``(B, 3)``: the activity-weighted mean of ``(c_x, c_y, |c|^2)`` over the cells."""
+        moments, mean_moments = self._moments()
+        a = rates.clamp_min(0)
+        if threshold > 0:
+            a = a.sub_(threshold * a.amax(-1, keepdim=True)).clamp_min_(0)
+        sums = a @ moments  # (B, 4): sum a c_x, sum a c_y, sum a |c|^2, sum a
+        total = sums[:, 3:]
+        return torch.where(total > 0, sums[:, :3] / total, mean_moments)  # a silent code: every cell alike
+
+    def _moments(self) -> tuple[Tensor, Tensor]:
+        c = self.centres
+        key = (self.n_cells, c.data_ptr(), c._version, c.dtype, c.device)
+        if getattr(self, "_moments_key", None) != key:
+            centres = c[: self.n_cells]
+            moments = torch.cat([centres, centres.square().sum(-1, keepdim=True), torch.ones_like(centres[:, :1])], -1)
+            self._moments_cache = (moments, moments[:, :3].mean(0, keepdim=True))
+            self._moments_key = key
+        return self._moments_cache
+
     def forward(self, vc_rates: Tensor, tc_rates: Tensor, gates: Tensor) -> Tensor:
         visual, tactile = self.terms(vc_rates, tc_rates)
         return allothetic_place_rate(visual, tactile, gates.to(visual.dtype))

@@ -42,10 +42,14 @@ def sensory_cell_activity(x: Tensor, stored: Tensor, sigma: float) -> Tensor:
                          f"(x {tuple(x.shape)}, stored {tuple(stored.shape)})")
     if not sigma > 0:
         raise ValueError(f"sigma must be > 0, got {sigma}")
+    return _activity(x, stored, sigma)
+
+
+def _activity(x: Tensor, stored: Tensor, sigma: float) -> Tensor:
     if stored.shape[0] == 0:
         return x.new_zeros(x.shape[0], 0)
-    distance = torch.cdist(x, stored, p=1) / x.shape[1]
-    return torch.exp(-distance.square() / (2 * sigma**2))
+    # exp(-(d / D)^2 / (2 sigma^2)) with d the L1 distance
+    return torch.cdist(x, stored, p=1).square_().mul_(-1.0 / (2.0 * (x.shape[1] * sigma) ** 2)).exp_()
 
 
 def scale_proximity(readings: Tensor, max_reading: float = 1023.0) -> Tensor:
@@ -124,7 +128,13 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
     def forward(self, x: Tensor) -> Tensor:
         check_tensor(x, "x", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
         self._check_input(x, "x")
-        return sensory_cell_activity(x.to(self.stored.dtype), self.stored[: self._n], self.sigma)
+        return self._rates(x)
+
+    def _rates(self, x: Tensor) -> Tensor:
+        """Eq. (1) without the input checks (for callers that checked ``x`` already)."""
+        if x.dtype != self.stored.dtype:
+            x = x.to(self.stored.dtype)
+        return _activity(x, self.stored[: self._n], self.sigma)
 
     @torch.no_grad()
     def create(self, x: Tensor) -> int | list[int]:
