@@ -118,6 +118,15 @@ def test_model_without_the_simulator_and_state_dict_round_trip():
         torch.testing.assert_close(x, y)
     torch.testing.assert_close(fresh.decode(fresh.place_code(b, b.gates)), model.decode(model.place_code(a, a.gates)))
 
+    # .to() moves every buffer (the cached read-outs follow); float64 gives the same numbers
+    double = SpatialLearningModel(cfg, 48, 64).double()
+    double.load_state_dict(model.state_dict())
+    c = double.step(feats.double(), prox.double(), bright.double())
+    assert c.gates.dtype == torch.float64
+    torch.testing.assert_close(c.visual_term.float(), a.visual_term, atol=1e-5, rtol=1e-4)
+    fresh.reset_state()
+    assert fresh.place_cells.n_cells == 0 and fresh.view_cells.n_cells == 0
+
 
 def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
     from torchgf.sim.khepera_world import RandomExploration

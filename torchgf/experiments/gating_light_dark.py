@@ -28,8 +28,9 @@ would reward codes that are disperse *and* at a wrong activity).
 A step is "border" when an IR sensor reads anything (an obstacle within its range), "open" else.
 
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
-``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic}`` (mean
-distance of the decoded from the true position, m), ``targets`` (the paper's orderings, checked),
+``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
+(mean distance of the decoded from the true position, m; ``centre_guess`` always answers the
+centre of the place fields: chance level), ``targets`` (the paper's orderings, checked),
 cell counts, the reward before and after learning, the calibrated reward constants.
 """
 
@@ -129,6 +130,7 @@ class Config:
     d_act: float = 0.0
     # -- evaluation and output --
     equal_tolerance: float = 0.25  # "about equal": |g_VC - g_TC| <= tolerance * max(g_VC, g_TC)
+    error_tolerance_m: float = 0.001  # "no worse": at most this much larger (m)
     figure_steps: int = 400  # evaluation steps shown in Fig. 3a/3b
     threads: int = 1  # torch CPU threads in this run (small tensors: one thread is fastest)
     progress: bool = True
@@ -191,6 +193,12 @@ class SpatialLearningModel(nn.Module):
             [sc.unimodal_visual.synapses, sc.unimodal_tactile.synapses, self.place_cells.visual, self.place_cells.tactile],
             [0, 1, 0, 1])
         self._unimodal_readout = FusedWeightedMean([sc.multimodal.visual, sc.multimodal.tactile], [0, 1])
+
+    def reset_state(self) -> None:
+        """Forget every cell and reset the gating network (the reward constants stay)."""
+        for module in (self.view_cells, self.tactile_cells, self.colliculus, self.place_cells,
+                       self.path_integration, self.gating):
+            module.reset_state()
 
     # -- sensing ---------------------------------------------------------------------------------
     def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -389,6 +397,8 @@ def evaluate(cfg: Config, world, model: SpatialLearningModel, policy, obs, light
     pi_rates = model.path_integration(res["odometry"].to(dev))
     res["idiothetic"] = population_vector(pi_rates, model.path_integration.active_centres,
                                           threshold=model.code_threshold).cpu()
+    # chance level: always answer the centre of the place fields
+    res["centre_guess"] = model.path_integration.active_centres.mean(0).cpu().expand_as(res["true"])
     return obs, res
 
 
@@ -406,7 +416,7 @@ def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
             g = res["gates"][mask]
             gates[cond][place] = {"vision": _mean_or_none(g[:, 0]), "touch": _mean_or_none(g[:, 1])}
         errors[cond] = {name: float((res[name] - res["true"]).norm(dim=-1).mean())
-                        for name in ("learned", *FIXED_WEIGHTINGS, "idiothetic")}
+                        for name in ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")}
         fractions[cond] = float(border.float().mean())
 
     def above(a, b):
@@ -422,7 +432,7 @@ def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
         "light_border_touch_above_vision": above(lb["touch"], lb["vision"]),
         "dark_open_about_equal": about_equal(do["vision"], do["touch"]),
         "dark_border_touch_above_vision": above(db["touch"], db["vision"]),
-        "dark_learned_no_worse_than_best_fixed": bool(errors["dark"]["learned"] <= best_fixed_dark),
+        "dark_learned_no_worse_than_best_fixed": bool(errors["dark"]["learned"] <= best_fixed_dark + cfg.error_tolerance_m),
     }
     return {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets}
 

@@ -91,7 +91,8 @@ def localisation(errors: dict, trajectory: dict, centres: torch.Tensor, *, arena
     """The localisation error of each weighting and illumination (bars), and the arena with the
     place-cell centres and a stretch of the evaluation trajectory with its decoded positions."""
     fig, (ax_bar, ax_map) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1.2, 1]})
-    names = [n for n in ("learned", "vision_only", "touch_only", "equal", "idiothetic") if n in errors["light"]]
+    names = [n for n in ("learned", "vision_only", "touch_only", "equal", "idiothetic", "centre_guess")
+             if n in errors["light"]]
     x = np.arange(len(names))
     for k, (cond, colour) in enumerate((("light", "gold"), ("dark", "0.3"))):
         vals = [errors[cond][n] for n in names]
