@@ -27,6 +27,22 @@ would reward codes that are disperse *and* at a wrong activity).
 
 A step is "border" when an IR sensor reads anything (an obstacle within its range), "open" else.
 
+Choices the paper leaves open, and why:
+
+- One allothetic place cell per snapshot (direction-specific place cells, all of a location
+  sharing its field centre). View cells are tuned to a heading (a 60 degree camera; a 0.1 rad
+  turn changes the Gabor magnitudes about as much as another place does); a place cell averaging
+  (eq. 3) over the view cells of all 24 headings would see at most one of them at a time, so its
+  visual term would peak near 1/24 while its tactile term reaches 1, and eq. (5) would weigh
+  scales rather than senses.
+- ``code_threshold``: spread (eq. 6) and population vector use the activity above half the peak;
+  with 1600 place cells the low-level activity of the rest would dominate both.
+- The learning rule credits the exploratory part of the gates (``gate_post="fluctuation"``) and
+  takes the reward relative to its running mean; with the emitted gate itself as postsynaptic
+  rate (``gate_post="rate"``, eq. 2 literally) the weights move toward the inputs whatever the
+  reward's sign and the reward of eq. (6) did not grow in our trials. The fixed point of eq. (2),
+  ``w -> r_j``, keeps the weights on the inputs' scale; ``gate_gain`` sets the gates' scale.
+
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
 (mean distance of the decoded from the true position, m; ``centre_guess`` always answers the
@@ -38,7 +54,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, NamedTuple, Optional
 

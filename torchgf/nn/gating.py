@@ -28,7 +28,6 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.nn.hebbian import reward_modulated_hebbian_update
 
 __all__ = ["GATING_INPUTS", "GatingNetwork", "PlaceCodeReward", "gating_inputs", "gating_reward"]
 
