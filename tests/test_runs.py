@@ -26,18 +26,20 @@ def run_cli(args, cwd, timeout=300, check=True):
 
 
 def test_same_config_and_seed_give_byte_identical_metrics(tmp_path):
+    # threads is part of the config: a multithreaded BLAS may split a sum differently from run to
+    # run (seen about once in three full test runs here with 2 threads); one thread is exact
     for name in ("a", "b"):
-        run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=7", f"hydra.run.dir={tmp_path / name}"], cwd=tmp_path)
+        run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=7", "threads=1", f"hydra.run.dir={tmp_path / name}"], cwd=tmp_path)
     a, b = (tmp_path / "a" / "metrics.json").read_bytes(), (tmp_path / "b" / "metrics.json").read_bytes()
     assert a == b, f"metrics differ between two identical runs:\n{a.decode()}\n---\n{b.decode()}"
-    run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=8", f"hydra.run.dir={tmp_path / 'c'}"], cwd=tmp_path)
+    run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=8", "threads=1", f"hydra.run.dir={tmp_path / 'c'}"], cwd=tmp_path)
     assert (tmp_path / "c" / "metrics.json").read_bytes() != a
     # the composed config is saved beside the results
     assert "seed: 7" in (tmp_path / "a" / "config.yaml").read_text()
 
 
 def test_killed_run_leaves_no_metrics_and_resumes_to_the_same_metrics(tmp_path):
-    args = ["experiment=frame_transform", "debug=frame_transform", "experiment.epochs=400", "seed=3"]
+    args = ["experiment=frame_transform", "debug=frame_transform", "experiment.epochs=400", "seed=3", "threads=1"]
     run_dir = tmp_path / "interrupted"
     proc = subprocess.Popen(CLI + args + [f"hydra.run.dir={run_dir}"], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -44,9 +44,12 @@ def gaussian_field2d(coords: Tensor, height: int, width: int, sigma: float | Ten
     check_tensor(coords, "coords", ndim=2, last=2, dims="(B, 2)")
     check_floating(coords, "coords")
     check_finite(coords, "coords")
-    sigma_t = torch.as_tensor(sigma, dtype=coords.dtype, device=coords.device)
-    if bool((sigma_t <= 0).any()):
+    if isinstance(sigma, Tensor):
+        if sigma.device.type != "meta" and bool((sigma <= 0).any()):
+            raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
+    elif not sigma > 0:
         raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
+    sigma_t = torch.as_tensor(sigma, dtype=coords.dtype, device=coords.device)
     sigma_t = sigma_t.reshape(-1, 1, 1) if sigma_t.ndim else sigma_t
     xs, ys = _field_grid(height, width, device=coords.device, dtype=coords.dtype)
     dx2 = (xs.view(1, 1, width) - coords[:, 0].view(-1, 1, 1)) ** 2

@@ -27,7 +27,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
 
 __all__ = ["GATING_INPUTS", "GatingNetwork", "PlaceCodeReward", "gating_inputs", "gating_reward"]
 
@@ -114,6 +114,13 @@ class PlaceCodeReward(nn.Module):
         self.d_act = float(d_act)
 
     def forward(self, spread: Tensor, activity: Tensor) -> Tensor:
+        for name, t in (("spread", spread), ("activity", activity)):
+            check_tensor(t, name, ndim=1, dims="(B,)")
+            check_floating(t, name)
+            check_finite(t, name)
+        if spread.shape != activity.shape or spread.device != activity.device:
+            raise ValueError(f"spread and activity must have one shape (B,) on one device, got {tuple(spread.shape)} on "
+                             f"{spread.device} and {tuple(activity.shape)} on {activity.device}")
         return gating_reward(spread, activity, sigma_opt=self.sigma_opt, sigma_size=self.sigma_size,
                              d_size=self.d_size, act_opt=self.act_opt, sigma_act=self.sigma_act, d_act=self.d_act)
 
@@ -211,6 +218,10 @@ class GatingNetwork(nn.Module):
 
     def forward(self, inputs: Tensor) -> Tensor:
         check_tensor(inputs, "inputs", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
+        if inputs.device != self.weight.device:
+            raise ValueError(f"inputs is on {inputs.device} but the gating network is on {self.weight.device}")
+        check_floating(inputs, "inputs")
+        check_finite(inputs, "inputs")
         check_finite(inputs, "inputs")
         return self._gates(inputs.to(self.weight.dtype))
 
@@ -237,8 +248,16 @@ class GatingNetwork(nn.Module):
         """
         check_tensor(inputs, "inputs", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
         check_tensor(emitted, "emitted", ndim=2, last=self.n_outputs, dims=f"(B, {self.n_outputs})")
+        for name, t in (("inputs", inputs), ("emitted", emitted)) + ((("reward", reward),) if isinstance(reward, Tensor) else ()):
+            if t.device != self.weight.device:
+                raise ValueError(f"{name} is on {t.device} but the gating network is on {self.weight.device}")
+            check_floating(t, name)
         check_finite(inputs, "inputs")
         check_finite(emitted, "emitted")
+        if emitted.shape[0] != inputs.shape[0]:
+            raise ValueError(f"emitted must have the batch size of inputs ({inputs.shape[0]}), got shape {tuple(emitted.shape)}")
+        if inputs.shape[0] == 0:
+            raise ValueError("inputs is an empty batch: there is nothing to learn from")
         reward = torch.as_tensor(reward, dtype=self.weight.dtype, device=self.weight.device).reshape(-1)
         check_finite(reward, "reward")
         if reward.numel() == 1:

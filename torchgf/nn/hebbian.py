@@ -18,7 +18,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._checks import check_floating, check_finite, check_tensor
 
 __all__ = [
     "HebbianSynapses",
@@ -209,6 +209,9 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             pre_rates: ``(M,)`` the presynaptic rates now (M >= 1).
         """
         check_tensor(pre_rates, "pre_rates", ndim=1, dims="(M,)")
+        if pre_rates.device != self.weight.device:
+            raise ValueError(f"pre_rates is on {pre_rates.device} but the synapses are on {self.weight.device}; move one of them")
+        check_floating(pre_rates, "pre_rates")
         check_finite(pre_rates, "pre_rates")
         if pre_rates.shape[0] == 0:
             raise ValueError("pre_rates is empty: there is no presynaptic cell to connect to")
@@ -239,6 +242,10 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
 
     def _check_pre(self, pre_rates: Tensor) -> None:
         check_tensor(pre_rates, "pre_rates", ndim=2, dims="(B, M)")
+        if pre_rates.device != self.weight.device:
+            raise ValueError(f"pre_rates is on {pre_rates.device} but the synapses are on {self.weight.device}; move one of them")
+        check_floating(pre_rates, "pre_rates")
+        check_finite(pre_rates, "pre_rates")
         if pre_rates.shape[1] < self._n_pre:
             raise ValueError(f"pre_rates must have at least {self._n_pre} presynaptic cells (the synapses reach "
                              f"cell {self._n_pre - 1}), got shape {tuple(pre_rates.shape)}")

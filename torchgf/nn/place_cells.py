@@ -21,7 +21,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
 from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
 
 __all__ = [
@@ -322,6 +322,14 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
 
     def forward(self, vc_rates: Tensor, tc_rates: Tensor, gates: Tensor) -> Tensor:
         visual, tactile = self.terms(vc_rates, tc_rates)
+        check_tensor(gates, "gates", ndim=2, last=2, dims=f"(B={visual.shape[0]}, 2)")
+        if gates.shape[0] != visual.shape[0] or tc_rates.shape[0] != vc_rates.shape[0]:
+            raise ValueError(f"vc_rates, tc_rates and gates must share the batch size, got {tuple(vc_rates.shape)}, "
+                             f"{tuple(tc_rates.shape)}, {tuple(gates.shape)}")
+        if gates.device != visual.device:
+            raise ValueError(f"gates is on {gates.device} but the place cells are on {visual.device}")
+        check_floating(gates, "gates")
+        check_finite(gates, "gates")
         return allothetic_place_rate(visual, tactile, gates.to(visual.dtype))
 
     @torch.no_grad()

@@ -122,6 +122,8 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
         self._n = 0
 
     def _check_input(self, x: Tensor, name: str) -> None:
+        if x.device != self.stored.device:
+            raise ValueError(f"{name} is on {x.device} but the cells are on {self.stored.device}; move one of them")
         check_floating(x, name)
         check_finite(x, name)
 

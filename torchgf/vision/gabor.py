@@ -100,6 +100,13 @@ def gabor_magnitudes(images: Tensor, kernels: Tensor, stride: int, pool: int = 1
         raise ValueError(f"stride must be >= 1, got {stride}")
     if pool < 1:
         raise ValueError(f"pool must be >= 1, got {pool}")
+    if min(images.shape[-2:]) < 1:
+        raise ValueError(f"images must have at least one pixel, got shape {tuple(images.shape)}")
+    if images.device != kernels.device:
+        raise ValueError(f"images is on {images.device} but the kernels are on {kernels.device}; move one of them")
+    if images.shape[0] == 0:  # an empty batch: the output's shape without the convolution
+        h, w = -(-images.shape[-2] // stride), -(-images.shape[-1] // stride)
+        return images.new_zeros(0, kernels.shape[0], -(-h // pool), -(-w // pool), dtype=kernels.dtype)
     k = kernels.shape[-1]
     pad = k // 2
     h, w = images.shape[-2:]
