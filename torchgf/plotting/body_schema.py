@@ -87,7 +87,7 @@ def learning_curves(curves, level):
         ax.plot(e, v, style, marker=".", label=name.replace("_", " "))
     ax.axhline(level, color="k", lw=0.6, ls=":")
     ax.set(xlabel="events of the learning stream (touches and not)", ylabel="IoU with the true skin (worst angle)",
-           ylim=(0, 1), title="Touch makes the body schema easy to learn")
+           ylim=(0, 1), title="The body schema during learning: with and without the touch gate")
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
