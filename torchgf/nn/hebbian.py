@@ -107,6 +107,12 @@ class GrowingBuffersMixin:
     """
 
     _growing: tuple[str, ...] = ()
+    _n = 0  # the number of cells created (the buffer ``n_active`` holds it for state_dict)
+
+    @property
+    def n_cells(self) -> int:
+        """The number of cells created so far."""
+        return self._n
 
     def _grow_buffers(self, rows: int) -> None:
         for name in self._growing:
@@ -177,11 +183,6 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self._n_pre = 0  # one more than the highest presynaptic index in use
         self._cache_key = None
         self._cache = None
-
-    @property
-    def n_cells(self) -> int:
-        """The number of postsynaptic cells created so far."""
-        return self._n
 
     @property
     def capacity(self) -> int:

@@ -173,10 +173,6 @@ class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         self._n = 0
 
     @property
-    def n_cells(self) -> int:
-        return self._n
-
-    @property
     def active_centres(self) -> Tensor:
         """``(N, 2)``: the centres of the cells created so far (m)."""
         return self.centres[: self._n]

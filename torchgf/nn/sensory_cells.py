@@ -105,10 +105,6 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
         self._n = 0
 
     @property
-    def n_cells(self) -> int:
-        return self._n
-
-    @property
     def capacity(self) -> int:
         return self.stored.shape[0]
 
