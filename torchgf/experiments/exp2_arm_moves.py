@@ -93,7 +93,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
                    run_dir / "fig9_targets.png", dpi=110)
     c = names.index("C") if "C" in names else 0
     atomic_savefig(plots.arrows_over_sweep(frame, target_px[c], per_target[c], angles,
-                                           f"Fig. 10 - target {names[c]}: orientation, length ∝ proximity (x10)"),
+                                           f"Fig. 10 - target {names[c]}: orientation (30 px = proximity 1)"),
                    run_dir / "fig10_target_C_arrows.png", dpi=110)
     atomic_savefig(plots.proximity_orientation_panels(names, angles, per_target, "arm angle (°)",
                                                       "Fig. 11 - proximity and orientation of each target as the arm moves"),

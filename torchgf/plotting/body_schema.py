@@ -107,20 +107,24 @@ def scene(frame, points, labels, title):
     return fig
 
 
-def arrows_over_sweep(frame, target_px, readings, angles, title, gain=10.0):
-    """Fig. 10: for one target, the orientation arrow (length ∝ proximity x gain) at each arm angle."""
+def arrows_over_sweep(frame, target_px, readings, angles, title, px_per_proximity=30.0):
+    """Fig. 10: for one target, the orientation arrow at each arm angle, ``px_per_proximity`` px
+    long at proximity 1 (no arrow where the target touches the skin or has no orientation)."""
     fig, ax = plt.subplots(figsize=(6, 4.6))
-    ax.imshow(np.asarray(frame), alpha=0.6)
+    frame = np.asarray(frame)
+    ax.imshow(frame, alpha=0.6)
     cmap = plt.get_cmap("viridis")
     for k, a in enumerate(angles):
         p, o = readings.proximity[k], readings.orientation_px[k]
-        if not torch.isfinite(p) or p <= 0 or not torch.isfinite(readings.orientation_rad[k]):
+        if not torch.isfinite(p) or p <= 0 or not torch.isfinite(readings.orientation_rad[k]) or bool(readings.touched[k]):
             continue
-        d = o / o.norm().clamp_min(1e-9) * float(p) * gain * 10
+        d = o / o.norm().clamp_min(1e-9) * float(p) * px_per_proximity
         ax.arrow(float(target_px[0]), float(target_px[1]), float(d[0]), float(d[1]), color=cmap(k / max(1, len(angles) - 1)),
                  width=0.5, head_width=2.5, length_includes_head=True)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(min(angles), max(angles)))
     fig.colorbar(sm, ax=ax, label="arm angle (°)")
+    ax.set_xlim(0, frame.shape[1])
+    ax.set_ylim(frame.shape[0], 0)
     ax.set_title(title)
     ax.set_xticks([])
     ax.set_yticks([])
