@@ -2,7 +2,8 @@
 
 NAME is one of the modules in ``scripts/benchmarks/`` (gain_field, perception, place_cells) or
 ``all``. Each module has ``run(quick: bool) -> list[dict]`` and ``columns``; the records are
-printed as a table and written atomically to ``--json``.
+printed as a table and written atomically to ``--json``, each with the allocator it ran under
+(``--retain-freed-memory`` keeps freed memory in the process, see :mod:`torchgf.memory`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 import benchmarks  # scripts/benchmarks, on sys.path as this script's folder
 
 from torchgf.io import atomic_write_json
+from torchgf.memory import retain_freed_memory
 
 
 def available() -> list[str]:
@@ -44,13 +46,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("name", choices=names + ["all"])
     parser.add_argument("--quick", action="store_true", help="fewer repeats and sizes (under a minute each)")
     parser.add_argument("--json", type=Path, default=None, help="write the records here (atomically)")
+    parser.add_argument("--retain-freed-memory", action="store_true",
+                        help="keep freed memory in the process (torchgf.memory.retain_freed_memory) before timing")
     args = parser.parse_args(argv)
+    allocator = "glibc default"
+    if args.retain_freed_memory:
+        allocator = "retain freed memory" if retain_freed_memory(True) else "default (not glibc: flag ignored)"
+    print(f"allocator: {allocator}")
     selected = names if args.name == "all" else [args.name]
     out: dict[str, list[dict]] = {}
     for name in selected:
         module = importlib.import_module(f"benchmarks.{name}")
         print(f"== {name}{' (quick)' if args.quick else ''}", flush=True)
-        records = module.run(quick=args.quick)
+        records = [{**r, "allocator": allocator} for r in module.run(quick=args.quick)]
+        if args.retain_freed_memory:
+            # Freed memory is reused without showing as growth: the resident-memory peaks would
+            # read as 0 for every method after the first. Run without the flag for memory.
+            records = [{**r, "peak_mb": None} if "peak_mb" in r else r for r in records]
         print_table(records, module.columns)
         if hasattr(module, "summary"):
             print(module.summary(records))

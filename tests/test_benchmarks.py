@@ -1,0 +1,59 @@
+"""The gain-field benchmark's records: the issue's schema, every method, finite numbers.
+
+Tiny cases only (monkeypatched): this checks what the benchmark writes, never how fast it is."""
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+METHODS = {"torchgf_full", "torchgf_factored", "torchgf_diagonal", "torchgf_sparse", "nn_bilinear", "gemm",
+           "torchgf_full_learn", "torchgf_sparse_learn"}
+
+
+@pytest.fixture
+def gain_field_bench(monkeypatch):
+    if not SCRIPTS.is_dir():
+        pytest.skip("scripts/ is not shipped with an installed wheel")
+    monkeypatch.syspath_prepend(str(SCRIPTS))
+    from benchmarks import gain_field
+
+    monkeypatch.setattr(gain_field, "CASES", [(6, 4, 5), (6, 6, 3)])
+    monkeypatch.setattr(gain_field, "BATCHES", [1, 4])
+    monkeypatch.setattr(gain_field, "RANK", 2)
+    return gain_field
+
+
+def test_records_cover_every_case_batch_and_method(gain_field_bench):
+    records = gain_field_bench.run(quick=True)
+    keys = {(r["case"], r["batch"], r["method"]) for r in records}
+    assert keys == {(c, b, m) for c in ("6x4->5", "6x6->3") for b in (1, 4) for m in METHODS}
+    for r in records:
+        for field in ("fwd_ms", "fwd_bwd_ms", "peak_mb", "weight_mb"):
+            assert math.isfinite(r[field]) and r[field] >= 0, (r["method"], field, r[field])
+
+
+def test_weight_sizes_are_those_of_the_modes(gain_field_bench):
+    records = {(r["case"], r["batch"], r["method"]): r for r in gain_field_bench.run(quick=True)}
+    mb = 4 / 2**20  # float32
+    assert records[("6x4->5", 1, "torchgf_full")]["weight_mb"] == pytest.approx((5 * 6 * 4 + 5) * mb)
+    assert records[("6x4->5", 1, "torchgf_factored")]["weight_mb"] == pytest.approx(((6 + 4 + 5) * 2 + 5) * mb)
+    assert records[("6x4->5", 1, "gemm")]["weight_mb"] == pytest.approx((1 * 24 + 24 * 5) * mb)
+    summary = gain_field_bench.summary(list(records.values()))
+    assert "6x4->5 B=4:" in summary and "bilinear/full fwd+bwd" in summary
+
+
+def test_bench_script_writes_the_records_atomically(gain_field_bench, tmp_path, monkeypatch, capsys):
+    import bench
+
+    out = tmp_path / "gf.json"
+    assert bench.main(["gain_field", "--quick", "--json", str(out)]) == 0
+    records = json.loads(out.read_text())
+    assert {r["method"] for r in records} == METHODS
+    assert all(r["allocator"] == "glibc default" for r in records)
+    assert not list(tmp_path.glob("*.tmp*"))
+    assert "records written to" in capsys.readouterr().out
