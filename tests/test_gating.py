@@ -84,6 +84,22 @@ class TestRewardModulatedHebbianRule:
         assert first.item() == pytest.approx(1.0) and second.item() == pytest.approx(0.5)
         assert net.reward_baseline.item() == pytest.approx(0.75)
 
+    def test_a_given_baseline_replaces_the_running_mean(self):
+        """The reward of the noise-free gates, passed as baseline: dw = lr (q - q0) (e - g) (x - w)."""
+        net = GatingNetwork(initial_weight=0.2, lr=0.5, post="fluctuation", baseline_rate=0.5)
+        x = torch.tensor([[1.0, 0.0, 0.0, 0.5, 0.0]], dtype=torch.float64)
+        net = net.double()
+        g = net(x)
+        emitted = g + torch.tensor([[0.1, -0.05]], dtype=torch.float64)
+        modulation = net.learn_(x, emitted, torch.tensor([0.7], dtype=torch.float64), g,
+                                baseline=torch.tensor([0.4], dtype=torch.float64))
+        assert modulation.item() == pytest.approx(0.3)
+        expected = 0.2 + 0.5 * 0.3 * torch.tensor([0.1, -0.05], dtype=torch.float64)[:, None] * (x[0][None] - 0.2)
+        torch.testing.assert_close(net.weight, expected)
+        assert net.reward_baseline.item() == 0.0  # the running mean did not move
+        with pytest.raises(ValueError, match="baseline"):
+            net.learn_(x, emitted, 1.0, g, baseline=torch.ones(3, dtype=torch.float64))
+
 
 class TestGatingNetwork:
     def test_forward_is_clamped_linear(self):

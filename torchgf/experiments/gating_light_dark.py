@@ -37,11 +37,37 @@ Choices the paper leaves open, and why:
   scales rather than senses.
 - ``code_threshold``: spread (eq. 6) and population vector use the activity above half the peak;
   with 1600 place cells the low-level activity of the rest would dominate both.
-- The learning rule credits the exploratory part of the gates (``gate_post="fluctuation"``) and
-  takes the reward relative to its running mean; with the emitted gate itself as postsynaptic
-  rate (``gate_post="rate"``, eq. 2 literally) the weights move toward the inputs whatever the
-  reward's sign and the reward of eq. (6) did not grow in our trials. The fixed point of eq. (2),
-  ``w -> r_j``, keeps the weights on the inputs' scale; ``gate_gain`` sets the gates' scale.
+- Camera gain control (``gain_control``): the Gabor bank sees the image divided by its mean
+  brightness (as a camera's automatic gain would give it); rV stays the mean brightness of the
+  *unprocessed* image, as the paper words it. Without it the dark image's Gabor magnitudes are
+  5 times smaller than the stored ones and match the low-contrast views stored during
+  exploration: in the dark the view cells fired at up to 0.85 at wrong places, and vision-only
+  localisation was at chance (0.30 m in the open field, seed 0); with it, 0.11 m (light 0.11 m).
+  ``view_sigma`` = 0.0073 is the former 0.003 divided by the mean lit brightness (0.41): the same
+  tuning in good light.
+- The learning rule credits the exploratory part of the gates (``gate_post="fluctuation"``); with
+  the emitted gate itself as postsynaptic rate (``gate_post="rate"``, eq. 2 literally) the weights
+  move toward the inputs whatever the reward's sign and the reward of eq. (6) did not grow in our
+  trials. The reward is taken relative to the reward of the noise-free gates at the same step
+  (``gate_baseline="unperturbed"``): the reward of eq. (6) varies far more from place to place
+  than with the exploratory noise, and a running mean (``"running"``) removes none of that.
+- The fixed point of eq. (2), ``w -> r_j``, bounds each weight from above by its input, so the
+  gates reach at most ``gate_gain * |x|^2`` (|x|^2 about 0.19 in light, 0.02 in the dark). Eq. (6)
+  rewards an activity ``act_opt``: a vision-only code needs ``g_VC = act_opt / mean visual term``,
+  about 1 in light. With ``gate_gain`` 2 the gates stayed below 0.4 and the large open-field
+  tactile term (every open-field tactile cell fires at 1 when no IR sensor reads) was used to
+  fill the activity bracket; ``gate_gain`` 10 lets the light gate reach it. The exploration
+  (``gate_exploration_std`` 0.05) keeps a few per cent of gates of that scale, and
+  ``gate_initial_weight`` 0.01 keeps the starting gates (``gain * w0 * sum x``, about 0.06 in
+  light) where they were with gain 2: with 0.05 the starting code was far too active, the activity
+  bracket of eq. (6) was flat at about 0 and the debug run's reward did not grow (0.0094 -> 0.0095).
+- Touch is weighed by what eq. (6) finds, and here it finds little: every open-field tactile cell
+  fires at 1 when no sensor reads (touch-only decoding 0.24 m in the open field, seed 0), and near
+  a wall a contact pattern matches contacts at every wall (0.46 m, worse than the centre guess).
+  In a sweep of the gate ratio on recorded steps, adding touch to vision raised the spread and the
+  error in all four conditions, also with ``tactile_sigma`` 2 to 8 times wider; the reward's
+  optimum is vision alone, and the learned gates follow it (Fig. 3's touch-above-vision orderings
+  are not met).
 
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
@@ -111,7 +137,8 @@ class Config:
     gabor_orientations: int = 4
     gabor_stride: int = 4  # px between retinotopic grid points
     gabor_pool: int = 4  # grid points pooled per feature
-    view_sigma: float = 0.003  # eq. (1) for view cells, Gabor-magnitude units
+    gain_control: bool = True  # images divided by their mean brightness before the Gabor bank
+    view_sigma: float = 0.0073  # eq. (1) for view cells, Gabor-magnitude units (of the gain-controlled image)
     tactile_sigma: float = 0.005  # eq. (1) for tactile cells, scaled-proximity units
     views_per_place: int = 24  # snapshots taken on the spot at each new location
     # -- superior colliculus (3.2) --
@@ -130,12 +157,13 @@ class Config:
     place_lr: float = 0.05  # eq. (2), exploration
     code_threshold: float = 0.5  # spread and population vector use activity above this fraction of the peak
     # -- gating network (3.3, Fig. 2b) --
-    gate_initial_weight: float = 0.05
-    gate_gain: float = 2.0  # the output neurons' gain: gates = gain * W x
+    gate_initial_weight: float = 0.01  # gates at the start: gain * 0.01 * sum(x), about 0.06 in light
+    gate_gain: float = 10.0  # the output neurons' gain: gates = gain * W x
     gate_lr: float = 1.0
-    gate_exploration_std: float = 0.02
+    gate_exploration_std: float = 0.05
     gate_post: str = "fluctuation"  # "fluctuation" (exploratory part of the gate) or "rate" (eq. 2 literally)
-    gate_baseline_rate: float = 0.05  # running-mean reward baseline (0: raw reward)
+    gate_baseline: str = "unperturbed"  # "unperturbed" (reward of the noise-free gates, same step) or "running"
+    gate_baseline_rate: float = 0.05  # running-mean reward baseline for gate_baseline="running" (0: raw reward)
     max_gate: float = 4.0
     # -- reward, eq. (6); None: calibrated against the idiothetic code (see the module doc) --
     sigma_opt: Optional[float] = None
@@ -164,6 +192,8 @@ def _check_config(cfg: Config) -> None:
             raise ValueError(f"{name} must be > 0, got {getattr(cfg, name)}")
     if not 0 <= cfg.code_threshold < 1:
         raise ValueError(f"code_threshold must lie in [0, 1), got {cfg.code_threshold}")
+    if cfg.gate_baseline not in ("unperturbed", "running"):
+        raise ValueError(f"gate_baseline must be 'unperturbed' or 'running', got {cfg.gate_baseline!r}")
     if not cfg.gabor_wavelengths:
         raise ValueError("gabor_wavelengths must not be empty")
 
@@ -188,6 +218,8 @@ class SpatialLearningModel(nn.Module):
     def __init__(self, cfg: Config, image_height: int, image_width: int, *, device=None) -> None:
         super().__init__()
         self.code_threshold = float(cfg.code_threshold)
+        self.gain_control = bool(cfg.gain_control)
+        self.unperturbed_baseline = cfg.gate_baseline == "unperturbed"
         self.place_sigma = float(cfg.place_sigma)
         self.gabor = GaborFilterBank(tuple(cfg.gabor_wavelengths), cfg.gabor_orientations, cfg.gabor_stride,
                                      cfg.gabor_pool, device=device)
@@ -222,7 +254,10 @@ class SpatialLearningModel(nn.Module):
         proximity ``(B, 8)`` and mean brightness ``(B,)``."""
         dev = self.gabor.kernels.device
         images = images.to(dev)
-        return self.gabor.features(images), scale_proximity(ir.to(dev)), images.flatten(1).mean(-1)
+        brightness = images.flatten(1).mean(-1)
+        if self.gain_control:
+            images = images / brightness.clamp_min(1e-3)[:, None, None]
+        return self.gabor.features(images), scale_proximity(ir.to(dev)), brightness
 
     # -- exploration -----------------------------------------------------------------------------
     @torch.no_grad()
@@ -303,8 +338,15 @@ class SpatialLearningModel(nn.Module):
         """
         out = self.step(features, proximity, brightness)
         emitted = self.gating.explore(out.gates, generator)
-        reward = self.code_reward(self.place_code(out, emitted))
-        self.gating._learn(out.inputs, emitted, reward, out.gates)
+        if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's, then the noise-free one
+            b = emitted.shape[0]
+            both = self.code_reward(self.place_code(out._replace(
+                visual_term=out.visual_term.repeat(2, 1), tactile_term=out.tactile_term.repeat(2, 1)),
+                torch.cat([emitted, out.gates])))
+            reward, baseline = both[:b], both[b:]
+        else:
+            reward, baseline = self.code_reward(self.place_code(out, emitted)), None
+        self.gating._learn(out.inputs, emitted, reward, out.gates, baseline)
         return out.gates, emitted, reward
 
     # -- calibration of eq. (6) ------------------------------------------------------------------

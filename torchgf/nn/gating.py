@@ -19,7 +19,9 @@ and the reward of that place code drives the update ``dw_ij = eta * q * r_i * (r
 rule credits is the ``post`` option: ``"rate"``, the emitted gate as in eq. (2), or
 ``"fluctuation"``, its exploratory part ``xi_i`` (the node-perturbation reading of a three-factor
 Hebbian rule, which follows the gradient of the expected reward). With ``baseline_rate > 0`` the
-reward is taken relative to its running mean.
+reward is taken relative to its running mean; a caller that can rate the noise-free gates' place
+code for the same input passes that reward as ``baseline`` instead (the reward difference the
+exploration made).
 """
 
 from __future__ import annotations
@@ -234,7 +236,8 @@ class GatingNetwork(nn.Module):
         return (gates + self.exploration_std * noise).clamp(0.0, self.max_gate)
 
     @torch.no_grad()
-    def learn_(self, inputs: Tensor, emitted: Tensor, reward: Tensor | float, gates: Tensor | None = None) -> Tensor:
+    def learn_(self, inputs: Tensor, emitted: Tensor, reward: Tensor | float, gates: Tensor | None = None,
+               baseline: Tensor | None = None) -> Tensor:
         """One reward-modulated Hebbian step (eq. 2 times ``q``), averaged over the batch.
 
         Args:
@@ -243,6 +246,9 @@ class GatingNetwork(nn.Module):
             reward: ``(B,)`` or a scalar, the reward ``q`` of eq. (6) for that place code.
             gates: ``(B, 2)`` the noise-free gates (needed for ``post="fluctuation"``; default
                 ``self(inputs)``).
+            baseline: ``(B,)`` the reward the noise-free gates earn for the same input (the
+                place code without exploration); given, it is subtracted instead of the running
+                mean (which then does not change).
         Returns:
             ``(B,)`` the reward after the baseline was subtracted (what modulated the update).
         """
@@ -268,11 +274,22 @@ class GatingNetwork(nn.Module):
         if gates is not None:
             check_tensor(gates, "gates", ndim=2, last=self.n_outputs, dims=f"(B, {self.n_outputs})")
             gates = gates.to(self.weight.dtype)
-        return self._learn(inputs, emitted.to(self.weight.dtype), reward, gates)
+        if baseline is not None:
+            baseline = torch.as_tensor(baseline, dtype=self.weight.dtype, device=self.weight.device).reshape(-1)
+            check_finite(baseline, "baseline")
+            if baseline.shape != reward.shape:
+                raise ValueError(f"baseline must hold one value per sample ({reward.shape[0]}), got {baseline.numel()}")
+        return self._learn(inputs, emitted.to(self.weight.dtype), reward, gates, baseline)
 
-    def _learn(self, inputs: Tensor, emitted: Tensor, reward: Tensor, gates: Tensor | None) -> Tensor:
+    def _learn(self, inputs: Tensor, emitted: Tensor, reward: Tensor, gates: Tensor | None,
+               baseline: Tensor | None = None) -> Tensor:
         """:meth:`learn_` without the input checks: ``dw_ij = lr mean_b q_b post_bi (x_bj - w_ij)``."""
-        modulation = reward - self.reward_baseline if self.baseline_rate > 0 else reward
+        if baseline is not None:
+            modulation = reward - baseline
+        elif self.baseline_rate > 0:
+            modulation = reward - self.reward_baseline
+        else:
+            modulation = reward
         if self.post == "fluctuation":
             post = emitted - (self._gates(inputs) if gates is None else gates)
         else:
@@ -281,7 +298,7 @@ class GatingNetwork(nn.Module):
         # sum_b credit_bi (x_bj - w_ij), then the batch mean
         delta = (credit.T @ inputs).sub_(credit.sum(0)[:, None] * self.weight)
         self.weight.add_(delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
-        if self.baseline_rate > 0:
+        if self.baseline_rate > 0 and baseline is None:
             self.reward_baseline.lerp_(reward.mean(), self.baseline_rate)
         self.n_updates.add_(1)
         return modulation
