@@ -206,3 +206,10 @@ def test_fused_weighted_means_equal_the_banks_one_by_one():
     got = fused([x, y])
     torch.testing.assert_close(got[0], a.weighted_mean(x))
     torch.testing.assert_close(got[1], b.weighted_mean(y))
+    # unchecked (rates the caller checked): the same numbers; the sizes are still checked
+    for g, w in zip(fused([x, y], check=False), got):
+        torch.testing.assert_close(g, w)
+    with pytest.raises(ValueError, match="pre_rates"):
+        fused([x[:, :3], y], check=False)
+    with pytest.raises(ValueError, match="non-finite"):
+        fused([x * float("nan"), y])

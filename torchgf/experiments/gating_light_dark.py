@@ -309,8 +309,9 @@ class SpatialLearningModel(nn.Module):
         vc = self.view_cells._rates(features)
         tc = self.tactile_cells._rates(proximity)
         # eq. (3) for the UV, UT and place cells in one gather, then for the MM cells' two inputs
-        uv, ut, visual, tactile = self._sensory_readout([vc, tc])
-        mm_visual, mm_tactile = self._unimodal_readout([uv, ut])
+        # (the rates come from the inputs checked above: no second finiteness check per bank)
+        uv, ut, visual, tactile = self._sensory_readout([vc, tc], check=False)
+        mm_visual, mm_tactile = self._unimodal_readout([uv, ut], check=False)
         mm = (mm_visual * mm_tactile).mul_(self.colliculus.multimodal.k).tanh_()  # eq. (4)
         inputs = _gating_inputs((uv, ut, mm), brightness, proximity)
         return StepOutput(inputs, self.gating._gates(inputs), visual, tactile)

@@ -350,9 +350,14 @@ class FusedWeightedMean:
         self._rows = [b.n_cells for b in self.banks]
         self._k = k
 
-    def __call__(self, pre_rates: list[Tensor]) -> list[Tensor]:
+    def __call__(self, pre_rates: list[Tensor], *, check: bool = True) -> list[Tensor]:
+        """``check=False`` skips the per-bank dtype, device and finiteness checks of the rates (for
+        a caller whose rates come from inputs it checked already); the sizes are checked always."""
         for bank, src in zip(self.banks, self.sources):
-            bank._check_pre(pre_rates[src])
+            if check:
+                bank._check_pre(pre_rates[src])
+            elif pre_rates[src].ndim != 2 or pre_rates[src].shape[1] < bank._n_pre:
+                raise ValueError(f"pre_rates[{src}] must have shape (B, >= {bank._n_pre}), got {tuple(pre_rates[src].shape)}")
         sizes = [p.shape[1] for p in pre_rates]
         key = (tuple(sizes), tuple((b._n, b.weight.data_ptr(), b.weight._version) for b in self.banks))
         if key != self._key:
