@@ -16,6 +16,11 @@ and the in-place delta-rule update, no autograd): ``torchgf_full_learn`` and
 has to return a dense ``(out, in1, in2)`` gradient (zero outside the touched slices), whose
 allocation dominates it; the sparse learning step writes only the touched slices.
 
+``dense_floor`` is the least any dense method can do: the forward product and the weight
+gradient's product, ``(B, in1*in2) @ (in1*in2, out)`` and ``(in1*in2, B) @ (B, out)``, written into
+preallocated outputs without autograd (its ``fwd_bwd_ms`` times both products, ``fwd_ms`` the first).
+The summary compares it with what 6x nn.Bilinear asks.
+
 ``peak_mb`` is the growth of the process's resident memory (VmHWM after, VmRSS before, the peak
 reset in between): allocations served from memory the process already holds count as 0.
 """
@@ -126,6 +131,21 @@ def run(quick: bool = False) -> list[dict]:
                 w = torch.rand(in1 * in2, out, requires_grad=True)
                 return (lambda: a @ w), [a, w]
 
+            def make_floor():
+                # the two products any dense fwd+bwd must compute (no input gradients), into
+                # preallocated outputs: no autograd, no allocation, no bias, no outer product
+                a = torch.rand(batch, in1 * in2)
+                w = torch.rand(in1 * in2, out)
+                g = torch.rand(batch, out)
+                z, gw = torch.empty(batch, out), torch.empty(in1 * in2, out)
+
+                def step():
+                    torch.mm(a, w, out=z)
+                    if torch.is_grad_enabled():
+                        torch.mm(a.t(), g, out=gw)
+                    return z
+                return step, [a, w]
+
             methods = {
                 "torchgf_full": lambda: make_mode("full"),
                 "torchgf_sparse": lambda: make_mode("sparse"),
@@ -135,12 +155,14 @@ def run(quick: bool = False) -> list[dict]:
                 "torchgf_sparse_learn": lambda: make_learn("sparse"),
                 "nn_bilinear": make_bilinear,
                 "gemm": make_gemm,
+                "dense_floor": make_floor,
             }
             for method, make in methods.items():
                 if method == "nn_bilinear" and quick and batch > 64:
                     continue  # seconds per call; the full run measures it
                 reps = max(1, repeats // 3) if method == "nn_bilinear" else repeats
-                rec = {"case": case, "batch": batch, "method": method, **_measure(make, batch, reps, learn=method.endswith("_learn"))}
+                own_step = method.endswith("_learn") or method == "dense_floor"
+                rec = {"case": case, "batch": batch, "method": method, **_measure(make, batch, reps, learn=own_step)}
                 records.append(rec)
                 print(f"  {case:>14} B={batch:<4} {method:<17} fwd {rec['fwd_ms']:9.2f} ms  fwd+bwd {rec['fwd_bwd_ms']:9.2f} ms", flush=True)
     return records
@@ -156,8 +178,11 @@ def summary(records: list[dict]) -> str:
             bil, sparse = by.get((case, batch, "nn_bilinear")), by.get((case, batch, "torchgf_sparse"))
             fac = by.get((case, batch, "torchgf_factored"))
             parts = [f"{case} B={batch}:"]
+            floor = by.get((case, batch, "dense_floor"))
             if full and bil:
                 parts.append(f"bilinear/full fwd+bwd {bil['fwd_bwd_ms'] / full['fwd_bwd_ms']:.1f}x")
+            if floor and bil:
+                parts.append(f"6x bilinear needs <= {bil['fwd_bwd_ms'] / 6:.0f} ms, the dense floor takes {floor['fwd_bwd_ms']:.0f} ms")
             if full and gemm:
                 parts.append(f"full/gemm fwd+bwd {full['fwd_bwd_ms'] / gemm['fwd_bwd_ms']:.2f}")
             if sparse and gemm:
