@@ -46,6 +46,15 @@ def test_debug_run_writes_metrics_and_figures(debug_run):
             assert set(written["gates"][cond][place]) == {"vision", "touch"}
         assert set(written["localisation_error_m"][cond]) >= {"learned", "vision_only", "touch_only", "equal"}
     assert _finite(written)
+    # the regions split the same steps: the overall error is their border-fraction-weighted mean
+    for cond in ("light", "dark"):
+        f = written["border_fraction"][cond]
+        by_region = written["localisation_error_by_region_m"][cond]
+        for name, overall in written["localisation_error_m"][cond].items():
+            parts = [(1 - f, by_region["open"][name]), (f, by_region["border"][name])]
+            assert overall == pytest.approx(sum(w * v for w, v in parts if w > 0), rel=1e-5)
+        for place in ("open", "border"):
+            assert set(written["reward_by_region"][cond][place]) == {"learned", "vision_only", "touch_only", "equal"}
     for fig in ("fig3a_gates_light", "fig3b_gates_dark", "gate_learning", "localisation"):
         assert (path / f"{fig}.png").stat().st_size > 15_000
     # the scene was explored: one place per location and snapshot, cells in the superior colliculus

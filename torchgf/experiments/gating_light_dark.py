@@ -72,7 +72,10 @@ Choices the paper leaves open, and why:
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
 (mean distance of the decoded from the true position, m; ``centre_guess`` always answers the
-centre of the place fields: chance level), ``targets`` (the paper's orderings, checked),
+centre of the place fields: chance level), the same split by region,
+``localisation_error_by_region_m.{light,dark}.{open,border}.*``, the mean reward of eq. (6) that
+the learned gates' code and each fixed weighting's code earn, ``reward_by_region.{light,dark}.{open,border}.{learned,vision_only,touch_only,equal}``
+(what the gate learner is rewarded for, region by region), ``targets`` (the paper's orderings, checked),
 cell counts, the reward before and after learning, the calibrated reward constants.
 """
 
@@ -440,6 +443,7 @@ def evaluate(cfg: Config, world, model: SpatialLearningModel, policy, obs, light
     world.set_light(light_on)
     dev = model.gabor.kernels.device
     rec = {k: [] for k in ("gates", "border", "true", "odometry", "learned", *FIXED_WEIGHTINGS)}
+    rewards = {k: [] for k in ("learned", *FIXED_WEIGHTINGS)}  # eq. (6) of each weighting's code
     fixed = {k: torch.tensor(v, device=dev) for k, v in FIXED_WEIGHTINGS.items()}
     for _ in tqdm(range(cfg.eval_steps), desc=f"evaluation, light {'on' if light_on else 'off'}", leave=False,
                   disable=not progress):
@@ -449,10 +453,12 @@ def evaluate(cfg: Config, world, model: SpatialLearningModel, policy, obs, light
         rec["border"].append(bool(obs.ir.max() > 0))
         rec["true"].append(obs.pose[:2])
         rec["odometry"].append(obs.odometry[:2])
-        rec["learned"].append(model.decode(model.place_code(out, out.gates))[0].cpu())
-        for name, g in fixed.items():
-            rec[name].append(model.decode(model.place_code(out, g))[0].cpu())
+        for name, g in (("learned", out.gates), *fixed.items()):
+            code = model.place_code(out, g)
+            rec[name].append(model.decode(code)[0].cpu())
+            rewards[name].append(model.code_reward(code)[0].cpu())
     res = {k: torch.stack(v) if k != "border" else torch.tensor(v) for k, v in rec.items()}
+    res["reward"] = {k: torch.stack(v) for k, v in rewards.items()}
     pi_rates = model.path_integration(res["odometry"].to(dev))
     res["idiothetic"] = population_vector(pi_rates, model.path_integration.active_centres,
                                           threshold=model.code_threshold).cpu()
@@ -467,15 +473,18 @@ def _mean_or_none(x: Tensor) -> float | None:
 
 def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
     """The metrics of the two evaluation runs."""
-    gates, errors, fractions = {}, {}, {}
+    gates, errors, fractions, region_errors, region_rewards = {}, {}, {}, {}, {}
+    decoders = ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")
     for cond, res in evals.items():
         border = res["border"]
-        gates[cond] = {}
+        distance = {name: (res[name] - res["true"]).norm(dim=-1) for name in decoders}
+        gates[cond], region_errors[cond], region_rewards[cond] = {}, {}, {}
         for place, mask in (("open", ~border), ("border", border)):
             g = res["gates"][mask]
             gates[cond][place] = {"vision": _mean_or_none(g[:, 0]), "touch": _mean_or_none(g[:, 1])}
-        errors[cond] = {name: float((res[name] - res["true"]).norm(dim=-1).mean())
-                        for name in ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")}
+            region_errors[cond][place] = {name: _mean_or_none(d[mask]) for name, d in distance.items()}
+            region_rewards[cond][place] = {name: _mean_or_none(q[mask]) for name, q in res["reward"].items()}
+        errors[cond] = {name: float(d.mean()) for name, d in distance.items()}
         fractions[cond] = float(border.float().mean())
 
     def above(a, b):
@@ -493,7 +502,8 @@ def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
         "dark_border_touch_above_vision": above(db["touch"], db["vision"]),
         "dark_learned_no_worse_than_best_fixed": bool(errors["dark"]["learned"] <= best_fixed_dark + cfg.error_tolerance_m),
     }
-    return {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets}
+    return {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets,
+            "localisation_error_by_region_m": region_errors, "reward_by_region": region_rewards}
 
 
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
