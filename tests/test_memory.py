@@ -22,13 +22,18 @@ _PROBE = textwrap.dedent("""
     if mode == "restored":
         print(retain_freed_memory(False))
     n = 32 * 2**20  # 128 MiB of float32
-    torch.empty(n).fill_(1.0)  # allocated, touched and freed
+    for k in range(3):  # allocated, touched and freed, as a training loop's gradients
+        torch.empty(n).fill_(float(k))
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    torch.empty(n).fill_(2.0)  # the same size again
+    for k in range(3):  # the same size again, three more times
+        torch.empty(n).fill_(float(k))
     print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
 """)
 
-PAGES = 128 * 2**20 // 4096  # fresh pages of a 128 MiB block
+# Fresh pages of a 128 MiB block. The first one or two blocks of a retaining process are fresh
+# too (a freed block sits beside newer small allocations until a second one exists, measured),
+# so the probe counts the faults of the 4th to 6th blocks only: 3 x PAGES with glibc's default.
+PAGES = 128 * 2**20 // 4096
 
 
 def _faults(mode: str) -> tuple[list[str], int]:
@@ -40,7 +45,7 @@ def _faults(mode: str) -> tuple[list[str], int]:
 @glibc_only
 def test_default_allocator_faults_a_freed_block_back_in():
     _, faults = _faults("default")
-    assert faults > PAGES // 2  # the reference: glibc unmaps the block, its pages come back fresh
+    assert faults > 2 * PAGES  # the reference: glibc unmaps each block, its pages come back fresh
 
 
 @glibc_only
@@ -54,7 +59,7 @@ def test_retained_memory_is_reused_without_page_faults():
 def test_disabling_restores_the_default_behaviour():
     applied, faults = _faults("restored")
     assert applied == ["True", "True"]
-    assert faults > PAGES // 2
+    assert faults > 2 * PAGES
 
 
 def test_rejects_a_non_bool():
