@@ -239,23 +239,17 @@ def _assert_same(outputs, reference, device):
 def test_module_gives_the_cpu_numbers_on_the_device(case, device):
     reference_module, run = CASES[case]("cpu")
     reference = run(reference_module, "cpu")
-    module, run_dev = CASES[case](device)
+    # built on the device
+    module, _ = CASES[case](device)
     for name, t in list(module.named_parameters()) + list(module.named_buffers()):
         assert t.device.type == torch.device(device).type, f"{name} is on {t.device}, not {device}"
-    _assert_same(run_dev(module, device), reference, device)
-
-
-@pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_state_dict_and_to_carry_the_module_between_devices(case, device):
-    reference_module, run = CASES[case]("cpu")
-    reference = run(reference_module, "cpu")
-    module, _ = CASES[case](device)
+    _assert_same(run(module, device), reference, device)
+    # its state_dict carries it back to the CPU
     back = CASES[case]("cpu")[0]
     back.load_state_dict({k: v.cpu() for k, v in module.state_dict().items()})
     _assert_same(run(back, "cpu"), reference, "cpu")
-    moved = copy.deepcopy(reference_module).to(device)
-    _assert_same(run(moved, device), reference, device)
+    # built on the CPU, then moved
+    _assert_same(run(copy.deepcopy(reference_module).to(device), device), reference, device)
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
