@@ -12,6 +12,9 @@ def plot_frame_transform(*, retina_deg, eye_deg, decoded_head_deg, unit_weights,
                          retina_centers, eye_centers, losses, error_before, error_after):
     """Four panels: the decoded target-in-head over (target-in-eye, eye-in-head), its error, the
     learned weights of one output unit, and the learning curve with the error distributions."""
+    # numpy arrays for matplotlib (it converts tensors through a deprecated __array__ path)
+    retina_deg, eye_deg, decoded_head_deg, unit_weights = (
+        t.detach().cpu().numpy() for t in (retina_deg, eye_deg, decoded_head_deg, unit_weights))
     fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
     extent = [float(eye_deg.min()), float(eye_deg.max()), float(retina_deg.min()), float(retina_deg.max())]
 
@@ -23,13 +26,13 @@ def plot_frame_transform(*, retina_deg, eye_deg, decoded_head_deg, unit_weights,
     fig.colorbar(im, ax=ax)
 
     ax = axes[1]
-    im = ax.imshow((decoded_head_deg - (retina_deg + eye_deg)).abs(), origin="lower", extent=extent, cmap="magma", aspect="auto")
+    im = ax.imshow(abs(decoded_head_deg - (retina_deg + eye_deg)), origin="lower", extent=extent, cmap="magma", aspect="auto")
     ax.set(title="|decoded − (r + e)| (°)", xlabel="eye-in-head e (°)", ylabel="target-in-eye r (°)")
     fig.colorbar(im, ax=ax)
 
     ax = axes[2]
     ext = [float(eye_centers.min()), float(eye_centers.max()), float(retina_centers.min()), float(retina_centers.max())]
-    lim = float(unit_weights.abs().max())
+    lim = float(abs(unit_weights).max())
     im = ax.imshow(unit_weights, origin="lower", extent=ext, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
     ax.plot([ext[0], ext[1]], [unit_preferred_deg - ext[0], unit_preferred_deg - ext[1]], "k--", lw=0.8, label="r + e = h_k")
     ax.set(title=f"weights W[k] of the unit h_k = {unit_preferred_deg:.0f}°", xlabel="eye unit (°)", ylabel="retina unit (°)",
