@@ -7,7 +7,7 @@ pass itself, above the process's memory before they were made).
 
 Inputs are what the paper feeds the layer: X a population code of in1 units (sigma = one unit
 spacing) truncated at 3 sigma (7 non-zero units), Y a one-hot touch. The ``gemm`` row is a plain
-``(B, in1*in2) @ (in1*in2, out)`` product with gradients for both operands, the dense limit.
+``(B, in1*in2) @ (in1*in2, out)`` product with gradients for both operands through autograd.
 ``torchgf_diagonal`` needs in1 == in2: it multiplies two population codes of in1 units.
 
 Two extra rows time the go-signal learning step (:class:`torchgf.nn.GoSignalSGD`, a forward pass

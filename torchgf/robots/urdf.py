@@ -69,6 +69,16 @@ def _vector(element, attribute: str, where: str, source: str) -> None:
         raise URDFError(f"{source}: {where} needs {attribute} as 3 finite numbers, got {raw!r}")
 
 
+def _unique_name(element, seen, source: str) -> str:
+    """The ``name`` of a <link> or <joint>, which must be given and not be in ``seen`` yet."""
+    name = element.get("name")
+    if not name:
+        raise URDFError(f"{source}: a <{element.tag}> has no name")
+    if name in seen:
+        raise URDFError(f"{source}: {element.tag} {name!r} is defined twice")
+    return name
+
+
 def _check_structure(root, source: str, base_dir: Path | None) -> None:
     if root.tag != "robot":
         raise URDFError(f"{source}: the root element must be <robot>, got <{root.tag}>")
@@ -76,11 +86,7 @@ def _check_structure(root, source: str, base_dir: Path | None) -> None:
         raise URDFError(f"{source}: the <robot> element has no name")
     links: dict[str, object] = {}
     for link in root.findall("link"):
-        name = link.get("name")
-        if not name:
-            raise URDFError(f"{source}: a <link> has no name")
-        if name in links:
-            raise URDFError(f"{source}: link {name!r} is defined twice")
+        name = _unique_name(link, links, source)
         links[name] = link
         inertial = link.find("inertial")
         if inertial is not None:
@@ -130,11 +136,7 @@ def _check_structure(root, source: str, base_dir: Path | None) -> None:
     joints: set[str] = set()
     parent_of: dict[str, str] = {}
     for joint in root.findall("joint"):
-        name = joint.get("name")
-        if not name:
-            raise URDFError(f"{source}: a <joint> has no name")
-        if name in joints:
-            raise URDFError(f"{source}: joint {name!r} is defined twice")
+        name = _unique_name(joint, joints, source)
         joints.add(name)
         kind = joint.get("type")
         if kind not in _JOINT_TYPES:
