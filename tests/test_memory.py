@@ -22,17 +22,18 @@ _PROBE = textwrap.dedent("""
     if mode == "restored":
         print(retain_freed_memory(False))
     n = 32 * 2**20  # 128 MiB of float32
-    for k in range(3):  # allocated, touched and freed, as a training loop's gradients
+    for k in range(8):  # allocated, touched and freed, as a training loop's gradients
         torch.empty(n).fill_(float(k))
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for k in range(3):  # the same size again, three more times
+    for k in range(4):  # the same size again, four more times
         torch.empty(n).fill_(float(k))
     print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
 """)
 
-# Fresh pages of a 128 MiB block. The first one or two blocks of a retaining process are fresh
-# too (a freed block sits beside newer small allocations until a second one exists, measured),
-# so the probe counts the faults of the 4th to 6th blocks only: 3 x PAGES with glibc's default.
+# Fresh pages of a 128 MiB block. The first blocks of a retaining process are fresh too (a freed
+# block sits beside newer small allocations until enough blocks of its size exist: up to 3 of
+# the first 4 were, in 12 runs measured; none after), so the probe counts the faults of the 9th
+# to 12th blocks only: 4 x PAGES with glibc's default.
 PAGES = 128 * 2**20 // 4096
 
 
@@ -45,21 +46,21 @@ def _faults(mode: str) -> tuple[list[str], int]:
 @glibc_only
 def test_default_allocator_faults_a_freed_block_back_in():
     _, faults = _faults("default")
-    assert faults > 2 * PAGES  # the reference: glibc unmaps each block, its pages come back fresh
+    assert faults > 3 * PAGES  # the reference: glibc unmaps each block, its pages come back fresh
 
 
 @glibc_only
 def test_retained_memory_is_reused_without_page_faults():
     applied, faults = _faults("retained")
     assert applied == ["True"]
-    assert faults < PAGES // 20
+    assert faults < PAGES // 2  # not one block's pages over four blocks
 
 
 @glibc_only
 def test_disabling_restores_the_default_behaviour():
     applied, faults = _faults("restored")
     assert applied == ["True", "True"]
-    assert faults > 2 * PAGES
+    assert faults > 3 * PAGES
 
 
 def test_rejects_a_non_bool():

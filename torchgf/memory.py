@@ -46,8 +46,9 @@ def retain_freed_memory(enabled: bool = True) -> bool:
     With ``enabled=True`` large blocks come from the heap instead of fresh ``mmap`` regions
     (``M_MMAP_MAX = 0``) and freed memory is not trimmed back to the kernel
     (``M_TRIM_THRESHOLD`` = 2 GiB - 1), so a gradient of the same size as the last ones reuses
-    their pages without page faults (after the first one or two steps: a freed block that newer
-    small allocations follow in the heap is reused once a second block of its size exists).
+    their pages without page faults, after the first few steps (up to 4 measured here: a freed
+    block that newer small allocations follow in the heap is reused once enough blocks of its
+    size exist).
     With ``enabled=False`` glibc's defaults (65536 mmaps, a 128 KiB trim threshold) are set
     again; memory already held stays held until it can be trimmed.
 
