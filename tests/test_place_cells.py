@@ -145,3 +145,14 @@ class TestFastReadout:
         torch.testing.assert_close(position, population_vector(rates, cells.active_centres, threshold=threshold))
         torch.testing.assert_close(spread, ref_spread, atol=1e-5, rtol=1e-4)
         torch.testing.assert_close(activity, population_activity(rates))
+
+
+def test_inputs_on_another_device_are_refused_by_name():
+    """A position or code on another device than the cells' centres: a ValueError naming both
+    (found by the fuzz test with a meta tensor; before, torch raised deep inside the arithmetic)."""
+    place = IdiotheticPlaceCells()
+    place.create(torch.tensor([0.1, 0.2]))
+    with pytest.raises(ValueError, match="position is on meta but centres is on cpu"):
+        place(torch.zeros(3, 2, device="meta"))
+    with pytest.raises(ValueError, match="activity is on meta but centres is on cpu"):
+        population_vector(torch.zeros(3, 1, device="meta"), place.active_centres)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_same_device, check_tensor
 from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
 
 __all__ = [
@@ -67,6 +67,7 @@ def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Te
     """
     check_tensor(position, "position", ndim=2, last=2, dims="(B, 2)")
     check_tensor(centres, "centres", ndim=2, last=2, dims="(N, 2)")
+    check_same_device("position", position, "centres", centres)
     check_finite(position, "position")
     if not sigma > 0:
         raise ValueError(f"sigma must be > 0, got {sigma}")
@@ -79,6 +80,7 @@ def _check_code(activity: Tensor, centres: Tensor) -> None:
     check_tensor(centres, "centres", ndim=2, dims="(N, 2)")
     if activity.shape[1] != centres.shape[0]:
         raise ValueError(f"activity has {activity.shape[1]} cells but centres has {centres.shape[0]}")
+    check_same_device("activity", activity, "centres", centres)
 
 
 def _weights(activity: Tensor, threshold: float) -> Tensor:
