@@ -68,6 +68,14 @@ class TestRewardModulatedHebbianRule:
         net.learn_(x, g, 1.0, g)
         assert torch.equal(net.weight, before)
 
+    def test_an_overflowing_update_is_refused_and_changes_nothing(self):
+        """Finite but huge reward and gate (found by the fuzz test): the step would be NaN."""
+        net = GatingNetwork(post="rate")
+        before = net.weight.clone()
+        with pytest.raises(FloatingPointError, match="no weight was changed"):
+            net.learn_(torch.zeros(1, 5), torch.tensor([[0.0, 1e30]]), 1e30)
+        assert torch.equal(net.weight, before) and int(net.n_updates) == 0
+
     def test_a_learning_step_by_hand(self):
         net = GatingNetwork(initial_weight=0.2, lr=0.5, post="rate")
         x = torch.tensor([[1.0, 0.0, 0.0, 0.5, 0.0]])

@@ -279,11 +279,13 @@ class GatingNetwork(nn.Module):
             check_finite(baseline, "baseline")
             if baseline.shape != reward.shape:
                 raise ValueError(f"baseline must hold one value per sample ({reward.shape[0]}), got {baseline.numel()}")
-        return self._learn(inputs, emitted.to(self.weight.dtype), reward, gates, baseline)
+        return self._learn(inputs, emitted.to(self.weight.dtype), reward, gates, baseline, refuse_overflow=True)
 
     def _learn(self, inputs: Tensor, emitted: Tensor, reward: Tensor, gates: Tensor | None,
-               baseline: Tensor | None = None) -> Tensor:
-        """:meth:`learn_` without the input checks: ``dw_ij = lr mean_b q_b post_bi (x_bj - w_ij)``."""
+               baseline: Tensor | None = None, *, refuse_overflow: bool = False) -> Tensor:
+        """:meth:`learn_` without the input checks: ``dw_ij = lr mean_b q_b post_bi (x_bj - w_ij)``.
+        With ``refuse_overflow`` an update that overflows (finite inputs, a non-finite step) raises
+        ``FloatingPointError`` before any weight moves."""
         if baseline is not None:
             modulation = reward - baseline
         elif self.baseline_rate > 0:
@@ -297,6 +299,9 @@ class GatingNetwork(nn.Module):
         credit = post * modulation[:, None]  # (B, 2)
         # sum_b credit_bi (x_bj - w_ij), then the batch mean
         delta = (credit.T @ inputs).sub_(credit.sum(0)[:, None] * self.weight)
+        if refuse_overflow and not bool(torch.isfinite(delta).all()):
+            raise FloatingPointError("the gating update overflows (reward x gate fluctuation x input is not finite); "
+                                     "no weight was changed: scale the reward or the gates down")
         self.weight.add_(delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
         if self.baseline_rate > 0 and baseline is None:
             self.reward_baseline.lerp_(reward.mean(), self.baseline_rate)
