@@ -89,6 +89,12 @@ def test_errors():
         GoSignalSGD(lr=0)
     with pytest.raises(ValueError, match="target holds non-finite"):
         go_signal_sgd_step(layer, x, y, torch.full((2, 3), float("nan")), torch.ones(2), lr=0.1)
+    for mode in ("full", "sparse", "factored"):  # closed-form and autograd paths (found by the fuzz test)
+        other = GainField(4, 2, 3, mode=mode, rank=2 if mode == "factored" else None)
+        before = other.dense_weight().detach().clone()
+        with pytest.raises(ValueError, match=r"target must have the layer's output shape \(2, 3\), got shape \(2, 5\)"):
+            go_signal_sgd_step(other, x, y, torch.rand(2, 5), torch.ones(2), lr=0.1)
+        assert torch.equal(other.dense_weight(), before)
 
 
 def test_divergence_is_refused_before_the_update():

@@ -33,6 +33,11 @@ def _check_loss(loss: Tensor, lr: float) -> None:
                                  f"the weights were left unchanged (lower lr={lr})")
 
 
+def _check_target(z: Tensor, target: Tensor) -> None:
+    if target.shape != z.shape:
+        raise ValueError(f"target must have the layer's output shape {tuple(z.shape)}, got shape {tuple(target.shape)}")
+
+
 def _select_go(input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     check_tensor(input1, "input1", ndim=2, dims="(B, in1)")
     check_tensor(input2, "input2", ndim=2, dims="(B, in2)")
@@ -83,6 +88,7 @@ def go_signal_sgd_step(layer: nn.Module, input1: Tensor, input2: Tensor, target:
 @torch.no_grad()
 def _delta_rule_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float, *, sparse: bool) -> Tensor:
     z = layer(x, y)
+    _check_target(z, d)
     err = z - d
     loss = 0.5 * (g * err.pow(2).sum(1)).sum()
     _check_loss(loss, lr)
@@ -115,6 +121,7 @@ def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor,
     params = [p for p in layer.parameters() if p.requires_grad]
     with torch.enable_grad():
         z = layer(x, y)
+        _check_target(z, d)
         loss = 0.5 * (g * (z - d).pow(2).sum(1)).sum()
         _check_loss(loss, lr)
         grads = torch.autograd.grad(loss, params, allow_unused=True)
