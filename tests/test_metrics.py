@@ -5,7 +5,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from torchgf.metrics import angle_between_deg, iou, spearman
+from torchgf.experiments.metrics import angle_between_deg, iou, spearman
 
 
 def test_iou_by_hand():

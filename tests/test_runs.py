@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from torchgf.checkpoint import Checkpoint
-from torchgf.io import atomic_path, atomic_write_json
+from torchgf.experiments.checkpoint import Checkpoint
+from torchgf.experiments.io import atomic_path, atomic_write_json
 
 CLI = [sys.executable, "-m", "torchgf.cli"]
 
@@ -87,7 +87,7 @@ def test_multirun_in_parallel_then_summarize(tmp_path):
     run_cli(["-m", "experiment=frame_transform", "debug=frame_transform", "experiment.epochs=2", "seed=0,1", "experiment.mode=full,factored",
              f"hydra.sweep.dir={sweep}"], cwd=tmp_path)
     assert len(list(sweep.glob("*/metrics.json"))) == 4
-    proc = subprocess.run([sys.executable, "-m", "torchgf.summarize", str(sweep)], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-m", "torchgf.experiments.summarize", str(sweep)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     import csv
 
@@ -102,7 +102,7 @@ def test_multirun_in_parallel_then_summarize(tmp_path):
 
 
 def test_summarize_errors(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "torchgf.summarize", str(tmp_path)], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "torchgf.experiments.summarize", str(tmp_path)], capture_output=True, text=True)
     assert proc.returncode != 0 and "no metrics.json" in proc.stderr
 
 

@@ -18,10 +18,10 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from torchgf.checkpoint import Checkpoint
+from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments import jaco_protocol as P
-from torchgf.io import atomic_savefig
-from torchgf.metrics import finite_or_none, spearman
+from torchgf.experiments.io import atomic_savefig
+from torchgf.experiments.metrics import finite_or_none, spearman
 
 
 @dataclass

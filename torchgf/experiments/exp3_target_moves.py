@@ -16,10 +16,10 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from torchgf.checkpoint import Checkpoint
+from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments import jaco_protocol as P
 from torchgf.experiments.exp2_arm_moves import sweep_metrics
-from torchgf.io import atomic_savefig
+from torchgf.experiments.io import atomic_savefig
 
 
 @dataclass

@@ -20,8 +20,8 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from torchgf.checkpoint import Checkpoint
-from torchgf.io import atomic_savefig
+from torchgf.experiments.checkpoint import Checkpoint
+from torchgf.experiments.io import atomic_savefig
 from torchgf.nn import GainField, PopulationCode
 
 

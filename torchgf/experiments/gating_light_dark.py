@@ -92,7 +92,7 @@ from torch import Tensor, nn
 from tqdm import tqdm
 
 from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.io import atomic_savefig
+from torchgf.experiments.io import atomic_savefig
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, _gating_inputs
 from torchgf.nn.hebbian import FusedWeightedMean
 from torchgf.nn.place_cells import (

@@ -23,7 +23,7 @@ import torch
 from torch import Tensor
 from tqdm import tqdm
 
-from torchgf.metrics import angle_between_deg, finite_or_none, iou, spearman
+from torchgf.experiments.metrics import angle_between_deg, finite_or_none, iou, spearman
 from torchgf.models.body_schema import BodySchema
 from torchgf.nn import GainField, GoSignalSGD
 

@@ -12,8 +12,8 @@ from typing import Any, Optional
 
 import torch
 
-from torchgf.checkpoint import Checkpoint
-from torchgf.io import atomic_write_json, atomic_write_text
+from torchgf.experiments.checkpoint import Checkpoint
+from torchgf.experiments.io import atomic_write_json, atomic_write_text
 
 log = logging.getLogger("torchgf")
 

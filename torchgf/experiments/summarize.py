@@ -22,7 +22,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from torchgf.io import atomic_savefig, atomic_write_text
+from torchgf.experiments.io import atomic_savefig, atomic_write_text
 
 
 def flatten(metrics: dict, prefix: str = "") -> dict[str, float]:

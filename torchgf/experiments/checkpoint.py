@@ -15,7 +15,7 @@ from typing import Any
 
 import torch
 
-from torchgf.io import atomic_torch_save
+from torchgf.experiments.io import atomic_torch_save
 
 log = logging.getLogger("torchgf")
 
