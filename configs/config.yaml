@@ -11,3 +11,9 @@ defaults:
 hydra:
   job:
     chdir: false
+  # the runner writes .hydra/ itself once it holds the run folder's lock (torchgf.experiments.run_folder),
+  # so a run refused for a folder in use cannot overwrite the record of the run that owns it
+  output_subdir: null
+  callbacks:
+    run_folder:
+      _target_: torchgf.cli.RunFolderCheck

@@ -34,7 +34,7 @@ def test_debug_run_learns_the_transformation(tmp_path):
 
 
 def test_factored_mode_from_config(tmp_path):
-    cfg = compose_cfg(["experiment=frame_transform", "debug=frame_transform", "experiment.mode=factored", "experiment.rank=16"])
+    cfg = compose_cfg(["experiment=frame_transform", "debug=frame_transform", "experiment.layer.mode=factored", "experiment.layer.rank=16"])
     metrics = run_experiment(cfg, run_dir=tmp_path)
     assert metrics["mode"] == "factored"
     assert metrics["decoding_error_deg"]["median"] < 0.5 * metrics["decoding_error_deg_before_learning"]["median"]

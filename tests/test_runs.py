@@ -84,7 +84,7 @@ def test_checkpoint_refuses_pickled_objects(tmp_path):
 
 def test_multirun_in_parallel_then_summarize(tmp_path):
     sweep = tmp_path / "multirun"
-    run_cli(["-m", "experiment=frame_transform", "debug=frame_transform", "experiment.epochs=2", "seed=0,1", "experiment.mode=full,factored",
+    run_cli(["-m", "experiment=frame_transform", "debug=frame_transform", "experiment.epochs=2", "seed=0,1", "experiment.layer.mode=full,diagonal",
              f"hydra.sweep.dir={sweep}"], cwd=tmp_path)
     assert len(list(sweep.glob("*/metrics.json"))) == 4
     proc = subprocess.run([sys.executable, "-m", "torchgf.experiments.summarize", str(sweep)], capture_output=True, text=True, timeout=120)
@@ -113,7 +113,8 @@ def test_cluster_launcher_config_composes(tmp_path):
 
 @pytest.mark.parametrize("override,message", [
     ("experiment.foo=1", "Key 'foo' not in 'Config'"),
-    ("experiment.lr=abc", "Value 'abc' of type 'str' could not be converted to Float"),
+    ("experiment.epochs=abc", "Value 'abc' of type 'str' could not be converted to Integer"),
+    ("experiment.layer.foo=1", "Key 'foo' not in 'PartialBuilds_GainField'"),
     ("foo=1", "Key 'foo' not in 'RunConfig'"),
     ("experiment=nope", "Could not find 'experiment/nope'"),
 ])

@@ -14,15 +14,26 @@ degrees), the same before learning, and the final training loss.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import torch
-from tqdm import tqdm
+from hydra_zen import builds, instantiate
 
 from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments.io import atomic_savefig
+from torchgf.experiments.progress import progress
 from torchgf.nn import GainField, PopulationCode
+
+# Nodes generated from the constructors' signatures: every argument the run does not supply
+# appears in the config with the constructor's default; the sizes, ranges and the device come
+# from the experiment's own settings at run time.
+GainFieldConfig = builds(GainField, populate_full_signature=True, zen_partial=True,
+                         zen_exclude=("in1_features", "in2_features", "out_features", "device", "dtype"))
+PopulationCodeConfig = builds(PopulationCode, populate_full_signature=True, zen_partial=True,
+                              zen_exclude=("n_units", "low", "high", "sigma", "device", "dtype"))
+SGDConfig = builds(torch.optim.SGD, populate_full_signature=True, zen_partial=True, zen_exclude=("params",))
 
 
 @dataclass
@@ -34,19 +45,21 @@ class Config:
     retina_range_deg: float = 40.0  # r in [-range, range]
     eye_range_deg: float = 40.0  # e in [-range, range]
     tuning_width: float = 1.0  # tuning sigma, in unit spacings
-    mode: str = "full"  # GainField mode: full, sparse, factored, diagonal
-    rank: int = 16  # factors, used by mode=factored only
+    layer: Any = field(default_factory=GainFieldConfig)  # the GainField (mode: full, sparse, factored, diagonal)
+    population_code: Any = field(default_factory=PopulationCodeConfig)  # the three codes' shared options
+    optimizer: Any = field(default_factory=SGDConfig)  # on the mean squared error per output unit
     n_train: int = 8192
     n_test: int = 2048
     epochs: int = 40
     batch_size: int = 64
-    lr: float = 2.0  # SGD on the mean squared error per output unit
 
 
 def _codes(cfg: Config, device, dtype):
+    code = instantiate(cfg.population_code)
+
     def make(n, half):
         spacing = 2 * half / (n - 1)
-        return PopulationCode(n, low=-half, high=half, sigma=cfg.tuning_width * spacing, device=device, dtype=dtype)
+        return code(n, low=-half, high=half, sigma=cfg.tuning_width * spacing, device=device, dtype=dtype)
 
     head_half = cfg.retina_range_deg + cfg.eye_range_deg
     return make(cfg.n_retina, cfg.retina_range_deg), make(cfg.n_eye, cfg.eye_range_deg), make(cfg.n_head, head_half)
@@ -74,14 +87,18 @@ def _summary(err: torch.Tensor) -> dict:
     }
 
 
+CHECKPOINT_ENTRIES = {"model": dict, "optimizer": dict, "generator": torch.Tensor, "losses": list}
+
+
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     if cfg.n_train < 1 or cfg.n_test < 1 or cfg.epochs < 1 or cfg.batch_size < 1:
         raise ValueError(f"n_train, n_test, epochs and batch_size must be >= 1, got {cfg.n_train}, {cfg.n_test}, {cfg.epochs}, {cfg.batch_size}")
     dtype = torch.float32
     gen = torch.Generator().manual_seed(seed)
     retina, eye, head = _codes(cfg, device, dtype)
-    layer = GainField(cfg.n_retina, cfg.n_eye, cfg.n_head, mode=cfg.mode, rank=cfg.rank if cfg.mode == "factored" else None, device=device, dtype=dtype)
-    optimizer = torch.optim.SGD(layer.parameters(), lr=cfg.lr)
+    layer = instantiate(cfg.layer)(cfg.n_retina, cfg.n_eye, cfg.n_head, device=device, dtype=dtype)
+    optimizer = instantiate(cfg.optimizer)(layer.parameters())
+    lr = optimizer.param_groups[0]["lr"]
 
     r_train, e_train = _sample(cfg.n_train, cfg, gen, device, dtype)
     r_test, e_test = _sample(cfg.n_test, cfg, gen, device, dtype)
@@ -90,14 +107,13 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
 
     losses: list[float] = []
     first_epoch = 0
-    saved = checkpoint.load() if checkpoint is not None else None
+    saved = checkpoint.load(total_steps=cfg.epochs, entries=CHECKPOINT_ENTRIES) if checkpoint is not None else None
     if saved is not None:
-        layer.load_state_dict(saved["model"])
-        optimizer.load_state_dict(saved["optimizer"])
-        gen.set_state(saved["generator"])
+        checkpoint.restore(layer, saved, "model")
+        checkpoint.restore(optimizer, saved, "optimizer")
+        checkpoint.restore(gen, saved, "generator")
         losses, first_epoch = list(saved["losses"]), int(saved["step"])
-    for epoch in tqdm(range(first_epoch, cfg.epochs), desc="frame_transform: epochs", leave=False,
-                      initial=first_epoch, total=cfg.epochs):
+    for epoch in progress(range(first_epoch, cfg.epochs), desc="frame_transform: epochs", initial=first_epoch, total=cfg.epochs):
         order = torch.randperm(cfg.n_train, generator=gen).to(device)
         total = 0.0
         for start in range(0, cfg.n_train, cfg.batch_size):
@@ -109,7 +125,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
             total += loss.item() * idx.numel()
         losses.append(total / cfg.n_train)
         if not torch.isfinite(torch.tensor(losses[-1])):
-            raise FloatingPointError(f"training diverged at epoch {len(losses)} (loss {losses[-1]}): lower experiment.lr={cfg.lr}")
+            raise FloatingPointError(f"training diverged at epoch {len(losses)} (loss {losses[-1]}): lower experiment.optimizer.lr={lr}")
         if checkpoint is not None:
             checkpoint.maybe_save(epoch + 1, {"model": layer.state_dict(), "optimizer": optimizer.state_dict(),
                                               "generator": gen.get_state(), "losses": losses})
@@ -132,10 +148,20 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
     atomic_savefig(fig, run_dir / "frame_transform.png", dpi=110)
 
     return {
-        "mode": cfg.mode,
+        "mode": cfg.layer.mode,
         "decoding_error_deg": _summary(err_after),
         "decoding_error_deg_before_learning": _summary(err_before),
         "head_unit_spacing_deg": float(head.spacing),
         "final_train_loss": losses[-1],
         "train_loss_by_epoch": losses,
     }
+
+
+def summary(metrics: dict) -> dict:
+    """The key metrics logged at the end of a run."""
+    err, before = metrics["decoding_error_deg"], metrics["decoding_error_deg_before_learning"]
+    return {"mode": metrics["mode"],
+            "decoding error (deg): median, p95": f"{err['median']:.3g}, {err['p95']:.3g} "
+                                                  f"(before learning {before['median']:.3g}, {before['p95']:.3g})",
+            "head unit spacing (deg)": metrics["head_unit_spacing_deg"],
+            "final train loss": metrics["final_train_loss"]}

@@ -1,10 +1,22 @@
-"""Runs one composed Hydra config: seeds, calls the experiment, writes ``metrics.json`` atomically."""
+"""Runs one composed Hydra config: checks the run settings, owns the run folder, seeds, calls the
+experiment, writes ``metrics.json`` atomically, logs a summary and records the wall time.
+
+The interface an experiment module offers the runner:
+
+- ``Config`` and ``run(cfg, run_dir, *, seed, device[, checkpoint]) -> dict`` (required); the
+  runner passes a :class:`~torchgf.experiments.checkpoint.Checkpoint` when ``run`` takes a
+  ``checkpoint`` parameter, and refuses ``resume=true`` for one that does not;
+- ``summary(metrics) -> dict[str, Any]`` (optional): the key metrics logged at the end of the
+  run, one line each; without it the top-level numbers and strings of the metrics are logged.
+"""
 
 from __future__ import annotations
 
 import importlib
 import inspect
 import logging
+import math
+import os
 import random
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,19 +26,23 @@ import torch
 
 from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments.io import atomic_write_json, atomic_write_text
+from torchgf.experiments.run_folder import RunFolder, RunRefused, run_identity
 
 log = logging.getLogger("torchgf")
+
+SEED_MAX = 2**64 - 1  # torch.manual_seed takes seeds in [0, 2**64 - 1] (negative ones wrap onto that range)
+DEVICE_TYPES = ("cpu", "cuda", "mps")  # the devices the experiments are written for (meta has no values)
 
 
 @dataclass
 class RunConfig:
     """The top of the config tree; ``experiment`` is filled by the ``experiment`` group."""
 
-    seed: int = 0
-    device: str = "cpu"
-    resume: bool = False  # continue a learning run from run_dir/checkpoint.pt (same hydra.run.dir)
+    seed: int = 0  # in [0, 2**64 - 1]
+    device: str = "cpu"  # cpu, cuda, cuda:N or mps
+    resume: bool = False  # continue a learning run from run_dir/checkpoint.pt (same hydra.run.dir, same config)
     checkpoint_every: int = 1  # epochs (or the experiment's learning steps) between checkpoints; 0: none
-    threads: Optional[int] = None  # torch's CPU threads; None: 1 per job in a sweep (-m), torch's default otherwise
+    threads: Optional[int] = None  # torch's CPU threads, 1..cores; None: 1 per job in a sweep (-m), torch's default otherwise
     experiment: Any = None
 
 
@@ -54,7 +70,7 @@ def seed_everything(seed: int) -> None:
         pass
 
 
-def _in_sweep() -> bool:
+def in_sweep() -> bool:
     try:
         from hydra.core.hydra_config import HydraConfig
         from hydra.types import RunMode
@@ -64,50 +80,128 @@ def _in_sweep() -> bool:
         return False
 
 
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def check_device(name: Any) -> torch.device:
+    """``torch.device(name)`` for a device the experiments can run on here, else a one-line refusal."""
+    try:
+        device = torch.device(str(name))
+    except (RuntimeError, ValueError) as exc:
+        raise RunRefused(f"device={name!r} is not a torch device ({exc}); expected one of cpu, cuda, cuda:N, mps") from None
+    if device.type not in DEVICE_TYPES:
+        raise RunRefused(f"device={name!r} is not supported: expected one of cpu, cuda, cuda:N, mps")
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            raise RunRefused(f"device={name!r} was asked for but CUDA is not available here")
+        if device.index is not None and device.index >= torch.cuda.device_count():
+            raise RunRefused(f"device={name!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    if device.type == "mps" and not torch.backends.mps.is_available():
+        raise RunRefused(f"device={name!r} was asked for but MPS is not available here")
+    return device
+
+
+def check_run_settings(cfg: Any) -> tuple[int, torch.device, Optional[int], int]:
+    """The run-level settings (seed, device, threads, checkpoint_every) checked; each bad one refused by name."""
+    seed = cfg.seed
+    if not _is_int(seed) or not 0 <= seed <= SEED_MAX:
+        raise RunRefused(f"seed must be an integer in [0, {SEED_MAX}] (2**64 - 1), got {seed!r}")
+    device = check_device(cfg.device)
+    threads = cfg.get("threads")
+    cores = os.cpu_count() or 1
+    if threads is not None and (not _is_int(threads) or not 1 <= threads <= cores):
+        raise RunRefused(f"threads must be null or an integer in [1, {cores}] (this machine's cores), got {threads!r}")
+    every = cfg.get("checkpoint_every", 1)
+    if not _is_int(every) or every < 0:
+        raise RunRefused(f"checkpoint_every must be an integer >= 0 (0: no checkpoints), got {every!r}")
+    return int(seed), device, threads, int(every)
+
+
+def _write_hydra_record(run_dir: Path, cfg: Any) -> None:
+    """Hydra's ``.hydra/{config,hydra,overrides}.yaml``, written once the folder is ours
+    (``hydra.output_subdir`` is null in ``configs/config.yaml``, so Hydra does not write them
+    before the runner has checked the folder)."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    if not HydraConfig.initialized():
+        return
+    hydra_cfg = HydraConfig.get()
+    record = run_dir / ".hydra"
+    atomic_write_text(record / "config.yaml", OmegaConf.to_yaml(cfg))
+    atomic_write_text(record / "hydra.yaml", OmegaConf.to_yaml(OmegaConf.create({"hydra": hydra_cfg})))
+    atomic_write_text(record / "overrides.yaml", OmegaConf.to_yaml(hydra_cfg.overrides.task))
+
+
+def summary_of(module: Any, metrics: dict) -> dict[str, Any]:
+    """The key metrics to log: the experiment's ``summary(metrics)``, else the top-level numbers and strings."""
+    if hasattr(module, "summary"):
+        return dict(module.summary(metrics))
+    return {k: v for k, v in metrics.items()
+            if k not in ("experiment", "seed") and isinstance(v, (int, float, str)) and not isinstance(v, bool)}
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float) and math.isfinite(value):
+        return f"{value:.4g}"
+    return str(value)
+
+
 def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
-    """Run the experiment that ``cfg.experiment`` describes; return (and write) its metrics."""
+    """Run the experiment that ``cfg.experiment`` describes; return (and write) its metrics.
+
+    Raises:
+        RunRefused: a bad run setting, a run folder in use or holding another run, or a resume
+            that does not fit (each a one-line message naming the cause).
+    """
     from omegaconf import OmegaConf
 
     from torchgf.experiments import EXPERIMENTS
+
+    if cfg.experiment is None:
+        raise RunRefused("no experiment selected: pass experiment=<name>, one of " + ", ".join(EXPERIMENTS))
+    name = cfg.experiment.name
+    if name not in EXPERIMENTS:
+        raise RunRefused(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
+    seed, device, threads, every = check_run_settings(cfg)
+    module = importlib.import_module(EXPERIMENTS[name])
+    takes_checkpoint = "checkpoint" in inspect.signature(module.run).parameters
+    resume = bool(cfg.resume)
+    if resume and not takes_checkpoint:
+        raise RunRefused(f"experiment {name} keeps no checkpoint, so it cannot resume: drop resume=true")
 
     if run_dir is None:
         from hydra.core.hydra_config import HydraConfig
 
         run_dir = HydraConfig.get().runtime.output_dir
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    identity = run_identity(cfg)
+    with RunFolder(run_dir, identity, resume=resume) as folder:
+        _write_hydra_record(run_dir, cfg)
+        if threads is None and in_sweep():
+            threads = 1  # parallel jobs share the cores: one thread each avoids oversubscription
+        if threads is not None:
+            torch.set_num_threads(int(threads))
 
-    if cfg.experiment is None:
-        raise ValueError("no experiment selected: pass experiment=<name>, one of " + ", ".join(EXPERIMENTS))
-    name = cfg.experiment.name
-    if name not in EXPERIMENTS:
-        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
-    device = torch.device(cfg.device)
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise ValueError(f"device={cfg.device!r} was asked for but CUDA is not available here")
-
-    threads = cfg.get("threads")
-    if threads is None and _in_sweep():
-        threads = 1  # parallel jobs share the cores: one thread each avoids oversubscription
-    if threads is not None:
-        if threads < 1:
-            raise ValueError(f"threads must be >= 1 or null, got {threads}")
-        torch.set_num_threads(int(threads))
-
-    atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    module = importlib.import_module(EXPERIMENTS[name])
-    exp_cfg = OmegaConf.to_object(cfg.experiment)
-    seed_everything(cfg.seed)
-    log.info("experiment %s, seed %d, device %s, writing to %s", name, cfg.seed, device, run_dir)
-    kwargs: dict[str, Any] = {"seed": int(cfg.seed), "device": device}
-    checkpoint = None
-    if "checkpoint" in inspect.signature(module.run).parameters:
-        checkpoint = Checkpoint(run_dir / "checkpoint.pt", every=int(cfg.checkpoint_every), resume=bool(cfg.resume))
-        kwargs["checkpoint"] = checkpoint
-    metrics = module.run(exp_cfg, run_dir, **kwargs)
-    metrics = {"experiment": name, "seed": int(cfg.seed), **metrics}
-    atomic_write_json(run_dir / "metrics.json", metrics)
-    if checkpoint is not None:
-        checkpoint.remove()  # the run is complete: its results, not its checkpoint, stay
-    log.info("metrics written to %s", run_dir / "metrics.json")
+        atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+        exp_cfg = OmegaConf.to_object(cfg.experiment)
+        seed_everything(seed)
+        log.info("experiment %s, seed %d, device %s, writing to %s", name, seed, device, run_dir)
+        kwargs: dict[str, Any] = {"seed": seed, "device": device}
+        checkpoint = None
+        if takes_checkpoint:
+            checkpoint = Checkpoint(run_dir / "checkpoint.pt", every=every, resume=resume, identity=identity)
+            kwargs["checkpoint"] = checkpoint
+        metrics = module.run(exp_cfg, run_dir, **kwargs)
+        metrics = {"experiment": name, "seed": seed, **metrics}
+        atomic_write_json(run_dir / "metrics.json", metrics)
+        wall = folder.finish()
+        if checkpoint is not None:
+            if resume and not checkpoint.was_read and checkpoint.path.exists():
+                log.warning("experiment %s did not read its checkpoint: resume=true had no effect", name)
+            checkpoint.remove()  # the run is complete: its results, not its checkpoint, stay
+    for key, value in summary_of(module, metrics).items():
+        log.info("  %s: %s", key, _fmt(value))
+    log.info("metrics written to %s (wall time %.1f s, in run_info.json)", run_dir / "metrics.json", wall)
     return metrics
