@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from torchgf.experiments.io import atomic_write_json
+from torchgf.experiments.io import atomic_write_json, atomic_write_text
 
 RUN_INFO = "run_info.json"
 LOCK = ".lock"
@@ -70,6 +70,12 @@ def identity_difference(saved: dict[str, Any], current: dict[str, Any]) -> list[
     return out
 
 
+def _version() -> str:
+    import torchgf
+
+    return torchgf.__version__
+
+
 def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
@@ -92,6 +98,7 @@ class RunFolder:
         self.checkpoint_name = checkpoint_name
         self._fd: int | None = None
         self._started = 0.0
+        self._previous: str | None = None  # the run_info.json found on entry, put back if this run is refused
         self.info: dict[str, Any] = {}
 
     def __enter__(self) -> "RunFolder":
@@ -114,9 +121,11 @@ class RunFolder:
             os.ftruncate(fd, 0)
             os.pwrite(fd, str(os.getpid()).encode(), 0)
             self._check()
+            info_path = self.path / RUN_INFO
+            self._previous = info_path.read_text() if info_path.exists() else None
             self._started = time.perf_counter()
-            self.info = {"status": "running", "started_utc": _now(), "pid": os.getpid(),
-                         "resumed": self.resume, "identity": self.identity}
+            self.info = {"status": "running", "started_utc": _now(), "pid": os.getpid(), "resumed": self.resume,
+                         "torchgf_version": _version(), "identity": self.identity}
             self._write_info()
         except BaseException:
             self._release()
@@ -161,5 +170,13 @@ class RunFolder:
             os.close(self._fd)  # closing the descriptor releases the flock
             self._fd = None
 
-    def __exit__(self, *exc: Any) -> None:
-        self._release()
+    def __exit__(self, kind: Any, value: Any, traceback: Any) -> None:
+        try:
+            if kind is not None and issubclass(kind, RunRefused):  # refused before it began (e.g. its
+                info_path = self.path / RUN_INFO                    # checkpoint): the folder's record stays
+                if self._previous is None:
+                    info_path.unlink(missing_ok=True)
+                else:
+                    atomic_write_text(info_path, self._previous)
+        finally:
+            self._release()
