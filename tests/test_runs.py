@@ -28,10 +28,14 @@ def run_cli(args, cwd, timeout=300, check=True):
 def test_same_config_and_seed_give_byte_identical_metrics(tmp_path):
     # threads is part of the config: a multithreaded BLAS may split a sum differently from run to
     # run (seen about once in three full test runs here with 2 threads); one thread is exact
-    for name in ("a", "b"):
-        run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=7", "threads=1", f"hydra.run.dir={tmp_path / name}"], cwd=tmp_path)
+    procs = [run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=7", "threads=1", f"hydra.run.dir={tmp_path / name}"],
+                     cwd=tmp_path) for name in ("a", "b")]
     a, b = (tmp_path / "a" / "metrics.json").read_bytes(), (tmp_path / "b" / "metrics.json").read_bytes()
     assert a == b, f"metrics differ between two identical runs:\n{a.decode()}\n---\n{b.decode()}"
+    # the run talks: its key metrics, one line each, and its wall time, recorded beside metrics.json
+    assert "decoding error (deg): median, p95:" in procs[0].stdout and "wall time" in procs[0].stdout
+    info = json.loads((tmp_path / "a" / "run_info.json").read_text())
+    assert info["status"] == "complete" and info["wall_time_s"] > 0 and "wall" not in a.decode()
     run_cli(["experiment=frame_transform", "debug=frame_transform", "seed=8", "threads=1", f"hydra.run.dir={tmp_path / 'c'}"], cwd=tmp_path)
     assert (tmp_path / "c" / "metrics.json").read_bytes() != a
     # the composed config is saved beside the results
@@ -47,17 +51,24 @@ def test_killed_run_leaves_no_metrics_and_resumes_to_the_same_metrics(tmp_path):
     deadline = time.time() + 120
     while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    try:  # a second run into the folder while the first runs: refused in one line, nothing touched
+        second = run_cli(args + [f"hydra.run.dir={run_dir}"], cwd=tmp_path, check=False)
+        assert proc.poll() is None, "the first run ended before the second was tried: lengthen it"
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert second.returncode == 1 and second.stderr.splitlines() == [
+        f"torchgf: error: run folder {run_dir} is in use by another run (pid {proc.pid}): "
+        "wait for it to end or choose another hydra.run.dir"]
+    assert "seed=3" in (run_dir / ".hydra" / "overrides.yaml").read_text()
     assert ckpt.exists(), "no checkpoint was written before the kill"
     assert not (run_dir / "metrics.json").exists()
     step = torch.load(ckpt, weights_only=True)["step"]
     assert 0 < step < 400
+    # the killed run's lock died with it (the kernel drops a flock with its process): resume works
     run_cli(args + [f"hydra.run.dir={run_dir}", "resume=true"], cwd=tmp_path)
     run_cli(args + [f"hydra.run.dir={tmp_path / 'straight'}"], cwd=tmp_path)
-    resumed = json.loads((run_dir / "metrics.json").read_text())
-    straight = json.loads((tmp_path / "straight" / "metrics.json").read_text())
-    assert resumed == straight
+    assert (run_dir / "metrics.json").read_bytes() == (tmp_path / "straight" / "metrics.json").read_bytes()
     assert not ckpt.exists()  # a finished run removes its checkpoint
 
 
@@ -123,3 +134,49 @@ def test_config_errors_are_one_clear_line(tmp_path, override, message):
     assert proc.returncode != 0
     assert message in proc.stderr.splitlines()[0] + proc.stderr.splitlines()[1] + proc.stderr.splitlines()[2]
     assert not (tmp_path / "r" / "metrics.json").exists()
+
+
+def test_refusals_at_the_command_line_are_one_line(tmp_path):
+    (tmp_path / "file").write_text("")
+    cases = [
+        (["seed=18446744073709551616"], "torchgf: error: seed must be an integer in [0, 18446744073709551615]"),
+        ([f"hydra.run.dir={tmp_path / 'file' / 'run'}"], "torchgf: error: cannot write the run folder"),
+        (["experiment=gating_light_dark", "resume=true"], "torchgf: error: experiment gating_light_dark keeps no checkpoint"),
+    ]
+    for overrides, message in cases:
+        args = ["experiment=frame_transform", "debug=frame_transform", f"hydra.run.dir={tmp_path / 'r'}", *overrides]
+        proc = run_cli(args, cwd=tmp_path, check=False)
+        assert proc.returncode == 1 and len(proc.stderr.splitlines()) == 1, proc.stderr
+        assert proc.stderr.startswith(message), proc.stderr
+    assert not (tmp_path / "r" / "metrics.json").exists()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_run_folder_is_one_line(tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    try:
+        proc = run_cli(["experiment=frame_transform", f"hydra.run.dir={folder}"], cwd=tmp_path, check=False)
+    finally:
+        folder.chmod(0o755)
+    assert proc.returncode == 1 and proc.stderr.splitlines() == [
+        f"torchgf: error: cannot write the run folder {folder} (hydra.run.dir): Permission denied"]
+
+
+@pytest.mark.parametrize("every_s,lines", [(1e9, 1), (0.0, 6)])
+def test_progress_writes_few_plain_lines_when_stderr_is_not_a_terminal(caplog, every_s, lines):
+    import logging
+
+    from torchgf.experiments.progress import progress
+
+    with caplog.at_level(logging.INFO, logger="torchgf"):
+        items = list(progress(range(2, 7), desc="epochs", initial=2, total=7, every_s=every_s))
+    assert items == [2, 3, 4, 5, 6]
+    records = [r.getMessage() for r in caplog.records if r.name == "torchgf"]
+    assert len(records) == lines  # one line per update at every_s=0, else only the closing one
+    assert records[-1].startswith("epochs: 7/7 done")
+    with caplog.at_level(logging.INFO, logger="torchgf"):
+        caplog.clear()
+        assert list(progress(range(3), desc="off", enabled=False)) == [0, 1, 2]
+    assert not caplog.records

@@ -20,6 +20,7 @@ import json
 import math
 import statistics
 import sys
+import warnings
 from pathlib import Path
 
 from torchgf.experiments.io import atomic_savefig, atomic_write_text
@@ -48,15 +49,38 @@ def _overrides(run_dir: Path) -> list[str]:
     return [str(o) for o in (yaml.safe_load(path.read_text()) or [])]
 
 
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"it holds {name}, and metrics are finite numbers or null")
+
+
+def read_metrics(path: Path) -> dict:
+    """A run's metrics.json as a dict; a file that is not valid JSON, not an object, or holds
+    NaN/Infinity raises ValueError with the reason."""
+    try:
+        metrics = json.loads(path.read_text(), parse_constant=_refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"not valid JSON ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"unreadable ({exc})") from None
+    if not isinstance(metrics, dict):
+        raise ValueError(f"it holds a JSON {type(metrics).__name__}, not an object")
+    return metrics
+
+
 def collect(multirun_dir: Path) -> list[dict]:
-    """One record per run that finished (has a metrics.json): config, seed, metrics."""
+    """One record per run that finished (has a metrics.json): config, seed, metrics.
+
+    A metrics.json that cannot be read as a run's metrics is skipped with a warning naming it
+    (one truncated file of a killed job does not stop the summary of the others).
+    """
     records = []
     for metrics_path in sorted(multirun_dir.rglob("metrics.json")):
         run_dir = metrics_path.parent
         try:
-            metrics = json.loads(metrics_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{metrics_path} is not valid JSON: {exc}") from exc
+            metrics = read_metrics(metrics_path)
+        except ValueError as exc:
+            warnings.warn(f"skipped {metrics_path}: {exc}", stacklevel=2)
+            continue
         overrides = [o for o in _overrides(run_dir) if not o.lstrip("+~").startswith("seed=")]
         config = " ".join(sorted(overrides)) or metrics.get("experiment", "default")
         records.append({"run": str(run_dir.relative_to(multirun_dir)), "config": config,
@@ -134,7 +158,11 @@ def main(argv: list[str] | None = None) -> int:
     root = args.multirun_dir
     if not root.is_dir():
         parser.error(f"{root} is not a folder")
-    records = collect(root)
+    with warnings.catch_warnings(record=True) as skipped:
+        warnings.simplefilter("always")
+        records = collect(root)
+    for warning in skipped:
+        print(f"torchgf-summarize: warning: {warning.message}", file=sys.stderr)
     if not records:
         parser.error(f"no metrics.json below {root}: is it a Hydra multirun folder whose runs finished?")
     names = sorted({k for r in records for k in r["metrics"]})
