@@ -65,7 +65,12 @@ def test_killed_run_leaves_no_metrics_and_resumes_to_the_same_metrics(tmp_path):
     assert not (run_dir / "metrics.json").exists()
     step = torch.load(ckpt, weights_only=True)["step"]
     assert 0 < step < 400
-    # the killed run's lock died with it (the kernel drops a flock with its process): resume works
+    # the killed run's lock died with it (the kernel drops a flock with its process): a resume under
+    # another config reaches the folder's record and is refused by it; the same config resumes
+    other = run_cli(args + [f"hydra.run.dir={run_dir}", "resume=true", "experiment.optimizer.lr=5.0"], cwd=tmp_path, check=False)
+    assert other.returncode == 1 and other.stderr.splitlines() == [
+        f"torchgf: error: run folder {run_dir} holds a run of another config (experiment.optimizer.lr 2.0 -> 5.0): "
+        "choose another hydra.run.dir"]
     run_cli(args + [f"hydra.run.dir={run_dir}", "resume=true"], cwd=tmp_path)
     run_cli(args + [f"hydra.run.dir={tmp_path / 'straight'}"], cwd=tmp_path)
     assert (run_dir / "metrics.json").read_bytes() == (tmp_path / "straight" / "metrics.json").read_bytes()
@@ -138,14 +143,14 @@ def test_config_errors_are_one_clear_line(tmp_path, override, message):
 
 def test_refusals_at_the_command_line_are_one_line(tmp_path):
     (tmp_path / "file").write_text("")
+    frame = ["experiment=frame_transform", "debug=frame_transform"]
     cases = [
-        (["seed=18446744073709551616"], "torchgf: error: seed must be an integer in [0, 18446744073709551615]"),
-        ([f"hydra.run.dir={tmp_path / 'file' / 'run'}"], "torchgf: error: cannot write the run folder"),
+        (frame + ["seed=18446744073709551616"], "torchgf: error: seed must be an integer in [0, 18446744073709551615]"),
+        (frame + [f"hydra.run.dir={tmp_path / 'file' / 'run'}"], "torchgf: error: cannot write the run folder"),
         (["experiment=gating_light_dark", "resume=true"], "torchgf: error: experiment gating_light_dark keeps no checkpoint"),
     ]
-    for overrides, message in cases:
-        args = ["experiment=frame_transform", "debug=frame_transform", f"hydra.run.dir={tmp_path / 'r'}", *overrides]
-        proc = run_cli(args, cwd=tmp_path, check=False)
+    for args, message in cases:
+        proc = run_cli([f"hydra.run.dir={tmp_path / 'r'}", *args], cwd=tmp_path, check=False)
         assert proc.returncode == 1 and len(proc.stderr.splitlines()) == 1, proc.stderr
         assert proc.stderr.startswith(message), proc.stderr
     assert not (tmp_path / "r" / "metrics.json").exists()

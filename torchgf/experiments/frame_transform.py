@@ -10,6 +10,12 @@ transformation) and the learning curve.
 
 Metrics: ``decoding_error_deg`` (mean, median, p95, max of |decoded h - true h| on a test set,
 degrees), the same before learning, and the final training loss.
+
+Config: ``experiment.layer`` (the GainField's arguments, e.g. ``experiment.layer.mode=factored
+experiment.layer.rank=16``), ``experiment.population_code`` (the three codes' options) and
+``experiment.optimizer`` (torch.optim.SGD's arguments) are generated from the constructors'
+signatures; ``configs/experiment/frame_transform.yaml`` holds what the experiment changes. Resumes
+from its per-epoch checkpoint (``resume=true``) to metrics byte-identical to an uninterrupted run.
 """
 
 from __future__ import annotations
