@@ -7,5 +7,5 @@ defaults:
 
 optimizer:
   # plain SGD on a mean squared error averaged over 81 output units needs a large step: at SGD's
-  # default 1e-3 the debug run's median error stays at its value before learning
+  # default 1e-3 the debug run's median decoding error stays at its value before learning (45 deg)
   lr: 2.0

@@ -198,8 +198,8 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
         atomic_write_json(run_dir / "metrics.json", metrics)
         wall = folder.finish()
         if checkpoint is not None:
-            if resume and not checkpoint.was_read and checkpoint.path.exists():
-                log.warning("experiment %s did not read its checkpoint: resume=true had no effect", name)
+            if resume and not checkpoint.was_read:
+                log.warning("experiment %s never read its checkpoint: resume=true had no effect", name)
             checkpoint.remove()  # the run is complete: its results, not its checkpoint, stay
     for key, value in summary_of(module, metrics).items():
         log.info("  %s: %s", key, _fmt(value))

@@ -35,7 +35,7 @@ def plot_frame_transform(*, retina_deg, eye_deg, decoded_head_deg, unit_weights,
     lim = float(abs(unit_weights).max())
     im = ax.imshow(unit_weights, origin="lower", extent=ext, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
     ax.plot([ext[0], ext[1]], [unit_preferred_deg - ext[0], unit_preferred_deg - ext[1]], "k--", lw=0.8, label="r + e = h_k")
-    ax.set(title=f"weights W[k] of the unit h_k = {unit_preferred_deg:.0f}°", xlabel="eye unit (°)", ylabel="retina unit (°)",
+    ax.set(title=f"weights W[k] of the unit h_k = {round(unit_preferred_deg) + 0:.0f}°", xlabel="eye unit (°)", ylabel="retina unit (°)",
            xlim=ext[:2], ylim=ext[2:])
     ax.legend(loc="upper right", fontsize=7)
     fig.colorbar(im, ax=ax)
