@@ -19,8 +19,8 @@ def compose_cfg(overrides):
         return compose(config_name="config", overrides=overrides)
 
 
-def test_debug_run_learns_the_transformation(tmp_path):
-    cfg = compose_cfg(["experiment=frame_transform", "debug=frame_transform"])
+def test_debug_run_learns_the_transformation(tmp_path, device):
+    cfg = compose_cfg(["experiment=frame_transform", "debug=frame_transform", f"device={device}"])
     metrics = run_experiment(cfg, run_dir=tmp_path)
     on_disk = json.loads((tmp_path / "metrics.json").read_text())
     assert on_disk["decoding_error_deg"] == pytest.approx(metrics["decoding_error_deg"])
@@ -31,6 +31,7 @@ def test_debug_run_learns_the_transformation(tmp_path):
     assert metrics["train_loss_by_epoch"][-1] < metrics["train_loss_by_epoch"][0]
     assert (tmp_path / "frame_transform.png").stat().st_size > 10_000
     assert (tmp_path / "config.yaml").read_text().count("frame_transform") >= 1
+    assert json.loads((tmp_path / "run_info.json").read_text())["identity"]["device"] == str(device)
 
 
 def test_factored_mode_from_config(tmp_path):
