@@ -156,3 +156,15 @@ def test_yaml_overrides_are_read_from_the_files():
     debug = yaml_overrides("frame_transform", debug=True)
     assert {"optimizer.lr", "n_retina", "epochs"} <= debug
     assert _overridden("optimizer.lr", {"optimizer"}) and not _overridden("optimizer.lr", {"optim"})
+
+
+def test_the_composed_config_shows_every_constructor_argument_that_runs():
+    # what `torchgf --cfg job experiment=frame_transform` prints: each argument of each node
+    from torchgf.nn import GainField, PopulationCode
+
+    shown = OmegaConf.to_container(_compose("frame_transform", False).experiment, resolve=True)
+    for node, target, supplied in ((shown["layer"], GainField, {"in1_features", "in2_features", "out_features"}),
+                                   (shown["population_code"], PopulationCode, {"n_units", "low", "high", "sigma"}),
+                                   (shown["optimizer"], __import__("torch").optim.SGD, {"params"})):
+        arguments = set(inspect.signature(target).parameters) - supplied - {"device", "dtype"}
+        assert arguments == {k for k in node if not k.startswith("_")}, target.__name__
