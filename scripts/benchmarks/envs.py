@@ -1,0 +1,119 @@
+"""The Gymnasium environments' speed: steps/s of ``torchgf/JacoSkin-v0`` (camera on) and
+``torchgf/KheperaArena-v0``, one environment and four (``SyncVectorEnv``, ``AsyncVectorEnv``).
+
+Cases, for each environment (random actions from the seeded action space, no task reward so that
+no episode ends inside the timing):
+
+- ``camera``: the world's camera render alone (JacoSkin: the 160 x 120 RGB frame;
+  KheperaArena: the 64 x 48 grey frame), the floor under a step's cost;
+- ``env``: ``env.step`` of one environment (built with ``gymnasium.make``, its wrappers included);
+- ``sync``: a ``SyncVectorEnv`` of ``num_envs`` environments (one process, each with its own
+  PyBullet client);
+- ``async``: an ``AsyncVectorEnv`` of ``num_envs`` environments (a worker process each).
+
+Records: ``{"env", "case", "num_envs", "env_steps_per_s", "ms_per_step", "cpu_ms_per_step",
+"load_before", "load_after"}``: ``env_steps_per_s`` counts every sub-environment's step
+(``num_envs`` per vector step); ``ms_per_step`` is the median wall time of one (vector) step;
+``cpu_ms_per_step`` this process's CPU time per step (for ``async`` the workers' time is not in
+it); the loads are the machine's 1-minute load average before and after the case (these machines
+are shared: a load above the core count slows every case). The summary checks the targets:
+JacoSkin >= 90 steps/s, KheperaArena >= 200 steps/s (one environment).
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+
+columns = ["env", "case", "num_envs", "env_steps_per_s", "ms_per_step", "cpu_ms_per_step", "load_before", "load_after"]
+
+ENVS = {"JacoSkin": ("torchgf/JacoSkin-v0", {"reward": None}), "KheperaArena": ("torchgf/KheperaArena-v0", {})}
+TARGETS = {"JacoSkin": 90.0, "KheperaArena": 200.0}
+NUM_ENVS = 4
+
+
+def _time(step, n: int, warmup: int) -> tuple[float, float]:
+    """The median wall time of ``step()`` and the mean CPU time per call of this process, ms."""
+    for _ in range(warmup):
+        step()
+    wall = []
+    c0 = time.process_time()
+    for _ in range(n):
+        t0 = time.perf_counter()
+        step()
+        wall.append(time.perf_counter() - t0)
+    cpu = (time.process_time() - c0) / n
+    return statistics.median(wall) * 1e3, cpu * 1e3
+
+
+def _camera_case(name: str):
+    import gymnasium
+
+    env = gymnasium.make(ENVS[name][0], **ENVS[name][1])
+    env.reset(seed=0)
+    world = env.unwrapped.world
+    if name == "JacoSkin":
+        return env, world.render
+    pose = world.pose
+    return env, lambda: world.render_grey(pose)
+
+
+def run(quick: bool = False) -> list[dict]:
+    import gymnasium
+    import numpy as np
+    import torch
+
+    import torchgf.envs  # noqa: F401  (registers the ids)
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # the worlds' tensors are tiny: threads cost more than they give
+    n, warmup = (30, 5) if quick else (300, 20)
+    records = []
+    try:
+        for name, (env_id, kwargs) in ENVS.items():
+            cases = {
+                "camera": lambda: _camera_case(name),
+                "env": lambda: (gymnasium.make(env_id, **kwargs), None),
+                "sync": lambda: (gymnasium.make_vec(env_id, NUM_ENVS, vectorization_mode="sync", **kwargs), None),
+                "async": lambda: (gymnasium.make_vec(env_id, NUM_ENVS, vectorization_mode="async", **kwargs), None),
+            }
+            for case, build in cases.items():
+                load_before = os.getloadavg()[0]
+                env, step = build()
+                try:
+                    if step is None:
+                        env.reset(seed=0)
+                        env.action_space.seed(0)
+                        actions = [env.action_space.sample() for _ in range(n + warmup)]
+                        it = iter(actions)
+
+                        def step(env=env, it=it):
+                            env.step(next(it))
+
+                    ms, cpu_ms = _time(step, n, warmup)
+                finally:
+                    env.close()
+                num_envs = NUM_ENVS if case in ("sync", "async") else 1
+                records.append({"env": name, "case": case, "num_envs": num_envs,
+                                "env_steps_per_s": num_envs * 1e3 / ms, "ms_per_step": ms, "cpu_ms_per_step": cpu_ms,
+                                "load_before": load_before, "load_after": os.getloadavg()[0]})
+    finally:
+        torch.set_num_threads(threads)
+    return records
+
+
+def summary(records: list[dict]) -> str:
+    lines = [f"cores: {os.cpu_count()}"]
+    for name, target in TARGETS.items():
+        single = [r for r in records if r["env"] == name and r["case"] == "env"]
+        if single:
+            rate = single[0]["env_steps_per_s"]
+            lines.append(f"{name} steps/s, one environment: {rate:.0f} (target >= {target:.0f}: "
+                         f"{'met' if rate >= target else 'NOT met'}; load {single[0]['load_before']:.1f})")
+        camera = [r for r in records if r["env"] == name and r["case"] == "camera"]
+        if single and camera:
+            share = camera[0]["ms_per_step"] / single[0]["ms_per_step"]
+            lines.append(f"  the camera render is {share:.0%} of a step ({camera[0]['ms_per_step']:.1f} of "
+                         f"{single[0]['ms_per_step']:.1f} ms)")
+    return "\n".join(lines)

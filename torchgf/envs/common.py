@@ -1,0 +1,122 @@
+"""What both environments share: checking an action at the boundary, the seed of a rebuilt world,
+the human-mode display window.
+
+An action is checked where it enters (:func:`check_action`): its shape, its finiteness and its
+range, with an error naming the argument, the expected and the actual value. These are numpy
+checks on a handful of numbers (no device, no host synchronisation).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+__all__ = ["check_action", "world_seed", "HumanWindow", "display_available", "render_modes_here"]
+
+
+def check_action(action, space) -> np.ndarray:
+    """``action`` as a float64 array of ``space``'s shape, or a ValueError/TypeError naming what
+    was expected (the shape, finite values, ``[low, high]``) and what came.
+
+    Args:
+        action: array-like, ``space.shape``.
+        space: a ``gymnasium.spaces.Box``.
+    """
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise TypeError(f"action must be an array of {space.shape} numbers, got {action!r}") from error
+    if a.shape != space.shape:
+        raise ValueError(f"action must have shape {space.shape}, got shape {a.shape} ({action!r})")
+    if not np.isfinite(a).all():
+        raise ValueError(f"action must be finite, got {a.tolist()}")
+    low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+    if (a < low).any() or (a > high).any():
+        raise ValueError(f"action must lie in the action space [{low.tolist()}, {high.tolist()}], got {a.tolist()}")
+    return a
+
+
+def world_seed(np_random: np.random.Generator) -> int:
+    """The seed of a world rebuilt at a seeded reset, drawn from the environment's generator, so
+    that ``reset(seed=s)`` fixes every noise stream of the world (a 31-bit int: torch and numpy
+    both take it)."""
+    return int(np_random.integers(0, 2**31 - 1))
+
+
+def display_available() -> bool:
+    """Whether a window can be opened: on Linux and the BSDs an X or Wayland display must be
+    named (``DISPLAY``/``WAYLAND_DISPLAY``); macOS and Windows always have one."""
+    if sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def render_modes_here(modes: list[str]) -> list[str]:
+    """``modes`` without ``"human"`` where no display exists: an instance's
+    ``metadata["render_modes"]``, the modes that work on this machine (``gymnasium.make`` checks
+    the class's list, so ``render_mode="human"`` still reaches the environment and is refused
+    there with the reason)."""
+    return [m for m in modes if m != "human" or display_available()]
+
+
+def _interactive_backends() -> set[str]:
+    try:  # matplotlib >= 3.9
+        from matplotlib.backends import BackendFilter, backend_registry
+
+        return {b.lower() for b in backend_registry.list_builtin(BackendFilter.INTERACTIVE)}
+    except ImportError:  # pragma: no cover - older matplotlib
+        from matplotlib import rcsetup
+
+        return {b.lower() for b in rcsetup.interactive_bk}
+
+
+class HumanWindow:
+    """A matplotlib window that shows RGB frames (``render_mode="human"``).
+
+    Built before the world, so that a machine without a display refuses at once (RuntimeError,
+    no window system touched, nothing to hang on) instead of failing at the first frame.
+
+    Args:
+        title: the window's title.
+        fps: frames per second to pace the display at (``metadata["render_fps"]``).
+    """
+
+    def __init__(self, title: str, fps: float) -> None:
+        if not display_available():
+            raise RuntimeError(
+                "render_mode='human' needs a display, and none is set (DISPLAY and WAYLAND_DISPLAY are empty); "
+                "use render_mode='rgb_array' and show the frames yourself"
+            )
+        import matplotlib.pyplot as plt
+
+        backend = plt.get_backend().lower()
+        if backend not in _interactive_backends():
+            raise RuntimeError(
+                f"render_mode='human' needs an interactive matplotlib backend, but the backend is {backend!r}; "
+                "set MPLBACKEND (e.g. TkAgg or QtAgg) or use render_mode='rgb_array'"
+            )
+        self._plt = plt
+        self.title = title
+        self.pause_s = 1.0 / float(fps)
+        self._figure = None
+        self._image = None
+
+    def show(self, frame: np.ndarray) -> None:
+        """Show ``frame`` ``(H, W, 3)`` uint8 (or ``(H, W)`` grey)."""
+        plt = self._plt
+        if self._figure is None or not plt.fignum_exists(self._figure.number):
+            self._figure = plt.figure(self.title)
+            axes = self._figure.add_subplot(1, 1, 1)
+            axes.set_axis_off()
+            self._image = axes.imshow(frame, cmap="gray" if frame.ndim == 2 else None, vmin=0, vmax=255)
+            plt.show(block=False)
+        else:
+            self._image.set_data(frame)
+        plt.pause(self.pause_s)
+
+    def close(self) -> None:
+        if self._figure is not None:
+            self._plt.close(self._figure)
+            self._figure = None

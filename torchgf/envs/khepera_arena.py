@@ -1,0 +1,183 @@
+"""``torchgf/KheperaArena-v0``: the Khepera in its arena, as a Gymnasium environment.
+
+A thin layer over :class:`torchgf.sim.KheperaWorld` (Strösslin et al. 2002, section 4): the action
+is the two wheel speeds; each step drives them for the world's ``dt`` (0.2 s by default) and
+reads the sensors.
+
+Spaces (H x W the world's camera, 48 x 64 by default):
+
+- action: ``Box(-1, 1, (2,))`` float32, the (left, right) wheel speeds as fractions of
+  ``max_wheel_speed`` (m/s). An action outside the space, of another shape or not finite is
+  refused (ValueError), not clipped.
+- observation: ``Dict(camera=(H, W) uint8, ir=(8,) float32 in [0, 1023], odometry=(3,) float32)``:
+  the grey frame after the illumination and the camera's noise (the world's 8-bit levels), the
+  eight IR readings, and the dead-reckoned pose ``(x, y, theta)`` (m, m, rad in [-pi, pi]).
+- info: the ground truth: ``pose`` (3,) the true pose, ``light_on``, ``brightness`` (the frame's
+  mean in [0, 1]), ``obstacle_distance`` (m, from the body's edge), ``collided`` (the last move
+  was refused by a wall or the object), ``time`` (s, simulated since the reset).
+
+No task reward: the reward is always 0 and an episode never terminates (a plain simulator; the
+registered id truncates after 1000 steps).
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from torchgf.envs.common import HumanWindow, check_action, render_modes_here, world_seed
+
+__all__ = ["KheperaArenaEnv"]
+
+_RESET_OPTIONS = {"pose", "light_on"}
+
+
+class KheperaArenaEnv(gymnasium.Env):
+    """The Khepera arena behind the Gymnasium API.
+
+    Args:
+        render_mode: None, ``"rgb_array"`` (:meth:`render` returns a top view of the arena with
+            the robot, ``(render_size, render_size, 3)`` uint8) or ``"human"`` (that view in a
+            matplotlib window; refused with a RuntimeError where no display exists).
+        world_kwargs: keyword arguments of :class:`torchgf.sim.KheperaWorld` (its settings pass
+            through unchanged; ``seed`` is the environment's: pass it to :meth:`reset`; the
+            camera must render: ``render=False`` is refused).
+        max_wheel_speed: the wheel speed of action 1, m/s: 0.1 m/s is the top of the speeds
+            Khepera experiments drive at (20..100 mm/s; the robot itself reaches 1 m/s).
+        render_size: the top view's side, px.
+
+    Attributes:
+        world: the :class:`~torchgf.sim.KheperaWorld` (rebuilt at each seeded reset, so that the
+            seed fixes every noise stream it has).
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
+
+    def __init__(self, render_mode: str | None = None, *, world_kwargs: dict | None = None,
+                 max_wheel_speed: float = 0.1, render_size: int = 240) -> None:
+        if render_mode is not None and render_mode not in type(self).metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {type(self).metadata['render_modes']} or None, got {render_mode!r}")
+        world_kwargs = dict(world_kwargs or {})
+        if "seed" in world_kwargs:
+            raise ValueError("world_kwargs must not hold 'seed': seed the environment with reset(seed=...)")
+        if not world_kwargs.get("render", True):
+            raise ValueError("world_kwargs['render'] must stay True: the camera frame is part of the observation")
+        if not (isinstance(max_wheel_speed, (int, float)) and math.isfinite(max_wheel_speed) and max_wheel_speed > 0):
+            raise ValueError(f"max_wheel_speed must be a finite number > 0 m/s, got {max_wheel_speed!r}")
+        if isinstance(render_size, bool) or not isinstance(render_size, int) or render_size < 16:
+            raise ValueError(f"render_size must be an int >= 16 px, got {render_size!r}")
+        self.render_mode = render_mode
+        self.max_wheel_speed = float(max_wheel_speed)
+        self.render_size = int(render_size)
+        self.world_kwargs = world_kwargs
+        self.world = None
+        self._seeded = False
+        self._window = HumanWindow("torchgf/KheperaArena-v0", type(self).metadata["render_fps"]) if render_mode == "human" else None
+        self._build_world(0)
+        modes = render_modes_here(type(self).metadata["render_modes"])  # "human" only where it can work
+        self.metadata = {**type(self).metadata, "render_modes": modes, "render_fps": 1.0 / self.world.dt}
+
+        if self.max_wheel_speed > self.world.robot.max_speed:
+            raise ValueError(f"max_wheel_speed must not exceed the robot's {self.world.robot.max_speed} m/s, "
+                             f"got {max_wheel_speed}")
+        height, width = self.world.observe().image.shape  # the camera's size, whatever sets it
+        self.observation_space = spaces.Dict({
+            "camera": spaces.Box(0, 255, (height, width), np.uint8),
+            "ir": spaces.Box(0.0, float(self.world.robot.max_reading), (8,), np.float32),
+            # odometry is not clipped: +-10 m is 12 arena diagonals, beyond any dead-reckoning drift
+            "odometry": spaces.Box(np.array([-10.0, -10.0, -math.pi], np.float32),
+                                   np.array([10.0, 10.0, math.pi], np.float32), (3,), np.float32),
+        })
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def _build_world(self, seed: int) -> None:
+        from torchgf.sim.khepera_world import KheperaWorld
+
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+        self.world = KheperaWorld(**self.world_kwargs, seed=seed)
+
+    # -- the Gymnasium API --------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode: the robot at a random free pose (``options["pose"]``: ``(x, y,
+        theta)`` m, m, rad), odometry calibrated there, the light on (``options["light_on"]``:
+        False starts in the dark). A seed rebuilds the world with a seed drawn from it (the
+        same seed, the same episode, bit for bit)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - _RESET_OPTIONS
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; known: {sorted(_RESET_OPTIONS)}")
+        light_on = options.get("light_on", True)
+        if not isinstance(light_on, (bool, np.bool_)):
+            raise ValueError(f"options['light_on'] must be True or False, got {light_on!r}")
+        if seed is not None or not self._seeded:
+            self._build_world(world_seed(self.np_random))
+            self._seeded = True
+        self.world.set_light(bool(light_on))
+        pose = options.get("pose")
+        if pose is not None:  # the heading wrapped to [-pi, pi], as the odometry reports it
+            pose = np.array(pose, dtype=np.float64).reshape(-1)
+            if pose.shape == (3,):
+                pose[2] = math.atan2(math.sin(pose[2]), math.cos(pose[2]))
+        reading = self.world.reset(pose)  # the world checks the pose: finite, free
+        if self._window is not None:
+            self._window.show(self._top_view())
+        return self._observation(reading), self._info(reading)
+
+    def step(self, action):
+        a = check_action(action, self.action_space)
+        reading = self.world.step(torch.from_numpy(a * self.max_wheel_speed))
+        if self._window is not None:
+            self._window.show(self._top_view())
+        return self._observation(reading), 0.0, False, False, self._info(reading)
+
+    def _observation(self, reading) -> dict:
+        return {
+            "camera": np.rint(reading.image.numpy() * 255.0).astype(np.uint8),
+            "ir": reading.ir.numpy().astype(np.float32, copy=True),
+            "odometry": reading.odometry.numpy().astype(np.float32, copy=True),
+        }
+
+    def _info(self, reading) -> dict:
+        return {
+            "pose": reading.pose.numpy().astype(np.float64),
+            "light_on": bool(reading.light_on),
+            "brightness": float(reading.brightness),
+            "obstacle_distance": float(reading.obstacle_distance),
+            "collided": bool(reading.collided),
+            "time": self.world.step_count * self.world.dt,
+        }
+
+    def _top_view(self) -> np.ndarray:
+        import pybullet
+
+        world, size = self.world, self.render_size
+        fov = 50.0
+        height = (world.arena_size / 2 + 0.1) / math.tan(math.radians(fov / 2))  # the arena and 10 cm around it
+        view = pybullet.computeViewMatrix([0.0, 0.0, height], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+        projection = pybullet.computeProjectionMatrixFOV(fov=fov, aspect=1.0, nearVal=0.05, farVal=height + 1.0)
+        _, _, rgba, _, _ = pybullet.getCameraImage(
+            size, size, view, projection, shadow=0, lightDirection=[0.4, 0.6, 1.0], renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=world.client)
+        return np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[..., :3].copy()
+
+    def render(self):
+        """``rgb_array``: a top view of the arena and the robot, ``(render_size, render_size, 3)``
+        uint8; ``human``: None (the window shows each step); None: None."""
+        if self.render_mode == "rgb_array":
+            return self._top_view()
+        return None
+
+    def close(self) -> None:
+        """Release the PyBullet client and the window (idempotent)."""
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+        if self._window is not None:
+            self._window.close()
