@@ -31,6 +31,7 @@ columns = ["env", "case", "num_envs", "env_steps_per_s", "ms_per_step", "cpu_ms_
 ENVS = {"JacoSkin": ("torchgf/JacoSkin-v0", {"reward": None}), "KheperaArena": ("torchgf/KheperaArena-v0", {})}
 TARGETS = {"JacoSkin": 90.0, "KheperaArena": 200.0}
 NUM_ENVS = 4
+QUICK_STEPS, FULL_STEPS = (30, 5), (300, 20)  # (timed steps, warm-up steps) per case
 
 
 def _time(step, n: int, warmup: int) -> tuple[float, float]:
@@ -68,7 +69,7 @@ def run(quick: bool = False) -> list[dict]:
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the worlds' tensors are tiny: threads cost more than they give
-    n, warmup = (30, 5) if quick else (300, 20)
+    n, warmup = QUICK_STEPS if quick else FULL_STEPS
     records = []
     try:
         for name, (env_id, kwargs) in ENVS.items():
