@@ -61,19 +61,24 @@ def assert_same(a, b) -> None:
 
 
 # -- packaging ------------------------------------------------------------------------------------
-def test_import_torchgf_does_not_import_gymnasium():
-    code = "import sys, torchgf; assert 'gymnasium' not in sys.modules, 'gymnasium imported'; print('ok')"
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+def test_gymnasium_is_imported_only_by_torchgf_envs_and_its_absence_names_the_extra():
+    """One fresh interpreter (imports are slow on these machines): ``import torchgf`` leaves
+    gymnasium out; with gymnasium missing, ``import torchgf.envs`` says how to install it."""
+    code = (
+        "import sys\n"
+        "import torchgf\n"
+        "print('gymnasium' in sys.modules)\n"
+        "sys.modules['gymnasium'] = None  # as if it were not installed\n"
+        "try:\n"
+        "    import torchgf.envs\n"
+        "except ImportError as e:\n"
+        "    print(e)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "ok"
-
-
-def test_missing_gymnasium_names_the_extra():
-    code = ("import sys; sys.modules['gymnasium'] = None\n"
-            "try:\n    import torchgf.envs\nexcept ImportError as e:\n    print(e)\n")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    assert 'pip install "torchgf[envs]"' in result.stdout
+    imported, message = result.stdout.strip().split("\n", 1)
+    assert imported == "False"
+    assert 'pip install "torchgf[envs]"' in message
 
 
 def test_ids_are_registered():
@@ -371,6 +376,20 @@ def test_human_mode_without_a_display_is_refused(cls, monkeypatch):
         assert "human" in cls.metadata["render_modes"]  # what gymnasium.make accepts
     finally:
         env.close()
+
+
+def test_human_mode_needs_an_interactive_backend(monkeypatch):
+    import matplotlib
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setenv("DISPLAY", ":99")  # a display is named, but matplotlib draws off screen
+    backend = matplotlib.get_backend()
+    matplotlib.use("Agg")
+    try:
+        with pytest.raises(RuntimeError, match="interactive matplotlib backend"):
+            KheperaArenaEnv(render_mode="human")
+    finally:
+        matplotlib.use(backend)
 
 
 @pytest.mark.parametrize("env_id", IDS)
