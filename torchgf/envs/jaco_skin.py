@@ -58,9 +58,9 @@ class JacoSkinEnv(gymnasium.Env):
         max_joint_speed_deg: the joint velocity of action 1, deg/s: 36 deg/s is JACO2's limit
             for joint 2 (0.6283 rad/s, Kinova's description of the arm).
         target_control: the action also moves the target.
-        max_target_speed: the target's speed along each axis at action 1, m/s: 0.1 m/s moves it
-            across the 0.41 m upper arm in about 4 s, as fast as the joint sweeps the arm's tip
-            past it.
+        max_target_speed: the target's speed along each axis at action 1, m/s: 0.1 m/s is
+            3.3 mm per 1/30 s frame, under half a pixel at the camera's 1.25 m (7.6 mm/px), so
+            the target moves smoothly from frame to frame.
         target_box_m: with ``target_control``, the target's centre stays within this distance
             of the shoulder along each world axis, and above the floor (m): 0.5 m holds the
             upper arm's whole sweep (the sleeve is on the 0.41 m upper arm).
