@@ -238,11 +238,11 @@ def test_world_settings_pass_through():
 
 def test_jaco_target_distance_is_the_worlds_distance_to_skin():
     """The info's gap (PyBullet's closest points) against the world's own sleeve geometry."""
-    env = JacoSkinEnv()
+    radius = 0.03  # m, set here: the world's default has changed before
+    env = JacoSkinEnv(world_kwargs={"target_radius": radius})
     try:
         env.reset(seed=0)
         world = env.world
-        radius = 0.03  # the world's default target radius
         for angle in (10.0, 55.0, 95.0):
             world.set_arm_angle(angle)
             positions, normals = world.arm.taxels(world.joint_positions[None])

@@ -8,12 +8,38 @@ checks on a handful of numbers (no device, no host synchronisation).
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 
 import numpy as np
+import torch
 
-__all__ = ["check_action", "world_seed", "HumanWindow", "display_available", "render_modes_here"]
+__all__ = ["check_action", "world_seed", "HumanWindow", "display_available", "render_modes_here", "one_torch_thread"]
+
+
+def one_torch_thread(method):
+    """Run an environment's method with one torch thread, restoring the caller's count after.
+
+    The worlds' tensors are tiny (a few joints, 8 IR readings, a 64 x 48 frame), so a thread
+    pool only costs; and a forked ``AsyncVectorEnv`` worker inherits its parent's OpenMP pool in
+    a broken state: its first multi-threaded torch op never returns (measured: the workers hung
+    in their constructors after the parent had built one env; with one thread they run). The
+    toggle costs under a microsecond.
+    """
+
+    @functools.wraps(method)
+    def wrapper(*args, **kwargs):
+        threads = torch.get_num_threads()
+        if threads == 1:
+            return method(*args, **kwargs)
+        torch.set_num_threads(1)
+        try:
+            return method(*args, **kwargs)
+        finally:
+            torch.set_num_threads(threads)
+
+    return wrapper
 
 
 def check_action(action, space) -> np.ndarray:

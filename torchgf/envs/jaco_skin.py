@@ -37,7 +37,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from torchgf.envs.common import HumanWindow, check_action, render_modes_here, world_seed
+from torchgf.envs.common import HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
 
 __all__ = ["JacoSkinEnv"]
 
@@ -74,6 +74,7 @@ class JacoSkinEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
+    @one_torch_thread
     def __init__(self, render_mode: str | None = None, *, world_kwargs: dict | None = None, dt: float = 1.0 / 30.0,
                  max_joint_speed_deg: float = 36.0, target_control: bool = False, max_target_speed: float = 0.1,
                  target_box_m: float = 0.5, reward: str | None = "touch", silhouettes: bool = False) -> None:
@@ -132,6 +133,7 @@ class JacoSkinEnv(gymnasium.Env):
         self._box_high = shoulder.numpy() + self.target_box_m
         self._box_low[2] = max(self._box_low[2], 0.0)
 
+    @one_torch_thread
     def target_gap(self) -> float:
         """The gap between the target's surface and the skin sleeve's now, m (negative when
         they interpenetrate), from PyBullet's closest points of the two collision shapes."""
@@ -164,6 +166,7 @@ class JacoSkinEnv(gymnasium.Env):
                 return
 
     # -- the Gymnasium API --------------------------------------------------------------------
+    @one_torch_thread
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode: the arm at a random protocol angle (``options["arm_angle_deg"]``
         sets it, degrees), the target where the sleeve touches it at another random angle
@@ -184,6 +187,7 @@ class JacoSkinEnv(gymnasium.Env):
             self._window.show(self._frame)
         return observation, info
 
+    @one_torch_thread
     def step(self, action):
         a = check_action(action, self.action_space)
         world = self.world
@@ -232,6 +236,7 @@ class JacoSkinEnv(gymnasium.Env):
             info["target_silhouette"] = world.target_silhouette().numpy().copy()
         return info
 
+    @one_torch_thread
     def render(self):
         """``rgb_array``: the camera's latest frame ``(H, W, 3)`` uint8 (a copy); ``human``: None
         (the window shows each frame as it comes); None: None."""
@@ -241,6 +246,7 @@ class JacoSkinEnv(gymnasium.Env):
             return self._frame.copy()
         return None
 
+    @one_torch_thread
     def close(self) -> None:
         """Release the PyBullet client and the window (idempotent)."""
         if self.world is not None:

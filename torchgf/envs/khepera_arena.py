@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from torchgf.envs.common import HumanWindow, check_action, render_modes_here, world_seed
+from torchgf.envs.common import HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
 
 __all__ = ["KheperaArenaEnv"]
 
@@ -57,6 +57,7 @@ class KheperaArenaEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
 
+    @one_torch_thread
     def __init__(self, render_mode: str | None = None, *, world_kwargs: dict | None = None,
                  max_wheel_speed: float = 0.1, render_size: int = 240) -> None:
         if render_mode is not None and render_mode not in type(self).metadata["render_modes"]:
@@ -103,6 +104,7 @@ class KheperaArenaEnv(gymnasium.Env):
         self.world = KheperaWorld(**self.world_kwargs, seed=seed)
 
     # -- the Gymnasium API --------------------------------------------------------------------
+    @one_torch_thread
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode: the robot at a random free pose (``options["pose"]``: ``(x, y,
         theta)`` m, m, rad), odometry calibrated there, the light on (``options["light_on"]``:
@@ -130,6 +132,7 @@ class KheperaArenaEnv(gymnasium.Env):
             self._window.show(self._top_view())
         return self._observation(reading), self._info(reading)
 
+    @one_torch_thread
     def step(self, action):
         a = check_action(action, self.action_space)
         reading = self.world.step(torch.from_numpy(a * self.max_wheel_speed))
@@ -167,6 +170,7 @@ class KheperaArenaEnv(gymnasium.Env):
             flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=world.client)
         return np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[..., :3].copy()
 
+    @one_torch_thread
     def render(self):
         """``rgb_array``: a top view of the arena and the robot, ``(render_size, render_size, 3)``
         uint8; ``human``: None (the window shows each step); None: None."""
@@ -174,6 +178,7 @@ class KheperaArenaEnv(gymnasium.Env):
             return self._top_view()
         return None
 
+    @one_torch_thread
     def close(self) -> None:
         """Release the PyBullet client and the window (idempotent)."""
         if self.world is not None:
