@@ -1,0 +1,329 @@
+"""The EIT skin: the paper's conductive sheet read by electrical impedance tomography (Pugach et al.
+2019, 2.1.1: a 250 x 320 mm fabric, 16 electrodes on its perimeter, contacts localised at 40 Hz).
+
+The sheet is the skin sleeve cut open along its seam at the back of the arm (``phi = pi``) and
+laid flat (:mod:`torchgf.sim.eit.sheet`): sheet coordinates ``x = radius * phi`` around the arm
+and ``y = s`` along it. A reading, for a batch of events, each with N contacts:
+
+1. **contact -> conductivity change**: a contact at ``(s, phi)`` with ``pressure`` in [0, 1]
+   raises the sheet's conductivity (the fabric's resistance falls under pressure) by
+   ``contrast * pressure * exp(-d^2 / (2 contact_radius^2))`` at distance ``d`` on the sheet,
+   averaged over each triangle (3-point rule); several contacts combine by their maximum;
+2. **forward model, linearised** about the empty sheet: the 208 adjacent-drive / adjacent-
+   measurement voltages ``v = v0 + S dsigma`` (``S`` = dV/dsigma from pyeit's FEM), plus
+   Gaussian noise of ``noise_std * rms(v0)`` on every voltage (the linearisation error against
+   pyeit's full FEM solve is measured in the tests);
+3. **reconstruction**: one-step Gauss-Newton difference imaging, ``image = H (v - v0)``,
+   ``H = (S^T S + regularisation * diag(S^T S)^prior_exponent)^-1 S^T`` (pyeit's JAC, Kotre's
+   prior): the conductivity change on every triangle, ``(B, E)``;
+4. **tactile vector**: the image averaged over each cell of a ``rows x columns`` grid on the
+   sheet (area-weighted), divided by the value a full press on that cell's centre gives, clipped
+   to [0, 1]: ``(B, T)``, ``T = rows * columns``, cell ``t = row * columns + column``, rows along
+   the arm from the shoulder end, columns around it from the seam: exactly the taxel skin's layout
+   (:func:`torchgf.robots.jaco.taxel_surface_coordinates`), so it is the body schema's touch input
+   in place of the taxel activations;
+5. **decoded contact** (diagnostics): the centroid, in mm on the sheet, of the image's part above
+   half its maximum.
+
+Every step after the mesh is a batched matrix product in torch. A no-contact reading is the
+noise alone, ``tactile = clamp(A n)`` with ``n ~ N(0, sigma_v^2 I)``: each cell's standard
+deviation is known exactly (:attr:`EITSkin.no_contact_std`), and the default
+:attr:`EITSkin.touch_threshold` is the smallest threshold whose union bound on the chance that
+any cell of a no-contact reading exceeds it is ``false_touch_rate`` (1 %).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.robots.jaco import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordinates
+from torchgf.sim.eit import sheet
+from torchgf.sim.skin import contact_pressure
+
+__all__ = ["EITReading", "EITSkin"]
+
+
+class EITReading(NamedTuple):
+    """One batch of EIT skin readings: ``voltages (B, M)`` (M = 208 for 16 electrodes, unit
+    current, in the units of the empty sheet's voltages), ``image (B, E)`` the reconstructed
+    conductivity change per triangle, ``tactile (B, T)`` in [0, 1], ``location_mm (B, 2)`` the
+    decoded contact ``(x around the arm, y along it)`` in mm on the sheet (NaN where the image
+    has no positive part)."""
+
+    voltages: Tensor
+    image: Tensor
+    tactile: Tensor
+    location_mm: Tensor
+
+
+class EITSkin(nn.Module):
+    """The skin sleeve as one EIT sheet: contacts on the sleeve -> a tactile vector ``(B, T)``.
+
+    Args:
+        rows, columns: the tactile grid (rows along the arm, columns around it; default 8 x 2 = 16,
+            the taxel skin's layout, so the body schema keeps its size).
+        radius, length: the sleeve's, m (default the JACO's: a 250 mm sheet wrapped once, 320 mm long);
+            the sheet is ``2 pi radius`` x ``length``.
+        electrodes: on the sheet's perimeter, equally spaced (the paper's sheet: 16).
+        mesh_size: the triangles' target edge length, m (12 mm: about 660 nodes and 1200 triangles,
+            a quarter of the electrode spacing).
+        contact_radius: the standard deviation of a contact's conductivity bump on the sheet, m
+            (8 mm: the patch ``sqrt(2 R d)`` of the world's 30 mm target pressed 1 mm into it).
+        contrast: the relative conductivity rise under a full press (1: doubled; an assumption, the
+            paper does not give it; together with ``noise_std`` it sets the signal-to-noise ratio).
+        noise_std: the measurement noise on each voltage, relative to the rms of the empty sheet's
+            voltages (1e-3: a 60 dB signal-to-noise ratio, common for EIT acquisition systems).
+        regularisation, prior_exponent: the Gauss-Newton step's ``lambda`` and Kotre's ``p``.
+        touch_threshold: a tactile value above it is a touch; None: from the noise level, see
+            ``false_touch_rate``.
+        false_touch_rate: the default threshold's bound on the no-contact false-touch rate.
+        tolerance, full_depth: the contact model of :func:`torchgf.sim.skin.contact_pressure`, m.
+        rate_hz: the read-out rate (the paper's: 40 Hz).
+        seed: the noise generator's seed.
+        cache_dir: where the sheet model is cached (None: ``$XDG_CACHE_HOME/torchgf/eit`` or
+            ``~/.cache/torchgf/eit``).
+
+    Attributes:
+        taxel_s, taxel_phi: ``(T,)`` the cells' centres on the sleeve (m, rad).
+        sensitivity: ``(M, E)`` dV/dsigma; reference_voltages: ``(M,)`` v0; reconstruction: ``(E, M)`` H.
+        nodes ``(n, 2)`` m, elements ``(E, 3)``, element_centres ``(E, 2)`` m: the sheet's mesh.
+        no_contact_std: ``(T,)`` each cell's standard deviation in a no-contact reading (before clipping).
+        touch_threshold: float; voltage_noise_std: the noise's std in voltage units.
+
+    Shape:
+        ``sense(s, phi, pressure)``: ``(B, N)`` each (or ``(N,)``: one reading) -> :class:`EITReading`;
+        ``from_surface`` / ``read_surface``: the same -> ``(B, T)`` (or ``(T,)``), noise-free / noisy;
+        ``forward`` / ``read``: skin-frame ``points (B, N, 3)`` (or ``(N, 3)``) m and ``pressure``.
+    """
+
+    def __init__(
+        self,
+        rows: int = 8,
+        columns: int = 2,
+        radius: float = SKIN_RADIUS,
+        length: float = SKIN_LENGTH,
+        electrodes: int = 16,
+        mesh_size: float = 0.012,
+        contact_radius: float = 0.008,
+        contrast: float = 1.0,
+        noise_std: float = 1e-3,
+        regularisation: float = 0.01,
+        prior_exponent: float = 0.5,
+        touch_threshold: float | None = None,
+        false_touch_rate: float = 0.01,
+        tolerance: float = 1e-3,
+        full_depth: float = 1e-3,
+        rate_hz: float = 40.0,
+        seed: int | None = 0,
+        cache_dir: str | os.PathLike | None = None,
+    ) -> None:
+        super().__init__()
+        width = 2 * math.pi * radius if radius > 0 else radius
+        positive = {"radius": radius, "length": length, "contact_radius": contact_radius, "contrast": contrast,
+                    "regularisation": regularisation, "rate_hz": rate_hz}
+        for name, value in positive.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not (isinstance(noise_std, (int, float)) and math.isfinite(noise_std) and noise_std >= 0):
+            raise ValueError(f"noise_std must be a finite number >= 0 (relative to the rms voltage), got {noise_std!r}")
+        if int(electrodes) != electrodes or electrodes < 4:
+            raise ValueError(f"electrodes must be an integer >= 4, got {electrodes!r}")
+        if not (isinstance(mesh_size, (int, float)) and 0 < mesh_size <= min(width, length) / 4):
+            raise ValueError(f"mesh_size must be in (0, {min(width, length) / 4:.4f}] m (a quarter of the sheet's short side), got {mesh_size!r}")
+        if not 0 <= prior_exponent <= 1:
+            raise ValueError(f"prior_exponent must be in [0, 1], got {prior_exponent!r}")
+        if not 0 < false_touch_rate < 1:
+            raise ValueError(f"false_touch_rate must be in (0, 1), got {false_touch_rate!r}")
+        if touch_threshold is not None and not (math.isfinite(touch_threshold) and 0 <= touch_threshold < 1):
+            raise ValueError(f"touch_threshold must be None or in [0, 1), got {touch_threshold!r}")
+        contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
+        s, phi = taxel_surface_coordinates(rows, columns, length)
+        self.rows, self.columns, self.electrodes = int(rows), int(columns), int(electrodes)
+        self.radius, self.length, self.width = float(radius), float(length), float(width)
+        self.mesh_size, self.contact_radius, self.contrast = float(mesh_size), float(contact_radius), float(contrast)
+        self.noise_std, self.regularisation, self.prior_exponent = float(noise_std), float(regularisation), float(prior_exponent)
+        self.false_touch_rate, self.tolerance, self.full_depth = float(false_touch_rate), float(tolerance), float(full_depth)
+        self.rate_hz = float(rate_hz)
+
+        model = sheet.load_sheet_model(self.width, self.length, self.electrodes, self.mesh_size,
+                                       self.regularisation, self.prior_exponent, cache_dir)
+        nodes, elements = model["nodes"], model["elements"]
+        areas = sheet.triangle_areas(nodes, elements)
+        centres = nodes[elements].mean(1)
+        cell_average = sheet.cell_average_matrix(centres, areas, self.rows, self.columns, self.width, self.length)
+        buffers = {
+            "nodes": nodes, "elements": elements, "electrode_nodes": model["electrodes"],
+            "element_centres": centres, "element_areas": areas,
+            "quadrature": sheet.quadrature_points(nodes, elements),
+            "sensitivity": model["sensitivity"], "reference_voltages": model["reference_voltages"],
+            "reconstruction": model["reconstruction"], "cell_average": cell_average,
+            "cell_scale": torch.ones(self.num_taxels, dtype=torch.float64), "taxel_s": s, "taxel_phi": phi,
+        }
+        for name, value in buffers.items():
+            self.register_buffer(name, value)
+        self.voltage_noise_std = self.noise_std * float(model["reference_voltages"].pow(2).mean().sqrt())
+        # calibration: a full press on each cell's centre reads 1 there (computed in float64)
+        with torch.no_grad():  # each cell centre pressed once: (T, E) images -> (T, T) cell readings
+            ones = torch.ones(self.num_taxels, 1, dtype=torch.float64)
+            pressed = self.image(self.voltages(self.conductivity_change(s[:, None], phi[:, None], ones), noise=False))
+            own = (pressed @ cell_average.T).diagonal()
+        if not bool((own > 0).all()):
+            raise RuntimeError(f"a press on a cell's centre does not raise that cell's reading: {own.tolist()} (mesh too coarse for the grid?)")
+        self.cell_scale = 1.0 / own
+        readout = self.cell_scale[:, None] * (cell_average @ model["reconstruction"])  # (T, M)
+        self.register_buffer("no_contact_std", self.voltage_noise_std * readout.norm(dim=1))
+        self.touch_threshold = (sheet.threshold_for_rate(self.no_contact_std, self.false_touch_rate)
+                                if touch_threshold is None else float(touch_threshold))
+        self.to(torch.float32)
+        self.seed = seed
+        self.generator = torch.Generator()
+        if seed is not None:
+            self.generator.manual_seed(int(seed))
+
+    # ---- sizes and the taxel skin's interface ------------------------------------------------
+    @property
+    def num_taxels(self) -> int:
+        """T, the tactile vector's length (``rows * columns``)."""
+        return self.rows * self.columns
+
+    @property
+    def num_measurements(self) -> int:
+        """M, the voltages per frame: ``electrodes * (electrodes - 3)`` (208 for 16)."""
+        return self.electrodes * (self.electrodes - 3)
+
+    @property
+    def num_elements(self) -> int:
+        return int(self.elements.shape[0])
+
+    @property
+    def period_s(self) -> float:
+        """Seconds between two read-outs."""
+        return 1.0 / self.rate_hz
+
+    def visible_from_front(self, tolerance_rad: float = 1e-6) -> Tensor:
+        """``(T,)`` bool: the cells on the front half of the sleeve (``|phi| <= pi/2``)."""
+        return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
+
+    def pressure(self, distance: Tensor | float) -> Tensor | float:
+        """Contact signed distances (m) -> pressures in [0, 1] (:func:`torchgf.sim.skin.contact_pressure`)."""
+        return contact_pressure(distance, self.tolerance, self.full_depth)
+
+    def sheet_xy(self, s: Tensor, phi: Tensor) -> Tensor:
+        """Sleeve coordinates ``s`` m, ``phi`` rad (any shape ``(...)``) -> sheet ``(..., 2)`` m
+        (``x = radius * phi`` with phi wrapped to ``[-pi, pi)``, ``y = s``)."""
+        wrapped = torch.remainder(phi + math.pi, 2 * math.pi) - math.pi
+        return torch.stack([self.radius * wrapped, s], dim=-1)
+
+    # ---- the pipeline, batched ---------------------------------------------------------------
+    def conductivity_change(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
+        """``(B, N)`` contacts -> ``(B, E)`` conductivity change on every triangle (step 1)."""
+        contact = self.sheet_xy(s, phi)  # (B, N, 2)
+        d2 = (self.quadrature[None, None] - contact[:, :, None, None]).pow(2).sum(-1)  # (B, N, E, 3)
+        bump = torch.exp(d2 * (-0.5 / self.contact_radius ** 2)).mean(-1)
+        return self.contrast * (pressure[..., None] * bump).amax(1)
+
+    def voltages(self, conductivity_change: Tensor, noise: bool = True) -> Tensor:
+        """``(B, E)`` -> ``(B, M)`` boundary voltages, linearised about the empty sheet (step 2)."""
+        v = torch.addmm(self.reference_voltages, conductivity_change, self.sensitivity.T)
+        if noise and self.voltage_noise_std > 0:
+            n = torch.randn(v.shape, generator=self.generator, dtype=v.dtype)
+            v = v + n.to(v.device) * self.voltage_noise_std
+        return v
+
+    def image(self, voltages: Tensor) -> Tensor:
+        """``(B, M)`` voltages -> ``(B, E)`` reconstructed conductivity change (step 3)."""
+        return (voltages - self.reference_voltages) @ self.reconstruction.T
+
+    def tactile(self, image: Tensor) -> Tensor:
+        """``(B, E)`` image -> ``(B, T)`` tactile vector in [0, 1] (step 4)."""
+        return (image @ self.cell_average.T * self.cell_scale).clamp(0.0, 1.0)
+
+    def locate_mm(self, image: Tensor) -> Tensor:
+        """``(B, E)`` image -> ``(B, 2)`` decoded contact in mm on the sheet (step 5)."""
+        peak = image.amax(1, keepdim=True)
+        weight = (image - 0.5 * peak).clamp_min(0.0) * self.element_areas
+        return 1e3 * (weight @ self.element_centres) / weight.sum(1, keepdim=True)
+
+    def decode(self, voltages: Tensor) -> EITReading:
+        """Measured ``voltages (B, M)`` -> the :class:`EITReading` they give (steps 3-5)."""
+        check_tensor(voltages, "voltages", ndim=2, last=self.num_measurements, dims=f"(B, M={self.num_measurements})")
+        check_floating(voltages, "voltages")
+        image = self.image(voltages.to(self.reference_voltages))
+        return EITReading(voltages, image, self.tactile(image), self.locate_mm(image))
+
+    def sense(self, s: Tensor, phi: Tensor, pressure: Tensor, noise: bool = True) -> EITReading:
+        """Contacts at sleeve coordinates ``s`` m, ``phi`` rad with ``pressure`` in [0, 1], each
+        ``(B, N)`` (N contacts per reading; pressure 0 pads) or ``(N,)`` (one reading, then every
+        output has no batch dimension) -> :class:`EITReading`, with the noise unless ``noise=False``."""
+        for name, value in (("s", s), ("phi", phi), ("pressure", pressure)):
+            check_tensor(value, name, ndim=(1, 2), dims="(B, N) or (N,)")
+            check_floating(value, name)
+            check_finite(value, name)
+        if not (s.shape == phi.shape == pressure.shape):
+            raise ValueError(f"s, phi, pressure must have one shape, got {tuple(s.shape)}, {tuple(phi.shape)}, {tuple(pressure.shape)}")
+        if pressure.numel() and not bool(((pressure >= 0) & (pressure <= 1)).all()):
+            raise ValueError(f"pressure must be in [0, 1], got values in [{float(pressure.min())}, {float(pressure.max())}]")
+        unbatched = s.ndim == 1
+        like = self.reference_voltages
+        s, phi, pressure = (x.to(like)[None] if unbatched else x.to(like) for x in (s, phi, pressure))
+        if s.shape[1] == 0:
+            change = torch.zeros(s.shape[0], self.num_elements, dtype=like.dtype, device=like.device)
+        else:
+            change = self.conductivity_change(s, phi, pressure)
+        voltages = self.voltages(change, noise=noise)
+        image = self.image(voltages)
+        reading = EITReading(voltages, image, self.tactile(image), self.locate_mm(image))
+        return EITReading(*(x[0] for x in reading)) if unbatched else reading
+
+    def from_surface(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
+        """The noise-free tactile vector ``(B, T)`` (or ``(T,)``) of :meth:`sense`."""
+        return self.sense(s, phi, pressure, noise=False).tactile
+
+    def read_surface(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
+        """One noisy tactile reading ``(B, T)`` (or ``(T,)``) of :meth:`sense`."""
+        return self.sense(s, phi, pressure, noise=True).tactile
+
+    def _points(self, points: Tensor, pressure: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        check_tensor(points, "points", ndim=(2, 3), last=3, dims="(B, N, 3) or (N, 3)")
+        check_floating(points, "points")
+        check_finite(points, "points")
+        check_tensor(pressure, "pressure", ndim=points.ndim - 1, dims=f"{tuple(points.shape[:-1])}")
+        if pressure.shape != points.shape[:-1]:
+            raise ValueError(f"pressure must have shape {tuple(points.shape[:-1])}, got {tuple(pressure.shape)}")
+        return points[..., 2], torch.atan2(points[..., 0], points[..., 1]), pressure
+
+    def forward(self, points: Tensor, pressure: Tensor) -> Tensor:
+        """Noise-free tactile vector from skin-frame contact ``points (B, N, 3)`` (or ``(N, 3)``)
+        m with ``pressure (B, N)`` (or ``(N,)``) -> ``(B, T)`` (or ``(T,)``)."""
+        return self.from_surface(*self._points(points, pressure))
+
+    def read(self, points: Tensor, pressure: Tensor) -> Tensor:
+        """:meth:`forward` with the measurement noise."""
+        return self.read_surface(*self._points(points, pressure))
+
+    def _contacts(self, contacts: list[tuple[float, float, float]]) -> tuple[Tensor, Tensor, Tensor]:
+        table = torch.tensor(contacts, dtype=torch.float64).reshape(-1, 3)
+        return table[:, 0], table[:, 1], table[:, 2]
+
+    def from_contacts(self, contacts: list[tuple[float, float, float]]) -> Tensor:
+        """Noise-free ``(T,)`` from one reading's contacts ``[(s m, phi rad, pressure), ...]``."""
+        return self.from_surface(*self._contacts(contacts))
+
+    def read_contacts(self, contacts: list[tuple[float, float, float]]) -> Tensor:
+        """One noisy reading ``(T,)`` from ``[(s m, phi rad, pressure), ...]`` (the world's skin tick)."""
+        return self.read_surface(*self._contacts(contacts))
+
+    def extra_repr(self) -> str:
+        return (
+            f"rows={self.rows}, columns={self.columns}, radius={self.radius:.4f}, length={self.length}, "
+            f"electrodes={self.electrodes}, mesh_size={self.mesh_size}, elements={self.num_elements}, "
+            f"contact_radius={self.contact_radius}, contrast={self.contrast}, noise_std={self.noise_std}, "
+            f"regularisation={self.regularisation}, prior_exponent={self.prior_exponent}, "
+            f"touch_threshold={self.touch_threshold:.4f}, rate_hz={self.rate_hz}"
+        )
