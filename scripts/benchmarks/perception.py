@@ -96,3 +96,69 @@ def summary(records: list[dict]) -> str:
         f"(CPU time; the least sensitive to the machine's load); target <= 1.25. "
         f"Perception at {1e3 / perception['ms']:.0f} Hz (target >= 90 Hz, 3x the paper's 30 frames/s)"
     )
+
+
+# ---- the EIT skin (issue #12): contacts -> 208 voltages -> image -> tactile vector -----------------
+# Self-contained: wraps the camera records' run() and summary() above and adds its own records,
+# {"case", "method": "eit_single" | "eit_batched" | "eit_world_tick", "ms", "hz", "cpu_ms"}, where
+# "hz" counts events (readings) per second: eit_single is one reading (one contact) per call,
+# eit_batched EIT_BATCH readings per call, eit_world_tick the world's path (a list of contacts ->
+# read_contacts). The default sheet model is built on first use (seconds) and cached on disk.
+EIT_BATCH = 256
+
+
+def eit_skin_records(quick: bool = False) -> list[dict]:
+    import math
+
+    import torch
+
+    from torchgf.sim.eit_skin import EITSkin
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # one core: the other is the renderer's and the learner's
+    try:
+        skin = EITSkin()
+        case = f"{skin.electrodes} electrodes, {skin.num_measurements} voltages, {skin.num_elements} triangles, {skin.num_taxels} cells"
+        generator = torch.Generator().manual_seed(0)
+        s = (torch.rand(EIT_BATCH, 1, generator=generator) - 0.5) * skin.length
+        phi = (torch.rand(EIT_BATCH, 1, generator=generator) * 2 - 1) * math.pi
+        pressure = torch.ones(EIT_BATCH, 1)
+        contacts = [(float(s[0, 0]), float(phi[0, 0]), 1.0)]
+        cases = (
+            ("eit_single", lambda: skin.sense(s[:1], phi[:1], pressure[:1]), 1),
+            ("eit_batched", lambda: skin.sense(s, phi, pressure), EIT_BATCH),
+            ("eit_world_tick", lambda: skin.read_contacts(contacts), 1),
+        )
+        records = []
+        repeats = 20 if quick else 200
+        for method, fn, events in cases:
+            for _ in range(5):
+                fn()
+            wall, cpu = [], []
+            for _ in range(repeats):
+                w0, c0 = time.perf_counter(), time.thread_time()
+                fn()
+                cpu.append((time.thread_time() - c0) * 1e3)
+                wall.append((time.perf_counter() - w0) * 1e3)
+            ms = statistics.median(wall)
+            records.append({"case": case, "method": method, "ms": ms, "hz": events * 1e3 / ms,
+                            "cpu_ms": statistics.median(cpu)})
+        return records
+    finally:
+        torch.set_num_threads(threads)
+
+
+_camera_run, _camera_summary = run, summary
+
+
+def run(quick: bool = False) -> list[dict]:  # noqa: F811 (the camera records, then the EIT skin's)
+    return _camera_run(quick) + eit_skin_records(quick)
+
+
+def summary(records: list[dict]) -> str:  # noqa: F811
+    eit = {r["method"]: r for r in records if r["method"].startswith("eit_")}
+    text = _camera_summary([r for r in records if not r["method"].startswith("eit_")])
+    if eit:
+        text += "\nEIT skin: " + ", ".join(f"{m} {r['hz']:.0f} readings/s ({r['ms']:.3f} ms per call)" for m, r in eit.items())
+        text += " (target >= 40 Hz, the paper's skin rate)"
+    return text

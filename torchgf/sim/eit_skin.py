@@ -224,8 +224,14 @@ class EITSkin(nn.Module):
     def conductivity_change(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
         """``(B, N)`` contacts -> ``(B, E)`` conductivity change on every triangle (step 1)."""
         contact = self.sheet_xy(s, phi)  # (B, N, 2)
-        d2 = (self.quadrature[None, None] - contact[:, :, None, None]).pow(2).sum(-1)  # (B, N, E, 3)
-        bump = torch.exp(d2 * (-0.5 / self.contact_radius ** 2)).mean(-1)
+        points = self.quadrature.reshape(-1, 2)  # (3E, 2)
+        # |c - q|^2 expanded into one matrix product (a broadcast difference was 10x slower)
+        d2 = (contact.pow(2).sum(-1, keepdim=True) - 2 * contact @ points.T + points.pow(2).sum(-1))
+        d2 = d2.clamp_min(0.0).unflatten(-1, (-1, 3))  # (B, N, E, 3)
+        exponent = d2 * (-0.5 / self.contact_radius ** 2)
+        # cut at exp(-40) (9 radii): smaller values are subnormal floats, which made this and the
+        # forward product about 10x slower, and below any sum's float32 resolution anyway
+        bump = torch.where(exponent > -40.0, exponent.clamp_min(-40.0).exp(), 0.0).mean(-1)
         return self.contrast * (pressure[..., None] * bump).amax(1)
 
     def voltages(self, conductivity_change: Tensor, noise: bool = True) -> Tensor:
