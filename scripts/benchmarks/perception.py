@@ -143,11 +143,34 @@ def eit_skin_records(quick: bool = False) -> list[dict]:
             ms = statistics.median(wall)
             records.append({"case": case, "method": method, "ms": ms, "hz": events * 1e3 / ms,
                             "cpu_ms": statistics.median(cpu)})
+        records.append({"case": case, "method": "eit_localisation", **eit_localisation(skin, 500 if quick else 4000)})
         return records
     finally:
         torch.set_num_threads(threads)
 
 
+def eit_localisation(skin, n: int, margin_mm: float = 25.0) -> dict:
+    """The decoded contact against the true one, for ``n`` full presses uniformly over the sheet
+    (with the measurement noise): mean and std of the distance in mm, over the whole sheet and over
+    the part ``margin_mm`` or more from its edges; and the share of presses detected as a touch."""
+    import math
+
+    import torch
+
+    generator = torch.Generator().manual_seed(1)
+    s = (torch.rand(n, 1, generator=generator) - 0.5) * skin.length
+    phi = (torch.rand(n, 1, generator=generator) * 2 - 1) * math.pi
+    reading = skin.sense(s, phi, torch.ones(n, 1))
+    true = 1e3 * skin.sheet_xy(s, phi)[:, 0]
+    error = (reading.location_mm - true).norm(dim=1)
+    inner = (true[:, 0].abs() < 500 * skin.width - margin_mm) & (true[:, 1].abs() < 500 * skin.length - margin_mm)
+    return {"contacts": n, "error_mm": float(error.mean()), "error_std_mm": float(error.std()),
+            "error_median_mm": float(error.median()), "inner_error_mm": float(error[inner].mean()),
+            "inner_error_std_mm": float(error[inner].std()), "detected": float((reading.tactile.amax(1) > skin.touch_threshold).double().mean()),
+            "touch_threshold": skin.touch_threshold}
+
+
+columns = columns + ["error_mm", "error_std_mm", "inner_error_mm", "inner_error_std_mm", "detected"]
 _camera_run, _camera_summary = run, summary
 
 
@@ -158,7 +181,13 @@ def run(quick: bool = False) -> list[dict]:  # noqa: F811 (the camera records, t
 def summary(records: list[dict]) -> str:  # noqa: F811
     eit = {r["method"]: r for r in records if r["method"].startswith("eit_")}
     text = _camera_summary([r for r in records if not r["method"].startswith("eit_")])
+    located = eit.pop("eit_localisation", None)
     if eit:
         text += "\nEIT skin: " + ", ".join(f"{m} {r['hz']:.0f} readings/s ({r['ms']:.3f} ms per call)" for m, r in eit.items())
         text += " (target >= 40 Hz, the paper's skin rate)"
+    if located:
+        text += (f"\nEIT localisation over {located['contacts']} random presses: {located['error_mm']:.1f} +- "
+                 f"{located['error_std_mm']:.1f} mm (whole sheet), {located['inner_error_mm']:.1f} +- "
+                 f"{located['inner_error_std_mm']:.1f} mm (25 mm or more from its edges); anchor 5.4 +- 2.2 mm; "
+                 f"{100 * located['detected']:.1f} % detected above the threshold {located['touch_threshold']:.3f}")
     return text

@@ -71,15 +71,19 @@ class EITSkin(nn.Module):
         radius, length: the sleeve's, m (default the JACO's: a 250 mm sheet wrapped once, 320 mm long);
             the sheet is ``2 pi radius`` x ``length``.
         electrodes: on the sheet's perimeter, equally spaced (the paper's sheet: 16).
-        mesh_size: the triangles' target edge length, m (12 mm: about 660 nodes and 1200 triangles,
-            a quarter of the electrode spacing).
+        mesh_size: the triangles' target edge length, m (12 mm: about 660 nodes and 1200 triangles;
+            the localisation error is the same with 8 or 16 mm triangles, so it is the
+            reconstruction's, not the mesh's, and the 8 mm contact bump still spans a few triangles).
         contact_radius: the standard deviation of a contact's conductivity bump on the sheet, m
             (8 mm: the patch ``sqrt(2 R d)`` of the world's 30 mm target pressed 1 mm into it).
         contrast: the relative conductivity rise under a full press (1: doubled; an assumption, the
             paper does not give it; together with ``noise_std`` it sets the signal-to-noise ratio).
         noise_std: the measurement noise on each voltage, relative to the rms of the empty sheet's
             voltages (1e-3: a 60 dB signal-to-noise ratio, common for EIT acquisition systems).
-        regularisation, prior_exponent: the Gauss-Newton step's ``lambda`` and Kotre's ``p``.
+        regularisation, prior_exponent: the Gauss-Newton step's ``lambda`` and Kotre's ``p``
+            (0.01 and 0.5: at the default noise, ``p = 0.5`` localises two to three times better
+            than 0.2 or 1; over ``lambda`` 1e-3..1e-1 the error changes by about 1.5 mm while a
+            smaller ``lambda`` amplifies the noise: the touch threshold is 0.04 at 0.01, 0.08 at 1e-3).
         touch_threshold: a tactile value above it is a touch; None: from the noise level, see
             ``false_touch_rate``.
         false_touch_rate: the default threshold's bound on the no-contact false-touch rate.
