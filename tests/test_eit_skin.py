@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import sys
 import warnings
+from statistics import NormalDist
 
 import numpy as np
 import pytest
@@ -169,10 +170,10 @@ class TestNoContactStatistics:
         torch.testing.assert_close(raw.std(0), skin.no_contact_std, rtol=0.03, atol=0.0)
 
     def test_threshold_against_the_normal_quantile(self):
-        scipy_stats = pytest.importorskip("scipy.stats")
-        assert sheet.threshold_for_rate(torch.tensor([0.02]), 0.01) == pytest.approx(0.02 * scipy_stats.norm.isf(0.01), rel=1e-6)
+        normal = NormalDist()
+        assert sheet.threshold_for_rate(torch.tensor([0.02]), 0.01) == pytest.approx(0.02 * normal.inv_cdf(1 - 0.01), rel=1e-6)
         # T equal cells: the union bound gives each rate / T
-        assert sheet.threshold_for_rate(torch.full((16,), 0.02), 0.01) == pytest.approx(0.02 * scipy_stats.norm.isf(0.01 / 16), rel=1e-6)
+        assert sheet.threshold_for_rate(torch.full((16,), 0.02), 0.01) == pytest.approx(0.02 * normal.inv_cdf(1 - 0.01 / 16), rel=1e-6)
         assert sheet.threshold_for_rate(torch.zeros(4), 0.01) == 0.0
 
     def test_threshold_follows_the_noise_level(self, cache_dir, skin):
@@ -294,10 +295,11 @@ class TestChecks:
         ({"electrodes": 3}, "electrodes"), ({"prior_exponent": 2.0}, "prior_exponent"),
         ({"false_touch_rate": 0.0}, "false_touch_rate"), ({"touch_threshold": -0.1}, "touch_threshold"),
         ({"rate_hz": 0.0}, "rate_hz"), ({"full_depth": 0.0}, "full_depth"),
+        ({"noise_std": 0.05}, "noise_std=0.05 is too high"),  # its threshold would exceed a full press's 1
     ])
-    def test_bad_settings_refused_by_name(self, kwargs, match, tmp_path):
+    def test_bad_settings_refused_by_name(self, kwargs, match, cache_dir):
         with pytest.raises(ValueError, match=match):
-            EITSkin(**{"mesh_size": MESH, "cache_dir": tmp_path, **kwargs})
+            EITSkin(**{"mesh_size": MESH, "cache_dir": cache_dir, **kwargs})
 
     def test_bad_contacts_refused_by_name(self, skin):
         ok = torch.zeros(2, 1)

@@ -184,6 +184,11 @@ class EITSkin(nn.Module):
         self.register_buffer("no_contact_std", self.voltage_noise_std * readout.norm(dim=1))
         self.touch_threshold = (sheet.threshold_for_rate(self.no_contact_std, self.false_touch_rate)
                                 if touch_threshold is None else float(touch_threshold))
+        if self.touch_threshold >= 1.0:  # the tactile vector is clipped to [0, 1]: no touch could pass
+            raise ValueError(
+                f"noise_std={self.noise_std} is too high for this sheet: a false-touch rate of {self.false_touch_rate} "
+                f"needs a touch threshold of {self.touch_threshold:.3f}, above a full press's reading of 1 "
+                f"(lower noise_std, or raise contrast or regularisation)")
         self.to(torch.float32)
         self.seed = seed
         self.generator = torch.Generator()
