@@ -16,6 +16,8 @@ from statistics import NormalDist
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import tolerance
 
@@ -321,3 +323,30 @@ class TestChecks:
             skin(torch.full((1, 3), float("inf")), torch.zeros(1))
         with pytest.raises(ValueError, match="voltages must have shape"):
             skin.decode(torch.zeros(1, 207))
+
+
+class TestProperties:
+    @settings(max_examples=30, deadline=None)
+    @given(st.lists(st.floats(1e-4, 1.0), min_size=1, max_size=20), st.floats(1e-3, 0.2), st.floats(0.1, 100.0))
+    def test_threshold_meets_its_bound_tightly_and_scales_with_the_noise(self, stds, rate, scale):
+        tau = sheet.threshold_for_rate(torch.tensor(stds, dtype=torch.float64), rate)
+        bound = sum(0.5 * math.erfc(tau / (math.sqrt(2) * s)) for s in stds)
+        assert bound <= rate * (1 + 1e-9)  # the bound is met
+        assert bound == pytest.approx(rate, rel=1e-6)  # and tight: no lower threshold meets it
+        assert sheet.threshold_for_rate(torch.tensor(stds, dtype=torch.float64) * scale, rate) == pytest.approx(scale * tau, rel=1e-6)
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.floats(-0.16, 0.16), st.floats(-math.pi, math.pi), st.floats(0.05, 1.0))
+    def test_any_contact(self, skin, s, phi, pressure):
+        """For any press on the sleeve: the tactile vector in [0, 1] with something above 0, the
+        voltages reciprocal, the decoded contact a point of the sheet (a convex combination of
+        triangle centres), and the same press at the wrapped angle phi + 2 pi reads the same."""
+        args = (torch.tensor([[s]], dtype=torch.float64), torch.tensor([[phi]], dtype=torch.float64), torch.tensor([[pressure]], dtype=torch.float64))
+        reading = skin.sense(*args, noise=False)
+        assert ((reading.tactile >= 0) & (reading.tactile <= 1)).all() and reading.tactile.max() > 0
+        u = as_matrix(reading.voltages[0].numpy())
+        np.testing.assert_allclose(u, u.T, rtol=1e-6, atol=1e-9)
+        x, y = reading.location_mm[0].tolist()
+        assert abs(x) <= 500 * skin.width + 1e-6 and abs(y) <= 500 * skin.length + 1e-6
+        wrapped = skin.sense(args[0], args[1] + 2 * math.pi, args[2], noise=False)
+        torch.testing.assert_close(wrapped.tactile, reading.tactile)
