@@ -164,13 +164,14 @@ class EITSkin(nn.Module):
         buffers = {
             "nodes": nodes, "elements": elements, "electrode_nodes": model["electrodes"],
             "element_centres": centres, "element_areas": areas,
-            "quadrature": sheet.quadrature_points(nodes, elements),
+            "quadrature": sheet.quadrature_points(nodes, elements).reshape(-1, 2).contiguous(),  # (3E, 2) m
             "sensitivity": model["sensitivity"], "reference_voltages": model["reference_voltages"],
             "reconstruction": model["reconstruction"], "cell_average": cell_average,
             "cell_scale": torch.ones(self.num_taxels, dtype=torch.float64), "taxel_s": s, "taxel_phi": phi,
         }
         for name, value in buffers.items():
             self.register_buffer(name, value)
+        self.register_buffer("quadrature_norm2", self.quadrature.pow(2).sum(-1))
         self.voltage_noise_std = self.noise_std * float(model["reference_voltages"].pow(2).mean().sqrt())
         # calibration: a full press on each cell's centre reads 1 there (computed in float64)
         with torch.no_grad():  # each cell centre pressed once: (T, E) images -> (T, T) cell readings
@@ -233,14 +234,14 @@ class EITSkin(nn.Module):
     def conductivity_change(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
         """``(B, N)`` contacts -> ``(B, E)`` conductivity change on every triangle (step 1)."""
         contact = self.sheet_xy(s, phi)  # (B, N, 2)
-        points = self.quadrature.reshape(-1, 2)  # (3E, 2)
-        # |c - q|^2 expanded into one matrix product (a broadcast difference was 10x slower)
-        d2 = (contact.pow(2).sum(-1, keepdim=True) - 2 * contact @ points.T + points.pow(2).sum(-1))
-        d2 = d2.clamp_min(0.0).unflatten(-1, (-1, 3))  # (B, N, E, 3)
-        exponent = d2 * (-0.5 / self.contact_radius ** 2)
-        # cut at exp(-40) (9 radii): smaller values are subnormal floats, which made this and the
-        # forward product about 10x slower, and below any sum's float32 resolution anyway
-        bump = torch.where(exponent > -40.0, exponent.clamp_min(-40.0).exp(), 0.0).mean(-1)
+        points = self.quadrature  # (3E, 2): three per triangle
+        # |c - q|^2 = |q|^2 + |c|^2 - 2 c.q in one matrix product (a broadcast difference was 10x slower)
+        flat = contact.flatten(0, 1)
+        d2 = torch.addmm(self.quadrature_norm2 + flat.pow(2).sum(-1, keepdim=True), flat, points.T, alpha=-2.0)
+        # floored at exp(-40) = 4e-18 (9 radii away): smaller values are subnormal floats, which made
+        # this and the forward product about 10x slower; the floor is below float32's resolution of 1
+        exponent = (d2 * (-0.5 / self.contact_radius ** 2)).clamp_(-40.0, 0.0)
+        bump = exponent.exp_().view(*contact.shape[:2], -1, 3).mean(-1)  # (B, N, E)
         return self.contrast * (pressure[..., None] * bump).amax(1)
 
     def voltages(self, conductivity_change: Tensor, noise: bool = True) -> Tensor:
