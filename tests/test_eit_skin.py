@@ -168,6 +168,8 @@ class TestNoContactStatistics:
         false_touch = (reading.tactile > skin.touch_threshold).any(1).double().mean()
         assert false_touch <= 0.01
         assert false_touch > 0.001  # the bound is not vacuous: the threshold is not far too high
+        assert skin.false_touch_bound() == pytest.approx(skin.false_touch_rate, rel=1e-6)
+        assert false_touch <= skin.false_touch_bound(0.0) and skin.false_touch_bound(1.0) < 1e-9
         raw = reading.image @ skin.cell_average.T * skin.cell_scale
         torch.testing.assert_close(raw.std(0), skin.no_contact_std, rtol=0.03, atol=0.0)
 
@@ -203,6 +205,13 @@ class TestInterface:
         contacts = list(zip(s.tolist(), phi.tolist(), p.tolist()))
         torch.testing.assert_close(skin.from_contacts(contacts), single.tactile)
         assert skin.read_contacts([]).shape == (16,)
+
+    def test_decode_of_measured_voltages_is_the_reading(self, skin):
+        s, phi, p = (torch.tensor([[0.05], [-0.1]], dtype=torch.float64), torch.tensor([[0.5], [2.0]], dtype=torch.float64),
+                     torch.ones(2, 1, dtype=torch.float64))
+        reading = skin.sense(s, phi, p)
+        for got, expected in zip(skin.decode(reading.voltages), reading):
+            torch.testing.assert_close(got, expected)
 
     def test_skin_frame_points_are_sleeve_coordinates(self, skin):
         s, phi = torch.tensor([0.05, -0.12], dtype=torch.float64), torch.tensor([0.5, 3.0], dtype=torch.float64)

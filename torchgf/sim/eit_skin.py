@@ -79,7 +79,11 @@ class EITSkin(nn.Module):
         contrast: the relative conductivity rise under a full press (1: doubled; an assumption, the
             paper does not give it; together with ``noise_std`` it sets the signal-to-noise ratio).
         noise_std: the measurement noise on each voltage, relative to the rms of the empty sheet's
-            voltages (1e-3: a 60 dB signal-to-noise ratio, common for EIT acquisition systems).
+            voltages (1e-3: a 60 dB signal-to-noise ratio, common for EIT acquisition systems). Not
+            the taxel skin's activation units: the tactile vector's noise follows from it through
+            the reconstruction (:attr:`no_contact_std`); above about 0.025 (other settings at their
+            defaults) no threshold separates a
+            touch from noise and the skin is refused.
         regularisation, prior_exponent: the Gauss-Newton step's ``lambda`` and Kotre's ``p``
             (0.01 and 0.5: at the default noise, ``p = 0.5`` localises two to three times better
             than 0.2 or 1; over ``lambda`` 1e-3..1e-1 the error changes by about 1.5 mm while a
@@ -195,6 +199,11 @@ class EITSkin(nn.Module):
         self.generator = torch.Generator()
         if seed is not None:
             self.generator.manual_seed(int(seed))
+
+    def false_touch_bound(self, threshold: float | None = None) -> float:
+        """The union bound on the chance that a no-contact reading has a cell above ``threshold``
+        (default :attr:`touch_threshold`)."""
+        return sheet.union_bound(self.no_contact_std, self.touch_threshold if threshold is None else float(threshold))
 
     # ---- sizes and the taxel skin's interface ------------------------------------------------
     @property

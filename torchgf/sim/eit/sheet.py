@@ -222,15 +222,20 @@ def cell_average_matrix(centres: Tensor, areas: Tensor, rows: int, columns: int,
     return matrix / matrix.sum(1, keepdim=True)
 
 
+def union_bound(stds: Tensor, tau: float) -> float:
+    """``sum_t P(N(0, std_t^2) > tau)``: a bound on the chance that any cell of a no-contact reading
+    (cell t normal with mean 0 and ``stds[t]``) exceeds ``tau`` (exact for one cell)."""
+    return sum(0.5 * math.erfc(tau / (math.sqrt(2.0) * float(s))) for s in stds if float(s) > 0)
+
+
 def threshold_for_rate(stds: Tensor, rate: float) -> float:
-    """The smallest ``tau`` with ``sum_t P(N(0, std_t^2) > tau) <= rate`` (the union bound on the
-    chance that any cell of a no-contact reading exceeds ``tau``), by bisection; 0 if all stds are 0."""
+    """The smallest ``tau`` with :func:`union_bound` ``<= rate``, by bisection; 0 if all stds are 0."""
     stds = [float(s) for s in stds if float(s) > 0]
     if not stds:
         return 0.0
 
     def exceed(tau: float) -> float:
-        return sum(0.5 * math.erfc(tau / (math.sqrt(2.0) * s)) for s in stds)
+        return union_bound(stds, tau)
 
     low, high = 0.0, 10.0 * max(stds)
     while exceed(high) > rate:
