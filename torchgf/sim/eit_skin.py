@@ -82,8 +82,7 @@ class EITSkin(nn.Module):
             voltages (1e-3: a 60 dB signal-to-noise ratio, common for EIT acquisition systems). Not
             the taxel skin's activation units: the tactile vector's noise follows from it through
             the reconstruction (:attr:`no_contact_std`); above about 0.025 (other settings at their
-            defaults) no threshold separates a
-            touch from noise and the skin is refused.
+            defaults) no threshold separates a touch from noise and the skin is refused.
         regularisation, prior_exponent: the Gauss-Newton step's ``lambda`` and Kotre's ``p``
             (0.01 and 0.5: at the default noise, ``p = 0.5`` localises two to three times better
             than 0.2 or 1; over ``lambda`` 1e-3..1e-1 the error changes by about 1.5 mm while a
