@@ -282,6 +282,16 @@ class TestCache:
             EITSkin(mesh_size=MESH, cache_dir=tmp_path)
         assert len(builds) == 1
 
+    def test_unwritable_cache_warns_and_still_builds(self, tmp_path, cache_dir, monkeypatch):
+        key = sheet.settings_key(2 * math.pi * SKIN_RADIUS, 0.32, 16, MESH, 0.01, 0.5)
+        good = torch.load(sheet.cache_path(key, cache_dir), weights_only=True)
+        monkeypatch.setattr(sheet, "build_sheet_model", lambda *a: {n: good[n] for n in sheet.FIELDS})
+        blocker = tmp_path / "a_file"
+        blocker.write_text("not a folder")
+        with pytest.warns(RuntimeWarning, match="could not write"):
+            built = EITSkin(mesh_size=MESH, cache_dir=blocker / "cache")
+        assert built.num_elements == good["elements"].shape[0]
+
     def test_without_pyeit_the_error_names_the_extra(self, tmp_path, monkeypatch):
         monkeypatch.setitem(sys.modules, "pyeit", None)
         monkeypatch.setitem(sys.modules, "pyeit.mesh", None)

@@ -188,7 +188,10 @@ def load_sheet_model(width: float, length: float, electrodes: int, mesh_size: fl
     model = build_sheet_model(width, length, electrodes, mesh_size, regularisation, prior_exponent)
     from torchgf.experiments.io import atomic_torch_save
 
-    atomic_torch_save({"key": key, **model}, path)
+    try:
+        atomic_torch_save({"key": key, **model}, path)
+    except OSError as error:  # a read-only or missing home: the model is built, only not kept
+        warnings.warn(f"could not write the EIT sheet cache {path} ({error}); it will be rebuilt next time", RuntimeWarning, stacklevel=3)
     return model
 
 
