@@ -77,22 +77,25 @@ class TestAgainstPyeit:
         assert skin.num_measurements == 208 == v0.shape[0]
         np.testing.assert_allclose(skin.reference_voltages.numpy(), v0, rtol=1e-5, atol=1e-6 * np.abs(v0).max())
 
-    @pytest.mark.parametrize("xy", [(0.0, 0.0), (0.06, 0.1), (-0.1, -0.13)])
+    @pytest.mark.parametrize("xy", [(0.0, 0.0), (0.06, 0.1), (-0.1, -0.13), (0.12, -0.155)])
     def test_linearised_forward_against_the_full_fem_solve(self, skin, xy):
-        """The linearised voltage change against pyeit's FEM solve of the same conductivity: the
-        first-order error grows in proportion to the contrast (measured: 10-16 % at contrast 1,
-        1-2 % at 0.1 on this mesh), so 10x less contrast gives close to 10x less relative error."""
+        """The voltage change of a full press against pyeit's FEM solve of the same conductivity:
+        the skin's log-conductivity linearisation is within 10 % (measured 1-4 % on this mesh),
+        closer than the plain linearisation ``v0 + S dsigma`` (10-25 %), and both errors shrink as
+        the contrast does (first-order models)."""
         _, _, forward = pyeit_forward(skin)
         v0 = forward.solve_eit(np.ones(skin.num_elements))
-        errors = []
+        errors = {}
         for contrast in (1.0, 0.1):
             change = contrast / skin.contrast * skin.conductivity_change(*one_contact(skin, *xy))
-            linear = skin.voltages(change, noise=False)[0].numpy()
             full = forward.solve_eit(1.0 + change[0].numpy())
-            errors.append(np.linalg.norm(linear - full) / np.linalg.norm(full - v0))
-        assert errors[0] < 0.25
-        assert errors[1] < 0.03
-        assert 6 < errors[0] / errors[1] < 14
+            log_linear = skin.voltages(change, noise=False)[0].numpy()
+            linear = (skin.reference_voltages + skin.sensitivity @ change[0]).numpy()
+            errors[contrast] = [np.linalg.norm(v - full) / np.linalg.norm(full - v0) for v in (log_linear, linear)]
+        assert errors[1.0][0] < 0.1
+        assert errors[1.0][0] < errors[1.0][1]
+        assert errors[0.1][0] < errors[1.0][0] and errors[0.1][1] < errors[1.0][1]
+        assert errors[0.1][0] < 0.02
 
     def test_image_is_pyeits_jac_solution(self, skin):
         from pyeit.eit.jac import JAC
@@ -152,11 +155,13 @@ class TestLocalisation:
         assert torch.equal(reading.tactile, torch.zeros(3, skin.num_taxels, dtype=torch.float64))
         assert torch.isnan(reading.location_mm).all()
 
-    def test_pressure_scales_the_voltage_change(self, skin):
+    def test_pressure_scales_the_conductivity_change(self, skin):
         s, phi, _ = one_contact(skin, 0.02, 0.03)
-        full = skin.sense(s, phi, torch.ones_like(s), noise=False).voltages - skin.reference_voltages
-        half = skin.sense(s, phi, 0.5 * torch.ones_like(s), noise=False).voltages - skin.reference_voltages
-        torch.testing.assert_close(half, 0.5 * full)
+        full = skin.conductivity_change(s, phi, torch.ones_like(s))
+        torch.testing.assert_close(skin.conductivity_change(s, phi, 0.5 * torch.ones_like(s)), 0.5 * full)
+        # the image's peak grows with the pressure, as log(1 + dsigma) does
+        peaks = [skin.sense(s, phi, p * torch.ones_like(s), noise=False).image.max() for p in (0.25, 0.5, 1.0)]
+        assert peaks[0] < peaks[1] < peaks[2]
 
 
 class TestNoContactStatistics:

@@ -6,16 +6,20 @@ laid flat (:mod:`torchgf.sim.eit.sheet`): sheet coordinates ``x = radius * phi``
 and ``y = s`` along it. A reading, for a batch of events, each with N contacts:
 
 1. **contact -> conductivity change**: a contact at ``(s, phi)`` with ``pressure`` in [0, 1]
-   raises the sheet's conductivity (the fabric's resistance falls under pressure) by
-   ``contrast * pressure * exp(-d^2 / (2 contact_radius^2))`` at distance ``d`` on the sheet,
-   averaged over each triangle (3-point rule); several contacts combine by their maximum;
-2. **forward model, linearised** about the empty sheet: the 208 adjacent-drive / adjacent-
-   measurement voltages ``v = v0 + S dsigma`` (``S`` = dV/dsigma from pyeit's FEM), plus
-   Gaussian noise of ``noise_std * rms(v0)`` on every voltage (the linearisation error against
-   pyeit's full FEM solve is measured in the tests);
+   raises the sheet's conductivity (the fabric's resistance falls under pressure) by the relative
+   change ``dsigma = contrast * pressure * exp(-d^2 / (2 contact_radius^2))`` at distance ``d``
+   on the sheet (``sigma = 1 + dsigma``, the empty sheet's being 1), averaged over each triangle
+   (3-point rule); several contacts combine by their maximum;
+2. **forward model, linearised** about the empty sheet in the log-conductivity: the 208
+   adjacent-drive / adjacent-measurement voltages ``v = v0 + S log(1 + dsigma)`` (``S`` =
+   dV/dsigma = dV/dlog(sigma) at sigma = 1, from pyeit's FEM), plus Gaussian noise of
+   ``noise_std * rms(v0)`` on every voltage. The voltages respond to a rise sub-linearly; against
+   pyeit's full FEM solve of 20 random full presses (contrast 1, default mesh) the voltage
+   change's relative error is 2.5 % on average (at most 9 %) this way, 23 % (at most 41 %) when
+   linear in ``dsigma`` (the tests measure it on their mesh);
 3. **reconstruction**: one-step Gauss-Newton difference imaging, ``image = H (v - v0)``,
    ``H = (S^T S + regularisation * diag(S^T S)^prior_exponent)^-1 S^T`` (pyeit's JAC, Kotre's
-   prior): the conductivity change on every triangle, ``(B, E)``;
+   prior): the reconstructed log-conductivity change on every triangle, ``(B, E)``;
 4. **tactile vector**: the image averaged over each cell of a ``rows x columns`` grid on the
    sheet (area-weighted), divided by the value a full press on that cell's centre gives, clipped
    to [0, 1]: ``(B, T)``, ``T = rows * columns``, cell ``t = row * columns + column``, rows along
@@ -52,7 +56,7 @@ __all__ = ["EITReading", "EITSkin"]
 class EITReading(NamedTuple):
     """One batch of EIT skin readings: ``voltages (B, M)`` (M = 208 for 16 electrodes, unit
     current, in the units of the empty sheet's voltages), ``image (B, E)`` the reconstructed
-    conductivity change per triangle, ``tactile (B, T)`` in [0, 1], ``location_mm (B, 2)`` the
+    log-conductivity change per triangle, ``tactile (B, T)`` in [0, 1], ``location_mm (B, 2)`` the
     decoded contact ``(x around the arm, y along it)`` in mm on the sheet (NaN where the image
     has no positive part)."""
 
@@ -81,12 +85,12 @@ class EITSkin(nn.Module):
         noise_std: the measurement noise on each voltage, relative to the rms of the empty sheet's
             voltages (1e-3: a 60 dB signal-to-noise ratio, common for EIT acquisition systems). Not
             the taxel skin's activation units: the tactile vector's noise follows from it through
-            the reconstruction (:attr:`no_contact_std`); above about 0.025 (other settings at their
+            the reconstruction (:attr:`no_contact_std`); above about 0.02 (other settings at their
             defaults) no threshold separates a touch from noise and the skin is refused.
         regularisation, prior_exponent: the Gauss-Newton step's ``lambda`` and Kotre's ``p``
-            (0.01 and 0.5: at the default noise, ``p = 0.5`` localises two to three times better
-            than 0.2 or 1; over ``lambda`` 1e-3..1e-1 the error changes by about 1.5 mm while a
-            smaller ``lambda`` amplifies the noise: the touch threshold is 0.04 at 0.01, 0.08 at 1e-3).
+            (0.01 and 0.5: at the default noise, ``p = 0.5`` localises two to four times better
+            than 0.2 or 1; over ``lambda`` 1e-3..1e-1 the mean error changes by about 1.5 mm while a
+            smaller ``lambda`` amplifies the noise: the touch threshold is 0.05 at 0.01, 0.09 at 1e-3).
         touch_threshold: a tactile value above it is a touch; None: from the noise level, see
             ``false_touch_rate``.
         false_touch_rate: the default threshold's bound on the no-contact false-touch rate.
@@ -253,15 +257,16 @@ class EITSkin(nn.Module):
         return self.contrast * (pressure[..., None] * bump).amax(1)
 
     def voltages(self, conductivity_change: Tensor, noise: bool = True) -> Tensor:
-        """``(B, E)`` -> ``(B, M)`` boundary voltages, linearised about the empty sheet (step 2)."""
-        v = torch.addmm(self.reference_voltages, conductivity_change, self.sensitivity.T)
+        """``(B, E)`` relative conductivity change -> ``(B, M)`` boundary voltages, linearised in
+        the log-conductivity about the empty sheet (step 2)."""
+        v = torch.addmm(self.reference_voltages, torch.log1p(conductivity_change), self.sensitivity.T)
         if noise and self.voltage_noise_std > 0:
             n = torch.randn(v.shape, generator=self.generator, dtype=v.dtype)
             v = v + n.to(v.device) * self.voltage_noise_std
         return v
 
     def image(self, voltages: Tensor) -> Tensor:
-        """``(B, M)`` voltages -> ``(B, E)`` reconstructed conductivity change (step 3)."""
+        """``(B, M)`` voltages -> ``(B, E)`` reconstructed log-conductivity change (step 3)."""
         return (voltages - self.reference_voltages) @ self.reconstruction.T
 
     def tactile(self, image: Tensor) -> Tensor:
