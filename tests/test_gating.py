@@ -36,8 +36,8 @@ class TestEquation6:
     def test_errors(self):
         with pytest.raises(ValueError, match="sigma_size"):
             PlaceCodeReward(sigma_size=0.0)
-        with pytest.raises(ValueError, match="non-finite"):
-            PlaceCodeReward()(torch.tensor([float("nan")]), torch.tensor([0.1]))
+        with pytest.raises(ValueError, match="one shape"):  # eq. (6) is internal: shapes, not values
+            PlaceCodeReward()(torch.zeros(2), torch.zeros(3))
 
 
 class TestRewardModulatedHebbianRule:
@@ -172,9 +172,3 @@ def test_batch_update_is_the_mean_of_the_papers_rule_per_sample():
     net.learn_(x, emitted, q)
     expected = w0 + sum(reward_modulated_hebbian_update(w0, x[b][None], emitted[b], q[b], 0.3) for b in range(4)) / 4
     torch.testing.assert_close(net.weight, expected)
-
-
-def test_fast_reward_equals_equation_6():
-    reward = PlaceCodeReward(0.05, 0.1, 0.3, 0.2, 0.05, 0.1)
-    s, a = torch.rand(6), torch.rand(6)
-    torch.testing.assert_close(reward._reward(s, a), reward(s, a))

@@ -1,6 +1,6 @@
 """The gating experiment: the debug run through the Hydra config tree (metrics, figures and the
-paper's gate ordering in a simplified scene), the model without the simulator, state_dict round
-trips of the grown model, reproducibility, config errors."""
+paper's gate ordering in a simplified scene), reproducibility of the exploration, config errors
+(the model itself: tests/test_spatial_learning.py)."""
 
 import json
 import math
@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
 from torchgf.experiments import EXPERIMENTS, register_configs, run_experiment
-from torchgf.experiments.gating_light_dark import Config, SpatialLearningModel, explore, make_world, run
+from torchgf.experiments.gating_light_dark import Config, explore, make_model, make_world, run
 from torchgf.resources import config_dir
 
 
@@ -96,49 +96,6 @@ def test_config_errors_are_one_line():
         run(Config(views_per_place=0), None, seed=0, device=torch.device("cpu"))
 
 
-def _synthetic_model(n_places=5, views=3):
-    """The model fed with made-up images and IR readings: no simulator."""
-    torch.manual_seed(0)
-    cfg = Config(views_per_place=views)
-    model = SpatialLearningModel(cfg, 48, 64)
-    for k in range(n_places):
-        images = torch.rand(views, 48, 64) * 0.6
-        ir = torch.zeros(views, 8)
-        ir[:, k % 8] = 200.0 * (k % 2)
-        feats, prox, _ = model.sense(images, ir)
-        model.create_place(feats, prox, torch.tensor([0.1 * k, -0.05 * k]))
-    for _ in range(3):
-        feats, prox, bright = model.sense(torch.rand(1, 48, 64), torch.full((1, 8), 150.0))
-        model.explore_step(feats, prox, float(bright), torch.tensor([0.1, 0.0]))
-    return cfg, model
-
-
-def test_model_without_the_simulator_and_state_dict_round_trip():
-    cfg, model = _synthetic_model()
-    assert model.place_cells.n_cells == 15 and model.path_integration.n_cells == 5
-    model.calibrate_reward(torch.tensor([[0.0, 0.0], [0.2, -0.1]]), cfg)
-    gen = torch.Generator().manual_seed(0)
-    feats, prox, bright = model.sense(torch.rand(2, 48, 64), torch.full((2, 8), 100.0))
-    gates, emitted, reward = model.learning_step(feats, prox, bright, gen)
-    assert gates.shape == emitted.shape == (2, 2) and reward.shape == (2,)
-
-    fresh = SpatialLearningModel(cfg, 48, 64)
-    fresh.load_state_dict(model.state_dict())
-    a, b = model.step(feats, prox, bright), fresh.step(feats, prox, bright)
-    for x, y in zip(a, b):
-        torch.testing.assert_close(x, y)
-    torch.testing.assert_close(fresh.decode(fresh.place_code(b, b.gates)), model.decode(model.place_code(a, a.gates)))
-
-    # .to() moves every buffer (the cached read-outs follow); float64 gives the same numbers
-    double = SpatialLearningModel(cfg, 48, 64).double()
-    double.load_state_dict(model.state_dict())
-    c = double.step(feats.double(), prox.double(), bright.double())
-    assert c.gates.dtype == torch.float64
-    torch.testing.assert_close(c.visual_term.float(), a.visual_term, atol=1e-5, rtol=1e-4)
-    fresh.reset_state()
-    assert fresh.place_cells.n_cells == 0 and fresh.view_cells.n_cells == 0
-
-
 def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
     from torchgf.sim.khepera_world import RandomExploration
 
@@ -146,7 +103,7 @@ def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
     states = []
     for _ in range(2):
         with torch.no_grad(), make_world(cfg, seed=5) as world:
-            model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width)
+            model = make_model(cfg)
             policy = RandomExploration(world.robot, speed=cfg.speed, seed=5)
             _, stats = explore(cfg, world, model, policy, world.reset(), progress=False)
             states.append(model.state_dict())
@@ -158,43 +115,5 @@ def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
     # locations are at least the creation distance apart (where the idiothetic rate halves)
     c = states[0]["path_integration.centres"][:n]
     d = torch.cdist(c, c) + torch.eye(n)
-    assert d.min() > cfg.place_sigma * math.sqrt(2 * math.log(1 / cfg.place_creation_threshold)) - 1e-6
-
-
-def test_gain_control_makes_the_view_features_independent_of_the_illumination():
-    """The Gabor bank sees the image over its mean brightness; rV is the raw mean brightness."""
-    from torchgf.vision.gabor import GaborFilterBank
-
-    cfg, model = _synthetic_model()
-    torch.manual_seed(1)
-    image = torch.rand(1, 48, 64, dtype=torch.float64) * 0.6 + 0.2
-    ir = torch.zeros(1, 8)
-    model = model.double()
-    lit, _, lit_brightness = model.sense(image, ir)
-    dim, _, dim_brightness = model.sense(0.2 * image, ir)
-    torch.testing.assert_close(dim, lit)
-    assert dim_brightness.item() == pytest.approx(0.2 * float(image.mean()))
-    bank = GaborFilterBank(tuple(cfg.gabor_wavelengths), cfg.gabor_orientations, cfg.gabor_stride, cfg.gabor_pool,
-                           dtype=torch.float64)
-    torch.testing.assert_close(lit, bank.features(image / image.mean()))
-    model.gain_control = False  # the raw image: magnitudes scale with the brightness
-    torch.testing.assert_close(model.sense(0.2 * image, ir)[0], 0.2 * model.sense(image, ir)[0])
-
-
-def test_the_models_fused_step_equals_the_modules_one_by_one():
-    cfg, model = _synthetic_model()
-    feats, prox, bright = model.sense(torch.rand(2, 48, 64), torch.full((2, 8), 120.0))
-    out = model.step(feats, prox, bright)
-    vc, tc = model.view_cells(feats), model.tactile_cells(prox)
-    sc = model.colliculus(vc, tc)
-    from torchgf.nn.gating import gating_inputs
-
-    torch.testing.assert_close(out.inputs, gating_inputs(*sc, bright, prox))
-    visual, tactile = model.place_cells.terms(vc, tc)
-    torch.testing.assert_close(out.visual_term, visual)
-    torch.testing.assert_close(out.tactile_term, tactile)
-    torch.testing.assert_close(model.place_code(out, out.gates), model.place_cells(vc, tc, out.gates))
-    with pytest.raises(ValueError, match="scaled to"):
-        model.step(feats, prox * 10, bright)
-    with pytest.raises(ValueError, match="non-finite"):
-        model.step(feats * float("nan"), prox, bright)
+    cells = model.path_integration
+    assert d.min() > cells.sigma * math.sqrt(2 * math.log(1 / cells.creation_threshold)) - 1e-6

@@ -87,13 +87,11 @@ class TestTactileCells:
         cells = TactileCells()
         with pytest.raises(ValueError, match=r"scaled to \[0, 1\]"):
             cells.create(torch.full((8,), 300.0))
+        with pytest.raises(ValueError, match="non-finite"):
+            cells.create(torch.full((8,), float("nan")))
         cells.create(torch.zeros(8))
-        with pytest.raises(ValueError, match=r"scaled to \[0, 1\]"):
-            cells(torch.full((1, 8), -0.1))
         with pytest.raises(ValueError, match=r"\(B, 8\)"):
             cells(torch.zeros(1, 7))
-        with pytest.raises(ValueError, match="non-finite"):
-            cells(torch.full((1, 8), float("nan")))
 
     def test_open_field_tactile_cells_respond_to_any_open_field_input(self):
         """The binary nature of touch: away from obstacles all readings are 0, every cell stored

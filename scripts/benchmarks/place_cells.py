@@ -40,11 +40,11 @@ def synthetic_model(n_cells: int, *, seed: int = 0):
     """A :class:`SpatialLearningModel` grown to ``n_cells`` place cells without the simulator."""
     import torch
 
-    from torchgf.experiments.gating_light_dark import Config, SpatialLearningModel
+    from torchgf.experiments.gating_light_dark import Config, make_model
 
     gen = torch.Generator().manual_seed(seed)
     cfg = Config()
-    model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width)
+    model = make_model(cfg)
     d = model.view_cells.n_inputs
     model.view_cells.create(torch.rand(n_cells, d, generator=gen) * 0.02)
     model.tactile_cells.create(torch.rand(n_cells, 8, generator=gen) * (torch.rand(n_cells, 1, generator=gen) < 0.3))
@@ -66,7 +66,7 @@ def synthetic_model(n_cells: int, *, seed: int = 0):
         uv = torch.zeros(sc.unimodal_visual.n_cells)
         uv[-1] = 1.0
         sc.multimodal.create(uv, uv)
-    model.calibrate_reward(torch.rand(200, 2) * 0.7 - 0.35, cfg)
+    model.calibrate_reward(torch.rand(200, 2) * 0.7 - 0.35)
     return cfg, model
 
 

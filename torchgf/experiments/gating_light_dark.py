@@ -85,27 +85,16 @@ import contextlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import List, NamedTuple, Optional
+from typing import Any
 
 import torch
-from torch import Tensor, nn
+from hydra_zen import builds, instantiate
+from torch import Tensor
 from tqdm import tqdm
 
-from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.experiments.io import atomic_savefig
-from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, _gating_inputs
-from torchgf.nn.hebbian import FusedWeightedMean
-from torchgf.nn.place_cells import (
-    AllotheticPlaceCells,
-    IdiotheticPlaceCells,
-    idiothetic_place_rate,
-    place_code_spread,
-    population_activity,
-    population_vector,
-)
-from torchgf.nn.sensory_cells import TactileCells, ViewCells, scale_proximity
-from torchgf.nn.superior_colliculus import SuperiorColliculus
-from torchgf.vision.gabor import GaborFilterBank
+from torchgf.models.spatial_learning import SpatialLearningModel
+from torchgf.nn.place_cells import population_vector
 
 #: The fixed weightings ``(g_VC, g_TC)`` the learned gate is compared with.
 FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal": (0.5, 0.5)}
@@ -135,46 +124,10 @@ class Config:
     explore_steps: int = 3000
     learn_steps: int = 8000
     eval_steps: int = 1000  # per illumination
-    # -- sensory coding (3.1) --
-    gabor_wavelengths: List[float] = field(default_factory=lambda: [8.0, 16.0])  # px
-    gabor_orientations: int = 4
-    gabor_stride: int = 4  # px between retinotopic grid points
-    gabor_pool: int = 4  # grid points pooled per feature
-    gain_control: bool = True  # images divided by their mean brightness before the Gabor bank
-    view_sigma: float = 0.0073  # eq. (1) for view cells, Gabor-magnitude units (of the gain-controlled image)
-    tactile_sigma: float = 0.005  # eq. (1) for tactile cells, scaled-proximity units
     views_per_place: int = 24  # snapshots taken on the spot at each new location
-    # -- superior colliculus (3.2) --
-    sc_visual_threshold: float = 0.2  # mean brightness above which vision is "strong"
-    sc_tactile_threshold: float = 0.1  # largest scaled proximity above which touch is "strong"
-    sc_novelty_threshold: float = 0.5  # new SC cells only while no multimodal cell fires above this
-    sc_k: float = 3.0  # eq. (4)
-    sc_fan_in: int = 8  # sensory cells per unimodal cell
-    sc_multimodal_fan_in: int = 4  # unimodal cells (per modality) per multimodal cell
-    sc_lr: float = 0.05  # eq. (2)
-    # -- place code (3.3) --
-    place_sigma: float = 0.06  # m, idiothetic field width
-    place_creation_threshold: float = 0.5  # a location is new when no idiothetic cell fires above this
-    place_fan_in: int = 8  # view (and tactile) cells per allothetic place cell
-    place_min_rate: float = 0.5  # only sensory cells firing above this at creation connect
-    place_lr: float = 0.05  # eq. (2), exploration
-    code_threshold: float = 0.5  # spread and population vector use activity above this fraction of the peak
-    # -- gating network (3.3, Fig. 2b) --
-    gate_initial_weight: float = 0.01  # gates at the start: gain * 0.01 * sum(x), about 0.06 in light
-    gate_gain: float = 10.0  # the output neurons' gain: gates = gain * W x
-    gate_lr: float = 1.0
-    gate_exploration_std: float = 0.05
-    gate_post: str = "fluctuation"  # "fluctuation" (exploratory part of the gate) or "rate" (eq. 2 literally)
-    gate_baseline: str = "unperturbed"  # "unperturbed" (reward of the noise-free gates, same step) or "running"
-    gate_baseline_rate: float = 0.05  # running-mean reward baseline for gate_baseline="running" (0: raw reward)
-    max_gate: float = 4.0
-    # -- reward, eq. (6); None: calibrated against the idiothetic code (see the module doc) --
-    sigma_opt: Optional[float] = None
-    sigma_size: Optional[float] = None
-    d_size: Optional[float] = None
-    act_opt: Optional[float] = None
-    sigma_act: Optional[float] = None
-    d_act: float = 0.0
+    # -- the model (sections 3.1-3.3); the image size and device come from the world and the run --
+    model: Any = field(default_factory=builds(SpatialLearningModel, populate_full_signature=True, zen_partial=True,
+                                              zen_exclude=("image_height", "image_width", "device")))
     # -- evaluation and output --
     equal_tolerance: float = 0.25  # "about equal": |g_VC - g_TC| <= tolerance * max(g_VC, g_TC)
     error_tolerance_m: float = 0.001  # "no worse": at most this much larger (m)
@@ -184,194 +137,18 @@ class Config:
 
 
 def _check_config(cfg: Config) -> None:
-    positive_ints = ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "gabor_orientations",
-                     "gabor_stride", "gabor_pool", "sc_fan_in", "sc_multimodal_fan_in", "place_fan_in",
-                     "figure_steps", "threads")
+    positive_ints = ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps", "threads")
     for name in positive_ints:
         if getattr(cfg, name) < 1:
             raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
-    for name in ("view_sigma", "tactile_sigma", "place_sigma", "speed", "dt", "max_gate"):
+    for name in ("speed", "dt"):
         if not getattr(cfg, name) > 0:
             raise ValueError(f"{name} must be > 0, got {getattr(cfg, name)}")
-    if not 0 <= cfg.code_threshold < 1:
-        raise ValueError(f"code_threshold must lie in [0, 1), got {cfg.code_threshold}")
-    if cfg.gate_baseline not in ("unperturbed", "running"):
-        raise ValueError(f"gate_baseline must be 'unperturbed' or 'running', got {cfg.gate_baseline!r}")
-    if not cfg.gabor_wavelengths:
-        raise ValueError("gabor_wavelengths must not be empty")
 
 
-class StepOutput(NamedTuple):
-    """One model step: the gating inputs ``(B, 5)``, the gates ``(B, 2)`` and the place-cell terms."""
-
-    inputs: Tensor
-    gates: Tensor
-    visual_term: Tensor
-    tactile_term: Tensor
-
-
-class SpatialLearningModel(nn.Module):
-    r"""The model of Fig. 1: view and tactile cells, the superior colliculus, allothetic and
-    idiothetic place cells, the gating network and its reward, as one Module.
-
-    Usable without the simulator: :meth:`sense` takes images and IR readings, :meth:`step` their
-    features. All state is in buffers (``state_dict`` round-trips the grown populations).
-    """
-
-    def __init__(self, cfg: Config, image_height: int, image_width: int, *, device=None) -> None:
-        super().__init__()
-        self.code_threshold = float(cfg.code_threshold)
-        self.gain_control = bool(cfg.gain_control)
-        self.unperturbed_baseline = cfg.gate_baseline == "unperturbed"
-        self.place_sigma = float(cfg.place_sigma)
-        self.gabor = GaborFilterBank(tuple(cfg.gabor_wavelengths), cfg.gabor_orientations, cfg.gabor_stride,
-                                     cfg.gabor_pool, device=device)
-        n_features = self.gabor.n_features(image_height, image_width)
-        self.view_cells = ViewCells(n_features, cfg.view_sigma, capacity=256, device=device)
-        self.tactile_cells = TactileCells(cfg.tactile_sigma, capacity=256, device=device)
-        self.colliculus = SuperiorColliculus(cfg.sc_visual_threshold, cfg.sc_tactile_threshold,
-                                             cfg.sc_novelty_threshold, cfg.sc_k, cfg.sc_fan_in,
-                                             cfg.sc_multimodal_fan_in, cfg.sc_lr, device=device)
-        self.place_cells = AllotheticPlaceCells(cfg.place_fan_in, cfg.place_fan_in, cfg.place_min_rate,
-                                                cfg.place_lr, capacity=256, device=device)
-        self.path_integration = IdiotheticPlaceCells(cfg.place_sigma, cfg.place_creation_threshold, device=device)
-        self.gating = GatingNetwork(initial_weight=cfg.gate_initial_weight, gain=cfg.gate_gain, lr=cfg.gate_lr,
-                                    exploration_std=cfg.gate_exploration_std, max_gate=cfg.max_gate,
-                                    post=cfg.gate_post, baseline_rate=cfg.gate_baseline_rate, device=device)
-        self.reward = PlaceCodeReward()
-        sc = self.colliculus
-        self._sensory_readout = FusedWeightedMean(
-            [sc.unimodal_visual.synapses, sc.unimodal_tactile.synapses, self.place_cells.visual, self.place_cells.tactile],
-            [0, 1, 0, 1])
-        self._unimodal_readout = FusedWeightedMean([sc.multimodal.visual, sc.multimodal.tactile], [0, 1])
-
-    def reset_state(self) -> None:
-        """Forget every cell and reset the gating network (the reward constants stay)."""
-        for module in (self.view_cells, self.tactile_cells, self.colliculus, self.place_cells,
-                       self.path_integration, self.gating):
-            module.reset_state()
-
-    # -- sensing ---------------------------------------------------------------------------------
-    def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """Images ``(B, H, W)`` and IR readings ``(B, 8)`` -> Gabor features ``(B, D)``, scaled
-        proximity ``(B, 8)`` and mean brightness ``(B,)``."""
-        dev = self.gabor.kernels.device
-        images = images.to(dev)
-        brightness = images.flatten(1).mean(-1)
-        if self.gain_control:
-            images = images / brightness.clamp_min(1e-3)[:, None, None]
-        return self.gabor.features(images), scale_proximity(ir.to(dev)), brightness
-
-    # -- exploration -----------------------------------------------------------------------------
-    @torch.no_grad()
-    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
-        """A new location: one view cell, one tactile cell and one allothetic place cell per
-        snapshot (``features (S, D)``, ``proximity (S, 8)``), one idiothetic cell at ``position``."""
-        self.view_cells.create(features)
-        self.tactile_cells.create(proximity)
-        vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
-        self.path_integration.create(position)
-        for s in range(features.shape[0]):
-            self.place_cells.create(vc[s], tc[s], position)
-
-    @torch.no_grad()
-    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
-        """Hebbian learning at one exploration step (batch of 1)."""
-        vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
-        post = idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
-        self.place_cells.learn_(vc, tc, post)
-        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
-
-    # -- localisation ----------------------------------------------------------------------------
-    def _check_sensory(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> None:
-        b = features.shape[0] if features.ndim == 2 else -1
-        check_tensor(features, "features", ndim=2, last=self.view_cells.n_inputs, dims=f"(B, {self.view_cells.n_inputs})")
-        check_tensor(proximity, "proximity", ndim=2, last=8, dims=f"({b}, 8)")
-        check_tensor(brightness, "brightness", ndim=1, dims=f"({b},)")
-        if proximity.shape[0] != b or brightness.shape[0] != b:
-            raise ValueError(f"features, proximity and brightness must share the batch size, got "
-                             f"{tuple(features.shape)}, {tuple(proximity.shape)} and {tuple(brightness.shape)}")
-        # one device sync on the fast path (NaN and inf propagate into the sum, min and max)
-        total, low, high = torch.stack([features.sum() + brightness.sum(), *torch.aminmax(proximity)]).tolist()
-        if not (math.isfinite(total) and 0.0 <= low and high <= 1.0):  # find the culprit
-            check_finite(features, "features")
-            check_finite(brightness, "brightness")
-            raise ValueError(f"proximity must hold values scaled to [0, 1] (no NaN), got values in "
-                             f"[{float(proximity.min()):g}, {float(proximity.max()):g}]")
-
-    def step(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> StepOutput:
-        """Sensory cells -> SC -> gating inputs and gates; the place cells' visual and tactile terms.
-
-        Args:
-            features: ``(B, D)`` Gabor features; proximity: ``(B, 8)`` scaled IR values;
-            brightness: ``(B,)`` mean image brightness (all from :meth:`sense`).
-        """
-        self._check_sensory(features, proximity, brightness)
-        vc = self.view_cells._rates(features)
-        tc = self.tactile_cells._rates(proximity)
-        # eq. (3) for the UV, UT and place cells in one gather, then for the MM cells' two inputs
-        # (the rates come from the inputs checked above: no second finiteness check per bank)
-        uv, ut, visual, tactile = self._sensory_readout([vc, tc], check=False)
-        mm_visual, mm_tactile = self._unimodal_readout([uv, ut], check=False)
-        mm = (mm_visual * mm_tactile).mul_(self.colliculus.multimodal.k).tanh_()  # eq. (4)
-        inputs = _gating_inputs((uv, ut, mm), brightness, proximity)
-        return StepOutput(inputs, self.gating._gates(inputs), visual, tactile)
-
-    def place_code(self, out: StepOutput, gates: Tensor) -> Tensor:
-        """Eq. (5) with the given gates ``(B, 2)`` or ``(2,)``: ``(B, N)``."""
-        gates = gates if gates.ndim == 2 else gates[None]
-        return torch.addcmul(out.tactile_term * gates[:, 1:], out.visual_term, gates[:, :1])
-
-    def decode(self, rates: Tensor) -> Tensor:
-        """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
-        return self.place_cells._position(rates, self.code_threshold)
-
-    def code_reward(self, rates: Tensor) -> Tensor:
-        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
-        _, spread, activity = self.place_cells._readout(rates, self.code_threshold)
-        return self.reward._reward(spread, activity)
-
-    @torch.no_grad()
-    def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
-                      generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
-        """One gate-learning step: gates + exploration -> place code -> reward -> Hebbian update.
-
-        Returns the noise-free gates ``(B, 2)``, the emitted gates and the rewards ``(B,)``.
-        """
-        out = self.step(features, proximity, brightness)
-        emitted = self.gating.explore(out.gates, generator)
-        if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's, then the noise-free one
-            b = emitted.shape[0]
-            both = self.code_reward(self.place_code(out._replace(
-                visual_term=out.visual_term.repeat(2, 1), tactile_term=out.tactile_term.repeat(2, 1)),
-                torch.cat([emitted, out.gates])))
-            reward, baseline = both[:b], both[b:]
-        else:
-            reward, baseline = self.code_reward(self.place_code(out, emitted)), None
-        self.gating._learn(out.inputs, emitted, reward, out.gates, baseline)
-        return out.gates, emitted, reward
-
-    # -- calibration of eq. (6) ------------------------------------------------------------------
-    @torch.no_grad()
-    def calibrate_reward(self, positions: Tensor, cfg: Config) -> dict:
-        """Set the constants of eq. (6) from the idiothetic code at ``positions`` ``(T, 2)`` (those
-        given in ``cfg`` win) and return them."""
-        centres = self.path_integration.active_centres
-        rates = self.path_integration(positions.to(centres.device))
-        spread, _ = place_code_spread(rates, centres, threshold=self.code_threshold)
-        sigma_opt = float(spread.mean()) if cfg.sigma_opt is None else cfg.sigma_opt
-        act_opt = float(population_activity(rates).mean()) if cfg.act_opt is None else cfg.act_opt
-        allo = self.place_cells.active_centres
-        uniform, _ = place_code_spread(torch.ones(1, allo.shape[0], device=allo.device), allo)
-        uniform = float(uniform[0])
-        sigma_size = max((uniform - sigma_opt) / 2, 1e-3) if cfg.sigma_size is None else cfg.sigma_size
-        d_size = math.exp(-((uniform - sigma_opt) ** 2) / (2 * sigma_size**2)) if cfg.d_size is None else cfg.d_size
-        sigma_act = max(act_opt / 2, 1e-6) if cfg.sigma_act is None else cfg.sigma_act
-        self.reward = PlaceCodeReward(sigma_opt, sigma_size, d_size, act_opt, sigma_act, cfg.d_act)
-        return {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size, "act_opt": act_opt,
-                "sigma_act": sigma_act, "d_act": cfg.d_act, "uniform_spread": uniform}
+def make_model(cfg: Config, device=None) -> SpatialLearningModel:
+    """The model ``cfg.model`` describes, for the world's camera image size."""
+    return instantiate(cfg.model)(cfg.camera_height, cfg.camera_width, device=device)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -514,11 +291,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     run_dir = Path(run_dir)
     with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
         gen = torch.Generator(device=device).manual_seed(seed)
-        model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width, device=device)
+        model = make_model(cfg, device)
         policy = RandomExploration(world.robot, speed=cfg.speed, seed=seed)
         obs = world.reset()
         obs, explored = explore(cfg, world, model, policy, obs, cfg.progress)
-        reward_constants = model.calibrate_reward(explored["odometry_positions"], cfg)
+        reward_constants = model.calibrate_reward(explored["odometry_positions"])
         obs, learned = learn_gates(cfg, world, model, policy, obs, gen, cfg.progress)
         evals = {}
         for cond, light_on in (("light", True), ("dark", False)):

@@ -1,5 +1,6 @@
 """The papers' models, composed of torchgf.nn modules."""
 
 from torchgf.models.body_schema import BodySchema, PeripersonalReading
+from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 
-__all__ = ["BodySchema", "PeripersonalReading"]
+__all__ = ["BodySchema", "PeripersonalReading", "SpatialLearningModel", "StepOutput"]

@@ -53,15 +53,13 @@ def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_s
     """
     check_tensor(spread, "spread", ndim=1, dims="(B,)")
     check_tensor(activity, "activity", ndim=1, dims="(B,)")
-    check_finite(spread, "spread")
-    check_finite(activity, "activity")
     if spread.shape != activity.shape:
         raise ValueError(f"spread {tuple(spread.shape)} and activity {tuple(activity.shape)} must have one shape")
     if not sigma_size > 0 or not sigma_act > 0:
         raise ValueError(f"sigma_size and sigma_act must be > 0, got {sigma_size} and {sigma_act}")
-    size = torch.exp(-(spread - sigma_opt).square() / (2 * sigma_size**2)) - d_size
-    act = torch.exp(-(activity - act_opt).square() / (2 * sigma_act**2)) - d_act
-    return size * act
+    size = (spread - sigma_opt).square_().mul_(-0.5 / sigma_size**2).exp_().sub_(d_size)
+    act = (activity - act_opt).square_().mul_(-0.5 / sigma_act**2).exp_().sub_(d_act)
+    return size.mul_(act)
 
 
 def gating_inputs(unimodal_visual: Tensor, unimodal_tactile: Tensor, multimodal: Tensor, brightness: Tensor,
@@ -74,22 +72,15 @@ def gating_inputs(unimodal_visual: Tensor, unimodal_tactile: Tensor, multimodal:
         brightness: ``(B,)`` the mean pixel brightness of the raw image, rV, in ``[0, 1]``.
         proximity: ``(B, 8)`` the scaled proximity values (their mean is rT).
     """
-    cols = []
     for name, rates in (("unimodal_visual", unimodal_visual), ("unimodal_tactile", unimodal_tactile),
                         ("multimodal", multimodal)):
         check_tensor(rates, name, ndim=2, dims="(B, N)")
-        cols.append(rates.mean(-1) if rates.shape[-1] else rates.new_zeros(rates.shape[0]))
     check_tensor(brightness, "brightness", ndim=1, dims="(B,)")
     check_tensor(proximity, "proximity", ndim=2, dims="(B, 8)")
-    cols += [brightness.to(cols[0].dtype), proximity.mean(-1).to(cols[0].dtype)]
-    return torch.stack(cols, dim=-1)
-
-
-def _gating_inputs(sc_rates, brightness: Tensor, proximity: Tensor) -> Tensor:
     b = proximity.shape[0]
-    cols = [r.mean(-1, keepdim=True) if r.shape[-1] else proximity.new_zeros(b, 1) for r in sc_rates]
-    brightness = brightness[:, None] if brightness.dtype == proximity.dtype else brightness[:, None].to(proximity.dtype)
-    cols += [brightness, proximity.mean(-1, keepdim=True)]
+    cols = [r.mean(-1, keepdim=True) if r.shape[-1] else proximity.new_zeros(b, 1)
+            for r in (unimodal_visual, unimodal_tactile, multimodal)]
+    cols += [brightness[:, None].to(proximity.dtype), proximity.mean(-1, keepdim=True)]
     return torch.cat(cols, dim=-1)
 
 
@@ -116,28 +107,8 @@ class PlaceCodeReward(nn.Module):
         self.d_act = float(d_act)
 
     def forward(self, spread: Tensor, activity: Tensor) -> Tensor:
-        for name, t in (("spread", spread), ("activity", activity)):
-            check_tensor(t, name, ndim=1, dims="(B,)")
-            check_floating(t, name)
-            check_finite(t, name)
-        if spread.shape != activity.shape or spread.device != activity.device:
-            raise ValueError(f"spread and activity must have one shape (B,) on one device, got {tuple(spread.shape)} on "
-                             f"{spread.device} and {tuple(activity.shape)} on {activity.device}")
         return gating_reward(spread, activity, sigma_opt=self.sigma_opt, sigma_size=self.sigma_size,
                              d_size=self.d_size, act_opt=self.act_opt, sigma_act=self.sigma_act, d_act=self.d_act)
-
-    def _reward(self, spread: Tensor, activity: Tensor) -> Tensor:
-        """Eq. (6) without the input checks (both brackets at once)."""
-        x = torch.stack([spread, activity], dim=-1)
-        key = (x.dtype, x.device)
-        if getattr(self, "_consts_key", None) != key:
-            self._consts = torch.tensor([[self.sigma_opt, self.act_opt],
-                                         [-0.5 / self.sigma_size**2, -0.5 / self.sigma_act**2],
-                                         [self.d_size, self.d_act]], dtype=x.dtype, device=x.device)
-            self._consts_key = key
-        opt, coef, d = self._consts
-        brackets = (x - opt).square_().mul_(coef).exp_().sub_(d)
-        return brackets[..., 0] * brackets[..., 1]
 
     def extra_repr(self) -> str:
         return (f"sigma_opt={self.sigma_opt:g}, sigma_size={self.sigma_size:g}, d_size={self.d_size:g}, "
@@ -223,12 +194,7 @@ class GatingNetwork(nn.Module):
         if inputs.device != self.weight.device:
             raise ValueError(f"inputs is on {inputs.device} but the gating network is on {self.weight.device}")
         check_floating(inputs, "inputs")
-        check_finite(inputs, "inputs")
-        check_finite(inputs, "inputs")
-        return self._gates(inputs.to(self.weight.dtype))
-
-    def _gates(self, inputs: Tensor) -> Tensor:
-        return (inputs @ self.weight.T).mul_(self.gain).clamp_(0.0, self.max_gate)
+        return (inputs.to(self.weight.dtype) @ self.weight.T).mul_(self.gain).clamp_(0.0, self.max_gate)
 
     def explore(self, gates: Tensor, generator: torch.Generator | None = None) -> Tensor:
         """The gates with exploratory Gaussian noise (std ``exploration_std``), clipped to ``[0, max_gate]``."""
@@ -293,7 +259,7 @@ class GatingNetwork(nn.Module):
         else:
             modulation = reward
         if self.post == "fluctuation":
-            post = emitted - (self._gates(inputs) if gates is None else gates)
+            post = emitted - (self(inputs) if gates is None else gates)
         else:
             post = emitted
         credit = post * modulation[:, None]  # (B, 2)

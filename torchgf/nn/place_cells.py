@@ -52,7 +52,7 @@ def allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tens
         raise ValueError(f"visual_term {tuple(visual_term.shape)} and tactile_term {tuple(tactile_term.shape)} "
                          "must have the same shape")
     gates = gates if gates.ndim == 2 else gates[None]
-    return gates[:, :1] * visual_term + gates[:, 1:] * tactile_term
+    return torch.addcmul(tactile_term * gates[:, 1:], visual_term, gates[:, :1])
 
 
 def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Tensor:
@@ -270,9 +270,6 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         check_tensor(tc_rates, "tc_rates", ndim=2, dims="(B, N_tc)")
         return self.visual.weighted_mean(vc_rates), self.tactile.weighted_mean(tc_rates)
 
-    def _terms(self, vc_rates: Tensor, tc_rates: Tensor) -> tuple[Tensor, Tensor]:
-        return self.visual._weighted_mean(vc_rates), self.tactile._weighted_mean(tc_rates)
-
     def readout(self, rates: Tensor, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
         """Population vector, spread and activity of place-cell ``rates`` ``(B, N)`` in one pass.
 
@@ -294,8 +291,11 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         spread = m[:, 2].sub(position.square().sum(-1)).clamp_min_(0).sqrt_()
         return position, spread, rates.mean(-1)
 
-    def _position(self, rates: Tensor, threshold: float) -> Tensor:
-        """The population vector alone (:meth:`readout`'s first output)."""
+    def decode(self, rates: Tensor, threshold: float = 0.0) -> Tensor:
+        """The population vector alone (:meth:`readout`'s first output), ``(B, 2)`` (m)."""
+        check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
+        if not 0 <= threshold < 1:
+            raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
         return self._mean_moments(rates, threshold)[:, :2]
 
     def _mean_moments(self, rates: Tensor, threshold: float) -> Tensor:

@@ -121,15 +121,14 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
         if x.device != self.stored.device:
             raise ValueError(f"{name} is on {x.device} but the cells are on {self.stored.device}; move one of them")
         check_floating(x, name)
+
+    def _check_values(self, x: Tensor, name: str) -> None:
+        """Values that are stored (:meth:`create`) must be finite."""
         check_finite(x, name)
 
     def forward(self, x: Tensor) -> Tensor:
         check_tensor(x, "x", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
         self._check_input(x, "x")
-        return self._rates(x)
-
-    def _rates(self, x: Tensor) -> Tensor:
-        """Eq. (1) without the input checks (for callers that checked ``x`` already)."""
         if x.dtype != self.stored.dtype:
             x = x.to(self.stored.dtype)
         return _activity(x, self.stored[: self._n], self.sigma)
@@ -141,6 +140,7 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
         if x.shape[-1] != self.n_inputs:
             raise ValueError(f"x must have {self.n_inputs} values per cell, got shape {tuple(x.shape)}")
         self._check_input(x, "x")
+        self._check_values(x, "x")
         rows = x[None] if x.ndim == 1 else x
         first = self._n
         needed = first + rows.shape[0]
@@ -185,8 +185,8 @@ class TactileCells(SensoryCells):
     def __init__(self, sigma: float = 0.02, n_sensors: int = 8, capacity: int = 64, *, device=None, dtype=None) -> None:
         super().__init__(n_sensors, sigma, capacity, device=device, dtype=dtype)
 
-    def _check_input(self, x: Tensor, name: str) -> None:
-        super()._check_input(x, name)
-        if not torch.compiler.is_compiling() and bool(((x < 0) | (x > 1)).any()):
+    def _check_values(self, x: Tensor, name: str) -> None:
+        super()._check_values(x, name)
+        if bool(((x < 0) | (x > 1)).any()):
             raise ValueError(f"{name} must hold proximity values scaled to [0, 1] (see scale_proximity), "
                              f"got values in [{float(x.min()):g}, {float(x.max()):g}]")

@@ -78,9 +78,6 @@ class UnimodalCells(nn.Module):
         check_tensor(sensory_rates, "sensory_rates", ndim=2, dims="(B, M)")
         return self.synapses.weighted_mean(sensory_rates)
 
-    def _rates(self, sensory_rates: Tensor) -> Tensor:
-        return self.synapses._weighted_mean(sensory_rates)
-
     def create(self, sensory_rates: Tensor) -> int:
         """Create a cell linked to the most active sensory cells of ``sensory_rates`` ``(M,)``."""
         return self.synapses.connect(sensory_rates)
@@ -125,10 +122,6 @@ class MultimodalCells(nn.Module):
         check_tensor(uv_rates, "uv_rates", ndim=2, dims="(B, N_uv)")
         check_tensor(ut_rates, "ut_rates", ndim=2, dims="(B, N_ut)")
         return multimodal_rate(self.visual.weighted_mean(uv_rates), self.tactile.weighted_mean(ut_rates), self.k)
-
-    def _rates(self, uv_rates: Tensor, ut_rates: Tensor) -> Tensor:
-        product = self.visual._weighted_mean(uv_rates) * self.tactile._weighted_mean(ut_rates)
-        return product.mul_(self.k).tanh_()
 
     def create(self, uv_rates: Tensor, ut_rates: Tensor) -> int:
         """Create a cell linked to the most active UV cells ``(N_uv,)`` and UT cells ``(N_ut,)``."""
@@ -205,12 +198,6 @@ class SuperiorColliculus(nn.Module):
         uv = self.unimodal_visual(vc_rates)
         ut = self.unimodal_tactile(tc_rates)
         return SuperiorColliculusActivity(uv, ut, self.multimodal(uv, ut))
-
-    def _activity(self, vc_rates: Tensor, tc_rates: Tensor) -> SuperiorColliculusActivity:
-        """:meth:`forward` without the input checks."""
-        uv = self.unimodal_visual._rates(vc_rates)
-        ut = self.unimodal_tactile._rates(tc_rates)
-        return SuperiorColliculusActivity(uv, ut, self.multimodal._rates(uv, ut))
 
     @torch.no_grad()
     def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float) -> bool:

@@ -1,0 +1,260 @@
+"""The spatial-learning model of Strösslin et al. 2002 (Fig. 1) as one Module.
+
+View and tactile cells (eq. 1), the superior colliculus (eqs. 3, 4), allothetic and idiothetic
+place cells (eqs. 3, 5), the gating network and its reward (eqs. 2, 6). The model is usable
+without the simulator: :meth:`SpatialLearningModel.sense` takes camera images and IR readings,
+:meth:`SpatialLearningModel.step` their features. All learned state is in buffers, so
+``state_dict`` round-trips the grown populations.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Optional, Sequence
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs
+from torchgf.nn.hebbian import FusedWeightedMean
+from torchgf.nn.place_cells import (
+    AllotheticPlaceCells,
+    IdiotheticPlaceCells,
+    allothetic_place_rate,
+    idiothetic_place_rate,
+    place_code_spread,
+    population_activity,
+)
+from torchgf.nn.sensory_cells import TactileCells, ViewCells, scale_proximity
+from torchgf.nn.superior_colliculus import SuperiorColliculus
+from torchgf.vision.gabor import GaborFilterBank
+
+__all__ = ["SpatialLearningModel", "StepOutput"]
+
+
+class StepOutput(NamedTuple):
+    """One model step: the gating inputs ``(B, 5)``, the gates ``(B, 2)`` and the place cells'
+    visual and tactile terms of eq. (5), each ``(B, N)``."""
+
+    inputs: Tensor
+    gates: Tensor
+    visual_term: Tensor
+    tactile_term: Tensor
+
+
+class SpatialLearningModel(nn.Module):
+    r"""View and tactile cells, the superior colliculus, allothetic and idiothetic place cells,
+    the gating network and its reward (Fig. 1 of Strösslin et al. 2002).
+
+    Args:
+        image_height, image_width: the camera image size (px).
+        gabor_wavelengths, gabor_orientations, gabor_stride, gabor_pool: the Gabor bank
+            (:class:`~torchgf.vision.gabor.GaborFilterBank`; px, count, px, grid points).
+        gain_control: the Gabor bank sees the image divided by its mean brightness (a camera's
+            automatic gain); rV stays the mean brightness of the unprocessed image.
+        view_sigma: eq. (1) for view cells, in Gabor-magnitude units of the gain-controlled image.
+        tactile_sigma: eq. (1) for tactile cells, in scaled-proximity units.
+        sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k, sc_fan_in,
+            sc_multimodal_fan_in, sc_lr: the superior colliculus
+            (:class:`~torchgf.nn.superior_colliculus.SuperiorColliculus`).
+        place_sigma: the idiothetic field width (m).
+        place_creation_threshold: a location is new when no idiothetic cell fires above this.
+        place_fan_in: view (and tactile) cells per allothetic place cell.
+        place_min_rate: only sensory cells firing above this at creation connect.
+        place_lr: eq. (2) for the allothetic synapses during exploration.
+        code_threshold: spread (eq. 6) and population vector use the activity above this
+            fraction of the peak.
+        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post,
+            gate_baseline_rate, max_gate: the gating network
+            (:class:`~torchgf.nn.gating.GatingNetwork`).
+        gate_baseline: ``"unperturbed"`` (the reward of the noise-free gates at the same step is
+            subtracted) or ``"running"`` (the network's running mean).
+        sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act: the constants of eq. (6);
+            ``None``: calibrated against the idiothetic code by :meth:`calibrate_reward`.
+        capacity: cells preallocated per growing population.
+    """
+
+    def __init__(self, image_height: int, image_width: int, *,
+                 gabor_wavelengths: Sequence[float] = (8.0, 16.0), gabor_orientations: int = 4,
+                 gabor_stride: int = 4, gabor_pool: int = 4, gain_control: bool = True,
+                 view_sigma: float = 0.0073, tactile_sigma: float = 0.005,
+                 sc_visual_threshold: float = 0.2, sc_tactile_threshold: float = 0.1,
+                 sc_novelty_threshold: float = 0.5, sc_k: float = 3.0, sc_fan_in: int = 8,
+                 sc_multimodal_fan_in: int = 4, sc_lr: float = 0.05,
+                 place_sigma: float = 0.06, place_creation_threshold: float = 0.5, place_fan_in: int = 8,
+                 place_min_rate: float = 0.5, place_lr: float = 0.05, code_threshold: float = 0.5,
+                 gate_initial_weight: float = 0.01, gate_gain: float = 10.0, gate_lr: float = 1.0,
+                 gate_exploration_std: float = 0.05, gate_post: str = "fluctuation",
+                 gate_baseline: str = "unperturbed", gate_baseline_rate: float = 0.05, max_gate: float = 4.0,
+                 sigma_opt: Optional[float] = None, sigma_size: Optional[float] = None,
+                 d_size: Optional[float] = None, act_opt: Optional[float] = None,
+                 sigma_act: Optional[float] = None, d_act: float = 0.0,
+                 capacity: int = 256, device=None) -> None:
+        super().__init__()
+        if not 0 <= code_threshold < 1:
+            raise ValueError(f"code_threshold must lie in [0, 1), got {code_threshold}")
+        if gate_baseline not in ("unperturbed", "running"):
+            raise ValueError(f"gate_baseline must be 'unperturbed' or 'running', got {gate_baseline!r}")
+        self.code_threshold = float(code_threshold)
+        self.gain_control = bool(gain_control)
+        self.unperturbed_baseline = gate_baseline == "unperturbed"
+        self.place_sigma = float(place_sigma)
+        self.reward_overrides = {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size,
+                                 "act_opt": act_opt, "sigma_act": sigma_act, "d_act": d_act}
+        self.gabor = GaborFilterBank(tuple(gabor_wavelengths), gabor_orientations, gabor_stride, gabor_pool,
+                                     device=device)
+        n_features = self.gabor.n_features(image_height, image_width)
+        self.view_cells = ViewCells(n_features, view_sigma, capacity=capacity, device=device)
+        self.tactile_cells = TactileCells(tactile_sigma, capacity=capacity, device=device)
+        self.colliculus = SuperiorColliculus(sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k,
+                                             sc_fan_in, sc_multimodal_fan_in, sc_lr, device=device)
+        self.place_cells = AllotheticPlaceCells(place_fan_in, place_fan_in, place_min_rate, place_lr,
+                                                capacity=capacity, device=device)
+        self.path_integration = IdiotheticPlaceCells(place_sigma, place_creation_threshold, device=device)
+        self.gating = GatingNetwork(initial_weight=gate_initial_weight, gain=gate_gain, lr=gate_lr,
+                                    exploration_std=gate_exploration_std, max_gate=max_gate, post=gate_post,
+                                    baseline_rate=gate_baseline_rate, device=device)
+        self.reward = PlaceCodeReward()
+        sc = self.colliculus
+        # eq. (3) of the UV, UT and place-cell synapses in one gather, then of the MM cells' inputs
+        self.sensory_readout = FusedWeightedMean(
+            [sc.unimodal_visual.synapses, sc.unimodal_tactile.synapses, self.place_cells.visual,
+             self.place_cells.tactile], [0, 1, 0, 1])
+        self.unimodal_readout = FusedWeightedMean([sc.multimodal.visual, sc.multimodal.tactile], [0, 1])
+
+    def reset_state(self) -> None:
+        """Forget every cell and reset the gating network (the reward constants stay)."""
+        for module in (self.view_cells, self.tactile_cells, self.colliculus, self.place_cells,
+                       self.path_integration, self.gating):
+            module.reset_state()
+
+    # -- sensing ---------------------------------------------------------------------------------
+    def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Images ``(B, H, W)`` and IR readings ``(B, 8)`` -> Gabor features ``(B, D)``, scaled
+        proximity ``(B, 8)`` and mean brightness ``(B,)``."""
+        dev = self.gabor.kernels.device
+        images = images.to(dev)
+        brightness = images.flatten(1).mean(-1)
+        if self.gain_control:
+            images = images / brightness.clamp_min(1e-3)[:, None, None]
+        return self.gabor.features(images), scale_proximity(ir.to(dev)), brightness
+
+    # -- exploration -----------------------------------------------------------------------------
+    @torch.no_grad()
+    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
+        """A new location: one view cell, one tactile cell and one allothetic place cell per
+        snapshot (``features (S, D)``, ``proximity (S, 8)``), one idiothetic cell at ``position`` (m)."""
+        self.view_cells.create(features)
+        self.tactile_cells.create(proximity)
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        self.path_integration.create(position)
+        for s in range(features.shape[0]):
+            self.place_cells.create(vc[s], tc[s], position)
+
+    @torch.no_grad()
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
+        """Hebbian learning at one exploration step (batch of 1): the allothetic synapses learn
+        eq. (2) with the idiothetic code at ``position`` ``(2,)`` (m) as postsynaptic rate, the SC
+        creates cells and learns."""
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        post = idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
+        self.place_cells.learn_(vc, tc, post)
+        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
+
+    # -- localisation ----------------------------------------------------------------------------
+    def _check_sensory(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> None:
+        b = features.shape[0] if features.ndim == 2 else -1
+        check_tensor(features, "features", ndim=2, last=self.view_cells.n_inputs, dims=f"(B, {self.view_cells.n_inputs})")
+        check_tensor(proximity, "proximity", ndim=2, last=8, dims=f"({b}, 8)")
+        check_tensor(brightness, "brightness", ndim=1, dims=f"({b},)")
+        if proximity.shape[0] != b or brightness.shape[0] != b:
+            raise ValueError(f"features, proximity and brightness must share the batch size, got "
+                             f"{tuple(features.shape)}, {tuple(proximity.shape)} and {tuple(brightness.shape)}")
+        # one device sync on the fast path (NaN and inf propagate into the sum, min and max)
+        total, low, high = torch.stack([features.sum() + brightness.sum(), *torch.aminmax(proximity)]).tolist()
+        if not (math.isfinite(total) and 0.0 <= low and high <= 1.0):  # find the culprit
+            check_finite(features, "features")
+            check_finite(brightness, "brightness")
+            raise ValueError(f"proximity must hold values scaled to [0, 1] (no NaN), got values in "
+                             f"[{float(proximity.min()):g}, {float(proximity.max()):g}]")
+
+    def step(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> StepOutput:
+        """Sensory cells -> SC -> gating inputs and gates; the place cells' visual and tactile terms.
+
+        Args:
+            features: ``(B, D)`` Gabor features; proximity: ``(B, 8)`` scaled IR values;
+            brightness: ``(B,)`` mean image brightness (all from :meth:`sense`).
+        """
+        self._check_sensory(features, proximity, brightness)
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        uv, ut, visual, tactile = self.sensory_readout([vc, tc], check=False)
+        mm_visual, mm_tactile = self.unimodal_readout([uv, ut], check=False)
+        mm = (mm_visual * mm_tactile).mul_(self.colliculus.multimodal.k).tanh_()  # eq. (4)
+        inputs = gating_inputs(uv, ut, mm, brightness, proximity)
+        return StepOutput(inputs, self.gating(inputs), visual, tactile)
+
+    def place_code(self, out: StepOutput, gates: Tensor) -> Tensor:
+        """Eq. (5) with the given gates ``(B, 2)`` or ``(2,)``: ``(B, N)``."""
+        return allothetic_place_rate(out.visual_term, out.tactile_term, gates)
+
+    def decode(self, rates: Tensor) -> Tensor:
+        """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
+        return self.place_cells.decode(rates, self.code_threshold)
+
+    def code_reward(self, rates: Tensor) -> Tensor:
+        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
+        _, spread, activity = self.place_cells.readout(rates, self.code_threshold)
+        return self.reward(spread, activity)
+
+    @torch.no_grad()
+    def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
+                      generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """One gate-learning step: gates + exploration -> place code -> reward -> Hebbian update.
+
+        Returns the noise-free gates ``(B, 2)``, the emitted gates and the rewards ``(B,)``.
+        """
+        out = self.step(features, proximity, brightness)
+        emitted = self.gating.explore(out.gates, generator)
+        if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's, then the noise-free one
+            b = emitted.shape[0]
+            both = self.code_reward(self.place_code(out._replace(
+                visual_term=out.visual_term.repeat(2, 1), tactile_term=out.tactile_term.repeat(2, 1)),
+                torch.cat([emitted, out.gates])))
+            reward, baseline = both[:b], both[b:]
+        else:
+            reward, baseline = self.code_reward(self.place_code(out, emitted)), None
+        self.gating.learn_(out.inputs, emitted, reward, out.gates, baseline)
+        return out.gates, emitted, reward
+
+    # -- calibration of eq. (6) ------------------------------------------------------------------
+    @torch.no_grad()
+    def calibrate_reward(self, positions: Tensor) -> dict:
+        """Set the constants of eq. (6) from the idiothetic code at ``positions`` ``(T, 2)`` (m)
+        and return them; the constants given to the constructor win.
+
+        ``sigma_opt`` and ``act_opt`` are the spread and mean activity of the path-integration
+        code; ``sigma_size`` is half the distance from ``sigma_opt`` to the spread of a uniform code
+        over all place cells and ``d_size`` makes the spread bracket vanish for that uniform code;
+        ``sigma_act = act_opt / 2``.
+        """
+        given = self.reward_overrides
+        centres = self.path_integration.active_centres
+        rates = self.path_integration(positions.to(centres.device))
+        spread, _ = place_code_spread(rates, centres, threshold=self.code_threshold)
+        sigma_opt = float(spread.mean()) if given["sigma_opt"] is None else given["sigma_opt"]
+        act_opt = float(population_activity(rates).mean()) if given["act_opt"] is None else given["act_opt"]
+        allo = self.place_cells.active_centres
+        uniform, _ = place_code_spread(torch.ones(1, allo.shape[0], device=allo.device), allo)
+        uniform = float(uniform[0])
+        sigma_size = max((uniform - sigma_opt) / 2, 1e-3) if given["sigma_size"] is None else given["sigma_size"]
+        d_size = (math.exp(-((uniform - sigma_opt) ** 2) / (2 * sigma_size**2)) if given["d_size"] is None
+                  else given["d_size"])
+        sigma_act = max(act_opt / 2, 1e-6) if given["sigma_act"] is None else given["sigma_act"]
+        d_act = given["d_act"]
+        self.reward = PlaceCodeReward(sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act)
+        return {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size, "act_opt": act_opt,
+                "sigma_act": sigma_act, "d_act": d_act, "uniform_spread": uniform}
