@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from torchgf.nn.gating import GATING_INPUTS, GatingNetwork, PlaceCodeReward, gating_inputs, gating_reward
-from torchgf.nn.hebbian import reward_modulated_hebbian_update
+from torchgf.functional.hebbian import reward_modulated_hebbian_update
 
 
 class TestEquation6:
@@ -44,9 +44,9 @@ class TestRewardModulatedHebbianRule:
     def test_hand_computation(self):
         w = torch.tensor([[0.5, 0.1]], dtype=torch.float64)
         pre = torch.tensor([[0.2, 0.9]], dtype=torch.float64)
-        post = torch.tensor([0.4], dtype=torch.float64)
-        dw = reward_modulated_hebbian_update(w, pre, post, -0.5, 0.1)
-        expected = [[-0.5 * 0.1 * 0.4 * (0.2 - 0.5), -0.5 * 0.1 * 0.4 * (0.9 - 0.1)]]
+        post = torch.tensor([[0.4]], dtype=torch.float64)
+        dw = reward_modulated_hebbian_update(w, pre, post, torch.tensor([-0.5], dtype=torch.float64))
+        expected = [[-0.5 * 0.4 * (0.2 - 0.5), -0.5 * 0.4 * (0.9 - 0.1)]]
         torch.testing.assert_close(dw, torch.tensor(expected, dtype=torch.float64))
 
     @settings(max_examples=30, deadline=None)
@@ -58,7 +58,7 @@ class TestRewardModulatedHebbianRule:
         before = net.weight.clone()
         net.learn_(torch.tensor([x]), torch.tensor([emitted]), 0.0)
         assert torch.equal(net.weight, before)
-        assert reward_modulated_hebbian_update(before, torch.tensor([x]), torch.rand(2), 0.0, 0.3).abs().max() == 0
+        assert reward_modulated_hebbian_update(before, torch.tensor([x]), torch.rand(1, 2), torch.zeros(1)).abs().max() == 0
 
     def test_no_exploration_no_learning_with_fluctuation_credit(self):
         net = GatingNetwork(post="fluctuation")
@@ -111,7 +111,7 @@ class TestRewardModulatedHebbianRule:
 
 class TestGatingNetwork:
     def test_forward_is_clamped_linear(self):
-        net = GatingNetwork(max_gate=1.0)
+        net = GatingNetwork(max_gate=1.0, gain=1.0)
         net.weight.copy_(torch.tensor([[1.0, 0, 0, 2.0, 0], [0, -1.0, 0, 0, 1.0]]))
         x = torch.tensor([[0.1, 0.5, 0.0, 0.3, 0.2], [0.0, 0.0, 0.0, 0.9, 0.0]])
         torch.testing.assert_close(net(x), torch.tensor([[0.7, 0.0], [1.0, 0.0]]))
@@ -170,5 +170,5 @@ def test_batch_update_is_the_mean_of_the_papers_rule_per_sample():
     w0 = net.weight.clone()
     x, emitted, q = torch.rand(4, 5), torch.rand(4, 2), torch.randn(4)
     net.learn_(x, emitted, q)
-    expected = w0 + sum(reward_modulated_hebbian_update(w0, x[b][None], emitted[b], q[b], 0.3) for b in range(4)) / 4
+    expected = w0 + sum(0.3 * q[b] * emitted[b][:, None] * (x[b][None] - w0) for b in range(4)) / 4  # eq. (2) x q
     torch.testing.assert_close(net.weight, expected)

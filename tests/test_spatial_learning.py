@@ -85,3 +85,117 @@ def test_the_models_fused_step_equals_the_modules_one_by_one():
         model.step(feats, prox * 10, bright)
     with pytest.raises(ValueError, match="non-finite"):
         model.step(feats * float("nan"), prox, bright)
+
+
+# -- every module of the model: torch.compile, parameters_to_vector, functional_call, deepcopy --------
+
+def _built_modules():
+    """Each Strösslin module with a built population and an input for its forward."""
+    from torchgf.nn import (AllotheticPlaceCells, GatingNetwork, IdiotheticPlaceCells, MultimodalCells,
+                            PlaceCodeReward, SuperiorColliculus, TactileCells, UnimodalCells, ViewCells)
+
+    torch.manual_seed(0)
+    view, touch = ViewCells(6), TactileCells()
+    view.create(torch.rand(3, 6))
+    touch.create(torch.rand(2, 8))
+    sc = SuperiorColliculus(novelty_threshold=0.99)
+    for _ in range(3):
+        sc.explore(torch.rand(3), torch.rand(2), 0.6, 0.4)
+    uni, multi = UnimodalCells(2), MultimodalCells(fan_in=2)
+    uni.create(torch.rand(3))
+    multi.create(torch.rand(3), torch.rand(2))
+    allo, idio = AllotheticPlaceCells(2, 2), IdiotheticPlaceCells()
+    allo.create(torch.rand(3), torch.rand(2), torch.tensor([0.1, 0.0]))
+    idio.create(torch.tensor([0.0, 0.1]))
+    return {
+        "ViewCells": (view, (torch.rand(2, 6),)),
+        "TactileCells": (touch, (torch.rand(2, 8),)),
+        "UnimodalCells": (uni, (torch.rand(2, 3),)),
+        "MultimodalCells": (multi, (torch.rand(2, 3), torch.rand(2, 2))),
+        "SuperiorColliculus": (sc, (torch.rand(2, 3), torch.rand(2, 2))),
+        "AllotheticPlaceCells": (allo, (torch.rand(2, 3), torch.rand(2, 2), torch.rand(2, 2))),
+        "IdiotheticPlaceCells": (idio, (torch.rand(2, 2),)),
+        "GatingNetwork": (GatingNetwork(), (torch.rand(2, 5),)),
+        "PlaceCodeReward": (PlaceCodeReward(), (torch.rand(2), torch.rand(2))),
+        "GaborFilterBank": (GaborFilterBank(), (torch.rand(2, 24, 32),)),
+    }
+
+
+MODULES = list(_built_modules())
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_forward_compiles_to_one_graph(name):
+    import torch._dynamo
+
+    module, args = _built_modules()[name]
+    torch._dynamo.reset()
+    compiled = torch.compile(module, fullgraph=True, backend="eager")  # graph capture: no graph breaks
+    for got, want in zip(torch.utils._pytree.tree_leaves(compiled(*args)), torch.utils._pytree.tree_leaves(module(*args))):
+        torch.testing.assert_close(got, want)
+
+
+@pytest.mark.parametrize("name", MODULES + ["SpatialLearningModel"])
+def test_parameters_functional_call_and_deepcopy(name):
+    import copy
+
+    if name == "SpatialLearningModel":
+        module = _synthetic_model()
+        feats, prox, bright = module.sense(torch.rand(2, 48, 64), torch.full((2, 8), 120.0))
+        call, args = module.step, (feats, prox, bright)
+    else:
+        module, args = _built_modules()[name]
+        call = module
+    # learned state lives in buffers (Hebbian rules, not autograd): no parameters, and
+    # parameters_to_vector of an empty list is torch's own error; the buffers flatten
+    assert list(module.parameters()) == []
+    floating = [b for b in module.buffers() if b.is_floating_point()]
+    if floating:  # PlaceCodeReward holds only floats
+        assert torch.nn.utils.parameters_to_vector(floating).numel() == sum(b.numel() for b in floating)
+    clone = copy.deepcopy(module)
+    want = torch.utils._pytree.tree_leaves(call(*args))
+    got = clone.step(*args) if name == "SpatialLearningModel" else clone(*args)
+    for g, w in zip(torch.utils._pytree.tree_leaves(got), want):
+        torch.testing.assert_close(g, w)
+    # the same module with its buffers swapped for copies gives the same numbers
+    state = {k: v.clone() for k, v in module.state_dict().items()}
+    if name != "SpatialLearningModel":
+        out = torch.func.functional_call(module, state, args)
+        for g, w in zip(torch.utils._pytree.tree_leaves(out), want):
+            torch.testing.assert_close(g, w)
+
+
+def test_quality_signals():
+    """``quality="path_integration"`` rates the code by its distance to the idiothetic code."""
+    model = _synthetic_model()
+    feats, prox, bright = model.sense(torch.rand(2, 48, 64), torch.full((2, 8), 100.0))
+    out = model.step(feats, prox, bright)
+    code = model.place_code(out, out.gates)
+    position = torch.tensor([[0.1, 0.0], [0.3, -0.15]])
+    model.quality = "path_integration"
+    q = model.code_quality(code, position)
+    from torchgf.nn.place_cells import population_vector
+
+    centres = model.path_integration.active_centres
+    pi = population_vector(model.path_integration(position), centres, threshold=model.code_threshold)
+    torch.testing.assert_close(q, -(model.decode(code) - pi).norm(dim=-1) / model.path_integration.sigma)
+    gen = torch.Generator().manual_seed(0)
+    gates, emitted, reward = model.learning_step(feats, prox, bright, gen, position=position)
+    assert reward.shape == (2,) and bool((reward <= 0).all())
+    with pytest.raises(ValueError, match="odometry position"):
+        model.learning_step(feats, prox, bright, gen)
+    with pytest.raises(ValueError, match="quality must be one of"):
+        SpatialLearningModel(48, 64, quality="accuracy")
+
+
+def test_the_default_model_is_the_tuned_one():
+    """Each default is written once: the model's forwarded defaults are the modules' own."""
+    import inspect
+
+    from torchgf.nn import GatingNetwork
+
+    model = SpatialLearningModel(48, 64)
+    net, sig = model.gating, inspect.signature(GatingNetwork).parameters
+    assert (net.gain, net.initial_weight, net.lr, net.post) == (10.0, 0.01, 1.0, "fluctuation")
+    for arg in ("gain", "initial_weight", "lr", "exploration_std", "max_gate", "post", "baseline_rate"):
+        assert getattr(net, arg) == sig[arg].default

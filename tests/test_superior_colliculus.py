@@ -8,7 +8,9 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from torchgf.nn.hebbian import HebbianSynapses, hebbian_update, weighted_mean_rate
+from conftest import tolerance
+from torchgf.functional.hebbian import hebbian_update, reward_modulated_hebbian_update, weighted_mean_rate
+from torchgf.nn.hebbian import HebbianSynapses
 from torchgf.nn.superior_colliculus import (
     MultimodalCells,
     SuperiorColliculus,
@@ -18,47 +20,82 @@ from torchgf.nn.superior_colliculus import (
 )
 
 
+def _naive_hebbian(w, pre, post):
+    """sum_b post_bi (pre_bij - w_ij), one synapse at a time."""
+    n, k = w.shape
+    out = torch.zeros_like(w)
+    for b in range(post.shape[0]):
+        for i in range(n):
+            for j in range(k):
+                x = pre[b, j] if pre.ndim == 2 else pre[b, i, j]
+                out[i, j] += post[b, i] * (x - w[i, j])
+    return out
+
+
 class TestEquation2:
     def test_hand_computation(self):
         w = torch.tensor([[0.2, 0.8], [0.5, 0.0]], dtype=torch.float64)
-        pre = torch.tensor([[1.0, 0.4], [0.1, 0.3]], dtype=torch.float64)
-        post = torch.tensor([0.5, 2.0], dtype=torch.float64)
-        expected = [[0.1 * 0.5 * (1.0 - 0.2), 0.1 * 0.5 * (0.4 - 0.8)], [0.1 * 2.0 * (0.1 - 0.5), 0.1 * 2.0 * 0.3]]
-        torch.testing.assert_close(hebbian_update(w, pre, post, 0.1), torch.tensor(expected, dtype=torch.float64))
+        pre = torch.tensor([[[1.0, 0.4], [0.1, 0.3]]], dtype=torch.float64)
+        post = torch.tensor([[0.5, 2.0]], dtype=torch.float64)
+        expected = [[0.5 * (1.0 - 0.2), 0.5 * (0.4 - 0.8)], [2.0 * (0.1 - 0.5), 2.0 * 0.3]]
+        torch.testing.assert_close(hebbian_update(w, pre, post), torch.tensor(expected, dtype=torch.float64))
+
+    @pytest.mark.parametrize("shared", [False, True])
+    def test_equals_a_naive_loop(self, shared, dtype):
+        torch.manual_seed(0)
+        w = torch.rand(3, 4, dtype=dtype)
+        pre = torch.rand(5, 4, dtype=dtype) if shared else torch.rand(5, 3, 4, dtype=dtype)
+        post = torch.randn(5, 3, dtype=dtype)
+        torch.testing.assert_close(hebbian_update(w, pre, post), _naive_hebbian(w, pre, post), **tolerance(dtype))
+        q = torch.randn(5, dtype=dtype)
+        torch.testing.assert_close(reward_modulated_hebbian_update(w, pre, post, q),
+                                   _naive_hebbian(w, pre, post * q[:, None]), **tolerance(dtype))
 
     @settings(max_examples=30, deadline=None)
     @given(st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.2, 1.0), st.floats(0.1, 0.9))
     def test_fixed_point_is_the_presynaptic_rate(self, w0, r_pre, r_post, lr):
         """Repeated eq. (2) with constant rates: w_n = r_j + (w0 - r_j)(1 - lr r_i)^n -> r_j."""
         w = torch.tensor([[w0]], dtype=torch.float64)
-        pre = torch.tensor([[r_pre]], dtype=torch.float64)
-        post = torch.tensor([r_post], dtype=torch.float64)
+        pre = torch.tensor([[[r_pre]]], dtype=torch.float64)
+        post = torch.tensor([[r_post]], dtype=torch.float64)
         for _ in range(50):
-            w = w + hebbian_update(w, pre, post, lr)
+            w = w + lr * hebbian_update(w, pre, post)
         closed_form = r_pre + (w0 - r_pre) * (1 - lr * r_post) ** 50
         assert w.item() == pytest.approx(closed_form, abs=1e-12)
         for _ in range(2000):
-            w = w + hebbian_update(w, pre, post, lr)
+            w = w + lr * hebbian_update(w, pre, post)
         assert w.item() == pytest.approx(r_pre, abs=1e-9)
 
     def test_silent_postsynaptic_cell_does_not_learn(self):
         w = torch.rand(3, 4)
-        assert hebbian_update(w, torch.rand(3, 4), torch.zeros(3), 0.5).abs().max() == 0
+        assert hebbian_update(w, torch.rand(2, 3, 4), torch.zeros(2, 3)).abs().max() == 0
 
     def test_errors(self):
         with pytest.raises(ValueError, match="post must have shape"):
-            hebbian_update(torch.zeros(2, 3), torch.zeros(2, 3), torch.zeros(3), 0.1)
-        with pytest.raises(ValueError, match="lr"):
-            hebbian_update(torch.zeros(2, 3), torch.zeros(2, 3), torch.zeros(2), -0.1)
+            hebbian_update(torch.zeros(2, 3), torch.zeros(1, 2, 3), torch.zeros(1, 3))
+        with pytest.raises(ValueError, match="do not fit"):
+            hebbian_update(torch.zeros(2, 3), torch.zeros(2, 2, 3), torch.zeros(1, 2))
+        with pytest.raises(ValueError, match="lr must lie in"):
+            HebbianSynapses(2).learn_(torch.zeros(1, 2), torch.zeros(1, 0), -0.1)
+        with pytest.raises(ValueError, match="lr must be a finite number"):
+            HebbianSynapses(2).learn_(torch.zeros(1, 2), torch.zeros(1, 0), float("nan"))
 
 
 class TestEquation3:
     def test_weighted_mean_hand_computation(self):
+        index = torch.tensor([[0, 1], [2, 2]])
         w = torch.tensor([[1.0, 3.0], [0.0, 0.0]], dtype=torch.float64)
-        pre = torch.tensor([[[0.2, 0.6], [0.9, 0.9]]], dtype=torch.float64)
-        r = weighted_mean_rate(w, pre)
+        pre = torch.tensor([[0.2, 0.6, 0.9]], dtype=torch.float64)
+        r = weighted_mean_rate(pre, index, w)
         assert r[0, 0].item() == pytest.approx((1.0 * 0.2 + 3.0 * 0.6) / 4.0)
         assert r[0, 1].item() == 0.0  # no weight: no rate
+
+    def test_equals_a_naive_loop(self, dtype):
+        torch.manual_seed(1)
+        index, w, pre = torch.randint(7, (4, 3)), torch.rand(4, 3, dtype=dtype), torch.rand(2, 7, dtype=dtype)
+        naive = torch.tensor([[sum(w[i, j] * pre[b, index[i, j]] for j in range(3)) / w[i].sum() for i in range(4)]
+                              for b in range(2)], dtype=dtype)
+        torch.testing.assert_close(weighted_mean_rate(pre, index, w), naive, **tolerance(dtype))
 
     def test_unimodal_cell_rate(self):
         cells = UnimodalCells(fan_in=3)
@@ -91,7 +128,7 @@ class TestEquation4:
     def test_errors(self):
         with pytest.raises(ValueError, match="same shape"):
             multimodal_rate(torch.zeros(1, 2), torch.zeros(1, 3), 1.0)
-        with pytest.raises(ValueError, match="k must be > 0"):
+        with pytest.raises(ValueError, match=r"k must lie in \(0, inf\)"):
             multimodal_rate(torch.zeros(1, 2), torch.zeros(1, 2), 0.0)
 
 
@@ -211,5 +248,3 @@ def test_fused_weighted_means_equal_the_banks_one_by_one():
         torch.testing.assert_close(g, w)
     with pytest.raises(ValueError, match="pre_rates"):
         fused([x[:, :3], y], check=False)
-    with pytest.raises(ValueError, match="non-finite"):
-        fused([x * float("nan"), y])

@@ -206,7 +206,7 @@ def learn_gates(cfg: Config, world, model: SpatialLearningModel, policy, obs, ge
     rewards, gates, light = [], [], []
     for _ in tqdm(range(cfg.learn_steps), desc="gate learning", leave=False, disable=not progress):
         obs = world.step(policy(obs.ir))
-        g, _, q = model.learning_step(*_sense(model, obs), gen)
+        g, _, q = model.learning_step(*_sense(model, obs), gen, position=obs.odometry[None, :2])
         rewards.append(float(q[0]))
         gates.append(g[0].cpu())
         light.append(obs.light_on)

@@ -10,6 +10,19 @@ from torchgf.functional.fields import (
 from torchgf.functional.gain_field import gain_field, gain_field_sparse
 from torchgf.functional.population import population_decode, population_encode
 
+# Strösslin et al. 2002: eqs. (1)-(6) and the read-outs of a place code
+from torchgf.functional.gating import gating_inputs, gating_reward, path_integration_agreement  # noqa: E402
+from torchgf.functional.hebbian import hebbian_update, reward_modulated_hebbian_update, weighted_mean_rate  # noqa: E402
+from torchgf.functional.place_cells import (  # noqa: E402
+    allothetic_place_rate,
+    idiothetic_place_rate,
+    place_code_spread,
+    population_activity,
+    population_vector,
+)
+from torchgf.functional.sensory_cells import scale_proximity, sensory_cell_activity  # noqa: E402
+from torchgf.functional.superior_colliculus import multimodal_rate  # noqa: E402
+
 __all__ = [
     "WinnerTakeAllResult",
     "gain_field",
@@ -20,4 +33,21 @@ __all__ = [
     "population_decode",
     "population_encode",
     "winner_take_all",
+]
+
+__all__ += [
+    "allothetic_place_rate",
+    "gating_inputs",
+    "gating_reward",
+    "hebbian_update",
+    "idiothetic_place_rate",
+    "multimodal_rate",
+    "path_integration_agreement",
+    "place_code_spread",
+    "population_activity",
+    "population_vector",
+    "reward_modulated_hebbian_update",
+    "scale_proximity",
+    "sensory_cell_activity",
+    "weighted_mean_rate",
 ]

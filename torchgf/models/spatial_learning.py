@@ -9,6 +9,7 @@ without the simulator: :meth:`SpatialLearningModel.sense` takes camera images an
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import NamedTuple, Optional, Sequence
 
@@ -16,7 +17,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs
+from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
 from torchgf.nn.hebbian import FusedWeightedMean
 from torchgf.nn.place_cells import (
     AllotheticPlaceCells,
@@ -25,12 +26,21 @@ from torchgf.nn.place_cells import (
     idiothetic_place_rate,
     place_code_spread,
     population_activity,
+    population_vector,
 )
 from torchgf.nn.sensory_cells import TactileCells, ViewCells, scale_proximity
-from torchgf.nn.superior_colliculus import SuperiorColliculus
+from torchgf.nn.superior_colliculus import SuperiorColliculus, multimodal_rate
 from torchgf.vision.gabor import GaborFilterBank
 
-__all__ = ["SpatialLearningModel", "StepOutput"]
+__all__ = ["QUALITY_SIGNALS", "SpatialLearningModel", "StepOutput"]
+
+#: The place-code quality signals the gate learner can be rewarded with (``quality=``).
+QUALITY_SIGNALS = ("place_code", "path_integration")
+
+
+def _default(module: type, name: str):
+    """The default of ``module``'s constructor argument ``name``: each default is written once."""
+    return inspect.signature(module).parameters[name].default
 
 
 class StepOutput(NamedTuple):
@@ -76,34 +86,55 @@ class SpatialLearningModel(nn.Module):
     """
 
     def __init__(self, image_height: int, image_width: int, *,
-                 gabor_wavelengths: Sequence[float] = (8.0, 16.0), gabor_orientations: int = 4,
-                 gabor_stride: int = 4, gabor_pool: int = 4, gain_control: bool = True,
-                 view_sigma: float = 0.0073, tactile_sigma: float = 0.005,
-                 sc_visual_threshold: float = 0.2, sc_tactile_threshold: float = 0.1,
-                 sc_novelty_threshold: float = 0.5, sc_k: float = 3.0, sc_fan_in: int = 8,
-                 sc_multimodal_fan_in: int = 4, sc_lr: float = 0.05,
-                 place_sigma: float = 0.06, place_creation_threshold: float = 0.5, place_fan_in: int = 8,
-                 place_min_rate: float = 0.5, place_lr: float = 0.05, code_threshold: float = 0.5,
-                 gate_initial_weight: float = 0.01, gate_gain: float = 10.0, gate_lr: float = 1.0,
-                 gate_exploration_std: float = 0.05, gate_post: str = "fluctuation",
-                 gate_baseline: str = "unperturbed", gate_baseline_rate: float = 0.05, max_gate: float = 4.0,
+                 gabor_wavelengths: Sequence[float] = _default(GaborFilterBank, "wavelengths"),
+                 gabor_orientations: int = _default(GaborFilterBank, "n_orientations"),
+                 gabor_stride: int = _default(GaborFilterBank, "stride"),
+                 gabor_pool: int = _default(GaborFilterBank, "pool"),
+                 gain_control: bool = True,
+                 view_sigma: float = _default(ViewCells, "sigma"),
+                 tactile_sigma: float = _default(TactileCells, "sigma"),
+                 sc_visual_threshold: float = _default(SuperiorColliculus, "visual_threshold"),
+                 sc_tactile_threshold: float = _default(SuperiorColliculus, "tactile_threshold"),
+                 sc_novelty_threshold: float = _default(SuperiorColliculus, "novelty_threshold"),
+                 sc_k: float = _default(SuperiorColliculus, "k"),
+                 sc_fan_in: int = _default(SuperiorColliculus, "unimodal_fan_in"),
+                 sc_multimodal_fan_in: int = _default(SuperiorColliculus, "multimodal_fan_in"),
+                 sc_lr: float = _default(SuperiorColliculus, "lr"),
+                 place_sigma: float = _default(IdiotheticPlaceCells, "sigma"),
+                 place_creation_threshold: float = _default(IdiotheticPlaceCells, "creation_threshold"),
+                 place_fan_in: int = _default(AllotheticPlaceCells, "visual_fan_in"),
+                 place_min_rate: float = _default(AllotheticPlaceCells, "min_rate"),
+                 place_lr: float = _default(AllotheticPlaceCells, "lr"),
+                 code_threshold: float = 0.5,
+                 gate_initial_weight: float = _default(GatingNetwork, "initial_weight"),
+                 gate_gain: float = _default(GatingNetwork, "gain"),
+                 gate_lr: float = _default(GatingNetwork, "lr"),
+                 gate_exploration_std: float = _default(GatingNetwork, "exploration_std"),
+                 gate_post: str = _default(GatingNetwork, "post"),
+                 gate_baseline: str = "unperturbed",
+                 gate_baseline_rate: float = _default(GatingNetwork, "baseline_rate"),
+                 max_gate: float = _default(GatingNetwork, "max_gate"),
+                 quality: str = "place_code",
                  sigma_opt: Optional[float] = None, sigma_size: Optional[float] = None,
                  d_size: Optional[float] = None, act_opt: Optional[float] = None,
-                 sigma_act: Optional[float] = None, d_act: float = 0.0,
+                 sigma_act: Optional[float] = None, d_act: float = _default(PlaceCodeReward, "d_act"),
                  capacity: int = 256, device=None) -> None:
         super().__init__()
         if not 0 <= code_threshold < 1:
             raise ValueError(f"code_threshold must lie in [0, 1), got {code_threshold}")
         if gate_baseline not in ("unperturbed", "running"):
             raise ValueError(f"gate_baseline must be 'unperturbed' or 'running', got {gate_baseline!r}")
+        if quality not in QUALITY_SIGNALS:
+            raise ValueError(f"quality must be one of {QUALITY_SIGNALS}, got {quality!r}")
+        self.quality = quality
         self.code_threshold = float(code_threshold)
         self.gain_control = bool(gain_control)
         self.unperturbed_baseline = gate_baseline == "unperturbed"
         self.place_sigma = float(place_sigma)
         self.reward_overrides = {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size,
                                  "act_opt": act_opt, "sigma_act": sigma_act, "d_act": d_act}
-        self.gabor = GaborFilterBank(tuple(gabor_wavelengths), gabor_orientations, gabor_stride, gabor_pool,
-                                     device=device)
+        self.gabor = GaborFilterBank(tuple(float(w) for w in gabor_wavelengths), gabor_orientations, gabor_stride,
+                                     gabor_pool, device=device)
         n_features = self.gabor.n_features(image_height, image_width)
         self.view_cells = ViewCells(n_features, view_sigma, capacity=capacity, device=device)
         self.tactile_cells = TactileCells(tactile_sigma, capacity=capacity, device=device)
@@ -192,8 +223,7 @@ class SpatialLearningModel(nn.Module):
         vc = self.view_cells(features)
         tc = self.tactile_cells(proximity)
         uv, ut, visual, tactile = self.sensory_readout([vc, tc], check=False)
-        mm_visual, mm_tactile = self.unimodal_readout([uv, ut], check=False)
-        mm = (mm_visual * mm_tactile).mul_(self.colliculus.multimodal.k).tanh_()  # eq. (4)
+        mm = multimodal_rate(*self.unimodal_readout([uv, ut], check=False), self.colliculus.multimodal.k)
         inputs = gating_inputs(uv, ut, mm, brightness, proximity)
         return StepOutput(inputs, self.gating(inputs), visual, tactile)
 
@@ -210,23 +240,47 @@ class SpatialLearningModel(nn.Module):
         _, spread, activity = self.place_cells.readout(rates, self.code_threshold)
         return self.reward(spread, activity)
 
+    def code_quality(self, rates: Tensor, position: Tensor | None = None) -> Tensor:
+        """The quality signal ``quality`` of place-cell ``rates`` ``(B, N)``: ``(B,)``.
+
+        ``"place_code"``: eq. (6). ``"path_integration"``:
+        :func:`~torchgf.functional.gating.path_integration_agreement` of the code's population
+        vector with that of the idiothetic code at the odometry ``position`` ``(B, 2)`` (m), in
+        idiothetic field widths.
+        """
+        if self.quality == "place_code":
+            return self.code_reward(rates)
+        if position is None:
+            raise ValueError("quality='path_integration' needs the odometry position (B, 2) of each sample")
+        check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
+        centres = self.path_integration.active_centres
+        idiothetic = population_vector(self.path_integration(position.to(centres.device)), centres,
+                                       threshold=self.code_threshold)
+        return path_integration_agreement(self.decode(rates), idiothetic.to(rates.dtype), self.path_integration.sigma)
+
     @torch.no_grad()
     def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
-                      generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
-        """One gate-learning step: gates + exploration -> place code -> reward -> Hebbian update.
+                      generator: torch.Generator | None = None, position: Tensor | None = None
+                      ) -> tuple[Tensor, Tensor, Tensor]:
+        """One gate-learning step: gates + exploration -> place code -> quality -> Hebbian update.
 
-        Returns the noise-free gates ``(B, 2)``, the emitted gates and the rewards ``(B,)``.
+        Args:
+            features, proximity, brightness: as in :meth:`step`.
+            generator: the exploration noise's generator.
+            position: ``(B, 2)`` the odometry position (m); needed for ``quality="path_integration"``.
+        Returns:
+            the noise-free gates ``(B, 2)``, the emitted gates and the quality signals ``(B,)``.
         """
         out = self.step(features, proximity, brightness)
         emitted = self.gating.explore(out.gates, generator)
         if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's, then the noise-free one
             b = emitted.shape[0]
-            both = self.code_reward(self.place_code(out._replace(
+            both = self.code_quality(self.place_code(out._replace(
                 visual_term=out.visual_term.repeat(2, 1), tactile_term=out.tactile_term.repeat(2, 1)),
-                torch.cat([emitted, out.gates])))
+                torch.cat([emitted, out.gates])), None if position is None else position.repeat(2, 1))
             reward, baseline = both[:b], both[b:]
         else:
-            reward, baseline = self.code_reward(self.place_code(out, emitted)), None
+            reward, baseline = self.code_quality(self.place_code(out, emitted), position), None
         self.gating.learn_(out.inputs, emitted, reward, out.gates, baseline)
         return out.gates, emitted, reward
 

@@ -18,78 +18,18 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_floating, check_finite, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._numbers import check_number
+from torchgf.functional.hebbian import hebbian_update, reward_modulated_hebbian_update, weighted_mean_rate
 
 __all__ = [
+    "FusedWeightedMean",
+    "GrowingBuffersMixin",
     "HebbianSynapses",
     "hebbian_update",
     "reward_modulated_hebbian_update",
     "weighted_mean_rate",
 ]
-
-
-def hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, lr: float) -> Tensor:
-    r"""The weight change of eq. (2): ``lr * post_i * (pre_ij - weight_ij)``.
-
-    Args:
-        weight: ``(N, K)`` synaptic weights ``w_ij`` of N postsynaptic cells with K synapses each.
-        pre: ``(N, K)`` (or broadcastable) presynaptic rates ``r_j`` seen by each synapse.
-        post: ``(N,)`` postsynaptic rates ``r_i``.
-        lr: the learning rate ``eta`` (>= 0).
-    Returns:
-        ``(N, K)``, the change ``dw_ij`` (the caller adds it).
-    """
-    check_tensor(weight, "weight", ndim=2, dims="(N, K)")
-    check_tensor(post, "post", ndim=1, dims="(N,)")
-    check_tensor(pre, "pre")
-    if post.shape[0] != weight.shape[0]:
-        raise ValueError(f"post must have shape ({weight.shape[0]},) to match weight {tuple(weight.shape)}, "
-                         f"got {tuple(post.shape)}")
-    if lr < 0:
-        raise ValueError(f"lr must be >= 0, got {lr}")
-    return lr * post[:, None] * (pre - weight)
-
-
-def reward_modulated_hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, reward: float | Tensor,
-                                    lr: float) -> Tensor:
-    r"""Eq. (2) modulated by a reward (section 3.3): ``lr * reward * post_i * (pre_j - weight_ij)``.
-
-    A zero reward changes no weight; a negative one moves the weights away from the input.
-
-    Args:
-        weight: ``(N, K)`` weights (for the gating network: 2 outputs x 5 inputs).
-        pre: ``(K,)`` or ``(N, K)`` presynaptic rates.
-        post: ``(N,)`` postsynaptic rates (or the part of them the learning credits, e.g. an
-            exploratory fluctuation).
-        reward: the scalar reward ``q`` (a float or a 0-dim tensor).
-        lr: the learning rate (>= 0).
-    Returns:
-        ``(N, K)``, the change of the weights.
-    """
-    if isinstance(reward, Tensor):
-        if reward.numel() != 1:
-            raise ValueError(f"reward must be a scalar, got shape {tuple(reward.shape)}")
-        check_finite(reward, "reward")
-    elif not isinstance(reward, (int, float)) or reward != reward or abs(reward) == float("inf"):
-        raise ValueError(f"reward must be a finite number, got {reward!r}")
-    return reward * hebbian_update(weight, pre, post, lr)
-
-
-def weighted_mean_rate(weight: Tensor, pre: Tensor, *, eps: float = 1e-12) -> Tensor:
-    r"""Eq. (3): ``r_i = sum_j w_ij r_j / sum_j w_ij``, zero for a cell whose weights sum to zero.
-
-    Args:
-        weight: ``(N, K)`` non-negative weights.
-        pre: ``(B, N, K)`` presynaptic rates of each synapse.
-    Returns:
-        ``(B, N)``.
-    """
-    check_tensor(weight, "weight", ndim=2, dims="(N, K)")
-    check_tensor(pre, "pre", ndim=3, dims="(B, N, K)")
-    if pre.shape[1:] != weight.shape:
-        raise ValueError(f"pre must have shape (B, {weight.shape[0]}, {weight.shape[1]}), got {tuple(pre.shape)}")
-    total = weight.sum(-1)
-    return (pre * weight).sum(-1) / total.clamp_min(eps)
 
 
 def _grow_rows(t: Tensor, rows: int, fill: float | bool | int = 0) -> Tensor:
@@ -122,6 +62,15 @@ class GrowingBuffersMixin:
 
     def _load_from_state_dict(self, state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys,
                               error_msgs):
+        count = state_dict.get(prefix + "n_active")
+        if count is not None:  # a count the stored rows cannot hold would index past them
+            rows = min((state_dict[prefix + g].shape[0] for g in self._growing if prefix + g in state_dict),
+                       default=None)
+            n = int(count) if count.numel() == 1 else None
+            if n is None or n < 0 or (rows is not None and n > rows):
+                error_msgs.append(f"{prefix}n_active: expected a count in [0, {rows}] (the stored rows), got "
+                                  f"{count.tolist()}")
+                return
         for name in self._growing:
             key = prefix + name
             if key in state_dict:
@@ -173,7 +122,7 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         self.fan_in = int(fan_in)
-        self.min_rate = float(min_rate)
+        self.min_rate = check_number(min_rate, "min_rate")
         factory = {"device": device}
         self.register_buffer("pre_index", torch.zeros(capacity, fan_in, dtype=torch.long, **factory))
         self.register_buffer("weight", torch.zeros(capacity, fan_in, dtype=dtype, **factory))
@@ -181,12 +130,15 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self.register_buffer("n_active", torch.zeros((), dtype=torch.long, **factory))
         self._n = 0
         self._n_pre = 0  # one more than the highest presynaptic index in use
-        self._cache_key = None
-        self._cache = None
 
     @property
     def capacity(self) -> int:
         return self.weight.shape[0]
+
+    @property
+    def n_presynaptic(self) -> int:
+        """The fewest presynaptic cells a read-out needs (one more than the highest index in use)."""
+        return self._n_pre
 
     def _after_load(self) -> None:
         self._n = int(self.n_active)
@@ -236,71 +188,50 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self.n_active.fill_(self._n)
         return row
 
-    def gather(self, pre_rates: Tensor) -> Tensor:
-        """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 on unused slots)."""
-        self._check_pre(pre_rates)
-        return self._gather(pre_rates)
-
-    def _check_pre(self, pre_rates: Tensor) -> None:
-        check_tensor(pre_rates, "pre_rates", ndim=2, dims="(B, M)")
+    def check_pre(self, pre_rates: Tensor, name: str = "pre_rates") -> None:
+        """Shape, dtype and device of presynaptic rates ``(B, M)`` (no value check: no host sync)."""
+        check_tensor(pre_rates, name, ndim=2, dims="(B, M)")
         if pre_rates.device != self.weight.device:
-            raise ValueError(f"pre_rates is on {pre_rates.device} but the synapses are on {self.weight.device}; move one of them")
-        check_floating(pre_rates, "pre_rates")
-        check_finite(pre_rates, "pre_rates")
+            raise ValueError(f"{name} is on {pre_rates.device} but the synapses are on {self.weight.device}; move one of them")
+        check_floating(pre_rates, name)
         if pre_rates.shape[1] < self._n_pre:
-            raise ValueError(f"pre_rates must have at least {self._n_pre} presynaptic cells (the synapses reach "
+            raise ValueError(f"{name} must have at least {self._n_pre} presynaptic cells (the synapses reach "
                              f"cell {self._n_pre - 1}), got shape {tuple(pre_rates.shape)}")
 
-    def _gather(self, pre_rates: Tensor) -> Tensor:
-        flat, _ = self._readout()
-        return pre_rates.index_select(1, flat).view(pre_rates.shape[0], self._n, self.fan_in)
-
-    def _readout(self) -> tuple[Tensor, Tensor]:
-        """The flat presynaptic index ``(N K,)`` and the normalised weights ``w / sum w`` ``(N, K)``,
-        cached until the weights change (tracked by the tensor's version counter)."""
-        w = self.weight
-        key = (self._n, w.data_ptr(), w._version, w.dtype, w.device)
-        if self._cache_key != key:
-            n = self._n
-            flat = self.pre_index[:n].reshape(-1)
-            norm = w[:n] / w[:n].sum(-1, keepdim=True).clamp_min(1e-12)
-            self._cache = (flat, norm)
-            self._cache_key = key
-        return self._cache
+    def gather(self, pre_rates: Tensor) -> Tensor:
+        """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 weight on unused slots)."""
+        self.check_pre(pre_rates)
+        n = self._n
+        return pre_rates.index_select(1, self.pre_index[:n].reshape(-1)).view(pre_rates.shape[0], n, self.fan_in)
 
     def weighted_mean(self, pre_rates: Tensor) -> Tensor:
         """Eq. (3) for every cell: ``(B, M)`` -> ``(B, N)`` (0 for a cell whose weights sum to 0)."""
-        self._check_pre(pre_rates)
-        return self._weighted_mean(pre_rates)
-
-    def _weighted_mean(self, pre_rates: Tensor) -> Tensor:
-        if self._n == 0:
-            return pre_rates.new_zeros(pre_rates.shape[0], 0)
-        _, norm = self._readout()
-        return (self._gather(pre_rates) * norm).sum(-1)
+        self.check_pre(pre_rates)
+        return weighted_mean_rate(pre_rates, self.pre_index[: self._n], self.weight[: self._n])
 
     @torch.no_grad()
     def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
-        """Apply eq. (2) in place, averaged over the batch.
+        """Apply eq. (2) in place, averaged over the batch; non-finite rates are refused before any
+        weight moves.
 
         Args:
             pre_rates: ``(B, M)`` presynaptic rates.
             post_rates: ``(B, N)`` postsynaptic rates.
-            lr: the learning rate ``eta``.
+            lr: the learning rate ``eta`` (finite, >= 0).
         """
         n = self._n
+        check_number(lr, "lr", low=0.0)
         if n == 0:
             return
         check_tensor(post_rates, "post_rates", ndim=2, dims="(B, N)")
-        if post_rates.shape[1] != n:
-            raise ValueError(f"post_rates must have shape (B, {n}), got {tuple(post_rates.shape)}")
-        if lr < 0:
-            raise ValueError(f"lr must be >= 0, got {lr}")
-        self._check_pre(pre_rates)
-        pre = self._gather(pre_rates)  # (B, N, K)
+        if post_rates.shape[1] != n or post_rates.shape[0] != pre_rates.shape[0]:
+            raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
+        check_finite(post_rates, "post_rates")
+        check_finite(pre_rates, "pre_rates")
+        pre = self.gather(pre_rates)  # (B, N, K)
         w = self.weight[:n]
-        delta = (post_rates[..., None] * (pre - w)).mean(0)
-        w.add_(delta.mul_(self.mask[:n]), alpha=lr)
+        dw = hebbian_update(w, pre, post_rates.to(w.dtype)).mul_(self.mask[:n])
+        w.add_(dw, alpha=lr / pre_rates.shape[0])
 
     def extra_repr(self) -> str:
         return f"fan_in={self.fan_in}, n_cells={self._n}, capacity={self.capacity}, min_rate={self.min_rate}"
@@ -335,37 +266,33 @@ class FusedWeightedMean:
         for m in sizes[:-1]:
             offsets.append(offsets[-1] + m)
         k = max(b.fan_in for b in self.banks)
-        index, norm = [], []
+        index, weight = [], []
         for bank, src in zip(self.banks, self.sources):
-            flat, w = bank._readout()
-            idx = flat.view(bank.n_cells, bank.fan_in) + offsets[src]
-            pad = k - bank.fan_in
+            n, pad = bank.n_cells, k - bank.fan_in
+            idx = bank.pre_index[:n] + offsets[src]
+            w = bank.weight[:n]
             if pad:
                 idx = torch.nn.functional.pad(idx, (0, pad))
                 w = torch.nn.functional.pad(w, (0, pad))
             index.append(idx)
-            norm.append(w)
-        self._index = torch.cat(index).reshape(-1)
-        self._norm = torch.cat(norm)
+            weight.append(w)
+        self._index = torch.cat(index)
+        self._weight = torch.cat(weight)
         self._rows = [b.n_cells for b in self.banks]
-        self._k = k
 
     def __call__(self, pre_rates: list[Tensor], *, check: bool = True) -> list[Tensor]:
-        """``check=False`` skips the per-bank dtype, device and finiteness checks of the rates (for
-        a caller whose rates come from inputs it checked already); the sizes are checked always."""
+        """``check=False`` skips the per-bank dtype and device checks of the rates (for a caller
+        whose rates come from inputs it checked already); the sizes are checked always."""
         for bank, src in zip(self.banks, self.sources):
             if check:
-                bank._check_pre(pre_rates[src])
-            elif pre_rates[src].ndim != 2 or pre_rates[src].shape[1] < bank._n_pre:
-                raise ValueError(f"pre_rates[{src}] must have shape (B, >= {bank._n_pre}), got {tuple(pre_rates[src].shape)}")
+                bank.check_pre(pre_rates[src], f"pre_rates[{src}]")
+            elif pre_rates[src].ndim != 2 or pre_rates[src].shape[1] < bank.n_presynaptic:
+                raise ValueError(f"pre_rates[{src}] must have shape (B, >= {bank.n_presynaptic}), "
+                                 f"got {tuple(pre_rates[src].shape)}")
         sizes = [p.shape[1] for p in pre_rates]
-        key = (tuple(sizes), tuple((b._n, b.weight.data_ptr(), b.weight._version) for b in self.banks))
+        key = (tuple(sizes), tuple((b.n_cells, b.weight.data_ptr(), b.weight._version) for b in self.banks))
         if key != self._key:
             self._build(sizes)
             self._key = key
         pre = torch.cat(pre_rates, dim=1) if len(pre_rates) > 1 else pre_rates[0]
-        b = pre.shape[0]
-        if self._index.numel() == 0:
-            return [pre.new_zeros(b, 0) for _ in self.banks]
-        out = (pre.index_select(1, self._index).view(b, -1, self._k) * self._norm).sum(-1)
-        return list(out.split(self._rows, dim=1))
+        return list(weighted_mean_rate(pre, self._index, self._weight).split(self._rows, dim=1))

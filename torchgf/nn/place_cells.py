@@ -21,10 +21,18 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_same_device, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._numbers import check_number
+from torchgf.functional.place_cells import (
+    allothetic_place_rate,
+    idiothetic_place_rate,
+    place_code_spread,
+    population_activity,
+    population_vector,
+)
 from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
 
-__all__ = [
+__all__ = [  # the functions are re-exported from torchgf.functional.place_cells
     "AllotheticPlaceCells",
     "IdiotheticPlaceCells",
     "allothetic_place_rate",
@@ -33,114 +41,6 @@ __all__ = [
     "population_activity",
     "population_vector",
 ]
-
-
-def allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tensor) -> Tensor:
-    r"""Eq. (5): ``g_VC * visual_term + g_TC * tactile_term``.
-
-    Args:
-        visual_term: ``(B, N)`` each place cell's weighted mean view-cell input (eq. 3 form).
-        tactile_term: ``(B, N)`` its weighted mean tactile-cell input.
-        gates: ``(B, 2)`` or ``(2,)``, the gate values ``(g_VC, g_TC)``.
-    Returns:
-        ``(B, N)``.
-    """
-    check_tensor(visual_term, "visual_term", ndim=2, dims="(B, N)")
-    check_tensor(tactile_term, "tactile_term", ndim=2, dims="(B, N)")
-    check_tensor(gates, "gates", ndim=(1, 2), last=2, dims="(B, 2) or (2,)")
-    if visual_term.shape != tactile_term.shape:
-        raise ValueError(f"visual_term {tuple(visual_term.shape)} and tactile_term {tuple(tactile_term.shape)} "
-                         "must have the same shape")
-    gates = gates if gates.ndim == 2 else gates[None]
-    return torch.addcmul(tactile_term * gates[:, 1:], visual_term, gates[:, :1])
-
-
-def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Tensor:
-    r"""Gaussian tuning to the path-integrated position: ``exp(-|p - c_i|^2 / (2 sigma^2))``.
-
-    Args:
-        position: ``(B, 2)`` the odometry position (m).
-        centres: ``(N, 2)`` the field centres (m).
-        sigma: the field width (m, > 0).
-    Returns:
-        ``(B, N)`` rates in ``(0, 1]``.
-    """
-    check_tensor(position, "position", ndim=2, last=2, dims="(B, 2)")
-    check_tensor(centres, "centres", ndim=2, last=2, dims="(N, 2)")
-    check_same_device("position", position, "centres", centres)
-    check_finite(position, "position")
-    if not sigma > 0:
-        raise ValueError(f"sigma must be > 0, got {sigma}")
-    d2 = (position[:, None, :].to(centres.dtype) - centres[None]).square().sum(-1)
-    return torch.exp(-d2 / (2 * sigma**2))
-
-
-def _check_code(activity: Tensor, centres: Tensor) -> None:
-    check_tensor(activity, "activity", ndim=2, dims="(B, N)")
-    check_tensor(centres, "centres", ndim=2, dims="(N, 2)")
-    if activity.shape[1] != centres.shape[0]:
-        raise ValueError(f"activity has {activity.shape[1]} cells but centres has {centres.shape[0]}")
-    check_same_device("activity", activity, "centres", centres)
-
-
-def _weights(activity: Tensor, threshold: float) -> Tensor:
-    if not 0 <= threshold < 1:
-        raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
-    activity = activity.clamp_min(0)
-    if threshold == 0:
-        return activity
-    peak = activity.amax(-1, keepdim=True)
-    return (activity - threshold * peak).clamp_min(0)
-
-
-def population_vector(activity: Tensor, centres: Tensor, *, threshold: float = 0.0) -> Tensor:
-    r"""The position a place code stands for: ``sum_i a_i c_i / sum_i a_i``.
-
-    Args:
-        activity: ``(B, N)`` non-negative place-cell rates.
-        centres: ``(N, 2)`` the cells' field centres (m).
-        threshold: only the activity above ``threshold * max_i r_i`` counts
-            (``a_i = max(r_i - threshold * max r, 0)``); 0 keeps every cell.
-    Returns:
-        ``(B, 2)`` positions (m); the mean of the centres where all activity is zero.
-    """
-    _check_code(activity, centres)
-    a = _weights(activity, threshold)
-    total = a.sum(-1, keepdim=True)
-    flat = total <= 0
-    a = torch.where(flat, torch.ones_like(a), a)
-    return (a @ centres) / a.sum(-1, keepdim=True)
-
-
-def place_code_spread(activity: Tensor, centres: Tensor, *, threshold: float = 0.0) -> tuple[Tensor, Tensor]:
-    r"""The spread of a place code around its centre of mass (``sigma_pc`` of eq. 6).
-
-    ``sigma_pc = sqrt(sum_i a_i |c_i - m|^2 / sum_i a_i)``, with ``m`` the centre of mass
-    (the population vector) and ``a_i`` the activities (above ``threshold * max``).
-
-    Args:
-        activity: ``(B, N)`` non-negative rates.
-        centres: ``(N, 2)`` field centres (m).
-    Returns:
-        ``(sigma_pc (B,), centre_of_mass (B, 2))``, both in m.
-    """
-    _check_code(activity, centres)
-    a = _weights(activity, threshold)
-    total = a.sum(-1, keepdim=True)
-    a = torch.where(total <= 0, torch.ones_like(a), a)
-    total = a.sum(-1, keepdim=True)
-    com = (a @ centres) / total
-    sq = (centres[None] - com[:, None]).square().sum(-1)  # (B, N)
-    spread = ((a * sq).sum(-1) / total[:, 0]).clamp_min(0).sqrt()
-    return spread, com
-
-
-def population_activity(activity: Tensor) -> Tensor:
-    """The mean rate of the population (``act_pc`` of eq. 6): ``(B, N)`` -> ``(B,)``."""
-    check_tensor(activity, "activity", ndim=2, dims="(B, N)")
-    if activity.shape[1] == 0:
-        return activity.new_zeros(activity.shape[0])
-    return activity.mean(-1)
 
 
 class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
@@ -164,12 +64,9 @@ class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
     def __init__(self, sigma: float = 0.06, creation_threshold: float = 0.5, capacity: int = 128, *,
                  device=None, dtype=None) -> None:
         super().__init__()
-        if not sigma > 0:
-            raise ValueError(f"sigma must be > 0, got {sigma}")
-        if not 0 < creation_threshold < 1:
-            raise ValueError(f"creation_threshold must lie in (0, 1), got {creation_threshold}")
-        self.sigma = float(sigma)
-        self.creation_threshold = float(creation_threshold)
+        self.sigma = check_number(sigma, "sigma", low=0.0, low_open=True)
+        self.creation_threshold = check_number(creation_threshold, "creation_threshold", low=0.0, high=1.0,
+                                               low_open=True, high_open=True)
         self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))
         self.register_buffer("n_active", torch.zeros((), dtype=torch.long, device=device))
         self._n = 0
@@ -241,9 +138,7 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
     def __init__(self, visual_fan_in: int = 8, tactile_fan_in: int = 8, min_rate: float = 0.5, lr: float = 0.05,
                  capacity: int = 128, *, device=None, dtype=None) -> None:
         super().__init__()
-        if lr < 0:
-            raise ValueError(f"lr must be >= 0, got {lr}")
-        self.lr = float(lr)
+        self.lr = check_number(lr, "lr", low=0.0)
         self.visual = HebbianSynapses(visual_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
         self.tactile = HebbianSynapses(tactile_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
         self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))
@@ -327,7 +222,6 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         if gates.device != visual.device:
             raise ValueError(f"gates is on {gates.device} but the place cells are on {visual.device}")
         check_floating(gates, "gates")
-        check_finite(gates, "gates")
         return allothetic_place_rate(visual, tactile, gates.to(visual.dtype))
 
     @torch.no_grad()
@@ -346,7 +240,11 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
     @torch.no_grad()
     def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
         """Eq. (2) on both synapse groups, with ``post_rates`` ``(B, N)`` as postsynaptic activity
-        (during exploration: the idiothetic place code)."""
+        (during exploration: the idiothetic place code). Non-finite rates are refused before any
+        weight moves."""
+        for name, rates in (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)):
+            check_tensor(rates, name, ndim=2, dims="(B, N)")
+            check_finite(rates, name)
         self.visual.learn_(vc_rates, post_rates, self.lr)
         self.tactile.learn_(tc_rates, post_rates, self.lr)
 

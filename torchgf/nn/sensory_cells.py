@@ -14,55 +14,17 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._numbers import check_number
+from torchgf.functional.sensory_cells import scale_proximity, sensory_cell_activity
 from torchgf.nn.hebbian import GrowingBuffersMixin
 
-__all__ = [
+__all__ = [  # the functions are re-exported from torchgf.functional.sensory_cells
     "SensoryCells",
     "TactileCells",
     "ViewCells",
     "scale_proximity",
     "sensory_cell_activity",
 ]
-
-
-def sensory_cell_activity(x: Tensor, stored: Tensor, sigma: float) -> Tensor:
-    r"""Eq. (1): ``exp(-(mean_j |stored_ij - x_j|)^2 / (2 sigma^2))``.
-
-    Args:
-        x: ``(B, D)`` the current sensor values.
-        stored: ``(N, D)`` the values stored at each cell's creation (its weights ``w_ij``).
-        sigma: the tuning width, in the units of the inputs (> 0).
-    Returns:
-        ``(B, N)`` activities in ``(0, 1]`` (1 where the input equals the stored values).
-    """
-    check_tensor(x, "x", ndim=2, dims="(B, D)")
-    check_tensor(stored, "stored", ndim=2, dims="(N, D)")
-    if x.shape[1] != stored.shape[1]:
-        raise ValueError(f"x has {x.shape[1]} sensor values per sample but the cells store {stored.shape[1]} "
-                         f"(x {tuple(x.shape)}, stored {tuple(stored.shape)})")
-    if not sigma > 0:
-        raise ValueError(f"sigma must be > 0, got {sigma}")
-    return _activity(x, stored, sigma)
-
-
-def _activity(x: Tensor, stored: Tensor, sigma: float) -> Tensor:
-    if stored.shape[0] == 0:
-        return x.new_zeros(x.shape[0], 0)
-    # exp(-(d / D)^2 / (2 sigma^2)) with d the L1 distance
-    return torch.cdist(x, stored, p=1).square_().mul_(-1.0 / (2.0 * (x.shape[1] * sigma) ** 2)).exp_()
-
-
-def scale_proximity(readings: Tensor, max_reading: float = 1023.0) -> Tensor:
-    """Infrared proximity readings (10-bit, 0 .. 1023, higher = closer) scaled to ``[0, 1]``.
-
-    Args:
-        readings: ``(..., 8)`` raw readings.
-        max_reading: the full-scale reading (1023 for the Khepera's 10-bit converter).
-    """
-    check_tensor(readings, "readings")
-    check_floating(readings, "readings")
-    check_finite(readings, "readings")
-    return (readings / max_reading).clamp(0.0, 1.0)
 
 
 class SensoryCells(GrowingBuffersMixin, nn.Module):
@@ -94,12 +56,13 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
         super().__init__()
         if n_inputs < 1:
             raise ValueError(f"n_inputs must be >= 1, got {n_inputs}")
-        if not sigma > 0:
-            raise ValueError(f"sigma must be > 0, got {sigma}")
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
+        if dtype is not None and dtype not in (torch.float32, torch.float64):
+            raise TypeError(f"dtype must be torch.float32 or torch.float64 (torch.cdist has no {dtype} kernel), "
+                            f"got {dtype}")
         self.n_inputs = int(n_inputs)
-        self.sigma = float(sigma)
+        self.sigma = check_number(sigma, "sigma", low=0.0, low_open=True)
         self.register_buffer("stored", torch.zeros(capacity, n_inputs, device=device, dtype=dtype))
         self.register_buffer("n_active", torch.zeros((), dtype=torch.long, device=device))
         self._n = 0
@@ -129,9 +92,12 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
     def forward(self, x: Tensor) -> Tensor:
         check_tensor(x, "x", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
         self._check_input(x, "x")
+        if self.stored.dtype not in (torch.float32, torch.float64):  # e.g. after .half(): refuse by name
+            raise TypeError(f"the cells' dtype must be torch.float32 or torch.float64 (torch.cdist has no "
+                            f"{self.stored.dtype} kernel), got {self.stored.dtype}")
         if x.dtype != self.stored.dtype:
             x = x.to(self.stored.dtype)
-        return _activity(x, self.stored[: self._n], self.sigma)
+        return sensory_cell_activity(x, self.stored[: self._n], self.sigma)
 
     @torch.no_grad()
     def create(self, x: Tensor) -> int | list[int]:
@@ -164,11 +130,12 @@ class ViewCells(SensoryCells):
     Args:
         n_features: D, the length of a view's Gabor feature vector
             (:class:`torchgf.vision.gabor.GaborFilterBank` gives ``n_filters * grid_h * grid_w``).
-        sigma: the tuning width of eq. (1), in units of the Gabor magnitudes.
+        sigma: the tuning width of eq. (1), in units of the Gabor magnitudes; 0.0073 is 0.003
+            divided by the mean lit brightness (0.41), the same tuning for gain-controlled images.
         capacity: cells preallocated.
     """
 
-    def __init__(self, n_features: int, sigma: float = 0.02, capacity: int = 64, *, device=None, dtype=None) -> None:
+    def __init__(self, n_features: int, sigma: float = 0.0073, capacity: int = 64, *, device=None, dtype=None) -> None:
         super().__init__(n_features, sigma, capacity, device=device, dtype=dtype)
 
 
@@ -177,12 +144,13 @@ class TactileCells(SensoryCells):
     (:func:`scale_proximity`).
 
     Args:
-        sigma: the tuning width of eq. (1), in units of the scaled proximity.
+        sigma: the tuning width of eq. (1), in units of the scaled proximity; 0.005 is the width
+            gating_light_dark runs (2 to 8 times wider did not make touch help localisation).
         n_sensors: the number of proximity sensors (8 on the Khepera).
         capacity: cells preallocated.
     """
 
-    def __init__(self, sigma: float = 0.02, n_sensors: int = 8, capacity: int = 64, *, device=None, dtype=None) -> None:
+    def __init__(self, sigma: float = 0.005, n_sensors: int = 8, capacity: int = 64, *, device=None, dtype=None) -> None:
         super().__init__(n_sensors, sigma, capacity, device=device, dtype=dtype)
 
     def _check_values(self, x: Tensor, name: str) -> None:

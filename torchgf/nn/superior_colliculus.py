@@ -19,33 +19,17 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._numbers import check_number
+from torchgf.functional.superior_colliculus import multimodal_rate
 from torchgf.nn.hebbian import HebbianSynapses
 
-__all__ = [
+__all__ = [  # multimodal_rate is re-exported from torchgf.functional.superior_colliculus
     "MultimodalCells",
     "SuperiorColliculus",
     "SuperiorColliculusActivity",
     "UnimodalCells",
     "multimodal_rate",
 ]
-
-
-def multimodal_rate(visual_term: Tensor, tactile_term: Tensor, k: float) -> Tensor:
-    r"""Eq. (4): ``tanh(k * visual_term * tactile_term)``.
-
-    Args:
-        visual_term: ``(B, N)`` the weighted mean (eq. 3) of each MM cell's UV inputs.
-        tactile_term: ``(B, N)`` the weighted mean of its UT inputs.
-        k: the gain constant (> 0).
-    """
-    check_tensor(visual_term, "visual_term", ndim=2, dims="(B, N)")
-    check_tensor(tactile_term, "tactile_term", ndim=2, dims="(B, N)")
-    if visual_term.shape != tactile_term.shape:
-        raise ValueError(f"visual_term {tuple(visual_term.shape)} and tactile_term {tuple(tactile_term.shape)} "
-                         "must have the same shape")
-    if not k > 0:
-        raise ValueError(f"k must be > 0, got {k}")
-    return torch.tanh(k * visual_term * tactile_term)
 
 
 class UnimodalCells(nn.Module):
@@ -104,9 +88,7 @@ class MultimodalCells(nn.Module):
 
     def __init__(self, k: float = 3.0, fan_in: int = 4, capacity: int = 32, *, device=None, dtype=None) -> None:
         super().__init__()
-        if not k > 0:
-            raise ValueError(f"k must be > 0, got {k}")
-        self.k = float(k)
+        self.k = check_number(k, "k", low=0.0, low_open=True)
         self.visual = HebbianSynapses(fan_in, capacity, device=device, dtype=dtype)
         self.tactile = HebbianSynapses(fan_in, capacity, device=device, dtype=dtype)
 
@@ -131,7 +113,10 @@ class MultimodalCells(nn.Module):
         return i
 
     def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float) -> Tensor:
-        """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity."""
+        """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity
+        (non-finite rates are refused before any weight moves)."""
+        check_finite(uv_rates, "uv_rates")
+        check_finite(ut_rates, "ut_rates")
         rates = self(uv_rates, ut_rates)
         self.visual.learn_(uv_rates, rates, lr)
         self.tactile.learn_(ut_rates, rates, lr)
@@ -177,14 +162,11 @@ class SuperiorColliculus(nn.Module):
         super().__init__()
         for name, value in (("visual_threshold", visual_threshold), ("tactile_threshold", tactile_threshold),
                             ("novelty_threshold", novelty_threshold)):
-            if not 0 <= value <= 1:
-                raise ValueError(f"{name} must lie in [0, 1], got {value}")
-        if lr < 0:
-            raise ValueError(f"lr must be >= 0, got {lr}")
+            check_number(value, name, low=0.0, high=1.0)
+        self.lr = check_number(lr, "lr", low=0.0)
         self.visual_threshold = float(visual_threshold)
         self.tactile_threshold = float(tactile_threshold)
         self.novelty_threshold = float(novelty_threshold)
-        self.lr = float(lr)
         self.unimodal_visual = UnimodalCells(unimodal_fan_in, capacity, device=device, dtype=dtype)
         self.unimodal_tactile = UnimodalCells(unimodal_fan_in, capacity, device=device, dtype=dtype)
         self.multimodal = MultimodalCells(k, multimodal_fan_in, capacity, device=device, dtype=dtype)

@@ -1,0 +1,87 @@
+"""The gating network's signals (Strösslin et al. 2002, section 3.3): its five inputs, the
+place-code reward of eq. (6), and a path-integration agreement signal (beyond the paper).
+
+Eq. (6): ``q = [exp(-(sigma_pc - sigma_opt)^2 / (2 sigma_size^2)) - d_size]
+* [exp(-(act_pc - act_opt)^2 / (2 sigma_act^2)) - d_act]``. As written in the paper, the product
+is positive also when both brackets are negative (a very disperse code at a very wrong activity);
+:func:`gating_reward` computes it as written.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from torchgf.functional._checks import check_tensor
+
+__all__ = ["GATING_INPUTS", "gating_inputs", "gating_reward", "path_integration_agreement"]
+
+#: The gating network's five inputs, in order.
+GATING_INPUTS = ("mUV", "mUT", "mMM", "rV", "rT")
+
+
+def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_size: float, d_size: float,
+                  act_opt: float, sigma_act: float, d_act: float) -> Tensor:
+    r"""Eq. (6): the reward of a place code from its spread ``sigma_pc`` and activity ``act_pc``.
+
+    Args:
+        spread: ``(B,)`` the spread of the place code around its centre of mass (m).
+        activity: ``(B,)`` its mean activity.
+        sigma_opt, sigma_size: the optimal spread and the tolerance around it (m; checked > 0 where
+            they are set, :class:`~torchgf.nn.gating.PlaceCodeReward`).
+        d_size: the offset below which the spread bracket turns negative.
+        act_opt, sigma_act: the optimal activity and the tolerance around it (> 0 for sigma_act).
+        d_act: the offset of the activity bracket.
+    Returns:
+        ``(B,)`` rewards ``q``.
+    """
+    check_tensor(spread, "spread", ndim=1, dims="(B,)")
+    check_tensor(activity, "activity", ndim=1, dims="(B,)")
+    if spread.shape != activity.shape:
+        raise ValueError(f"spread {tuple(spread.shape)} and activity {tuple(activity.shape)} must have one shape")
+    size = (spread - sigma_opt).square_().mul_(-0.5 / sigma_size**2).exp_().sub_(d_size)
+    act = (activity - act_opt).square_().mul_(-0.5 / sigma_act**2).exp_().sub_(d_act)
+    return size.mul_(act)
+
+
+def gating_inputs(unimodal_visual: Tensor, unimodal_tactile: Tensor, multimodal: Tensor, brightness: Tensor,
+                  proximity: Tensor) -> Tensor:
+    """Stack the five inputs of the gating network, ``(B, 5)`` in the order of :data:`GATING_INPUTS`.
+
+    Args:
+        unimodal_visual, unimodal_tactile, multimodal: ``(B, N_pop)`` SC rates (their means are
+            mUV, mUT, mMM; 0 for an empty population).
+        brightness: ``(B,)`` the mean pixel brightness of the raw image, rV, in ``[0, 1]``.
+        proximity: ``(B, 8)`` the scaled proximity values (their mean is rT).
+    """
+    for name, rates in (("unimodal_visual", unimodal_visual), ("unimodal_tactile", unimodal_tactile),
+                        ("multimodal", multimodal)):
+        check_tensor(rates, name, ndim=2, dims="(B, N)")
+    check_tensor(brightness, "brightness", ndim=1, dims="(B,)")
+    check_tensor(proximity, "proximity", ndim=2, dims="(B, 8)")
+    b = proximity.shape[0]
+    cols = [r.mean(-1, keepdim=True) if r.shape[-1] else proximity.new_zeros(b, 1)
+            for r in (unimodal_visual, unimodal_tactile, multimodal)]
+    cols += [brightness[:, None].to(proximity.dtype), proximity.mean(-1, keepdim=True)]
+    return torch.cat(cols, dim=-1)
+
+
+def path_integration_agreement(allothetic_position: Tensor, idiothetic_position: Tensor, scale: float) -> Tensor:
+    r"""A place-code quality beyond the paper: how well the allothetic code agrees with the
+    idiothetic (path-integration) code, ``q = -|x_allo - x_idio| / scale``.
+
+    ``x_allo`` and ``x_idio`` are the population vectors of the two codes (m); ``scale`` is the
+    place-field width, so ``q`` is the disagreement in field widths, 0 when they agree: it rates
+    accuracy against the calibration signal the robot carries (Arleo & Gerstner 2000) where eq. (6)
+    rates only compactness and activity.
+
+    Args:
+        allothetic_position: ``(B, 2)`` the allothetic code's population vector (m).
+        idiothetic_position: ``(B, 2)`` the idiothetic code's population vector (m).
+        scale: the place-field width (m, > 0).
+    Returns:
+        ``(B,)``, ``<= 0``.
+    """
+    check_tensor(allothetic_position, "allothetic_position", ndim=2, last=2, dims="(B, 2)")
+    check_tensor(idiothetic_position, "idiothetic_position", ndim=2, last=2, dims="(B, 2)")
+    return (allothetic_position - idiothetic_position).norm(dim=-1).div_(-scale)
