@@ -19,19 +19,12 @@ import pytest
 import torch
 
 from torchgf.nn import (
-    AllotheticPlaceCells,
     GainField,
-    GatingNetwork,
     GaussianField2d,
     GaussianMask2d,
     GoSignalSGD,
-    IdiotheticPlaceCells,
     MeanFieldFilter,
-    PlaceCodeReward,
     PopulationCode,
-    SuperiorColliculus,
-    TactileCells,
-    ViewCells,
     WinnerTakeAll,
 )
 
@@ -109,55 +102,6 @@ def _fields(device):
     return modules, run
 
 
-def _sensory_and_colliculus(device):
-    view = ViewCells(6, sigma=0.2, device=device)
-    touch = TactileCells(sigma=0.2, device=device)
-    sc = SuperiorColliculus(device=device)
-    feats = torch.rand(4, 6, generator=_gen(1))
-    prox = torch.rand(4, 8, generator=_gen(2))
-    view.create(feats.to(device))
-    touch.create(prox.to(device))
-    modules = torch.nn.ModuleDict({"view": view, "touch": touch, "sc": sc})
-    vc, tc = view(feats.to(device)), touch(prox.to(device))
-    sc.unimodal_visual.create(vc[0])
-    sc.unimodal_tactile.create(tc[0])
-    act = sc(vc[:1], tc[:1])
-    sc.multimodal.create(act.unimodal_visual[0], act.unimodal_tactile[0])
-    query_f = torch.rand(3, 6, generator=_gen(3))
-    query_p = torch.rand(3, 8, generator=_gen(4))
-
-    def run(m, dev):
-        v, t = m["view"](query_f.to(dev)), m["touch"](query_p.to(dev))
-        return v, t, m["sc"](v, t)
-    return modules, run
-
-
-def _place_cells_and_gate(device):
-    idio = IdiotheticPlaceCells(sigma=0.1, device=device)
-    allo = AllotheticPlaceCells(visual_fan_in=3, tactile_fan_in=3, device=device)
-    gate = GatingNetwork(gain=2.0, exploration_std=0.1, device=device)
-    reward = PlaceCodeReward().to(device)
-    for p in torch.rand(5, 2, generator=_gen(1)) - 0.5:
-        idio.create(p.to(device))
-    vc = torch.rand(6, generator=_gen(2))
-    tc = torch.rand(6, generator=_gen(3))
-    allo.create(vc.to(device), tc.to(device), torch.tensor([0.1, -0.2]).to(device))
-    allo.create(vc.flip(0).to(device), tc.flip(0).to(device), torch.tensor([-0.3, 0.2]).to(device))
-    modules = torch.nn.ModuleDict({"idio": idio, "allo": allo, "gate": gate, "reward": reward})
-    where = torch.rand(4, 2, generator=_gen(4)) - 0.5
-    inputs = torch.rand(4, 5, generator=_gen(5))
-    vq, tq = torch.rand(4, 6, generator=_gen(6)), torch.rand(4, 6, generator=_gen(7))
-
-    def run(m, dev):
-        m = copy.deepcopy(m)
-        gates = m["gate"](inputs.to(dev))
-        code = m["allo"](vq.to(dev), tq.to(dev), gates)
-        q = m["reward"](torch.full((4,), 0.1, device=dev), code.mean(1))
-        m["gate"].learn_(inputs.to(dev), gates + 0.05, q, gates)
-        return m["idio"](where.to(dev)), gates, code, q, m["gate"].weight
-    return modules, run
-
-
 def _body_schema(device):
     from torchgf.models import BodySchema
 
@@ -170,17 +114,6 @@ def _body_schema(device):
     def run(m, dev):
         return tuple(m(angle.to(dev), target.to(dev), touch.to(dev)))
     return model, run
-
-
-def _gabor(device):
-    from torchgf.vision.gabor import GaborFilterBank
-
-    bank = GaborFilterBank(device=device)
-    images = torch.rand(2, 48, 64, generator=_gen(1))
-
-    def run(m, dev):
-        return m.features(images.to(dev))
-    return bank, run
 
 
 def _jaco_arm(device):
@@ -219,10 +152,7 @@ CASES = {
     "go_signal_learning": _gain_field_learning,
     "population_code": _population_code,
     "neural_fields": _fields,
-    "sensory_cells_and_colliculus": _sensory_and_colliculus,
-    "place_cells_and_gate": _place_cells_and_gate,
     "body_schema": _body_schema,
-    "gabor": _gabor,
 }
 
 

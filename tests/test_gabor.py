@@ -108,3 +108,25 @@ class TestGaborFilterBank:
         fresh.load_state_dict(bank.state_dict())
         torch.testing.assert_close(fresh.kernels, bank.kernels)
         assert "stride=2" in repr(bank)
+
+
+# -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
+from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from torchgf.vision.gabor import GaborFilterBank  # noqa: E402
+
+
+def _finite_inputs(*ts):
+    return all(not isinstance(t, torch.Tensor) or not t.is_floating_point() or t.device.type == "meta"
+               or bool(torch.isfinite(t).all()) for t in ts)
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_gabor_bank(data):
+    bank = GaborFilterBank()
+    image = data.draw(st.one_of(tensors(), shaped((None, 1, 16, 16)), shaped((None, 12, 20))))
+    out = call(bank, image)
+    if out is not None:
+        assert out.shape[0] == image.shape[0] and _finite_inputs(image)

@@ -172,3 +172,61 @@ def test_batch_update_is_the_mean_of_the_papers_rule_per_sample():
     net.learn_(x, emitted, q)
     expected = w0 + sum(0.3 * q[b] * emitted[b][:, None] * (x[b][None] - w0) for b in range(4)) / 4  # eq. (2) x q
     torch.testing.assert_close(net.weight, expected)
+
+
+# -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
+from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from torchgf.nn import PlaceCodeReward  # noqa: E402
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_gating_network(data):
+    net = GatingNetwork()
+    before = net.weight.detach().clone()
+    inputs = data.draw(st.one_of(tensors(), shaped((None, 5))))
+    gates = call(net, inputs)  # the forward checks shapes, dtypes and devices, not values
+    if gates is not None:
+        assert gates.shape == (inputs.shape[0], 2)
+    emitted = data.draw(st.one_of(tensors(), shaped((inputs.shape[0] if inputs.ndim else 1, 2))))
+    reward = data.draw(st.one_of(st.floats(-2, 2), special, tensors(max_dims=1)))
+    if call(net.learn_, inputs, emitted, reward) is None:
+        assert torch.equal(net.weight, before)  # a refused update changes nothing
+    assert bool(torch.isfinite(net.weight).all())
+    spread, activity = data.draw(tensors(max_dims=1)), data.draw(tensors(max_dims=1))
+    q = call(PlaceCodeReward(), spread, activity)
+    if q is not None:
+        assert q.shape == spread.shape
+
+
+# -- issue 15: every hyper-parameter finite and in range -------------------------------------------
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+@pytest.mark.parametrize("arg", ["initial_weight", "gain", "lr", "exploration_std", "max_gate", "baseline_rate",
+                                 "min_weight", "max_weight"])
+def test_non_finite_hyper_parameters_are_refused(arg, bad):
+    with pytest.raises(ValueError, match=f"{arg} must be a finite number"):
+        GatingNetwork(**{arg: bad})
+
+
+@pytest.mark.parametrize("arg, value", [("lr", -0.1), ("gain", 0.0), ("max_gate", 0.0), ("exploration_std", -1.0),
+                                        ("baseline_rate", 1.5), ("initial_weight", 10.0)])
+def test_out_of_range_hyper_parameters_are_refused(arg, value):
+    with pytest.raises(ValueError, match=f"{arg} must lie in"):
+        GatingNetwork(**{arg: value})
+
+
+@pytest.mark.parametrize("arg", ["sigma_opt", "sigma_size", "d_size", "act_opt", "sigma_act", "d_act"])
+def test_reward_constants_must_be_finite(arg):
+    with pytest.raises(ValueError, match=f"{arg} must be a finite number"):
+        PlaceCodeReward(**{arg: float("nan")})
+
+
+def test_path_integration_agreement_against_a_hand_computation():
+    from torchgf.functional import path_integration_agreement
+
+    allo = torch.tensor([[0.0, 0.0], [0.3, 0.4]])
+    idio = torch.tensor([[0.0, 0.0], [0.0, 0.0]])
+    torch.testing.assert_close(path_integration_agreement(allo, idio, 0.05), torch.tensor([0.0, -0.5 / 0.05]))

@@ -156,3 +156,81 @@ def test_inputs_on_another_device_are_refused_by_name():
         place(torch.zeros(3, 2, device="meta"))
     with pytest.raises(ValueError, match="activity is on meta but centres is on cpu"):
         population_vector(torch.zeros(3, 1, device="meta"), place.active_centres)
+
+
+# -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
+from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from torchgf.nn import SuperiorColliculus  # noqa: E402
+from torchgf.nn.place_cells import AllotheticPlaceCells, IdiotheticPlaceCells  # noqa: E402
+
+
+def _finite_inputs(*ts):
+    return all(not isinstance(t, torch.Tensor) or not t.is_floating_point() or t.device.type == "meta"
+               or bool(torch.isfinite(t).all()) for t in ts)
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_superior_colliculus_and_place_cells(data):
+    """Forwards check shapes (not values); learning refuses non-finite rates before a weight moves."""
+    sc = SuperiorColliculus()
+    vc = data.draw(st.one_of(tensors(), shaped((None, 5))))
+    tc = data.draw(st.one_of(tensors(), shaped((None, 4))))
+    out = call(sc, vc, tc)
+    if out is not None:
+        assert all(r.shape[0] == vc.shape[0] for r in out)
+    sc.explore(torch.rand(5), torch.rand(4), 0.6, 0.4)
+    before = {k: v.clone() for k, v in sc.state_dict().items()}
+    if vc.ndim == 2 and tc.ndim == 2 and vc.shape[0] and tc.shape[0]:
+        if call(sc.explore, vc[0], tc[0], 0.6, 0.4) is None:  # refused: nothing changed
+            for k, v in sc.state_dict().items():
+                assert torch.equal(v, before[k]), k
+        else:
+            assert _finite_inputs(vc[0], tc[0]), "a non-finite rate reached the SC weights"
+    place = IdiotheticPlaceCells()
+    place.create(torch.tensor([0.1, 0.2]))
+    pos = data.draw(st.one_of(tensors(), shaped((None, 2))))
+    rates = call(place, pos)
+    if rates is not None:
+        assert rates.shape == (pos.shape[0], 1)
+    allo = AllotheticPlaceCells(visual_fan_in=2, tactile_fan_in=2)
+    allo.create(torch.rand(5), torch.rand(4), torch.tensor([0.0, 0.0]))
+    gates = data.draw(st.one_of(tensors(), shaped((None, 2))))
+    rates = call(allo, vc, tc, gates)
+    if rates is not None:
+        assert rates.shape == (vc.shape[0], 1)
+    post = data.draw(st.one_of(tensors(), shaped((1, 1))))
+    weights = allo.visual.weight.clone(), allo.tactile.weight.clone()
+    try:
+        allo.learn_(torch.rand(1, 5), torch.rand(1, 4), post)
+    except (ValueError, TypeError):  # refused: nothing changed
+        assert torch.equal(allo.visual.weight, weights[0]) and torch.equal(allo.tactile.weight, weights[1])
+    else:
+        assert _finite_inputs(post), "a non-finite post_rates reached the weights"
+    assert bool(torch.isfinite(allo.visual.weight).all() and torch.isfinite(allo.tactile.weight).all())
+
+
+# -- issue 15: NaN targets do not poison the weights; hyper-parameters finite ----------------------
+
+def test_learning_with_nan_post_rates_is_refused_and_changes_nothing():
+    cells = AllotheticPlaceCells(visual_fan_in=2, tactile_fan_in=2)
+    cells.create(torch.rand(3), torch.rand(2), torch.tensor([0.0, 0.1]))
+    before = cells.visual.weight.clone(), cells.tactile.weight.clone()
+    with pytest.raises(ValueError, match="post_rates holds non-finite"):
+        cells.learn_(torch.rand(1, 3), torch.rand(1, 2), torch.full((1, 1), float("nan")))
+    assert torch.equal(cells.visual.weight, before[0]) and torch.equal(cells.tactile.weight, before[1])
+    assert bool(torch.isfinite(cells(torch.rand(1, 3), torch.rand(1, 2), torch.ones(1, 2))).all())
+
+
+@pytest.mark.parametrize("kwargs", [{"lr": float("nan")}, {"lr": float("inf")}, {"lr": -1.0}])
+def test_allothetic_hyper_parameters_are_checked(kwargs):
+    with pytest.raises(ValueError, match="lr must"):
+        AllotheticPlaceCells(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs", [{"sigma": float("nan")}, {"sigma": float("inf")}, {"creation_threshold": 1.0}])
+def test_idiothetic_hyper_parameters_are_checked(kwargs):
+    with pytest.raises(ValueError, match="must"):
+        IdiotheticPlaceCells(**kwargs)

@@ -103,3 +103,65 @@ class TestTactileCells:
         cells.create(near_wall)
         r = cells(torch.zeros(1, 8))[0]
         assert r[0] == 1.0 and r[1] < 1e-6
+
+
+# -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
+from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from torchgf.nn import TactileCells, ViewCells  # noqa: E402
+
+
+def _finite_inputs(*ts):
+    return all(not isinstance(t, torch.Tensor) or not t.is_floating_point() or t.device.type == "meta"
+               or bool(torch.isfinite(t).all()) for t in ts)
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_sensory_cells(data):
+    view, touch = ViewCells(6, capacity=2), TactileCells()
+    view.create(torch.rand(3, 6))
+    touch.create(torch.rand(8))
+    for cells, d in ((view, 6), (touch, 8)):
+        x = data.draw(st.one_of(tensors(), shaped((None, d))))
+        out = call(cells, x)  # the forward checks shapes, dtypes and devices, not values
+        if out is not None:
+            assert out.shape == (x.shape[0], cells.n_cells)
+        created = call(cells.create, x)
+        if created is not None:
+            assert _finite_inputs(x)
+
+
+# -- issue 15: state that validates, dtypes refused by name, autograd -------------------------------
+
+@pytest.mark.parametrize("count", [50, -1])
+def test_a_state_whose_count_the_stored_rows_cannot_hold_is_refused(count):
+    cells = ViewCells(4, capacity=2)
+    cells.create(torch.rand(2, 4))
+    state = cells.state_dict()
+    state["n_active"] = torch.tensor(count)
+    fresh = ViewCells(4, capacity=2)
+    with pytest.raises(RuntimeError, match=r"n_active: expected a count in \[0, 2\]"):
+        fresh.load_state_dict(state)
+    assert fresh.n_cells == 0
+
+
+@pytest.mark.parametrize("dtype", [torch.float16, torch.bfloat16])
+def test_half_precision_is_refused_by_name(dtype):
+    with pytest.raises(TypeError, match="dtype must be torch.float32 or torch.float64"):
+        ViewCells(4, dtype=dtype)
+    cells = ViewCells(4)
+    cells.create(torch.rand(1, 4))
+    with pytest.raises(TypeError, match="cdist has no"):
+        cells.to(dtype)(torch.rand(1, 4, dtype=dtype))
+
+
+def test_gradients_flow_through_view_cells():
+    """Eq. (1) against finite differences (gradcheck in float64)."""
+    cells = ViewCells(3, sigma=0.3, dtype=torch.float64)
+    cells.create(torch.rand(2, 3, dtype=torch.float64))
+    x = torch.rand(2, 3, dtype=torch.float64, requires_grad=True)
+    (grad,) = torch.autograd.grad(cells(x).sum(), x)
+    assert grad.shape == x.shape
+    assert torch.autograd.gradcheck(cells, (x,))

@@ -81,10 +81,12 @@ def test_the_models_fused_step_equals_the_modules_one_by_one():
     torch.testing.assert_close(out.visual_term, visual)
     torch.testing.assert_close(out.tactile_term, tactile)
     torch.testing.assert_close(model.place_code(out, out.gates), model.place_cells(vc, tc, out.gates))
-    with pytest.raises(ValueError, match="scaled to"):
-        model.step(feats, prox * 10, bright)
-    with pytest.raises(ValueError, match="non-finite"):
-        model.step(feats * float("nan"), prox, bright)
+    with pytest.raises(ValueError, match="images holds non-finite"):  # values are checked where they enter
+        model.sense(torch.full((1, 48, 64), float("nan")), torch.zeros(1, 8))
+    with pytest.raises(ValueError, match="readings holds non-finite"):
+        model.sense(torch.rand(1, 48, 64), torch.full((1, 8), float("nan")))
+    with pytest.raises(ValueError, match="batch size"):
+        model.step(feats, prox[:1], bright)
 
 
 # -- every module of the model: torch.compile, parameters_to_vector, functional_call, deepcopy --------
@@ -199,3 +201,34 @@ def test_the_default_model_is_the_tuned_one():
     assert (net.gain, net.initial_weight, net.lr, net.post) == (10.0, 0.01, 1.0, "fluctuation")
     for arg in ("gain", "initial_weight", "lr", "exploration_std", "max_gate", "post", "baseline_rate"):
         assert getattr(net, arg) == sig[arg].default
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_modules_give_the_cpu_numbers_on_the_device(name, device):
+    """Moved by .to(), the built module gives the CPU numbers; its state_dict carries it back."""
+    import copy
+
+    module, args = _built_modules()[name]
+    want = torch.utils._pytree.tree_leaves(module(*args))
+    moved = copy.deepcopy(module).to(device)
+    for t in moved.buffers():
+        assert t.device.type == device.type
+    got = torch.utils._pytree.tree_leaves(moved(*[a.to(device) for a in args]))
+    for g, w in zip(got, want):
+        assert g.device.type == device.type
+        torch.testing.assert_close(g.cpu(), w, rtol=1e-4, atol=1e-5)
+    back = _built_modules()[name][0]
+    back.load_state_dict({k: v.cpu() for k, v in moved.state_dict().items()})
+    for g, w in zip(torch.utils._pytree.tree_leaves(back(*args)), want):
+        torch.testing.assert_close(g, w)
+
+
+def test_the_model_on_the_device(device):
+    model = _synthetic_model()
+    images, ir = torch.rand(2, 48, 64), torch.full((2, 8), 120.0)
+    want = model.step(*model.sense(images, ir))
+    moved = model.to(device)  # the fused read-outs rebuild for the moved buffers
+    got = moved.step(*moved.sense(images.to(device), ir.to(device)))
+    for g, w in zip(got, want):
+        assert g.device.type == device.type
+        torch.testing.assert_close(g.cpu(), w.cpu(), rtol=1e-4, atol=1e-5)

@@ -248,3 +248,21 @@ def test_fused_weighted_means_equal_the_banks_one_by_one():
         torch.testing.assert_close(g, w)
     with pytest.raises(ValueError, match="pre_rates"):
         fused([x[:, :3], y], check=False)
+
+
+# -- issue 15: hyper-parameters finite and in range; learning refuses NaN before a weight moves ----
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+@pytest.mark.parametrize("arg", ["lr", "k", "visual_threshold", "tactile_threshold", "novelty_threshold"])
+def test_non_finite_hyper_parameters_are_refused(arg, bad):
+    with pytest.raises(ValueError, match=f"{arg} must be a finite number"):
+        SuperiorColliculus(**{arg: bad})
+
+
+def test_multimodal_learning_refuses_nan_before_a_weight_moves():
+    cells = MultimodalCells(fan_in=2)
+    cells.create(torch.rand(3), torch.rand(2))
+    before = cells.visual.weight.clone(), cells.tactile.weight.clone()
+    with pytest.raises(ValueError, match="ut_rates holds non-finite"):
+        cells.learn_(torch.rand(1, 3), torch.full((1, 2), float("nan")), 0.1)
+    assert torch.equal(cells.visual.weight, before[0]) and torch.equal(cells.tactile.weight, before[1])
