@@ -141,10 +141,17 @@ class TestFastReadout:
         rates = torch.rand(3, 30, dtype=torch.float32)
         rates[2] = 0.0  # a silent code
         position, spread, activity = cells.readout(rates, threshold)
-        ref_spread, _ = place_code_spread(rates, cells.active_centres, threshold=threshold)
-        torch.testing.assert_close(position, population_vector(rates, cells.active_centres, threshold=threshold))
-        torch.testing.assert_close(spread, ref_spread, atol=1e-5, rtol=1e-4)
-        torch.testing.assert_close(activity, population_activity(rates))
+        # the direct formulas, sample by sample
+        c = cells.active_centres.double()
+        for b in range(3):
+            r = rates[b].double().clamp_min(0)
+            a = (r - threshold * r.max()).clamp_min(0)
+            a = torch.ones_like(a) if a.sum() == 0 else a
+            m = (a[:, None] * c).sum(0) / a.sum()
+            s = ((a * (c - m).square().sum(-1)).sum() / a.sum()).sqrt()
+            torch.testing.assert_close(position[b].double(), m, atol=1e-6, rtol=1e-5)
+            torch.testing.assert_close(spread[b].double(), s, atol=1e-5, rtol=1e-4)
+        torch.testing.assert_close(activity, rates.mean(-1))
 
 
 def test_inputs_on_another_device_are_refused_by_name():

@@ -18,56 +18,10 @@ A Khepera explores an 80 x 80 cm arena with one rectangular object (PyBullet). T
    of the allothetic code with the learned gates and with fixed weightings (vision only, touch
    only, equal).
 
-The constants of eq. (6) are calibrated against the idiothetic reference code (unless given):
-``sigma_opt`` and ``act_opt`` are the spread and mean activity of the path-integration code during
-exploration; ``sigma_size`` is half the distance from ``sigma_opt`` to the spread of a uniform code
-over all place cells, and ``d_size`` makes the spread bracket vanish for such a uniform code;
-``sigma_act = act_opt / 2``; ``d_act = 0`` (with both offsets positive, the product of eq. (6)
-would reward codes that are disperse *and* at a wrong activity).
-
-A step is "border" when an IR sensor reads anything (an obstacle within its range), "open" else.
-
-Choices the paper leaves open, and why:
-
-- One allothetic place cell per snapshot (direction-specific place cells, all of a location
-  sharing its field centre). View cells are tuned to a heading (a 60 degree camera; a 0.1 rad
-  turn changes the Gabor magnitudes about as much as another place does); a place cell averaging
-  (eq. 3) over the view cells of all 24 headings would see at most one of them at a time, so its
-  visual term would peak near 1/24 while its tactile term reaches 1, and eq. (5) would weigh
-  scales rather than senses.
-- ``code_threshold``: spread (eq. 6) and population vector use the activity above half the peak;
-  with 1600 place cells the low-level activity of the rest would dominate both.
-- Camera gain control (``gain_control``): the Gabor bank sees the image divided by its mean
-  brightness (as a camera's automatic gain would give it); rV stays the mean brightness of the
-  *unprocessed* image, as the paper words it. Without it the dark image's Gabor magnitudes are
-  5 times smaller than the stored ones and match the low-contrast views stored during
-  exploration: in the dark the view cells fired at up to 0.85 at wrong places, and vision-only
-  localisation was at chance (0.30 m in the open field, seed 0); with it, 0.11 m (light 0.11 m).
-  ``view_sigma`` = 0.0073 is the former 0.003 divided by the mean lit brightness (0.41): the same
-  tuning in good light.
-- The learning rule credits the exploratory part of the gates (``gate_post="fluctuation"``); with
-  the emitted gate itself as postsynaptic rate (``gate_post="rate"``, eq. 2 literally) the weights
-  move toward the inputs whatever the reward's sign and the reward of eq. (6) did not grow in our
-  trials. The reward is taken relative to the reward of the noise-free gates at the same step
-  (``gate_baseline="unperturbed"``): the reward of eq. (6) varies far more from place to place
-  than with the exploratory noise, and a running mean (``"running"``) removes none of that.
-- The fixed point of eq. (2), ``w -> r_j``, bounds each weight from above by its input, so the
-  gates reach at most ``gate_gain * |x|^2`` (|x|^2 about 0.19 in light, 0.02 in the dark). Eq. (6)
-  rewards an activity ``act_opt``: a vision-only code needs ``g_VC = act_opt / mean visual term``,
-  about 1 in light. With ``gate_gain`` 2 the gates stayed below 0.4 and the large open-field
-  tactile term (every open-field tactile cell fires at 1 when no IR sensor reads) was used to
-  fill the activity bracket; ``gate_gain`` 10 lets the light gate reach it. The exploration
-  (``gate_exploration_std`` 0.05) keeps a few per cent of gates of that scale, and
-  ``gate_initial_weight`` 0.01 keeps the starting gates (``gain * w0 * sum x``, about 0.06 in
-  light) where they were with gain 2: with 0.05 the starting code was far too active, the activity
-  bracket of eq. (6) was flat at about 0 and the debug run's reward did not grow (0.0094 -> 0.0095).
-- Touch is weighed by what eq. (6) finds, and here it finds little: every open-field tactile cell
-  fires at 1 when no sensor reads (touch-only decoding 0.24 m in the open field, seed 0), and near
-  a wall a contact pattern matches contacts at every wall (0.46 m, worse than the centre guess).
-  In a sweep of the gate ratio on recorded steps, adding touch to vision raised the spread and the
-  error in all four conditions, also with ``tactile_sigma`` 2 to 8 times wider; the reward's
-  optimum is vision alone, and the learned gates follow it (Fig. 3's touch-above-vision orderings
-  are not met).
+The model is :class:`torchgf.models.SpatialLearningModel` (the ``model`` node of the config: its
+arguments, defaults and the reason for each are documented there); the constants of eq. (6) are
+calibrated against the idiothetic code after exploration. A step is "border" when an IR sensor
+reads anything (an obstacle within its range), "open" else.
 
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``

@@ -16,6 +16,8 @@ from torchgf.functional.hebbian import hebbian_update, reward_modulated_hebbian_
 from torchgf.functional.place_cells import (  # noqa: E402
     allothetic_place_rate,
     idiothetic_place_rate,
+    place_code_moments,
+    place_code_readout,
     place_code_spread,
     population_activity,
     population_vector,
@@ -43,6 +45,8 @@ __all__ += [
     "idiothetic_place_rate",
     "multimodal_rate",
     "path_integration_agreement",
+    "place_code_moments",
+    "place_code_readout",
     "place_code_spread",
     "population_activity",
     "population_vector",

@@ -13,6 +13,8 @@ from torchgf.functional._numbers import check_number
 __all__ = [
     "allothetic_place_rate",
     "idiothetic_place_rate",
+    "place_code_moments",
+    "place_code_readout",
     "place_code_spread",
     "population_activity",
     "population_vector",
@@ -65,56 +67,56 @@ def _check_code(activity: Tensor, centres: Tensor) -> None:
     check_same_device("activity", activity, "centres", centres)
 
 
-def _weights(activity: Tensor, threshold: float) -> Tensor:
+def place_code_moments(centres: Tensor) -> Tensor:
+    """``(N, 4)``: ``(c_x, c_y, |c|^2, 1)`` of each field centre, what :func:`place_code_readout` sums."""
+    check_tensor(centres, "centres", ndim=2, last=2, dims="(N, 2)")
+    return torch.cat([centres, centres.square().sum(-1, keepdim=True), torch.ones_like(centres[:, :1])], -1)
+
+
+def place_code_readout(activity: Tensor, moments: Tensor, *, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
+    r"""Population vector, spread (``sigma_pc`` of eq. 6) and activity (``act_pc``) in one product.
+
+    With ``a_i = max(r_i - threshold * max_k r_k, 0)`` (``r`` clipped at 0): the position
+    ``m = sum a_i c_i / sum a_i``, the spread ``sqrt(sum a_i |c_i - m|^2 / sum a_i)`` computed as
+    ``sqrt(sum a |c|^2 / sum a - |m|^2)`` (one ``(B, N) @ (N, 4)`` product), and the mean rate. A
+    silent code (all ``a_i = 0``) counts every cell alike.
+
+    Args:
+        activity: ``(B, N)`` place-cell rates.
+        moments: ``(N, 4)`` from :func:`place_code_moments` (a module caches them).
+        threshold: in ``[0, 1)``; 0 keeps every cell.
+    Returns:
+        ``(position (B, 2) m, spread (B,) m, activity (B,))``.
+    """
+    check_tensor(activity, "activity", ndim=2, dims="(B, N)")
+    check_tensor(moments, "moments", ndim=2, last=4, dims=f"({activity.shape[-1]}, 4)")
+    if activity.shape[1] != moments.shape[0]:
+        raise ValueError(f"activity has {activity.shape[1]} cells but there are {moments.shape[0]} centres")
+    check_same_device("activity", activity, "centres", moments)
     if not 0 <= threshold < 1:
         raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
-    activity = activity.clamp_min(0)
-    if threshold == 0:
-        return activity
-    peak = activity.amax(-1, keepdim=True)
-    return (activity - threshold * peak).clamp_min(0)
+    a = activity.clamp_min(0)
+    if threshold > 0:
+        a = a.sub_(threshold * a.amax(-1, keepdim=True)).clamp_min_(0)
+    sums = a @ moments  # (B, 4): sum a c_x, sum a c_y, sum a |c|^2, sum a
+    total = sums[:, 3:]
+    mean = torch.where(total > 0, sums[:, :3] / total, moments[:, :3].mean(0, keepdim=True))
+    position = mean[:, :2]
+    spread = mean[:, 2].sub(position.square().sum(-1)).clamp_min_(0).sqrt_()
+    return position, spread, population_activity(activity)
 
 
 def population_vector(activity: Tensor, centres: Tensor, *, threshold: float = 0.0) -> Tensor:
-    r"""The position a place code stands for: ``sum_i a_i c_i / sum_i a_i``.
-
-    Args:
-        activity: ``(B, N)`` non-negative place-cell rates.
-        centres: ``(N, 2)`` the cells' field centres (m).
-        threshold: only the activity above ``threshold * max_i r_i`` counts
-            (``a_i = max(r_i - threshold * max r, 0)``); 0 keeps every cell.
-    Returns:
-        ``(B, 2)`` positions (m); the mean of the centres where all activity is zero.
-    """
+    """The position ``(B, 2)`` (m) a place code ``(B, N)`` stands for: :func:`place_code_readout`'s first output."""
     _check_code(activity, centres)
-    a = _weights(activity, threshold)
-    total = a.sum(-1, keepdim=True)
-    flat = total <= 0
-    a = torch.where(flat, torch.ones_like(a), a)
-    return (a @ centres) / a.sum(-1, keepdim=True)
+    return place_code_readout(activity, place_code_moments(centres), threshold=threshold)[0]
 
 
 def place_code_spread(activity: Tensor, centres: Tensor, *, threshold: float = 0.0) -> tuple[Tensor, Tensor]:
-    r"""The spread of a place code around its centre of mass (``sigma_pc`` of eq. 6).
-
-    ``sigma_pc = sqrt(sum_i a_i |c_i - m|^2 / sum_i a_i)``, with ``m`` the centre of mass
-    (the population vector) and ``a_i`` the activities (above ``threshold * max``).
-
-    Args:
-        activity: ``(B, N)`` non-negative rates.
-        centres: ``(N, 2)`` field centres (m).
-    Returns:
-        ``(sigma_pc (B,), centre_of_mass (B, 2))``, both in m.
-    """
+    """``(sigma_pc (B,), centre_of_mass (B, 2))`` (m) of a place code ``(B, N)`` (:func:`place_code_readout`)."""
     _check_code(activity, centres)
-    a = _weights(activity, threshold)
-    total = a.sum(-1, keepdim=True)
-    a = torch.where(total <= 0, torch.ones_like(a), a)
-    total = a.sum(-1, keepdim=True)
-    com = (a @ centres) / total
-    sq = (centres[None] - com[:, None]).square().sum(-1)  # (B, N)
-    spread = ((a * sq).sum(-1) / total[:, 0]).clamp_min(0).sqrt()
-    return spread, com
+    position, spread, _ = place_code_readout(activity, place_code_moments(centres), threshold=threshold)
+    return spread, position
 
 
 def population_activity(activity: Tensor) -> Tensor:

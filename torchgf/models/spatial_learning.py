@@ -57,6 +57,23 @@ class SpatialLearningModel(nn.Module):
     r"""View and tactile cells, the superior colliculus, allothetic and idiothetic place cells,
     the gating network and its reward (Fig. 1 of Strösslin et al. 2002).
 
+    Choices the paper leaves open, one sentence each with its measured reason:
+
+    - One allothetic place cell per snapshot (``views_per_place`` direction-specific cells per
+      location sharing its centre): a 60 degree camera's view cells are tuned to a heading, and a
+      place cell averaging (eq. 3) over all 24 headings would see at most one at a time, its visual
+      term peaking near 1/24 against a tactile term of 1.
+    - ``code_threshold``: spread and population vector use the activity above half the peak; with
+      1600 place cells the low-level activity of the rest would dominate both.
+    - ``gain_control``: without it the dark image's Gabor magnitudes are 5x smaller than the
+      stored ones and vision-only localisation was at chance (0.30 m open field); with it 0.11 m.
+    - ``gate_baseline="unperturbed"``: eq. (6) varies far more from place to place than with the
+      exploratory noise, and a running mean removes none of that.
+    - ``gate_post``, ``gate_gain``, ``gate_initial_weight``: see
+      :class:`~torchgf.nn.gating.GatingNetwork`.
+    - ``quality="path_integration"`` (beyond the paper): eq. (6) rewards a compact code at the
+      right activity, not an accurate one; agreement with the path-integration code rates accuracy.
+
     Args:
         image_height, image_width: the camera image size (px).
         gabor_wavelengths, gabor_orientations, gabor_stride, gabor_pool: the Gabor bank
@@ -80,6 +97,9 @@ class SpatialLearningModel(nn.Module):
             (:class:`~torchgf.nn.gating.GatingNetwork`).
         gate_baseline: ``"unperturbed"`` (the reward of the noise-free gates at the same step is
             subtracted) or ``"running"`` (the network's running mean).
+        quality: the gate learner's quality signal: ``"place_code"`` (eq. 6, the paper's) or
+            ``"path_integration"`` (:func:`~torchgf.functional.gating.path_integration_agreement`
+            with the idiothetic code; :meth:`learning_step` then needs the odometry position).
         sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act: the constants of eq. (6);
             ``None``: calibrated against the idiothetic code by :meth:`calibrate_reward`.
         capacity: cells preallocated per growing population.

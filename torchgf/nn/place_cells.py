@@ -26,6 +26,8 @@ from torchgf.functional._numbers import check_number
 from torchgf.functional.place_cells import (
     allothetic_place_rate,
     idiothetic_place_rate,
+    place_code_moments,
+    place_code_readout,
     place_code_spread,
     population_activity,
     population_vector,
@@ -166,52 +168,23 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         return self.visual.weighted_mean(vc_rates), self.tactile.weighted_mean(tc_rates)
 
     def readout(self, rates: Tensor, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
-        """Population vector, spread and activity of place-cell ``rates`` ``(B, N)`` in one pass.
-
-        The same numbers as :func:`population_vector`, :func:`place_code_spread` and
-        :func:`population_activity` (``threshold`` as there), from the first two moments of the
-        centres: ``sigma_pc^2 = sum a |c|^2 / sum a - |m|^2``.
+        """Population vector, spread and activity of place-cell ``rates`` ``(B, N)``
+        (:func:`~torchgf.functional.place_cells.place_code_readout` with the cached moments).
 
         Returns:
             ``(position (B, 2), spread (B,), activity (B,))``.
         """
         check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
-        if not 0 <= threshold < 1:
-            raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
-        return self._readout(rates, threshold)
-
-    def _readout(self, rates: Tensor, threshold: float) -> tuple[Tensor, Tensor, Tensor]:
-        m = self._mean_moments(rates, threshold)
-        position = m[:, :2]
-        spread = m[:, 2].sub(position.square().sum(-1)).clamp_min_(0).sqrt_()
-        return position, spread, rates.mean(-1)
-
-    def decode(self, rates: Tensor, threshold: float = 0.0) -> Tensor:
-        """The population vector alone (:meth:`readout`'s first output), ``(B, 2)`` (m)."""
-        check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
-        if not 0 <= threshold < 1:
-            raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
-        return self._mean_moments(rates, threshold)[:, :2]
-
-    def _mean_moments(self, rates: Tensor, threshold: float) -> Tensor:
-        """``(B, 3)``: the activity-weighted mean of ``(c_x, c_y, |c|^2)`` over the cells."""
-        moments, mean_moments = self._moments()
-        a = rates.clamp_min(0)
-        if threshold > 0:
-            a = a.sub_(threshold * a.amax(-1, keepdim=True)).clamp_min_(0)
-        sums = a @ moments  # (B, 4): sum a c_x, sum a c_y, sum a |c|^2, sum a
-        total = sums[:, 3:]
-        return torch.where(total > 0, sums[:, :3] / total, mean_moments)  # a silent code: every cell alike
-
-    def _moments(self) -> tuple[Tensor, Tensor]:
         c = self.centres
         key = (self.n_cells, c.data_ptr(), c._version, c.dtype, c.device)
         if getattr(self, "_moments_key", None) != key:
-            centres = c[: self.n_cells]
-            moments = torch.cat([centres, centres.square().sum(-1, keepdim=True), torch.ones_like(centres[:, :1])], -1)
-            self._moments_cache = (moments, moments[:, :3].mean(0, keepdim=True))
+            self._moments_cache = place_code_moments(c[: self.n_cells])
             self._moments_key = key
-        return self._moments_cache
+        return place_code_readout(rates, self._moments_cache, threshold=threshold)
+
+    def decode(self, rates: Tensor, threshold: float = 0.0) -> Tensor:
+        """The population vector alone (:meth:`readout`'s first output), ``(B, 2)`` (m)."""
+        return self.readout(rates, threshold)[0]
 
     def forward(self, vc_rates: Tensor, tc_rates: Tensor, gates: Tensor) -> Tensor:
         visual, tactile = self.terms(vc_rates, tc_rates)
