@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from torchgf.nn.gating import GATING_INPUTS, GatingNetwork, PlaceCodeReward, gating_inputs, gating_reward
-from torchgf.nn.hebbian import reward_modulated_hebbian_update
+from torchgf.functional.hebbian import reward_modulated_hebbian_update
 
 
 class TestEquation6:
@@ -36,17 +36,17 @@ class TestEquation6:
     def test_errors(self):
         with pytest.raises(ValueError, match="sigma_size"):
             PlaceCodeReward(sigma_size=0.0)
-        with pytest.raises(ValueError, match="non-finite"):
-            PlaceCodeReward()(torch.tensor([float("nan")]), torch.tensor([0.1]))
+        with pytest.raises(ValueError, match="one shape"):  # eq. (6) is internal: shapes, not values
+            PlaceCodeReward()(torch.zeros(2), torch.zeros(3))
 
 
 class TestRewardModulatedHebbianRule:
     def test_hand_computation(self):
         w = torch.tensor([[0.5, 0.1]], dtype=torch.float64)
         pre = torch.tensor([[0.2, 0.9]], dtype=torch.float64)
-        post = torch.tensor([0.4], dtype=torch.float64)
-        dw = reward_modulated_hebbian_update(w, pre, post, -0.5, 0.1)
-        expected = [[-0.5 * 0.1 * 0.4 * (0.2 - 0.5), -0.5 * 0.1 * 0.4 * (0.9 - 0.1)]]
+        post = torch.tensor([[0.4]], dtype=torch.float64)
+        dw = reward_modulated_hebbian_update(w, pre, post, torch.tensor([-0.5], dtype=torch.float64))
+        expected = [[-0.5 * 0.4 * (0.2 - 0.5), -0.5 * 0.4 * (0.9 - 0.1)]]
         torch.testing.assert_close(dw, torch.tensor(expected, dtype=torch.float64))
 
     @settings(max_examples=30, deadline=None)
@@ -58,7 +58,7 @@ class TestRewardModulatedHebbianRule:
         before = net.weight.clone()
         net.learn_(torch.tensor([x]), torch.tensor([emitted]), 0.0)
         assert torch.equal(net.weight, before)
-        assert reward_modulated_hebbian_update(before, torch.tensor([x]), torch.rand(2), 0.0, 0.3).abs().max() == 0
+        assert reward_modulated_hebbian_update(before, torch.tensor([x]), torch.rand(1, 2), torch.zeros(1)).abs().max() == 0
 
     def test_no_exploration_no_learning_with_fluctuation_credit(self):
         net = GatingNetwork(post="fluctuation")
@@ -111,7 +111,7 @@ class TestRewardModulatedHebbianRule:
 
 class TestGatingNetwork:
     def test_forward_is_clamped_linear(self):
-        net = GatingNetwork(max_gate=1.0)
+        net = GatingNetwork(max_gate=1.0, gain=1.0)
         net.weight.copy_(torch.tensor([[1.0, 0, 0, 2.0, 0], [0, -1.0, 0, 0, 1.0]]))
         x = torch.tensor([[0.1, 0.5, 0.0, 0.3, 0.2], [0.0, 0.0, 0.0, 0.9, 0.0]])
         torch.testing.assert_close(net(x), torch.tensor([[0.7, 0.0], [1.0, 0.0]]))
@@ -170,11 +170,63 @@ def test_batch_update_is_the_mean_of_the_papers_rule_per_sample():
     w0 = net.weight.clone()
     x, emitted, q = torch.rand(4, 5), torch.rand(4, 2), torch.randn(4)
     net.learn_(x, emitted, q)
-    expected = w0 + sum(reward_modulated_hebbian_update(w0, x[b][None], emitted[b], q[b], 0.3) for b in range(4)) / 4
+    expected = w0 + sum(0.3 * q[b] * emitted[b][:, None] * (x[b][None] - w0) for b in range(4)) / 4  # eq. (2) x q
     torch.testing.assert_close(net.weight, expected)
 
 
-def test_fast_reward_equals_equation_6():
-    reward = PlaceCodeReward(0.05, 0.1, 0.3, 0.2, 0.05, 0.1)
-    s, a = torch.rand(6), torch.rand(6)
-    torch.testing.assert_close(reward._reward(s, a), reward(s, a))
+# -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
+from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from torchgf.nn import PlaceCodeReward  # noqa: E402
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_gating_network(data):
+    net = GatingNetwork()
+    before = net.weight.detach().clone()
+    inputs = data.draw(st.one_of(tensors(), shaped((None, 5))))
+    gates = call(net, inputs)  # the forward checks shapes, dtypes and devices, not values
+    if gates is not None:
+        assert gates.shape == (inputs.shape[0], 2)
+    emitted = data.draw(st.one_of(tensors(), shaped((inputs.shape[0] if inputs.ndim else 1, 2))))
+    reward = data.draw(st.one_of(st.floats(-2, 2), special, tensors(max_dims=1)))
+    if call(net.learn_, inputs, emitted, reward) is None:
+        assert torch.equal(net.weight, before)  # a refused update changes nothing
+    assert bool(torch.isfinite(net.weight).all())
+    spread, activity = data.draw(tensors(max_dims=1)), data.draw(tensors(max_dims=1))
+    q = call(PlaceCodeReward(), spread, activity)
+    if q is not None:
+        assert q.shape == spread.shape
+
+
+# -- issue 15: every hyper-parameter finite and in range -------------------------------------------
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+@pytest.mark.parametrize("arg", ["initial_weight", "gain", "lr", "exploration_std", "max_gate", "baseline_rate",
+                                 "min_weight", "max_weight"])
+def test_non_finite_hyper_parameters_are_refused(arg, bad):
+    with pytest.raises(ValueError, match=f"{arg} must be a finite number"):
+        GatingNetwork(**{arg: bad})
+
+
+@pytest.mark.parametrize("arg, value", [("lr", -0.1), ("gain", 0.0), ("max_gate", 0.0), ("exploration_std", -1.0),
+                                        ("baseline_rate", 1.5), ("initial_weight", 10.0)])
+def test_out_of_range_hyper_parameters_are_refused(arg, value):
+    with pytest.raises(ValueError, match=f"{arg} must lie in"):
+        GatingNetwork(**{arg: value})
+
+
+@pytest.mark.parametrize("arg", ["sigma_opt", "sigma_size", "d_size", "act_opt", "sigma_act", "d_act"])
+def test_reward_constants_must_be_finite(arg):
+    with pytest.raises(ValueError, match=f"{arg} must be a finite number"):
+        PlaceCodeReward(**{arg: float("nan")})
+
+
+def test_path_integration_agreement_against_a_hand_computation():
+    from torchgf.functional import path_integration_agreement
+
+    allo = torch.tensor([[0.0, 0.0], [0.3, 0.4]])
+    idio = torch.tensor([[0.0, 0.0], [0.0, 0.0]])
+    torch.testing.assert_close(path_integration_agreement(allo, idio, 0.05), torch.tensor([0.0, -0.5 / 0.05]))

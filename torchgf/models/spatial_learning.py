@@ -1,0 +1,333 @@
+"""The spatial-learning model of Strösslin et al. 2002 (Fig. 1) as one Module.
+
+View and tactile cells (eq. 1), the superior colliculus (eqs. 3, 4), allothetic and idiothetic
+place cells (eqs. 3, 5), the gating network and its reward (eqs. 2, 6). The model is usable
+without the simulator: :meth:`SpatialLearningModel.sense` takes camera images and IR readings,
+:meth:`SpatialLearningModel.step` their features. All learned state is in buffers, so
+``state_dict`` round-trips the grown populations.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from typing import NamedTuple, Optional, Sequence
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_tensor
+from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
+from torchgf.nn.hebbian import FusedWeightedMean
+from torchgf.nn.place_cells import (
+    AllotheticPlaceCells,
+    IdiotheticPlaceCells,
+    allothetic_place_rate,
+    idiothetic_place_rate,
+    place_code_spread,
+    population_activity,
+    population_vector,
+)
+from torchgf.nn.sensory_cells import TactileCells, ViewCells, scale_proximity
+from torchgf.nn.superior_colliculus import SuperiorColliculus, multimodal_rate
+from torchgf.vision.gabor import GaborFilterBank
+
+__all__ = ["QUALITY_SIGNALS", "SpatialLearningModel", "StepOutput"]
+
+#: The place-code quality signals the gate learner can be rewarded with (``quality=``).
+QUALITY_SIGNALS = ("place_code", "path_integration")
+
+
+def _default(module: type, name: str):
+    """The default of ``module``'s constructor argument ``name``: each default is written once."""
+    return inspect.signature(module).parameters[name].default
+
+
+class StepOutput(NamedTuple):
+    """One model step: the gating inputs ``(B, 5)``, the gates ``(B, 2)`` and the place cells'
+    visual and tactile terms of eq. (5), each ``(B, N)``."""
+
+    inputs: Tensor
+    gates: Tensor
+    visual_term: Tensor
+    tactile_term: Tensor
+
+
+class SpatialLearningModel(nn.Module):
+    r"""View and tactile cells, the superior colliculus, allothetic and idiothetic place cells,
+    the gating network and its reward (Fig. 1 of Strösslin et al. 2002).
+
+    Choices the paper leaves open, one sentence each with its measured reason:
+
+    - One allothetic place cell per snapshot (``views_per_place`` direction-specific cells per
+      location sharing its centre): a 60 degree camera's view cells are tuned to a heading, and a
+      place cell averaging (eq. 3) over all 24 headings would see at most one at a time, its visual
+      term peaking near 1/24 against a tactile term of 1.
+    - ``code_threshold``: spread and population vector use the activity above half the peak; with
+      1600 place cells the low-level activity of the rest would dominate both.
+    - ``gain_control``: without it the dark image's Gabor magnitudes are 5x smaller than the
+      stored ones and vision-only localisation was at chance (0.30 m open field); with it 0.11 m.
+    - ``gate_baseline="unperturbed"``: eq. (6) varies far more from place to place than with the
+      exploratory noise, and a running mean removes none of that.
+    - ``gate_post``, ``gate_gain``, ``gate_initial_weight``: see
+      :class:`~torchgf.nn.gating.GatingNetwork`.
+    - ``quality="path_integration"`` (beyond the paper): eq. (6) rewards a compact code at the
+      right activity, not an accurate one; agreement with the path-integration code rates accuracy.
+
+    Args:
+        image_height, image_width: the camera image size (px).
+        gabor_wavelengths, gabor_orientations, gabor_stride, gabor_pool: the Gabor bank
+            (:class:`~torchgf.vision.gabor.GaborFilterBank`; px, count, px, grid points).
+        gain_control: the Gabor bank sees the image divided by its mean brightness (a camera's
+            automatic gain); rV stays the mean brightness of the unprocessed image.
+        view_sigma: eq. (1) for view cells, in Gabor-magnitude units of the gain-controlled image.
+        tactile_sigma: eq. (1) for tactile cells, in scaled-proximity units.
+        sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k, sc_fan_in,
+            sc_multimodal_fan_in, sc_lr: the superior colliculus
+            (:class:`~torchgf.nn.superior_colliculus.SuperiorColliculus`).
+        place_sigma: the idiothetic field width (m).
+        place_creation_threshold: a location is new when no idiothetic cell fires above this.
+        place_fan_in: view (and tactile) cells per allothetic place cell.
+        place_min_rate: only sensory cells firing above this at creation connect.
+        place_lr: eq. (2) for the allothetic synapses during exploration.
+        code_threshold: spread (eq. 6) and population vector use the activity above this
+            fraction of the peak.
+        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post,
+            gate_baseline_rate, max_gate: the gating network
+            (:class:`~torchgf.nn.gating.GatingNetwork`).
+        gate_baseline: ``"unperturbed"`` (the reward of the noise-free gates at the same step is
+            subtracted) or ``"running"`` (the network's running mean).
+        quality: the gate learner's quality signal: ``"place_code"`` (eq. 6, the paper's) or
+            ``"path_integration"`` (:func:`~torchgf.functional.gating.path_integration_agreement`
+            with the idiothetic code; :meth:`learning_step` then needs the odometry position).
+        sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act: the constants of eq. (6);
+            ``None``: calibrated against the idiothetic code by :meth:`calibrate_reward`.
+        capacity: cells preallocated per growing population.
+    """
+
+    def __init__(self, image_height: int, image_width: int, *,
+                 gabor_wavelengths: Sequence[float] = _default(GaborFilterBank, "wavelengths"),
+                 gabor_orientations: int = _default(GaborFilterBank, "n_orientations"),
+                 gabor_stride: int = _default(GaborFilterBank, "stride"),
+                 gabor_pool: int = _default(GaborFilterBank, "pool"),
+                 gain_control: bool = True,
+                 view_sigma: float = _default(ViewCells, "sigma"),
+                 tactile_sigma: float = _default(TactileCells, "sigma"),
+                 sc_visual_threshold: float = _default(SuperiorColliculus, "visual_threshold"),
+                 sc_tactile_threshold: float = _default(SuperiorColliculus, "tactile_threshold"),
+                 sc_novelty_threshold: float = _default(SuperiorColliculus, "novelty_threshold"),
+                 sc_k: float = _default(SuperiorColliculus, "k"),
+                 sc_fan_in: int = _default(SuperiorColliculus, "unimodal_fan_in"),
+                 sc_multimodal_fan_in: int = _default(SuperiorColliculus, "multimodal_fan_in"),
+                 sc_lr: float = _default(SuperiorColliculus, "lr"),
+                 place_sigma: float = _default(IdiotheticPlaceCells, "sigma"),
+                 place_creation_threshold: float = _default(IdiotheticPlaceCells, "creation_threshold"),
+                 place_fan_in: int = _default(AllotheticPlaceCells, "visual_fan_in"),
+                 place_min_rate: float = _default(AllotheticPlaceCells, "min_rate"),
+                 place_lr: float = _default(AllotheticPlaceCells, "lr"),
+                 code_threshold: float = 0.5,
+                 gate_initial_weight: float = _default(GatingNetwork, "initial_weight"),
+                 gate_gain: float = _default(GatingNetwork, "gain"),
+                 gate_lr: float = _default(GatingNetwork, "lr"),
+                 gate_exploration_std: float = _default(GatingNetwork, "exploration_std"),
+                 gate_post: str = _default(GatingNetwork, "post"),
+                 gate_baseline: str = "unperturbed",
+                 gate_baseline_rate: float = _default(GatingNetwork, "baseline_rate"),
+                 max_gate: float = _default(GatingNetwork, "max_gate"),
+                 quality: str = "place_code",
+                 sigma_opt: Optional[float] = None, sigma_size: Optional[float] = None,
+                 d_size: Optional[float] = None, act_opt: Optional[float] = None,
+                 sigma_act: Optional[float] = None, d_act: float = _default(PlaceCodeReward, "d_act"),
+                 capacity: int = 256, device=None) -> None:
+        super().__init__()
+        if not 0 <= code_threshold < 1:
+            raise ValueError(f"code_threshold must lie in [0, 1), got {code_threshold}")
+        if gate_baseline not in ("unperturbed", "running"):
+            raise ValueError(f"gate_baseline must be 'unperturbed' or 'running', got {gate_baseline!r}")
+        if quality not in QUALITY_SIGNALS:
+            raise ValueError(f"quality must be one of {QUALITY_SIGNALS}, got {quality!r}")
+        self.quality = quality
+        self.code_threshold = float(code_threshold)
+        self.gain_control = bool(gain_control)
+        self.unperturbed_baseline = gate_baseline == "unperturbed"
+        self.place_sigma = float(place_sigma)
+        self.reward_overrides = {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size,
+                                 "act_opt": act_opt, "sigma_act": sigma_act, "d_act": d_act}
+        self.gabor = GaborFilterBank(tuple(float(w) for w in gabor_wavelengths), gabor_orientations, gabor_stride,
+                                     gabor_pool, device=device)
+        n_features = self.gabor.n_features(image_height, image_width)
+        self.view_cells = ViewCells(n_features, view_sigma, capacity=capacity, device=device)
+        self.tactile_cells = TactileCells(tactile_sigma, capacity=capacity, device=device)
+        self.colliculus = SuperiorColliculus(sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k,
+                                             sc_fan_in, sc_multimodal_fan_in, sc_lr, device=device)
+        self.place_cells = AllotheticPlaceCells(place_fan_in, place_fan_in, place_min_rate, place_lr,
+                                                capacity=capacity, device=device)
+        self.path_integration = IdiotheticPlaceCells(place_sigma, place_creation_threshold, device=device)
+        self.gating = GatingNetwork(initial_weight=gate_initial_weight, gain=gate_gain, lr=gate_lr,
+                                    exploration_std=gate_exploration_std, max_gate=max_gate, post=gate_post,
+                                    baseline_rate=gate_baseline_rate, device=device)
+        self.reward = PlaceCodeReward()
+        sc = self.colliculus
+        # eq. (3) of the UV, UT and place-cell synapses in one gather, then of the MM cells' inputs
+        self.sensory_readout = FusedWeightedMean(
+            [sc.unimodal_visual.synapses, sc.unimodal_tactile.synapses, self.place_cells.visual,
+             self.place_cells.tactile], [0, 1, 0, 1])
+        self.unimodal_readout = FusedWeightedMean([sc.multimodal.visual, sc.multimodal.tactile], [0, 1])
+
+    def reset_state(self) -> None:
+        """Forget every cell and reset the gating network (the reward constants stay)."""
+        for module in (self.view_cells, self.tactile_cells, self.colliculus, self.place_cells,
+                       self.path_integration, self.gating):
+            module.reset_state()
+
+    # -- sensing ---------------------------------------------------------------------------------
+    def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Images ``(B, H, W)`` (brightness in ``[0, 1]``) and IR readings ``(B, 8)`` -> Gabor
+        features ``(B, D)``, scaled proximity ``(B, 8)`` and mean brightness ``(B,)``.
+
+        Sensor data enters the model here: non-finite images or readings are refused.
+        """
+        check_tensor(images, "images", ndim=3, dims="(B, H, W)")
+        check_tensor(ir, "ir", ndim=2, last=8, dims=f"({images.shape[0]}, 8)")
+        dev = self.gabor.kernels.device
+        images = images.to(dev)
+        brightness = images.flatten(1).mean(-1)
+        if self.gain_control:
+            images = images / brightness.clamp_min(1e-3)[:, None, None]
+        return self.gabor.features(images), scale_proximity(ir.to(dev)), brightness
+
+    # -- exploration -----------------------------------------------------------------------------
+    @torch.no_grad()
+    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
+        """A new location: one view cell, one tactile cell and one allothetic place cell per
+        snapshot (``features (S, D)``, ``proximity (S, 8)``), one idiothetic cell at ``position`` (m)."""
+        self.view_cells.create(features)
+        self.tactile_cells.create(proximity)
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        self.path_integration.create(position)
+        for s in range(features.shape[0]):
+            self.place_cells.create(vc[s], tc[s], position)
+
+    @torch.no_grad()
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
+        """Hebbian learning at one exploration step (batch of 1): the allothetic synapses learn
+        eq. (2) with the idiothetic code at ``position`` ``(2,)`` (m) as postsynaptic rate, the SC
+        creates cells and learns."""
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        post = idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
+        self.place_cells.learn_(vc, tc, post)
+        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
+
+    # -- localisation ----------------------------------------------------------------------------
+    def _check_sensory(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> None:
+        """Shapes only (the values were checked where they entered, in :meth:`sense`)."""
+        b = features.shape[0] if features.ndim == 2 else -1
+        check_tensor(features, "features", ndim=2, last=self.view_cells.n_inputs, dims=f"(B, {self.view_cells.n_inputs})")
+        check_tensor(proximity, "proximity", ndim=2, last=8, dims=f"({b}, 8)")
+        check_tensor(brightness, "brightness", ndim=1, dims=f"({b},)")
+        if proximity.shape[0] != b or brightness.shape[0] != b:
+            raise ValueError(f"features, proximity and brightness must share the batch size, got "
+                             f"{tuple(features.shape)}, {tuple(proximity.shape)} and {tuple(brightness.shape)}")
+
+    def step(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> StepOutput:
+        """Sensory cells -> SC -> gating inputs and gates; the place cells' visual and tactile terms.
+
+        Args:
+            features: ``(B, D)`` Gabor features; proximity: ``(B, 8)`` scaled IR values;
+            brightness: ``(B,)`` mean image brightness (all from :meth:`sense`).
+        """
+        self._check_sensory(features, proximity, brightness)
+        vc = self.view_cells(features)
+        tc = self.tactile_cells(proximity)
+        uv, ut, visual, tactile = self.sensory_readout([vc, tc], check=False)
+        mm = multimodal_rate(*self.unimodal_readout([uv, ut], check=False), self.colliculus.multimodal.k)
+        inputs = gating_inputs(uv, ut, mm, brightness, proximity)
+        return StepOutput(inputs, self.gating(inputs), visual, tactile)
+
+    def place_code(self, out: StepOutput, gates: Tensor) -> Tensor:
+        """Eq. (5) with the given gates ``(B, 2)`` or ``(2,)``: ``(B, N)``."""
+        return allothetic_place_rate(out.visual_term, out.tactile_term, gates)
+
+    def decode(self, rates: Tensor) -> Tensor:
+        """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
+        return self.place_cells.decode(rates, self.code_threshold)
+
+    def code_reward(self, rates: Tensor) -> Tensor:
+        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
+        _, spread, activity = self.place_cells.readout(rates, self.code_threshold)
+        return self.reward(spread, activity)
+
+    def code_quality(self, rates: Tensor, position: Tensor | None = None) -> Tensor:
+        """The quality signal ``quality`` of place-cell ``rates`` ``(B, N)``: ``(B,)``.
+
+        ``"place_code"``: eq. (6). ``"path_integration"``:
+        :func:`~torchgf.functional.gating.path_integration_agreement` of the code's population
+        vector with that of the idiothetic code at the odometry ``position`` ``(B, 2)`` (m), in
+        idiothetic field widths.
+        """
+        if self.quality == "place_code":
+            return self.code_reward(rates)
+        if position is None:
+            raise ValueError("quality='path_integration' needs the odometry position (B, 2) of each sample")
+        check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
+        centres = self.path_integration.active_centres
+        idiothetic = population_vector(self.path_integration(position.to(centres.device)), centres,
+                                       threshold=self.code_threshold)
+        return path_integration_agreement(self.decode(rates), idiothetic.to(rates.dtype), self.path_integration.sigma)
+
+    @torch.no_grad()
+    def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
+                      generator: torch.Generator | None = None, position: Tensor | None = None
+                      ) -> tuple[Tensor, Tensor, Tensor]:
+        """One gate-learning step: gates + exploration -> place code -> quality -> Hebbian update.
+
+        Args:
+            features, proximity, brightness: as in :meth:`step`.
+            generator: the exploration noise's generator.
+            position: ``(B, 2)`` the odometry position (m); needed for ``quality="path_integration"``.
+        Returns:
+            the noise-free gates ``(B, 2)``, the emitted gates and the quality signals ``(B,)``.
+        """
+        out = self.step(features, proximity, brightness)
+        emitted = self.gating.explore(out.gates, generator)
+        if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's, then the noise-free one
+            b = emitted.shape[0]
+            both = self.code_quality(self.place_code(out._replace(
+                visual_term=out.visual_term.repeat(2, 1), tactile_term=out.tactile_term.repeat(2, 1)),
+                torch.cat([emitted, out.gates])), None if position is None else position.repeat(2, 1))
+            reward, baseline = both[:b], both[b:]
+        else:
+            reward, baseline = self.code_quality(self.place_code(out, emitted), position), None
+        self.gating.learn_(out.inputs, emitted, reward, out.gates, baseline)
+        return out.gates, emitted, reward
+
+    # -- calibration of eq. (6) ------------------------------------------------------------------
+    @torch.no_grad()
+    def calibrate_reward(self, positions: Tensor) -> dict:
+        """Set the constants of eq. (6) from the idiothetic code at ``positions`` ``(T, 2)`` (m)
+        and return them; the constants given to the constructor win.
+
+        ``sigma_opt`` and ``act_opt`` are the spread and mean activity of the path-integration
+        code; ``sigma_size`` is half the distance from ``sigma_opt`` to the spread of a uniform code
+        over all place cells and ``d_size`` makes the spread bracket vanish for that uniform code;
+        ``sigma_act = act_opt / 2``.
+        """
+        given = self.reward_overrides
+        centres = self.path_integration.active_centres
+        rates = self.path_integration(positions.to(centres.device))
+        spread, _ = place_code_spread(rates, centres, threshold=self.code_threshold)
+        sigma_opt = float(spread.mean()) if given["sigma_opt"] is None else given["sigma_opt"]
+        act_opt = float(population_activity(rates).mean()) if given["act_opt"] is None else given["act_opt"]
+        allo = self.place_cells.active_centres
+        uniform, _ = place_code_spread(torch.ones(1, allo.shape[0], device=allo.device), allo)
+        uniform = float(uniform[0])
+        sigma_size = max((uniform - sigma_opt) / 2, 1e-3) if given["sigma_size"] is None else given["sigma_size"]
+        d_size = (math.exp(-((uniform - sigma_opt) ** 2) / (2 * sigma_size**2)) if given["d_size"] is None
+                  else given["d_size"])
+        sigma_act = max(act_opt / 2, 1e-6) if given["sigma_act"] is None else given["sigma_act"]
+        d_act = given["d_act"]
+        self.reward = PlaceCodeReward(sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act)
+        return {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size, "act_opt": act_opt,
+                "sigma_act": sigma_act, "d_act": d_act, "uniform_spread": uniform}
