@@ -1,13 +1,17 @@
 """GainField and its functional forms against independent references: a naive loop over eq. (1),
 einsum, and torch.nn.Bilinear with copied weights."""
 
+import copy
+
 import pytest
 import torch
+from conftest import tolerance
+from fuzz_strategies import FUZZ, call, finite, shaped, tensors
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import torchgf.functional as TF
-from torchgf.functional.gain_field import gain_field_diagonal, gain_field_factored
+from torchgf.functional import gain_field_diagonal, gain_field_factored
 from torchgf.nn import GainField
 
 MODES = ["full", "sparse", "factored", "diagonal"]
@@ -43,12 +47,26 @@ def sparse_inputs(B, in1, in2, gen):
 
 class TestGainFieldValues:
     @pytest.mark.parametrize("mode", MODES)
-    def test_matches_naive_eq1(self, mode):
+    def test_matches_naive_eq1(self, mode, device, dtype):
         torch.manual_seed(0)
-        layer = make(mode).double()
-        x, y = torch.rand(3, layer.in1_features, dtype=torch.float64), torch.rand(3, layer.in2_features, dtype=torch.float64)
-        expected = naive_eq1(x, y, layer.dense_weight().detach(), layer.bias.detach())
-        torch.testing.assert_close(layer(x, y), expected, rtol=1e-10, atol=1e-10)
+        layer = make(mode).to(device, dtype)
+        x = torch.rand(3, layer.in1_features, dtype=dtype, device=device)
+        y = torch.rand(3, layer.in2_features, dtype=dtype, device=device)
+        expected = naive_eq1(x.cpu(), y.cpu(), layer.dense_weight().detach().cpu(), layer.bias.detach().cpu())
+        torch.testing.assert_close(layer(x, y).cpu(), expected, **tolerance(dtype))
+
+    @pytest.mark.parametrize("mode", MODES)
+    def test_unbatched_inputs_as_nn_bilinear(self, mode):
+        torch.manual_seed(11)
+        layer = make(mode)
+        x, y = torch.rand(layer.in1_features), torch.rand(layer.in2_features)
+        out = layer(x, y)
+        assert out.shape == (7,)
+        torch.testing.assert_close(out, layer(x[None], y[None])[0], rtol=0, atol=0)
+        if mode == "full":
+            ref = torch.nn.Bilinear(5, 4, 7)
+            ref.load_state_dict(layer.state_dict())
+            torch.testing.assert_close(out, ref(x, y), rtol=1e-5, atol=1e-5)
 
     @pytest.mark.parametrize("mode", ["full", "sparse"])
     @pytest.mark.parametrize("bias", [True, False])
@@ -78,14 +96,14 @@ class TestGainFieldValues:
         x, y = sparse_inputs(5, 20, 6, gen)
         layer(x, y).pow(2).sum().backward()
         touched = (x[:, :, None] * y[:, None, :] != 0).any(0)  # (in1, in2)
-        grad_rows = layer.weight.grad.abs().sum(0)  # (in1, in2)
+        grad_rows = layer.weight_ijk.grad.abs().sum(2)  # (in1, in2)
         assert bool((grad_rows[~touched] == 0).all())
         assert bool((grad_rows[touched] > 0).all())
         # and equal to the dense layer's gradient
         dense = GainField(20, 6, 11).double()
         dense.load_state_dict(layer.state_dict())
         dense(x, y).pow(2).sum().backward()
-        torch.testing.assert_close(layer.weight.grad, dense.weight.grad)
+        torch.testing.assert_close(layer.weight_ijk.grad, dense.weight_ijk.grad)
         torch.testing.assert_close(layer.bias.grad, dense.bias.grad)
 
     def test_sparse_input_gradients_are_exact_at_zero_inputs(self):
@@ -155,6 +173,62 @@ class TestGainFieldGradcheck:
 
         assert torch.autograd.gradcheck(f, (x, y, *params))
 
+    @pytest.mark.parametrize("bias", [True, False])
+    def test_in_place_grad_gradcheck_float64(self, bias):
+        torch.manual_seed(12)
+        w = torch.randn(4, 3, 5, dtype=torch.float64, requires_grad=True)
+        b = torch.randn(5, dtype=torch.float64, requires_grad=True) if bias else None
+        x = torch.rand(2, 4, dtype=torch.float64, requires_grad=True)
+        y = torch.rand(2, 3, dtype=torch.float64, requires_grad=True)
+        inputs = (x, y, w) + ((b,) if bias else ())
+        assert torch.autograd.gradcheck(lambda x, y, w, *b: TF.gain_field_in_place_grad(x, y, w, *b), inputs)
+        assert torch.autograd.gradgradcheck(lambda x, y, w, *b: TF.gain_field_in_place_grad(x, y, w, *b), inputs)
+
+    def test_in_place_grad_equals_autograd_of_the_plain_formula(self):
+        """Two backward passes into a kept .grad: the weight's gradient is summed in place (same
+        storage) and equals autograd of einsum; the inputs' and the bias's gradients too."""
+        torch.manual_seed(13)
+        layer = GainField(6, 4, 9, accumulate_grad_in_place=True).double()
+        ref = GainField(6, 4, 9).double()
+        ref.load_state_dict(layer.state_dict())
+        xs = [torch.rand(3, 6, dtype=torch.float64, requires_grad=True) for _ in range(2)]
+        ys = [torch.rand(3, 4, dtype=torch.float64, requires_grad=True) for _ in range(2)]
+        w = ref.weight.detach().clone().requires_grad_()
+        b = ref.bias.detach().clone().requires_grad_()
+        storage = None
+        for step, (x, y) in enumerate(zip(xs, ys)):
+            layer(x, y).pow(2).sum().backward()
+            (torch.einsum("kij,bi,bj->bk", w, x.detach(), y.detach()) + b).pow(2).sum().backward()
+            if step == 0:
+                storage = layer.weight_ijk.grad.data_ptr()
+        assert layer.weight_ijk.grad.data_ptr() == storage  # accumulated in place, not replaced
+        torch.testing.assert_close(layer.weight_ijk.grad.permute(2, 0, 1), w.grad)
+        torch.testing.assert_close(layer.bias.grad, b.grad)
+        x, y = xs[0].detach().requires_grad_(), ys[0].detach().requires_grad_()
+        x2, y2 = x.detach().clone().requires_grad_(), y.detach().clone().requires_grad_()
+        layer(x, y).sum().backward()
+        torch.einsum("kij,bi,bj->bk", w, x2, y2).sum().backward()
+        torch.testing.assert_close(x.grad, x2.grad)
+        torch.testing.assert_close(y.grad, y2.grad)
+
+    def test_in_place_grad_leaves_autograd_grad_alone_without_a_kept_grad(self):
+        layer = GainField(3, 2, 4, accumulate_grad_in_place=True).double()
+        x, y = torch.rand(2, 3, dtype=torch.float64), torch.rand(2, 2, dtype=torch.float64)
+        (g,) = torch.autograd.grad(layer(x, y).sum(), [layer.weight_ijk])
+        torch.testing.assert_close(g, torch.einsum("bi,bj->ij", x, y)[:, :, None].expand(3, 2, 4))  # dZ_k/dW_ijk
+        assert layer.weight_ijk.grad is None
+
+    def test_sparse_refuses_double_backward_by_name(self):
+        layer = GainField(4, 3, 5, mode="sparse").double()
+        x = torch.rand(2, 4, dtype=torch.float64, requires_grad=True)
+        y = torch.rand(2, 3, dtype=torch.float64)
+        with pytest.raises(RuntimeError, match="mode='sparse' has no double backward.*mode='full'"):
+            torch.autograd.grad(layer(x, y).sum(), x, create_graph=True)
+        (g,) = torch.autograd.grad(layer(x, y).sum(), x)  # a single backward works
+        dense = GainField(4, 3, 5).double()
+        dense.load_state_dict(layer.state_dict())
+        torch.testing.assert_close(g, torch.autograd.grad(dense(x, y).sum(), x)[0])
+
 
 class TestGainFieldModule:
     @pytest.mark.parametrize("mode", MODES)
@@ -192,13 +266,52 @@ class TestGainFieldModule:
         assert layer.weight.abs().max() <= 1 / 4 + 1e-7
         assert layer.weight.std() > 0.1
 
-    @pytest.mark.parametrize("mode", ["full", "factored", "diagonal"])
-    def test_compile(self, mode):
+    @pytest.mark.parametrize("mode", MODES)
+    def test_compile_fullgraph(self, mode):
+        """No graph break (no host synchronisation) in any mode's forward; the sparse mode
+        runs the dense product under compile, with the same values."""
         torch.manual_seed(10)
         layer = make(mode)
         x, y = torch.rand(3, layer.in1_features), torch.rand(3, layer.in2_features)
+        x[x < 0.5] = 0
+        torch._dynamo.reset()
         compiled = torch.compile(layer, backend="aot_eager" if mode != "full" else "inductor", fullgraph=True)
         torch.testing.assert_close(compiled(x, y), layer(x, y))
+
+    @pytest.mark.parametrize("mode", MODES)
+    def test_parameters_to_vector_functional_call_deepcopy(self, mode):
+        torch.manual_seed(14)
+        layer = make(mode)
+        x, y = torch.rand(3, layer.in1_features), torch.rand(3, layer.in2_features)
+        vector = torch.nn.utils.parameters_to_vector(layer.parameters())
+        assert vector.numel() == sum(p.numel() for p in layer.parameters())
+        other = make(mode)
+        torch.nn.utils.vector_to_parameters(vector, other.parameters())
+        torch.testing.assert_close(other(x, y), layer(x, y), rtol=0, atol=0)
+        doubled = {n: 2 * p.detach() for n, p in layer.named_parameters()}
+        out = torch.func.functional_call(layer, doubled, (x, y))
+        expected = layer(x, y).detach()
+        bias = layer.bias.detach()
+        factor = 8 if mode == "factored" else 2  # three factors doubled: W x 8
+        torch.testing.assert_close(out, factor * (expected - bias) + 2 * bias)
+        clone = copy.deepcopy(layer)
+        torch.testing.assert_close(clone(x, y), layer(x, y), rtol=0, atol=0)
+        assert all(p.data_ptr() != q.data_ptr() for p, q in zip(clone.parameters(), layer.parameters()))
+        assert list(clone.state_dict()) == list(layer.state_dict())
+
+    @pytest.mark.parametrize("mode", MODES)
+    def test_on_device_gives_the_cpu_numbers(self, mode, device):
+        torch.manual_seed(15)
+        cpu = make(mode)
+        x, y = torch.rand(4, cpu.in1_features), torch.rand(4, cpu.in2_features)
+        moved = copy.deepcopy(cpu).to(device)
+        assert all(p.device.type == device.type for p in moved.parameters())
+        torch.testing.assert_close(moved(x.to(device), y.to(device)).cpu(), cpu(x, y), rtol=1e-4, atol=1e-5)
+        back = make(mode)
+        back.load_state_dict({k: v.cpu() for k, v in moved.state_dict().items()})
+        torch.testing.assert_close(back(x, y), cpu(x, y), rtol=0, atol=0)
+        built = make(mode, device=device)
+        assert all(p.device.type == device.type for p in built.parameters())
 
     def test_factored_memory_is_smaller(self):
         full, fac = GainField(100, 16, 19200), GainField(100, 16, 19200, mode="factored", rank=64)
@@ -216,15 +329,33 @@ class TestGainFieldErrors:
             layer(torch.rand(2, 5), torch.rand(2, 3))
         with pytest.raises(ValueError, match="same batch size"):
             layer(torch.rand(2, 5), torch.rand(3, 4))
-        with pytest.raises(ValueError, match="shape"):
-            layer(torch.rand(5), torch.rand(4))
+        with pytest.raises(ValueError, match="both be batched"):
+            layer(torch.rand(5), torch.rand(1, 4))
+        with pytest.raises(ValueError, match="x must have shape"):
+            layer(torch.rand(1, 1, 5), torch.rand(1, 1, 4))
 
-    def test_non_finite_input(self):
-        layer = GainField(5, 4, 3, mode="sparse")
-        x = torch.rand(2, 5)
+    @pytest.mark.parametrize("mode", MODES)
+    def test_nan_in_nan_out(self, mode):
+        """Values are not checked in a forward (no host synchronisation): a NaN input gives NaN
+        in that sample's output, the other samples are untouched."""
+        layer = make(mode)
+        x, y = torch.rand(2, layer.in1_features), torch.rand(2, layer.in2_features)
         x[1, 2] = float("nan")
-        with pytest.raises(ValueError, match="x holds non-finite values"):
-            layer(x, torch.rand(2, 4))
+        out = layer(x, y)
+        assert bool(out[1].isnan().any()) and bool(out[0].isfinite().all())
+        torch.testing.assert_close(out[0], layer(x[:1], y[:1])[0])
+
+    def test_float32_range_and_float64_beyond_it(self):
+        """Finite inputs of 1e20 overflow the float32 products x_i y_j (3e38 is float32's max):
+        the documented range; float64 computes the same layer exactly (against the naive loop)."""
+        torch.manual_seed(16)
+        layer = GainField(3, 2, 4)
+        x, y = torch.full((1, 3), 1e20), torch.full((1, 2), 1e20)
+        assert not bool(layer(x, y).isfinite().all())
+        wide = copy.deepcopy(layer).double()
+        out = wide(x.double(), y.double())
+        assert bool(out.isfinite().all())
+        torch.testing.assert_close(out, naive_eq1(x.double(), y.double(), wide.weight.detach(), wide.bias.detach()), rtol=1e-10, atol=0)
 
     def test_dtype_mismatch(self):
         with pytest.raises(TypeError, match="dtype"):
@@ -237,6 +368,7 @@ class TestGainFieldErrors:
         ({"mode": "factored"}, "needs rank"),
         ({"rank": 3}, "only used by mode='factored'"),
         ({"mode": "diagonal"}, "in1_features == in2_features"),
+        ({"mode": "sparse", "accumulate_grad_in_place": True}, "only used by mode='full'"),
     ])
     def test_bad_constructor_arguments(self, kwargs, match):
         with pytest.raises(ValueError, match=match):
@@ -260,3 +392,22 @@ def test_property_sparse_equals_einsum(b, in1, in2, out, density, seed):
     ref = torch.einsum("kij,bi,bj->bk", w, x, y)
     torch.testing.assert_close(TF.gain_field_sparse(x, y, w), ref)
     torch.testing.assert_close(TF.gain_field(x, y, w), ref)
+
+
+# -- fuzzing (moved from tests/test_fuzz.py) ---------------------------------------------------
+
+@pytest.mark.parametrize("mode", MODES)
+@FUZZ
+@given(data=st.data())
+def test_fuzz_gain_field(mode, data):
+    """Only ValueError/TypeError naming the problem; whatever passes has the documented shape,
+    and finite inputs of moderate size give a finite output (NaN in, NaN out otherwise)."""
+    layer = make(mode, in1=4, in2=3, out=5)
+    b = data.draw(st.integers(0, 4))
+    x = data.draw(st.one_of(tensors(), shaped((b, 4)), shaped((4,))))
+    y = data.draw(st.one_of(tensors(), shaped((b, layer.in2_features)), shaped((layer.in2_features,))))
+    out = call(layer, x, y)
+    if out is not None:
+        assert out.shape == (*x.shape[:-1], 5)
+        if finite(x, y, bound=1e15):
+            assert bool(out.isfinite().all())

@@ -2,6 +2,9 @@
 
 x is the column index (0 .. W-1, left to right) and y the row index (0 .. H-1, top to bottom),
 the convention of image coordinates and of kornia's ``spatial_soft_argmax2d``.
+
+Only shapes and dtypes are checked (no host synchronisation on the forward path): a NaN in a
+field or in coordinates gives NaN out (a hard winner-take-all picks a NaN unit as its winner).
 """
 
 from __future__ import annotations
@@ -43,7 +46,6 @@ def gaussian_field2d(coords: Tensor, height: int, width: int, sigma: float | Ten
     """
     check_tensor(coords, "coords", ndim=2, last=2, dims="(B, 2)")
     check_floating(coords, "coords")
-    check_finite(coords, "coords")
     if isinstance(sigma, Tensor):
         if sigma.device.type != "meta" and bool((sigma <= 0).any()):
             raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
@@ -72,7 +74,6 @@ def winner_take_all(field: Tensor, *, mode: str = "hard", temperature: float = 1
     """
     check_tensor(field, "field", ndim=3, dims="(B, H, W)")
     check_floating(field, "field")
-    check_finite(field, "field")
     b, h, w = field.shape
     if h * w == 0:
         raise ValueError(f"field must have at least one unit, got shape {tuple(field.shape)}")
@@ -109,7 +110,6 @@ def mean_field_filter(field: Tensor, kernel_size: int, threshold: float | None =
 
     check_tensor(field, "field", ndim=3, dims="(B, H, W)")
     check_floating(field, "field")
-    check_finite(field, "field")
     if kernel_size < 1 or kernel_size % 2 == 0:
         raise ValueError(f"kernel_size must be an odd positive integer, got {kernel_size}")
     if min(field.shape[1:]) < kernel_size // 2 + 1:

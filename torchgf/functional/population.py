@@ -6,7 +6,9 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._checks import check_tensor
+
+__all__ = ["population_decode", "population_encode"]
 
 
 def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: float, high: float, out_of_range: str = "clamp",
@@ -14,22 +16,25 @@ def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: flo
     """Gaussian tuning curves: ``exp(-(v - c_k)^2 / (2 sigma^2))``, peak 1.
 
     Args:
-        values: ``(B,)`` or ``(B, D)`` values, in the code's units.
+        values: ``()``, ``(B,)`` or ``(B, D)`` values, in the code's units.
         centers: ``(N,)`` preferred values of the units.
         sigma: tuning width, in the values' units.
         low, high: the coded range; values outside it are clamped into it
-            (``out_of_range="clamp"``) or rejected (``"error"``).
+            (``out_of_range="clamp"``: a NaN value gives a NaN code) or refused with a
+            ``ValueError`` (``"error"``: NaN is out of range too; this check reads the values on
+            the host, the boundary check of a sensor's angles).
         truncate: if given, units farther than ``truncate`` sigmas from the value are exactly 0
             (a sparse code: 3 sigmas leave 7 units at one spacing's width).
     Returns:
-        ``(B, N)`` or ``(B, D, N)``.
+        ``(*values.shape, N)``.
     """
-    check_tensor(values, "values", ndim=(1, 2), dims="(B,) or (B, D)")
-    check_finite(values, "values")
+    check_tensor(values, "values", ndim=(0, 1, 2), dims="(), (B,) or (B, D)")
+    if not sigma > 0:
+        raise ValueError(f"sigma must be > 0, got {sigma}")
     if out_of_range == "error":
-        if not torch.compiler.is_compiling() and bool(((values < low) | (values > high)).any()):
-            bad = values[(values < low) | (values > high)]
-            raise ValueError(f"values must lie in [{low}, {high}] (out_of_range='error'); got e.g. {bad.flatten()[0].item():g}")
+        outside = ~((values >= low) & (values <= high))
+        if not torch.compiler.is_compiling() and bool(outside.any()):
+            raise ValueError(f"values must lie in [{low}, {high}] (out_of_range='error'); got e.g. {values[outside].flatten()[0].item():g}")
     elif out_of_range == "clamp":
         values = values.clamp(low, high)
     else:
@@ -50,13 +55,12 @@ def population_decode(activity: Tensor, centers: Tensor, *, method: str = "peak"
     middle near the edges).
 
     Args:
-        activity: ``(B, N)`` or ``(B, D, N)`` non-negative activities.
+        activity: ``(N,)``, ``(B, N)`` or ``(B, D, N)`` non-negative activities.
         centers: ``(N,)`` evenly spaced preferred values.
     Returns:
-        ``(B,)`` or ``(B, D)``.
+        ``activity.shape[:-1]``.
     """
-    check_tensor(activity, "activity", ndim=(2, 3), dims="(B, N) or (B, D, N)")
-    check_finite(activity, "activity")
+    check_tensor(activity, "activity", ndim=(1, 2, 3), dims="(N,), (B, N) or (B, D, N)")
     n = centers.shape[0]
     if activity.shape[-1] != n:
         raise ValueError(f"activity must have {n} units in its last dim, got shape {tuple(activity.shape)}")

@@ -3,6 +3,8 @@ filter of Fig. 7, and the paper's Gaussian 2-D mask. The work is in :mod:`torchg
 
 from __future__ import annotations
 
+import math
+
 from torch import Tensor, nn
 
 from torchgf.functional.fields import (
@@ -14,19 +16,33 @@ from torchgf.functional.fields import (
 )
 
 
+def _positive(name: str, value: float, unit: str = "") -> float:
+    """``value`` as a float, refused by name unless it is a finite number > 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
+        raise ValueError(f"{name} must be a finite number > 0{unit}, got {value!r}")
+    return float(value)
+
+
+def _size(name: str, value: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+    return value
+
+
 class GaussianField2d(nn.Module):
     """A field of ``height x width`` units with a Gaussian bump (peak 1, ``sigma`` px) at (x, y).
+
+    Args:
+        height, width: the field's size H, W (units).
+        sigma: the bump's standard deviation, px.
 
     Shape: ``coords (B, 2)`` (x, y) px -> ``(B, H, W)``.
     """
 
     def __init__(self, height: int, width: int, sigma: float) -> None:
         super().__init__()
-        if height < 1 or width < 1:
-            raise ValueError(f"height and width must be >= 1, got {height} x {width}")
-        if not sigma > 0:
-            raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
-        self.height, self.width, self.sigma = int(height), int(width), float(sigma)
+        self.height, self.width = _size("height", height), _size("width", width)
+        self.sigma = _positive("sigma", sigma, " pixels")
 
     def forward(self, coords: Tensor) -> Tensor:
         return gaussian_field2d(coords, self.height, self.width, self.sigma)
@@ -36,17 +52,22 @@ class GaussianField2d(nn.Module):
 
 
 class WinnerTakeAll(nn.Module):
-    """Winner-take-all over ``(B, H, W)``: ``mode="hard"`` (one winner, deterministic ties) or
-    ``"soft"`` (softmax with ``temperature``). Returns a :class:`WinnerTakeAllResult`
-    ``(winners (B, H, W), coords (B, 2) as (x, y) px, value (B,))``."""
+    """Winner-take-all over ``(B, H, W)``.
+
+    Args:
+        mode: ``"hard"`` (one winner, deterministic ties) or ``"soft"`` (softmax).
+        temperature: the softmax's temperature (``"soft"`` only), in the field's units; smaller
+            is sharper.
+
+    Shape: ``(B, H, W)`` -> :class:`WinnerTakeAllResult`
+    ``(winners (B, H, W), coords (B, 2) as (x, y) px, value (B,))``.
+    """
 
     def __init__(self, mode: str = "hard", temperature: float = 1.0) -> None:
         super().__init__()
         if mode not in ("hard", "soft"):
             raise ValueError(f"mode must be 'hard' or 'soft', got {mode!r}")
-        if not temperature > 0:
-            raise ValueError(f"temperature must be > 0, got {temperature}")
-        self.mode, self.temperature = mode, float(temperature)
+        self.mode, self.temperature = mode, _positive("temperature", temperature)
 
     def forward(self, field: Tensor) -> WinnerTakeAllResult:
         return winner_take_all(field, mode=self.mode, temperature=self.temperature)
@@ -59,14 +80,23 @@ class MeanFieldFilter(nn.Module):
     """The mean filter over a ``kernel_size`` square, then a binary ``threshold`` (Fig. 7).
 
     The paper denoises twice: a larger filter first (large, tailed noise), then a smaller one;
-    chain two of these. Shape: ``(B, H, W)`` -> ``(B, H, W)``.
+    chain two of these.
+
+    Args:
+        kernel_size: the square's side, px (odd).
+        threshold: units whose filtered value is ``>= threshold`` become 1, the others 0;
+            None: no threshold (the filtered field).
+
+    Shape: ``(B, H, W)`` -> ``(B, H, W)``.
     """
 
     def __init__(self, kernel_size: int, threshold: float | None = 0.5) -> None:
         super().__init__()
-        if kernel_size < 1 or kernel_size % 2 == 0:
-            raise ValueError(f"kernel_size must be an odd positive integer, got {kernel_size}")
-        self.kernel_size = int(kernel_size)
+        if isinstance(kernel_size, bool) or not isinstance(kernel_size, int) or kernel_size < 1 or kernel_size % 2 == 0:
+            raise ValueError(f"kernel_size must be an odd positive integer, got {kernel_size!r}")
+        if threshold is not None and (isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not math.isfinite(threshold)):
+            raise ValueError(f"threshold must be a finite number or None, got {threshold!r}")
+        self.kernel_size = kernel_size
         self.threshold = None if threshold is None else float(threshold)
 
     def forward(self, field: Tensor) -> Tensor:

@@ -7,9 +7,43 @@ import math
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional.gain_field import gain_field, gain_field_diagonal, gain_field_factored, gain_field_sparse
+from torchgf.functional.gain_field import (
+    gain_field,
+    gain_field_diagonal,
+    gain_field_factored,
+    gain_field_in_place_grad,
+    gain_field_sparse,
+)
 
 MODES = ("full", "sparse", "factored", "diagonal")
+
+
+def _save_bilinear_layout(module: "GainField", state_dict, prefix: str, local_metadata) -> None:
+    """State-dict hook: ``weight_ijk (in1, in2, out)`` is saved as ``weight (out, in1, in2)``."""
+    if module.mode not in ("full", "sparse"):
+        return
+    ours = [k for k in state_dict if k.startswith(prefix) and "." not in k[len(prefix):]]
+    values = {k: state_dict.pop(k) for k in ours}
+    for key, value in values.items():
+        if key == prefix + "weight_ijk":
+            state_dict[prefix + "weight"] = value.permute(2, 0, 1)
+        else:
+            state_dict[key] = value
+
+
+def _load_bilinear_layout(module: "GainField", state_dict, prefix: str, local_metadata, strict, missing_keys,
+                          unexpected_keys, error_msgs) -> None:
+    """Load hook: ``weight (out, in1, in2)`` (this layer's or nn.Bilinear's) becomes ``weight_ijk``."""
+    key = prefix + "weight"
+    if module.mode not in ("full", "sparse") or key not in state_dict:
+        return
+    weight = state_dict.pop(key)
+    expected = (module.out_features, module.in1_features, module.in2_features)
+    if tuple(weight.shape) != expected:
+        error_msgs.append(f"size mismatch for {key}: the checkpoint's weight has shape {tuple(weight.shape)}, "
+                          f"this GainField's is (out, in1, in2) = {expected}")
+        weight = module.weight_ijk.detach().permute(2, 0, 1)
+    state_dict[prefix + "weight_ijk"] = weight.permute(1, 2, 0)
 
 
 class GainField(nn.Module):
@@ -35,15 +69,24 @@ class GainField(nn.Module):
             - ``"diagonal"``: the term-by-term product ``X_i Y_i`` (needs in1 == in2),
               ``W`` of shape ``(out, in1)``.
         rank: the number of factors F, required for ``mode="factored"`` only.
+        accumulate_grad_in_place: ``"full"`` only: when ``weight_ijk.grad`` already holds a
+            tensor (``optimizer.zero_grad(set_to_none=False)``), backward adds the weight's
+            gradient into it in place instead of allocating a new one
+            (:func:`torchgf.functional.gain_field_in_place_grad`; hooks on the weight then see no
+            gradient). Default False: autograd as usual.
 
     Shape:
-        - Input1: :math:`(B, n_X)`; Input2: :math:`(B, n_Y)`; Output: :math:`(B, n_Z)`.
+        - Input1: :math:`(B, n_X)` or :math:`(n_X)`; Input2: :math:`(B, n_Y)` or :math:`(n_Y)`;
+        - Output: :math:`(B, n_Z)` or :math:`(n_Z)`.
 
     Attributes:
-        weight: ``"full"``/``"sparse"``: ``(out, in1, in2)``, torch.nn.Bilinear's layout (weights copy
-            both ways), stored over ``(in1, in2, out)``-contiguous memory so that each ``(i, j)``
-            slice is one contiguous row; ``"diagonal"``: ``(out, in1)``. Initialised from
-            :math:`\mathcal{U}(-k, k)`, :math:`k = 1/\sqrt{n_X}`, as nn.Bilinear.
+        weight_ijk: ``"full"``/``"sparse"``: the parameter, :math:`W_{ijk}` of shape
+            ``(in1, in2, out)``, contiguous: each ``(i, j)`` slice is one contiguous row (the
+            sparse path gathers rows), and ``parameters_to_vector`` can flatten it.
+        weight: ``"full"``/``"sparse"``: ``(out, in1, in2)``, torch.nn.Bilinear's layout, a view
+            of ``weight_ijk``; the ``state_dict`` holds it under ``weight`` (weights copy both ways
+            with nn.Bilinear); ``"diagonal"``: the parameter ``(out, in1)``; ``"factored"``: None.
+            Initialised from :math:`\mathcal{U}(-k, k)`, :math:`k = 1/\sqrt{n_X}`, as nn.Bilinear.
         factor_in1, factor_in2, factor_out: ``"factored"`` only: U ``(in1, F)``, V ``(in2, F)``,
             O ``(out, F)``, from :math:`\mathcal{U}(-1/\sqrt{d}, 1/\sqrt{d})` with d = in1, in2, F.
         bias: ``(out,)``, from :math:`\mathcal{U}(-k, k)`.
@@ -56,31 +99,37 @@ class GainField(nn.Module):
     """
 
     def __init__(self, in1_features: int, in2_features: int, out_features: int, bias: bool = True, *,
-                 mode: str = "full", rank: int | None = None,
+                 mode: str = "full", rank: int | None = None, accumulate_grad_in_place: bool = False,
                  device=None, dtype=None) -> None:
         factory_kwargs = {"device": device, "dtype": dtype}
         super().__init__()
         for name, value in (("in1_features", in1_features), ("in2_features", in2_features), ("out_features", out_features)):
-            if not isinstance(value, int) or value < 1:
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"{name} must be a positive int, got {value!r}")
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if mode == "factored":
-            if not isinstance(rank, int) or rank < 1:
+            if not isinstance(rank, int) or isinstance(rank, bool) or rank < 1:
                 raise ValueError(f"mode='factored' needs rank, a positive int, got {rank!r}")
         elif rank is not None:
             raise ValueError(f"rank is only used by mode='factored', got rank={rank!r} with mode={mode!r}")
         if mode == "diagonal" and in1_features != in2_features:
             raise ValueError(f"mode='diagonal' needs in1_features == in2_features, got {in1_features} and {in2_features}")
+        if not isinstance(accumulate_grad_in_place, bool):
+            raise TypeError(f"accumulate_grad_in_place must be a bool, got {accumulate_grad_in_place!r}")
+        if accumulate_grad_in_place and mode != "full":
+            raise ValueError(f"accumulate_grad_in_place is only used by mode='full', got mode={mode!r}")
         self.in1_features = in1_features
         self.in2_features = in2_features
         self.out_features = out_features
         self.mode = mode
         self.rank = rank
+        self.accumulate_grad_in_place = accumulate_grad_in_place
 
         if mode in ("full", "sparse"):
-            storage = torch.empty(in1_features, in2_features, out_features, **factory_kwargs)
-            self.weight = nn.Parameter(storage.permute(2, 0, 1))
+            self.weight_ijk = nn.Parameter(torch.empty(in1_features, in2_features, out_features, **factory_kwargs))
+            self.register_state_dict_post_hook(_save_bilinear_layout)
+            self.register_load_state_dict_pre_hook(_load_bilinear_layout)
         elif mode == "diagonal":
             self.weight = nn.Parameter(torch.empty(out_features, in1_features, **factory_kwargs))
         else:
@@ -94,28 +143,47 @@ class GainField(nn.Module):
             self.register_parameter("bias", None)
         self.reset_parameters()
 
+    @property
+    def weight(self) -> Tensor | None:
+        params = self._parameters
+        if "weight_ijk" in params:
+            return params["weight_ijk"].permute(2, 0, 1)
+        if "weight" in params:
+            return params["weight"]
+        raise AttributeError("weight")  # (during __init__, before the mode's parameter exists)
+
     def reset_parameters(self) -> None:
         bound = 1 / math.sqrt(self.in1_features)
         if self.mode == "factored":
             for p, d in ((self.factor_in1, self.in1_features), (self.factor_in2, self.in2_features), (self.factor_out, self.rank)):
                 nn.init.uniform_(p, -1 / math.sqrt(d), 1 / math.sqrt(d))
         else:
-            nn.init.uniform_(self.weight, -bound, bound)
+            nn.init.uniform_(self.weight_ijk if self.mode in ("full", "sparse") else self.weight, -bound, bound)
         if self.bias is not None:
             nn.init.uniform_(self.bias, -bound, bound)
 
     def forward(self, input1: Tensor, input2: Tensor) -> Tensor:
         if self.mode == "full":
-            return gain_field(input1, input2, self.weight, self.bias)
+            if self.accumulate_grad_in_place:
+                return gain_field_in_place_grad(input1, input2, self.weight_ijk, self.bias)
+            return gain_field(input1, input2, self.weight_ijk.permute(2, 0, 1), self.bias)
         if self.mode == "sparse":
-            return gain_field_sparse(input1, input2, self.weight, self.bias)
+            return gain_field_sparse(input1, input2, self.weight_ijk.permute(2, 0, 1), self.bias)
         if self.mode == "factored":
             return gain_field_factored(input1, input2, self.factor_in1, self.factor_in2, self.factor_out, self.bias)
         return gain_field_diagonal(input1, input2, self.weight, self.bias)
 
+    def weight_rows(self) -> Tensor:
+        """``"full"``/``"sparse"``: the weight as rows ``(in1*in2, out)``, row ``i*in2 + j`` =
+        ``W[:, i, j]``: a view of ``weight_ijk`` (writing into it writes the weight), the layout
+        of the GEMM and of the closed-form learning rule (:class:`torchgf.nn.GoSignalSGD`)."""
+        if self.mode not in ("full", "sparse"):
+            raise ValueError(f"weight_rows() needs mode 'full' or 'sparse', this layer's is {self.mode!r}")
+        return self.weight_ijk.view(self.in1_features * self.in2_features, self.out_features)
+
     def dense_weight(self) -> Tensor:
         """The equivalent dense ``W`` of shape ``(out, in1, in2)`` for every mode (a new tensor
-        for ``"factored"`` and ``"diagonal"``; ``weight`` itself otherwise)."""
+        for ``"factored"`` and ``"diagonal"``; the view :attr:`weight` otherwise)."""
         if self.mode in ("full", "sparse"):
             return self.weight
         if self.mode == "factored":
@@ -127,4 +195,6 @@ class GainField(nn.Module):
              f"out_features={self.out_features}, bias={self.bias is not None}, mode={self.mode!r}")
         if self.rank is not None:
             s += f", rank={self.rank}"
+        if self.accumulate_grad_in_place:
+            s += ", accumulate_grad_in_place=True"
         return s

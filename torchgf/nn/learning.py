@@ -19,11 +19,20 @@ only); other modes and other modules go through autograd. Both give the same upd
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional.gain_field import _weight_rows, outer_product
+from torchgf.functional.gain_field import outer_product
+from torchgf.nn.gain_field import GainField
+
+
+def _check_lr(lr: float) -> float:
+    if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not math.isfinite(lr) or not lr > 0:
+        raise ValueError(f"lr must be a finite number > 0, got {lr!r}")
+    return float(lr)
 
 
 def _check_loss(loss: Tensor, lr: float) -> None:
@@ -38,7 +47,7 @@ def _check_target(z: Tensor, target: Tensor) -> None:
         raise ValueError(f"target must have the layer's output shape {tuple(z.shape)}, got shape {tuple(target.shape)}")
 
 
-def _select_go(input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+def _select_go(layer: nn.Module, input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     check_tensor(input1, "input1", ndim=2, dims="(B, in1)")
     check_tensor(input2, "input2", ndim=2, dims="(B, in2)")
     check_tensor(target, "target", ndim=2, dims="(B, out)")
@@ -50,6 +59,11 @@ def _select_go(input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tu
         go = go.to(input1.dtype if input1.is_floating_point() else torch.float32)
     check_floating(go, "go")
     check_floating(target, "target")
+    param = next(layer.parameters(), None)
+    if param is not None:
+        for name, t in (("input1", input1), ("input2", input2), ("target", target)):
+            if t.is_floating_point() and t.dtype != param.dtype:
+                raise TypeError(f"{name} has dtype {t.dtype} but the layer's parameters have dtype {param.dtype}; cast one of them")
     b = input1.shape[0]
     for name, t in (("input2", input2), ("target", target)):
         if t.shape[0] != b:
@@ -66,48 +80,44 @@ def _select_go(input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> tu
 def go_signal_sgd_step(layer: nn.Module, input1: Tensor, input2: Tensor, target: Tensor, go: Tensor, lr: float) -> Tensor:
     """One go-signal SGD step on ``layer`` (in place). Returns the go-weighted error E (a 0-dim tensor).
 
+    Parameters with ``requires_grad=False`` are left as they are, on every path. The go-signals
+    and the kept samples' targets are checked finite, and the error before any weight moves.
+
     Args:
         layer: a :class:`~torchgf.nn.GainField`, or any Module ``layer(input1, input2) -> (B, out)``.
-        input1: ``(B, in1)``; input2: ``(B, in2)``; target: ``(B, out)``, the desired output D.
+        input1: ``(B, in1)``; input2: ``(B, in2)``; target: ``(B, out)``, the desired output D,
+            all of the layer's dtype.
         go: ``(B,)`` go-signals >= 0 (e.g. 1 for a touch event, 0 for none).
-        lr: the learning rate eta.
+        lr: the learning rate eta, finite and > 0.
     """
-    if not lr > 0:
-        raise ValueError(f"lr must be > 0, got {lr}")
-    x, y, d, g = _select_go(input1, input2, target, go)
+    lr = _check_lr(lr)
+    x, y, d, g = _select_go(layer, input1, input2, target, go)
     params = [p for p in layer.parameters()]
     if x.shape[0] == 0:
         return torch.zeros((), dtype=params[0].dtype if params else torch.float32, device=input1.device)
     check_finite(d, "target")
-    mode = getattr(layer, "mode", None)
-    if mode in ("full", "sparse") and hasattr(layer, "weight") and layer.weight.ndim == 3:
-        return _delta_rule_step(layer, x, y, d, g, lr, sparse=(mode == "sparse"))
+    if isinstance(layer, GainField) and layer.mode in ("full", "sparse"):
+        return _delta_rule_step(layer, x, y, d, g, lr, sparse=(layer.mode == "sparse"))
     return _autograd_step(layer, x, y, d, g, lr)
 
 
 @torch.no_grad()
-def _delta_rule_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float, *, sparse: bool) -> Tensor:
+def _delta_rule_step(layer: GainField, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float, *, sparse: bool) -> Tensor:
     z = layer(x, y)
     _check_target(z, d)
     err = z - d
     loss = 0.5 * (g * err.pow(2).sum(1)).sum()
     _check_loss(loss, lr)
     delta = g[:, None] * err  # dE/dZ, (B', out)
-    weight = layer.weight
-    rows = _weight_rows(weight)
-    if rows.data_ptr() != weight.data_ptr() or not rows.is_contiguous():
-        # a weight that is not (in1, in2, out)-contiguous: update through a copy, then write back
-        rows = rows.contiguous()
-        _apply_rows(rows, x, y, delta, lr, sparse)
-        weight.copy_(rows.view(weight.shape[1], weight.shape[2], weight.shape[0]).permute(2, 0, 1))
-    else:
-        _apply_rows(rows, x, y, delta, lr, sparse)
-    if layer.bias is not None:
+    if layer.weight_ijk.requires_grad:
+        _apply_rows(layer.weight_rows(), x, y, delta, lr, sparse)
+    if layer.bias is not None and layer.bias.requires_grad:
         layer.bias.sub_(lr * delta.sum(0))
     return loss
 
 
 def _apply_rows(rows: Tensor, x: Tensor, y: Tensor, delta: Tensor, lr: float, sparse: bool) -> None:
+    """The delta rule on the weight's rows ``(in1*in2, out)``, in place: ``-lr p^T delta``."""
     p = outer_product(x, y)  # (B', in1*in2)
     if not sparse:
         rows.addmm_(p.t(), delta, alpha=-lr)
@@ -119,11 +129,13 @@ def _apply_rows(rows: Tensor, x: Tensor, y: Tensor, delta: Tensor, lr: float, sp
 
 def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float) -> Tensor:
     params = [p for p in layer.parameters() if p.requires_grad]
-    with torch.enable_grad():
+    with torch.set_grad_enabled(bool(params)):
         z = layer(x, y)
         _check_target(z, d)
         loss = 0.5 * (g * (z - d).pow(2).sum(1)).sum()
         _check_loss(loss, lr)
+        if not params:  # every parameter frozen: nothing to learn
+            return loss
         grads = torch.autograd.grad(loss, params, allow_unused=True)
     with torch.no_grad():
         for p, grad in zip(params, grads):
@@ -136,7 +148,7 @@ class GoSignalSGD(nn.Module):
     """The go-signal learning rule as an object: holds the learning rate, applied at update time.
 
     Args:
-        lr: the learning rate eta (> 0).
+        lr: the learning rate eta, finite and > 0.
 
     Example:
         >>> rule = GoSignalSGD(lr=0.05)
@@ -145,9 +157,7 @@ class GoSignalSGD(nn.Module):
 
     def __init__(self, lr: float = 0.1) -> None:
         super().__init__()
-        if not lr > 0:
-            raise ValueError(f"lr must be > 0, got {lr}")
-        self.lr = float(lr)
+        self.lr = _check_lr(lr)
 
     def step(self, layer: nn.Module, input1: Tensor, input2: Tensor, target: Tensor, go: Tensor) -> Tensor:
         return go_signal_sgd_step(layer, input1, input2, target, go, self.lr)
