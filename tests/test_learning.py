@@ -1,12 +1,15 @@
 """Go-signal learning: a zero go-signal changes no weight; the closed-form delta rule equals
 SGD through autograd on the go-weighted error."""
 
+import copy
+
 import pytest
 import torch
+from fuzz_strategies import ALLOWED, FUZZ, shaped, tensors
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from torchgf.nn import GainField, GoSignalSGD, go_signal_sgd_step
+from torchgf.nn import GainField, GoSignalSGD, PopulationCode, go_signal_sgd_step
 
 
 def reference_sgd(layer, x, y, d, go, lr):
@@ -85,7 +88,7 @@ def test_errors():
         go_signal_sgd_step(layer, x, y, d, torch.ones(3), lr=0.1)
     with pytest.raises(ValueError, match="go must be >= 0"):
         go_signal_sgd_step(layer, x, y, d, torch.tensor([1.0, -1.0]), lr=0.1)
-    with pytest.raises(ValueError, match="lr must be > 0"):
+    with pytest.raises(ValueError, match="lr must be a finite number > 0"):
         GoSignalSGD(lr=0)
     with pytest.raises(ValueError, match="target holds non-finite"):
         go_signal_sgd_step(layer, x, y, torch.full((2, 3), float("nan")), torch.ones(2), lr=0.1)
@@ -103,3 +106,82 @@ def test_divergence_is_refused_before_the_update():
     with pytest.raises(FloatingPointError, match="weights were left unchanged"):
         go_signal_sgd_step(layer, torch.full((1, 4), 1e30), torch.full((1, 2), 1e30), torch.zeros(1, 3), torch.ones(1), lr=0.1)
     assert torch.equal(layer.weight, before)
+
+
+@pytest.mark.parametrize("lr", [float("inf"), float("nan"), -0.1, 0.0, True, "0.1"])
+def test_learning_rate_must_be_finite_and_positive(lr):
+    with pytest.raises(ValueError, match=r"lr must be a finite number > 0, got"):
+        GoSignalSGD(lr=lr)
+    layer = GainField(4, 2, 3)
+    before = layer.weight.detach().clone()
+    with pytest.raises(ValueError, match=r"lr must be a finite number > 0, got"):
+        go_signal_sgd_step(layer, torch.rand(2, 4), torch.rand(2, 2), torch.rand(2, 3), torch.ones(2), lr=lr)
+    assert torch.equal(layer.weight, before)
+
+
+@pytest.mark.parametrize("mode", ["full", "sparse", "factored", "diagonal"])
+@pytest.mark.parametrize("frozen", ["weights", "bias", "all"])
+def test_frozen_parameters_stay_on_every_path(mode, frozen):
+    """A parameter with requires_grad=False is not updated, on the closed-form paths (full,
+    sparse) as on the autograd ones; the others learn as with nothing frozen."""
+    torch.manual_seed(3)
+    n2 = 6 if mode == "diagonal" else 3
+    layer = GainField(6, n2, 4, mode=mode, rank=2 if mode == "factored" else None)
+    free = copy.deepcopy(layer)
+    for name, p in layer.named_parameters():
+        if frozen == "all" or (frozen == "bias") == (name == "bias"):
+            p.requires_grad_(False)
+    before = {n: p.detach().clone() for n, p in layer.named_parameters()}
+    x, y, d = torch.rand(5, 6), torch.rand(5, n2), torch.rand(5, 4)
+    GoSignalSGD(lr=0.2).step(layer, x, y, d, torch.ones(5))
+    GoSignalSGD(lr=0.2).step(free, x, y, d, torch.ones(5))
+    learned = dict(free.named_parameters())
+    for name, p in layer.named_parameters():
+        if p.requires_grad:
+            torch.testing.assert_close(p, learned[name], msg=name)
+            assert not torch.equal(p, before[name]), name
+        else:
+            assert torch.equal(p, before[name]), name
+
+
+def test_dtypes_are_checked_by_name():
+    layer = GainField(4, 2, 3)
+    x, y, d = torch.rand(2, 4), torch.rand(2, 2), torch.rand(2, 3)
+    with pytest.raises(TypeError, match="target has dtype torch.float64 but the layer's parameters have dtype torch.float32"):
+        go_signal_sgd_step(layer, x, y, d.double(), torch.ones(2), lr=0.1)
+    with pytest.raises(TypeError, match="input1 has dtype torch.float64"):
+        go_signal_sgd_step(layer, x.double(), y, d, torch.ones(2), lr=0.1)
+
+
+def test_learns_on_device(device):
+    """The same step on the device gives the CPU's error and weights."""
+    torch.manual_seed(0)
+    gen = torch.Generator().manual_seed(1)
+    layer = GainField(10, 4, 6, mode="sparse")
+    x = PopulationCode(10, 0.0, 1.0, truncate=3.0)(torch.rand(5, generator=gen))
+    y = torch.eye(4)[torch.randint(4, (5,), generator=gen)]
+    target = torch.rand(5, 6, generator=gen)
+    go = torch.tensor([1.0, 0.0, 1.0, 1.0, 0.0])
+    moved = copy.deepcopy(layer).to(device)
+    error = GoSignalSGD(lr=0.1).step(layer, x, y, target, go)
+    error_dev = GoSignalSGD(lr=0.1).step(moved, x.to(device), y.to(device), target.to(device), go.to(device))
+    assert moved.weight_ijk.device.type == device.type
+    torch.testing.assert_close(error_dev.cpu(), error, rtol=1e-4, atol=1e-5)
+    torch.testing.assert_close(moved.weight.cpu(), layer.weight, rtol=1e-4, atol=1e-5)
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_go_signal_sgd(data):
+    """Any input: a documented error (and then no weight changed) or a finite update."""
+    mode = data.draw(st.sampled_from(["full", "sparse", "factored"]))
+    layer = GainField(3, 2, 4, mode=mode, rank=2 if mode == "factored" else None)
+    weight = layer.dense_weight
+    b = data.draw(st.integers(0, 3))
+    before = weight().detach().clone()
+    args = [data.draw(st.one_of(tensors(), shaped(s))) for s in ((b, 3), (b, 2), (b, 4), (b,))]
+    try:
+        GoSignalSGD(lr=0.1).step(layer, *args)
+    except ALLOWED:
+        assert torch.equal(weight(), before)  # a refused step changes nothing
+    assert bool(torch.isfinite(weight()).all())

@@ -16,6 +16,13 @@ and the in-place delta-rule update, no autograd): ``torchgf_full_learn`` and
 has to return a dense ``(out, in1, in2)`` gradient (zero outside the touched slices), whose
 allocation dominates it; the sparse learning step writes only the touched slices.
 
+Two rows time the dense layer in a training loop that keeps its gradients
+(``optimizer.zero_grad(set_to_none=False)``: the ``.grad`` tensors are zeroed, not freed):
+``torchgf_full_kept_grad`` with the default layer (autograd returns a new weight gradient, which
+is added into the kept one) and ``torchgf_full_in_place`` with ``accumulate_grad_in_place=True``
+(the weight gradient's GEMM writes into the kept ``.grad``: no new 117 MiB tensor per step).
+The other rows free the gradients between iterations (``set_to_none=True``, the default).
+
 ``dense_floor`` is the least any dense method can do: the forward product and the weight
 gradient's product, ``(B, in1*in2) @ (in1*in2, out)`` and ``(in1*in2, B) @ (B, out)``, written into
 preallocated outputs without autograd (its ``fwd_bwd_ms`` times both products, ``fwd_ms`` the first).
@@ -67,8 +74,9 @@ def _inputs(batch: int, in1: int, in2: int, generator: torch.Generator) -> tuple
     return x, y
 
 
-def _measure(make, batch: int, repeats: int, learn: bool = False) -> dict:
-    """``make()`` -> (forward callable, parameters); times fwd and fwd+bwd, measures peak memory."""
+def _measure(make, batch: int, repeats: int, learn: bool = False, keep_grad: bool = False) -> dict:
+    """``make()`` -> (forward callable, parameters); times fwd and fwd+bwd, measures peak memory.
+    ``keep_grad``: zero the gradients between iterations instead of freeing them."""
     gc.collect()
     base = _rss_kb("VmRSS")
     _reset_peak()
@@ -83,7 +91,10 @@ def _measure(make, batch: int, repeats: int, learn: bool = False) -> dict:
             fwd()
             return
         for p in params:
-            p.grad = None
+            if keep_grad and p.grad is not None:
+                p.grad.zero_()  # what zero_grad(set_to_none=False) does
+            else:
+                p.grad = None
         fwd().sum().backward()
 
     fwd_ms = median_ms(fwd_only, repeats=repeats)
@@ -106,8 +117,9 @@ def run(quick: bool = False) -> list[dict]:
             x, y = _inputs(batch, in1, in2, generator)
             x2, _ = _inputs(batch, in1, in1, generator)
 
-            def make_mode(mode, a=x, b=y, n2=in2):
-                layer = GainField(in1, n2, out, mode=mode, rank=RANK if mode == "factored" else None)
+            def make_mode(mode, a=x, b=y, n2=in2, in_place=False):
+                layer = GainField(in1, n2, out, mode=mode, rank=RANK if mode == "factored" else None,
+                                  accumulate_grad_in_place=in_place)
                 return (lambda: layer(a, b)), list(layer.parameters())
 
             def make_learn(mode):
@@ -148,6 +160,8 @@ def run(quick: bool = False) -> list[dict]:
 
             methods = {
                 "torchgf_full": lambda: make_mode("full"),
+                "torchgf_full_kept_grad": lambda: make_mode("full"),
+                "torchgf_full_in_place": lambda: make_mode("full", in_place=True),
                 "torchgf_sparse": lambda: make_mode("sparse"),
                 "torchgf_factored": lambda: make_mode("factored"),
                 "torchgf_diagonal": lambda: make_mode("diagonal", x, x2, in1),
@@ -162,7 +176,8 @@ def run(quick: bool = False) -> list[dict]:
                     continue  # seconds per call; the full run measures it
                 reps = max(1, repeats // 3) if method == "nn_bilinear" else repeats
                 own_step = method.endswith("_learn") or method == "dense_floor"
-                rec = {"case": case, "batch": batch, "method": method, **_measure(make, batch, reps, learn=own_step)}
+                keep = method in ("torchgf_full_kept_grad", "torchgf_full_in_place")
+                rec = {"case": case, "batch": batch, "method": method, **_measure(make, batch, reps, learn=own_step, keep_grad=keep)}
                 records.append(rec)
                 print(f"  {case:>14} B={batch:<4} {method:<17} fwd {rec['fwd_ms']:9.2f} ms  fwd+bwd {rec['fwd_bwd_ms']:9.2f} ms", flush=True)
     return records
@@ -171,7 +186,8 @@ def run(quick: bool = False) -> list[dict]:
 def summary(records: list[dict]) -> str:
     """The issue's targets, as ratios measured in this one process."""
     by = {(r["case"], r["batch"], r["method"]): r for r in records}
-    lines = ["targets: full fwd+bwd >= 6x nn.Bilinear and <= 1.3x gemm (B=64, 512); sparse >= 5x gemm; factored weights >= 20x smaller"]
+    lines = ["targets: full fwd+bwd >= 6x nn.Bilinear and <= 1.3x gemm (B=64, 512); in-place loop <= 1.3x the dense floor; "
+             "sparse >= 5x gemm; factored weights >= 20x smaller"]
     for case in sorted({r["case"] for r in records}):
         for batch in sorted({r["batch"] for r in records}):
             full, gemm = by.get((case, batch, "torchgf_full")), by.get((case, batch, "gemm"))
@@ -185,6 +201,12 @@ def summary(records: list[dict]) -> str:
                 parts.append(f"6x bilinear needs <= {bil['fwd_bwd_ms'] / 6:.0f} ms, the dense floor takes {floor['fwd_bwd_ms']:.0f} ms")
             if full and gemm:
                 parts.append(f"full/gemm fwd+bwd {full['fwd_bwd_ms'] / gemm['fwd_bwd_ms']:.2f}")
+            if floor:
+                for name, label in (("torchgf_full", "full"), ("torchgf_full_kept_grad", "full kept grad"),
+                                    ("torchgf_full_in_place", "full in place")):
+                    rec = by.get((case, batch, name))
+                    if rec:
+                        parts.append(f"{label}/floor fwd+bwd {rec['fwd_bwd_ms'] / floor['fwd_bwd_ms']:.2f}")
             if sparse and gemm:
                 parts.append(f"gemm/sparse fwd {gemm['fwd_ms'] / sparse['fwd_ms']:.1f}x fwd+bwd {gemm['fwd_bwd_ms'] / sparse['fwd_bwd_ms']:.1f}x")
             learn = by.get((case, batch, "torchgf_sparse_learn"))
