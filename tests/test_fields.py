@@ -1,7 +1,10 @@
 """Neural-field helpers: Gaussian bump, winner-take-all, mean-field filter, Gaussian mask."""
 
+import copy
+
 import pytest
 import torch
+from fuzz_strategies import FUZZ, call, shaped, tensors
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -19,8 +22,11 @@ class TestGaussianField2d:
     def test_bad_input(self):
         with pytest.raises(ValueError, match=r"coords must have shape \(B, 2\)"):
             GaussianField2d(4, 4, 1.0)(torch.rand(3))
-        with pytest.raises(ValueError, match="sigma must be > 0"):
-            GaussianField2d(4, 4, 0.0)
+        for bad in (0.0, float("inf"), float("nan"), -1.0):
+            with pytest.raises(ValueError, match="sigma must be a finite number > 0 pixels"):
+                GaussianField2d(4, 4, bad)
+        with pytest.raises(ValueError, match="height must be an int >= 1"):
+            GaussianField2d(0, 4, 1.0)
 
 
 class TestWinnerTakeAll:
@@ -55,8 +61,18 @@ class TestWinnerTakeAll:
             WinnerTakeAll()(torch.rand(4, 4))
         with pytest.raises(ValueError, match="mode must be"):
             WinnerTakeAll("medium")
-        with pytest.raises(ValueError, match="non-finite"):
-            WinnerTakeAll()(torch.full((1, 2, 2), float("inf")))
+        for bad in (0.0, float("inf"), float("nan")):
+            with pytest.raises(ValueError, match="temperature must be a finite number > 0"):
+                WinnerTakeAll("soft", temperature=bad)
+
+    def test_nan_in_nan_out(self):
+        """No value check in the forward: a NaN unit wins (torch's argmax) and reads NaN; the
+        other samples are untouched."""
+        field = torch.rand(2, 3, 4)
+        field[1, 2, 1] = float("nan")
+        out = WinnerTakeAll()(field)
+        assert out.coords[1].tolist() == [1.0, 2.0] and bool(out.value[1].isnan())
+        torch.testing.assert_close(out.coords[0], WinnerTakeAll()(field[:1]).coords[0])
 
 
 @settings(max_examples=200, deadline=None)
@@ -90,6 +106,8 @@ class TestMeanFieldFilter:
     def test_errors(self):
         with pytest.raises(ValueError, match="odd positive"):
             MeanFieldFilter(4)
+        with pytest.raises(ValueError, match="threshold must be a finite number or None"):
+            MeanFieldFilter(3, threshold=float("nan"))
 
 
 class TestGaussianMask2d:
@@ -104,3 +122,55 @@ class TestGaussianMask2d:
 
     def test_zero_field_stays_zero(self):
         assert GaussianMask2d(2.0)(torch.zeros(2, 10, 10)).abs().max() == 0
+
+
+def _field_modules():
+    return torch.nn.ModuleDict({"bump": GaussianField2d(12, 16, 2.0), "wta": WinnerTakeAll(),
+                                "soft": WinnerTakeAll("soft", temperature=0.1), "mean": MeanFieldFilter(3),
+                                "mean_raw": MeanFieldFilter(5, threshold=None)})
+
+
+def _run(m, field, coords):
+    return [m["bump"](coords), *m["wta"](field), *m["soft"](field), m["mean"](field), m["mean_raw"](field)]
+
+
+def _field_inputs():
+    gen = torch.Generator().manual_seed(1)
+    return torch.rand(2, 12, 16, generator=gen), torch.rand(2, 2, generator=gen) * torch.tensor([16.0, 12.0])
+
+
+@pytest.mark.parametrize("name", ["bump", "wta", "soft", "mean", "mean_raw"])
+def test_compile_fullgraph_matches_eager(name):
+    module = _field_modules()[name]
+    field, coords = _field_inputs()
+    x = coords if name == "bump" else field
+    torch._dynamo.reset()
+    compiled = torch.compile(module, backend="aot_eager", fullgraph=True)
+    got, want = compiled(x), module(x)
+    for g, w in zip(got if isinstance(got, tuple) else (got,), want if isinstance(want, tuple) else (want,)):
+        torch.testing.assert_close(g, w)
+
+
+def test_on_device_gives_the_cpu_numbers(device):
+    modules = _field_modules()
+    field, coords = _field_inputs()
+    want = _run(modules, field, coords)
+    got = _run(copy.deepcopy(modules).to(device), field.to(device), coords.to(device))
+    for g, w in zip(got, want):
+        assert g.device.type == device.type
+        torch.testing.assert_close(g.cpu(), w, rtol=1e-4, atol=1e-5)
+
+
+@FUZZ
+@given(data=st.data())
+def test_fuzz_fields(data):
+    """Documented errors only; whatever passes has the field's shape."""
+    field = data.draw(st.one_of(tensors(), shaped((None, 5, 6))))
+    for module in (WinnerTakeAll(), WinnerTakeAll("soft", 0.5), MeanFieldFilter(3), GaussianMask2d(1.0)):
+        out = call(module, field)
+        if out is not None:
+            assert (out.winners if isinstance(out, tuple) else out).shape == field.shape
+    coords = data.draw(st.one_of(tensors(), shaped((None, 2))))
+    out = call(GaussianField2d(5, 6, 1.5), coords)
+    if out is not None:
+        assert out.shape == (coords.shape[0], 5, 6)
