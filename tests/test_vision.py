@@ -10,17 +10,15 @@ import numpy as np
 import pytest
 import torch
 
-from torchgf.functional.fields import gaussian_field2d, winner_take_all
+from torchgf.functional.fields import winner_take_all
 from torchgf.vision.color import (
     NAMED_COLOURS,
     ColourBand,
-    TargetField,
     _smooth,
     colour_band,
     colour_mask,
     image_to_tensor,
     locate_target,
-    target_field,
 )
 
 
@@ -73,7 +71,7 @@ class TestColourMask:
         with pytest.raises(ValueError, match=r"unknown colour 'mauve'; known colours: \['blue', 'cyan', 'green', 'magenta', 'red', 'yellow'\]"):
             colour_mask(torch.zeros(1, 3, 4, 4), "mauve")
         with pytest.raises(ValueError, match="unknown colour"):
-            TargetField("mauve")
+            locate_target(torch.zeros(1, 3, 4, 4), "mauve")
 
     def test_custom_band(self):
         band = ColourBand("teal", (0.0, 0.5, 0.5), 180.0, hue_tolerance_deg=10.0)
@@ -159,25 +157,14 @@ class TestLocateTarget:
             locate_target(_disc_image([(5.0, 5.0)]), smoothing_sigma=-1)
 
 
-class TestTargetField:
-    def test_field_at_the_target(self):
-        module = TargetField("red", sigma=4.0)
-        image = _disc_image([(60.2, 40.7), None])
-        field = module(image)
-        assert field.shape == (2, 120, 160)
-        coords = module.locate(image).coords
-        torch.testing.assert_close(field[:1], gaussian_field2d(coords[:1], 120, 160, 4.0))
-        assert float(field[0].max()) == pytest.approx(1.0)
-        assert float(field[1].abs().max()) == 0.0  # nothing seen, no target field
-
-    def test_target_field_function(self):
-        coords = torch.tensor([[10.0, 20.0], [float("nan"), 3.0]])
-        field = target_field(coords, 30, 40, 2.0)
-        assert field[0, 20, 10] == 1.0 and float(field[1].abs().max()) == 0.0
-
-    def test_size_check(self):
-        with pytest.raises(ValueError, match=r"rgb must be 120 x 160 pixels, got \(60, 80\)"):
-            TargetField()(torch.zeros(1, 3, 60, 80))
+def test_locate_target_on_device_gives_the_cpu_numbers(device):
+    rgb = torch.rand(2, 3, 24, 32, generator=torch.Generator().manual_seed(1)) * 0.3
+    rgb[0, 0, 5:9, 10:14] = 1.0  # a red blob in the first image only
+    want = locate_target(rgb, "red")
+    got = locate_target(rgb.to(device), "red")
+    for g, w in zip(got, want):
+        assert g.device.type == device.type
+        torch.testing.assert_close(g.cpu(), w, equal_nan=True)
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,8 @@
 
 RGB -> HSV (kornia; hue in radians, 0..2 pi) -> a binary field of the pixels whose hue lies in the
 target colour's band and whose saturation and value are high enough -> winner-take-all -> the
-target's (x, y) in pixels -> a Gaussian field centred there (the target field TE).
+target's (x, y) in pixels, around which :class:`torchgf.models.BodySchema` builds the target
+field TE (a :class:`torchgf.nn.GaussianField2d`).
 
 Winner-take-all over a binary field would pick the blob's first pixel (row-major), not its
 centre; the field is therefore smoothed first by a Gaussian of ``smoothing_sigma`` pixels (about
@@ -22,15 +23,14 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import torch
-from torch import Tensor, nn
+from torch import Tensor
 
-from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.functional.fields import gaussian_field2d, winner_take_all
+from torchgf.functional._checks import check_finite
+from torchgf.functional.fields import winner_take_all
 
 __all__ = [
     "NAMED_COLOURS",
     "ColourBand",
-    "TargetField",
     "TargetLocation",
     "colour_band",
     "colour_mask",
@@ -38,7 +38,6 @@ __all__ = [
     "colour_table",
     "image_to_tensor",
     "locate_target",
-    "target_field",
 ]
 
 
@@ -347,57 +346,3 @@ def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: flo
     winner = winner_take_all(window, mode="hard").coords + torch.tensor([c0, r0], dtype=field.dtype, device=field.device)
     coords = winner if batch == 1 else torch.where(found[:, None], winner, torch.full_like(winner, float("nan")))
     return TargetLocation(coords, field, found, area)
-
-
-def target_field(coords: Tensor, height: int, width: int, sigma: float, found: Tensor | None = None) -> Tensor:
-    """The target field TE: a Gaussian bump (peak 1, ``sigma`` px) at each target's ``coords``
-    ``(B, 2)`` (x, y) px; all zeros for the samples where ``found`` ``(B,)`` is False (or the
-    coordinates are NaN). Returns ``(B, H, W)``."""
-    check_tensor(coords, "coords", ndim=2, last=2, dims="(B, 2)")
-    missing = torch.isnan(coords).any(dim=1)
-    if found is not None:
-        missing = missing | ~found
-    safe = torch.where(missing[:, None], torch.zeros_like(coords), coords)
-    field = gaussian_field2d(safe, height, width, sigma)
-    return field * (~missing).to(field.dtype)[:, None, None]
-
-
-class TargetField(nn.Module):
-    """The target in the eye-centred frame (TE): image -> Gaussian field at the target.
-
-    Args:
-        colour: the target's colour (a name in :data:`NAMED_COLOURS` or a :class:`ColourBand`).
-        sigma: the width of the Gaussian target field, pixels.
-        height, width: the field's size (the paper's camera: 120 x 160).
-        smoothing_sigma: the smoothing before winner-take-all (:func:`locate_target`), pixels.
-
-    Shape:
-        ``forward(rgb)``: ``(B, 3, H, W)`` float (or uint8 ``(H, W, 3)``) -> ``(B, H, W)``.
-        ``locate(rgb)`` -> :class:`TargetLocation`.
-    """
-
-    def __init__(self, colour: str | ColourBand = "red", sigma: float = 5.0, height: int = 120, width: int = 160, smoothing_sigma: float = 2.0) -> None:
-        super().__init__()
-        self.band = colour_band(colour)
-        if not sigma > 0:
-            raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
-        if height < 1 or width < 1:
-            raise ValueError(f"height and width must be >= 1, got {height} x {width}")
-        if not smoothing_sigma >= 0:
-            raise ValueError(f"smoothing_sigma must be >= 0 pixels, got {smoothing_sigma}")
-        self.sigma, self.height, self.width, self.smoothing_sigma = float(sigma), int(height), int(width), float(smoothing_sigma)
-
-    def locate(self, rgb) -> TargetLocation:
-        """The target's location (:func:`locate_target`) in ``rgb``."""
-        frames = _uint8_frames(rgb)
-        size = tuple(frames.shape[1:3]) if frames is not None else tuple(image_to_tensor(rgb).shape[-2:])
-        if size != (self.height, self.width):
-            raise ValueError(f"rgb must be {self.height} x {self.width} pixels, got {size}")
-        return locate_target(rgb if frames is None else frames, self.band, smoothing_sigma=self.smoothing_sigma)
-
-    def forward(self, rgb) -> Tensor:
-        location = self.locate(rgb)
-        return target_field(location.coords, self.height, self.width, self.sigma, location.found)
-
-    def extra_repr(self) -> str:
-        return f"colour={self.band.name!r}, sigma={self.sigma}, height={self.height}, width={self.width}, smoothing_sigma={self.smoothing_sigma}"
