@@ -137,6 +137,18 @@ BAD_URDFS = {
         _break('<geometry><cylinder radius="0.04" length="0.157"/></geometry>', '<geometry><mesh filename="base.stl"/></geometry>'),
         r"missing file .*base.stl",
     ),
+    "a package:// mesh": (
+        _break('<geometry><cylinder radius="0.04" length="0.157"/></geometry>', '<geometry><mesh filename="package://jaco/base.stl"/></geometry>'),
+        r"refers to 'package://jaco/base.stl': a package:// URI cannot be resolved here",
+    ),
+    "a package:// mesh in text": (
+        _break('<geometry><cylinder radius="0.04" length="0.157"/></geometry>', '<geometry><mesh filename="package://jaco/base.stl"/></geometry>'),
+        r"a package:// URI cannot be resolved here",
+    ),
+    "a missing file:// mesh": (
+        _break('<geometry><cylinder radius="0.04" length="0.157"/></geometry>', '<geometry><mesh filename="file:///nowhere/base.stl"/></geometry>'),
+        r"refers to a missing file '/nowhere/base.stl'",
+    ),
     "not a robot": ("<world name='w'/>", r"root element must be <robot>"),
     "empty": ("   ", r"the URDF is empty"),
 }
@@ -147,7 +159,7 @@ class TestErrors:
     def test_one_clear_error(self, case, tmp_path):
         text, message = BAD_URDFS[case]
         source = text
-        if "mesh" in case:  # a file, so that the mesh path is resolved beside it
+        if "mesh" in case and "text" not in case:  # a file, so that the mesh path is resolved beside it
             source = tmp_path / "arm.urdf"
             source.write_text(text)
         with pytest.raises(URDFError, match=message):

@@ -3,8 +3,8 @@
 :func:`load_urdf` reads a URDF file or text strictly (malformed XML is an error, not recovered),
 checks its structure (every link and joint named once, every joint's parent and child links
 present, one root, a tree, a ``<limit>`` with ``lower < upper`` on every revolute and prismatic
-joint, effort and velocity on every limit, positive masses, mesh files that exist, the links and
-joints the caller requires) and returns a :class:`yourdfpy.URDF`. Any problem raises
+joint, effort and velocity on every limit, positive masses, mesh files that exist (no
+``package://`` URIs), the links and joints the caller requires) and returns a :class:`yourdfpy.URDF`. Any problem raises
 :class:`URDFError` (a ``ValueError``) whose message names the element at fault.
 """
 
@@ -69,6 +69,25 @@ def _vector(element, attribute: str, where: str, source: str) -> None:
         raise URDFError(f"{source}: {where} needs {attribute} as 3 finite numbers, got {raw!r}")
 
 
+def _check_mesh(filename: str, where: str, source: str, base_dir: Path | None) -> None:
+    """A mesh is a file path (relative to the URDF's folder) or a ``file://`` URI to an existing
+    file; ``package://`` and other URIs are refused, since pytorch-kinematics cannot resolve them
+    (it asserts later, far from the URDF)."""
+    if "://" in filename:
+        scheme, _, rest = filename.partition("://")
+        if scheme != "file":
+            raise URDFError(f"{source}: {where} refers to {filename!r}: a {scheme}:// URI cannot be resolved here "
+                            f"(no ROS package path); give the mesh as a path relative to the URDF")
+        filename = rest
+        if not Path(filename).is_absolute():
+            raise URDFError(f"{source}: {where} refers to {'file://' + filename!r}: a file:// URI needs an absolute path")
+    if base_dir is None and not Path(filename).is_absolute():
+        return  # URDF text: a relative mesh path has no folder to be checked against
+    mesh_path = Path(filename) if Path(filename).is_absolute() else base_dir / filename
+    if not mesh_path.is_file():
+        raise URDFError(f"{source}: {where} refers to a missing file {str(mesh_path)!r}")
+
+
 def _unique_name(element, seen, source: str) -> str:
     """The ``name`` of a <link> or <joint>, which must be given and not be in ``seen`` yet."""
     name = element.get("name")
@@ -120,10 +139,7 @@ def _check_structure(root, source: str, base_dir: Path | None) -> None:
                     filename = shape.get("filename")
                     if not filename:
                         raise URDFError(f"{source}: {where} has no filename")
-                    if base_dir is not None and "://" not in filename:
-                        mesh_path = Path(filename) if Path(filename).is_absolute() else base_dir / filename
-                        if not mesh_path.is_file():
-                            raise URDFError(f"{source}: {where} refers to a missing file {str(mesh_path)!r}")
+                    _check_mesh(filename, where, source, base_dir)
                 else:
                     raise URDFError(f"{source}: {where}: unknown geometry <{shape.tag}>")
                 origin = element.find("origin")
