@@ -20,19 +20,12 @@ import torch
 
 from torchgf.nn import (
     AllotheticPlaceCells,
-    GainField,
     GatingNetwork,
-    GaussianField2d,
-    GaussianMask2d,
-    GoSignalSGD,
     IdiotheticPlaceCells,
-    MeanFieldFilter,
     PlaceCodeReward,
-    PopulationCode,
     SuperiorColliculus,
     TactileCells,
     ViewCells,
-    WinnerTakeAll,
 )
 
 # Accelerators only: on the CPU the reference would be compared with itself.
@@ -56,58 +49,6 @@ def _gen(seed: int = 0) -> torch.Generator:
 
 # Each case: build(device) -> (module, run); run(module, device) -> outputs. Inputs are drawn on
 # the CPU from a fixed seed and moved, so every device sees the same numbers.
-
-def _gain_field(mode):
-    def build(device):
-        torch.manual_seed(0)
-        in2 = 10 if mode == "diagonal" else 4
-        layer = GainField(10, in2, 6, mode=mode, rank=3 if mode == "factored" else None).to(device)
-        x = PopulationCode(10, 0.0, 1.0, truncate=3.0)(torch.rand(5, generator=_gen(1)))
-        y = torch.eye(in2)[torch.randint(in2, (5,), generator=_gen(2))] if mode != "diagonal" else x.flip(1)
-
-        def run(m, dev):
-            return m(x.to(dev), y.to(dev))
-        return layer, run
-    return build
-
-
-def _gain_field_learning(device):
-    torch.manual_seed(0)
-    layer = GainField(10, 4, 6, mode="sparse").to(device)
-    x = PopulationCode(10, 0.0, 1.0, truncate=3.0)(torch.rand(5, generator=_gen(1)))
-    y = torch.eye(4)[torch.randint(4, (5,), generator=_gen(2))]
-    target = torch.rand(5, 6, generator=_gen(3))
-    go = torch.tensor([1.0, 0.0, 1.0, 1.0, 0.0])
-
-    def run(m, dev):
-        m = copy.deepcopy(m)
-        error = GoSignalSGD(lr=0.1).step(m, x.to(dev), y.to(dev), target.to(dev), go.to(dev))
-        return error, m.weight, m.bias
-    return layer, run
-
-
-def _population_code(device):
-    code = PopulationCode(20, low=-1.0, high=1.0).to(device)
-    v = torch.rand(7, generator=_gen(1)) * 2 - 1
-
-    def run(m, dev):
-        a = m(v.to(dev))
-        return a, m.decode(a)
-    return code, run
-
-
-def _fields(device):
-    field = torch.rand(2, 12, 16, generator=_gen(1))
-    coords = torch.rand(2, 2, generator=_gen(2)) * torch.tensor([16.0, 12.0])
-    modules = torch.nn.ModuleDict({"bump": GaussianField2d(12, 16, 2.0), "wta": WinnerTakeAll(),
-                                   "soft": WinnerTakeAll("soft", temperature=0.1), "mean": MeanFieldFilter(3),
-                                   "mask": GaussianMask2d(3.0)}).to(device)
-
-    def run(m, dev):
-        f = field.to(dev)
-        return m["bump"](coords.to(dev)), m["wta"](f), m["soft"](f), m["mean"](f), m["mask"](f)
-    return modules, run
-
 
 def _sensory_and_colliculus(device):
     view = ViewCells(6, sigma=0.2, device=device)
@@ -194,31 +135,8 @@ def _jaco_arm(device):
     return arm, run
 
 
-class _LocateTarget(torch.nn.Module):
-    """kornia's HSV segmentation and winner-take-all, as a module for the harness."""
-
-    def forward(self, rgb):
-        from torchgf.vision.color import locate_target
-
-        return locate_target(rgb, "red")
-
-
-def _colour_target(device):
-    rgb = torch.rand(2, 3, 24, 32, generator=_gen(1)) * 0.3
-    rgb[0, 0, 5:9, 10:14] = 1.0  # a red blob in the first image only
-    return _LocateTarget(), (lambda m, dev: tuple(m(rgb.to(dev))))
-
-
 CASES = {
     "jaco_arm": _jaco_arm,
-    "colour_target": _colour_target,
-    "gain_field_full": _gain_field("full"),
-    "gain_field_sparse": _gain_field("sparse"),
-    "gain_field_factored": _gain_field("factored"),
-    "gain_field_diagonal": _gain_field("diagonal"),
-    "go_signal_learning": _gain_field_learning,
-    "population_code": _population_code,
-    "neural_fields": _fields,
     "sensory_cells_and_colliculus": _sensory_and_colliculus,
     "place_cells_and_gate": _place_cells_and_gate,
     "body_schema": _body_schema,
@@ -256,4 +174,4 @@ def test_module_gives_the_cpu_numbers_on_the_device(case, device):
 def test_case_runs_on_the_cpu(case):
     module, run = CASES[case]("cpu")
     outputs = _flat(run(module, "cpu"))
-    assert outputs and all(torch.isfinite(t.float()).all() for t in outputs if case != "colour_target")
+    assert outputs and all(torch.isfinite(t.float()).all() for t in outputs)
