@@ -12,7 +12,7 @@ import pytest
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 METHODS = {"torchgf_full", "torchgf_factored", "torchgf_diagonal", "torchgf_sparse", "nn_bilinear", "gemm",
-           "torchgf_full_learn", "torchgf_sparse_learn", "dense_floor"}
+           "torchgf_full_learn", "torchgf_sparse_learn", "dense_floor", "torchgf_full_kept_grad", "torchgf_full_in_place"}
 
 
 @pytest.fixture

@@ -22,6 +22,9 @@ Two rows time the dense layer in a training loop that keeps its gradients
 is added into the kept one) and ``torchgf_full_in_place`` with ``accumulate_grad_in_place=True``
 (the weight gradient's GEMM writes into the kept ``.grad``: no new 117 MiB tensor per step).
 The other rows free the gradients between iterations (``set_to_none=True``, the default).
+The fwd+bwd times of ``dense_floor``, ``torchgf_full``, ``torchgf_full_kept_grad`` and
+``torchgf_full_in_place`` come from one interleaved run (one step of each in turn, medians per
+method), so that a load that changes during the run weighs on their ratios alike.
 
 ``dense_floor`` is the least any dense method can do: the forward product and the weight
 gradient's product, ``(B, in1*in2) @ (in1*in2, out)`` and ``(in1*in2, B) @ (B, out)``, written into
@@ -35,6 +38,8 @@ reset in between): allocations served from memory the process already holds coun
 from __future__ import annotations
 
 import gc
+import statistics
+import time
 
 import torch
 
@@ -74,6 +79,21 @@ def _inputs(batch: int, in1: int, in2: int, generator: torch.Generator) -> tuple
     return x, y
 
 
+def _step(fwd, params, *, learn: bool, keep_grad: bool):
+    """One training-loop step of a method: zero or free the gradients, forward, backward."""
+    def step():
+        if learn:
+            fwd()
+            return
+        for p in params:
+            if keep_grad and p.grad is not None:
+                p.grad.zero_()
+            else:
+                p.grad = None
+        fwd().sum().backward()
+    return step
+
+
 def _measure(make, batch: int, repeats: int, learn: bool = False, keep_grad: bool = False) -> dict:
     """``make()`` -> (forward callable, parameters); times fwd and fwd+bwd, measures peak memory.
     ``keep_grad``: zero the gradients between iterations instead of freeing them."""
@@ -86,16 +106,7 @@ def _measure(make, batch: int, repeats: int, learn: bool = False, keep_grad: boo
         with torch.no_grad():
             fwd()
 
-    def fwd_bwd():
-        if learn:  # the learning step updates the weights itself
-            fwd()
-            return
-        for p in params:
-            if keep_grad and p.grad is not None:
-                p.grad.zero_()  # what zero_grad(set_to_none=False) does
-            else:
-                p.grad = None
-        fwd().sum().backward()
+    fwd_bwd = _step(fwd, params, learn=learn, keep_grad=keep_grad)
 
     fwd_ms = median_ms(fwd_only, repeats=repeats)
     fwd_bwd_ms = median_ms(fwd_bwd, repeats=repeats)
@@ -104,6 +115,25 @@ def _measure(make, batch: int, repeats: int, learn: bool = False, keep_grad: boo
     del fwd, params
     gc.collect()
     return {"fwd_ms": fwd_ms, "fwd_bwd_ms": fwd_bwd_ms, "peak_mb": max(peak_mb, 0.0), "weight_mb": weight_mb}
+
+
+LOOP_METHODS = ("dense_floor", "torchgf_full", "torchgf_full_kept_grad", "torchgf_full_in_place")
+
+
+def _interleaved_fwd_bwd_ms(makes: dict, repeats: int) -> dict[str, float]:
+    """Median fwd+bwd ms of each method, timed one step of each in turn (after one warm-up each)."""
+    steps = {}
+    for name, make in makes.items():
+        fwd, params = make()
+        steps[name] = _step(fwd, params, learn=name == "dense_floor", keep_grad=name.endswith(("kept_grad", "in_place")))
+        steps[name]()
+    times: dict[str, list[float]] = {name: [] for name in steps}
+    for _ in range(repeats):
+        for name, step in steps.items():
+            t0 = time.perf_counter()
+            step()
+            times[name].append((time.perf_counter() - t0) * 1e3)
+    return {name: statistics.median(ts) for name, ts in times.items()}
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -180,6 +210,12 @@ def run(quick: bool = False) -> list[dict]:
                 rec = {"case": case, "batch": batch, "method": method, **_measure(make, batch, reps, learn=own_step, keep_grad=keep)}
                 records.append(rec)
                 print(f"  {case:>14} B={batch:<4} {method:<17} fwd {rec['fwd_ms']:9.2f} ms  fwd+bwd {rec['fwd_bwd_ms']:9.2f} ms", flush=True)
+            gc.collect()
+            loop = _interleaved_fwd_bwd_ms({m: methods[m] for m in LOOP_METHODS}, repeats=2 * repeats)
+            for rec in records[-len(methods):]:
+                if rec["method"] in loop:
+                    rec["fwd_bwd_ms"] = loop[rec["method"]]
+            print(f"  {case:>14} B={batch:<4} interleaved fwd+bwd: " + ", ".join(f"{m} {t:.1f} ms" for m, t in loop.items()), flush=True)
     return records
 
 
