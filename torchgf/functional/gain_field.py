@@ -81,21 +81,6 @@ def outer_product(x: Tensor, y: Tensor) -> Tensor:
     return (x[:, :, None] * y[:, None, :]).reshape(x.shape[0], x.shape[1] * y.shape[1])
 
 
-def _batched(fn):
-    """Run ``fn(x, y, ...)`` on unbatched ``(in1,)``, ``(in2,)`` inputs as a batch of one."""
-    def run(x: Tensor, y: Tensor, *args, unbatched: bool) -> Tensor:
-        if unbatched:
-            return fn(x[None], y[None], *args)[0]
-        return fn(x, y, *args)
-    return run
-
-
-def _dense(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None) -> Tensor:
-    p = outer_product(x, y)
-    rows = weight_rows(weight)
-    return p @ rows if bias is None else torch.addmm(bias, p, rows)
-
-
 def gain_field(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None = None) -> Tensor:
     """The dense gain-field layer, eq. (1): the outer product ``x_i y_j`` then one GEMM.
 
@@ -107,8 +92,11 @@ def gain_field(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None = None)
     Returns:
         ``(B, out)`` or ``(out,)``.
     """
-    unbatched = _check_dense(x, y, weight, bias)
-    return _batched(_dense)(x, y, weight, bias, unbatched=unbatched)
+    if _check_dense(x, y, weight, bias):  # unbatched: a batch of one
+        return gain_field(x[None], y[None], weight, bias)[0]
+    p = outer_product(x, y)
+    rows = weight_rows(weight)
+    return p @ rows if bias is None else torch.addmm(bias, p, rows)
 
 
 class _InPlaceWeightGrad(torch.autograd.Function):
@@ -138,10 +126,6 @@ class _InPlaceWeightGrad(torch.autograd.Function):
         return grad_p, grad_w, grad_b
 
 
-def _in_place_grad(x: Tensor, y: Tensor, weight_ijk: Tensor, bias: Tensor | None) -> Tensor:
-    return _InPlaceWeightGrad.apply(outer_product(x, y), weight_ijk, bias)
-
-
 def gain_field_in_place_grad(x: Tensor, y: Tensor, weight_ijk: Tensor, bias: Tensor | None = None) -> Tensor:
     """:func:`gain_field` (same output, same gradients) over the weight as ``W_ijk``
     ``(in1, in2, out)`` contiguous, whose backward writes the weight's gradient into the
@@ -165,8 +149,9 @@ def gain_field_in_place_grad(x: Tensor, y: Tensor, weight_ijk: Tensor, bias: Ten
     if not isinstance(weight_ijk, Tensor) or weight_ijk.ndim != 3 or not weight_ijk.is_contiguous():
         raise ValueError(f"weight_ijk must be a contiguous (in1, in2, out) tensor, got {getattr(weight_ijk, 'shape', type(weight_ijk).__name__)}")
     in1, in2, out = weight_ijk.shape
-    unbatched = _check_inputs(x, y, in1, in2, out, weight_ijk, bias)
-    return _batched(_in_place_grad)(x, y, weight_ijk, bias, unbatched=unbatched)
+    if _check_inputs(x, y, in1, in2, out, weight_ijk, bias):
+        return gain_field_in_place_grad(x[None], y[None], weight_ijk, bias)[0]
+    return _InPlaceWeightGrad.apply(outer_product(x, y), weight_ijk, bias)
 
 
 def _refuse_double_backward(grad: Tensor) -> Tensor:
@@ -174,29 +159,6 @@ def _refuse_double_backward(grad: Tensor) -> Tensor:
         raise RuntimeError("GainField mode='sparse' has no double backward (embedding_bag's backward is not differentiable): "
                            "use mode='full' to differentiate its gradients (create_graph=True)")
     return grad
-
-
-def _sparse(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None) -> Tensor:
-    b, in1, in2 = x.shape[0], x.shape[1], y.shape[1]
-    p = x[:, :, None] * y[:, None, :]  # (B, in1, in2)
-    read = p != 0
-    if x.requires_grad and torch.is_grad_enabled():
-        read = read | (y != 0)[:, None, :]
-    if y.requires_grad and torch.is_grad_enabled():
-        read = read | (x != 0)[:, :, None]
-    read = read.reshape(b, in1 * in2)
-    sample, row = read.nonzero(as_tuple=True)  # sorted by sample
-    counts = torch.bincount(sample, minlength=b)
-    offsets = torch.zeros(b, dtype=torch.long, device=x.device)
-    if b > 1:
-        offsets[1:] = counts.cumsum(0)[:-1]
-    values = p.reshape(b, in1 * in2)[sample, row]
-    z = F.embedding_bag(row, weight_rows(weight), offsets, mode="sum", per_sample_weights=values)
-    if bias is not None:
-        z = z + bias
-    if z.requires_grad:
-        z.register_hook(_refuse_double_backward)
-    return z
 
 
 def gain_field_sparse(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None = None) -> Tensor:
@@ -222,15 +184,30 @@ def gain_field_sparse(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None 
     Returns:
         ``(B, out)`` or ``(out,)``.
     """
-    unbatched = _check_dense(x, y, weight, bias)
+    if _check_dense(x, y, weight, bias):
+        return gain_field_sparse(x[None], y[None], weight, bias)[0]
     if torch.compiler.is_compiling():
-        return _batched(_dense)(x, y, weight, bias, unbatched=unbatched)
-    return _batched(_sparse)(x, y, weight, bias, unbatched=unbatched)
-
-
-def _factored(x: Tensor, y: Tensor, factor_in1: Tensor, factor_in2: Tensor, factor_out: Tensor, bias: Tensor | None) -> Tensor:
-    h = (x @ factor_in1) * (y @ factor_in2)
-    return h @ factor_out.t() if bias is None else torch.addmm(bias, h, factor_out.t())
+        return gain_field(x, y, weight, bias)
+    b, in1, in2 = x.shape[0], x.shape[1], y.shape[1]
+    p = x[:, :, None] * y[:, None, :]  # (B, in1, in2)
+    read = p != 0
+    if x.requires_grad and torch.is_grad_enabled():
+        read = read | (y != 0)[:, None, :]
+    if y.requires_grad and torch.is_grad_enabled():
+        read = read | (x != 0)[:, :, None]
+    read = read.reshape(b, in1 * in2)
+    sample, row = read.nonzero(as_tuple=True)  # sorted by sample
+    counts = torch.bincount(sample, minlength=b)
+    offsets = torch.zeros(b, dtype=torch.long, device=x.device)
+    if b > 1:
+        offsets[1:] = counts.cumsum(0)[:-1]
+    values = p.reshape(b, in1 * in2)[sample, row]
+    z = F.embedding_bag(row, weight_rows(weight), offsets, mode="sum", per_sample_weights=values)
+    if bias is not None:
+        z = z + bias
+    if z.requires_grad:
+        z.register_hook(_refuse_double_backward)
+    return z
 
 
 def gain_field_factored(x: Tensor, y: Tensor, factor_in1: Tensor, factor_in2: Tensor, factor_out: Tensor,
@@ -250,12 +227,10 @@ def gain_field_factored(x: Tensor, y: Tensor, factor_in1: Tensor, factor_in2: Te
     in1, rank = factor_in1.shape
     if factor_in2.shape[1] != rank or factor_out.shape[1] != rank:
         raise ValueError(f"factors must share their rank F: U {tuple(factor_in1.shape)}, V {tuple(factor_in2.shape)}, O {tuple(factor_out.shape)}")
-    unbatched = _check_inputs(x, y, in1, factor_in2.shape[0], factor_out.shape[0], factor_in1, bias)
-    return _batched(_factored)(x, y, factor_in1, factor_in2, factor_out, bias, unbatched=unbatched)
-
-
-def _diagonal(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None) -> Tensor:
-    return F.linear(x * y, weight, bias)
+    if _check_inputs(x, y, in1, factor_in2.shape[0], factor_out.shape[0], factor_in1, bias):
+        return gain_field_factored(x[None], y[None], factor_in1, factor_in2, factor_out, bias)[0]
+    h = (x @ factor_in1) * (y @ factor_in2)
+    return h @ factor_out.t() if bias is None else torch.addmm(bias, h, factor_out.t())
 
 
 def gain_field_diagonal(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None = None) -> Tensor:
@@ -268,5 +243,5 @@ def gain_field_diagonal(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | Non
     """
     check_tensor(weight, "weight", ndim=2, dims="(out, n)")
     out, n = weight.shape
-    unbatched = _check_inputs(x, y, n, n, out, weight, bias)
-    return _batched(_diagonal)(x, y, weight, bias, unbatched=unbatched)
+    _check_inputs(x, y, n, n, out, weight, bias)
+    return F.linear(x * y, weight, bias)  # (F.linear takes unbatched inputs as they are)
