@@ -212,8 +212,8 @@ def run(quick: bool = False) -> list[dict]:
                 print(f"  {case:>14} B={batch:<4} {method:<17} fwd {rec['fwd_ms']:9.2f} ms  fwd+bwd {rec['fwd_bwd_ms']:9.2f} ms", flush=True)
             gc.collect()
             loop = _interleaved_fwd_bwd_ms({m: methods[m] for m in LOOP_METHODS}, repeats=2 * repeats)
-            for rec in records[-len(methods):]:
-                if rec["method"] in loop:
+            for rec in records:
+                if (rec["case"], rec["batch"]) == (case, batch) and rec["method"] in loop:
                     rec["fwd_bwd_ms"] = loop[rec["method"]]
             print(f"  {case:>14} B={batch:<4} interleaved fwd+bwd: " + ", ".join(f"{m} {t:.1f} ms" for m, t in loop.items()), flush=True)
     return records
