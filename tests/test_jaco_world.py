@@ -4,21 +4,27 @@ and the errors for bad inputs."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import time
 
 import numpy as np
 import pytest
 import torch
 
 from torchgf.robots.urdf import URDFError
-from torchgf.sim.jaco_world import JacoSkinWorld, JacoWorldConfig, Observation
+from torchgf.sim.jaco_world import JacoSkinWorld, Observation
 
 ANGLES = (0.0, 25.0, 50.0, 75.0, 100.0)
 
 
+GRID_16 = dict(taxel_columns=2, target_radius=0.03)  # 8 x 2 taxels, each touchable from the camera's side
+
+
 @pytest.fixture(scope="module")
 def world():
-    with JacoSkinWorld() as world:
+    with JacoSkinWorld(**GRID_16) as world:
         yield world
 
 
@@ -75,6 +81,17 @@ class TestCameraFraming:
 
 class TestSkin:
     @pytest.mark.parametrize("angle", (10.0, 80.0))
+    def test_default_grid_every_visible_taxel_is_its_own_maximum(self, angle):
+        with JacoSkinWorld() as world:
+            world.set_arm_angle(angle)
+            visible = world.visible_taxels().nonzero().flatten().tolist()
+            assert world.num_taxels == 96 and len(visible) == 48
+            for taxel in visible:
+                world.touch_taxel(taxel)
+                reading = world.read_skin()
+                assert int(reading.argmax()) == taxel and float(reading[taxel]) == pytest.approx(1.0, abs=1e-3)
+
+    @pytest.mark.parametrize("angle", (10.0, 80.0))
     def test_touching_each_taxel_activates_it(self, world, angle):
         world.set_arm_angle(angle)
         for taxel in range(world.num_taxels):
@@ -107,7 +124,7 @@ class TestSkin:
             row = int((s + length / 2) // (length / rows))
             column = int((phi + math.pi) // (2 * math.pi / columns))
             local_normal = torch.tensor([math.sin(phi), math.cos(phi), 0.0], dtype=torch.float64)
-            local_centre = torch.cat([(radius + world.config.target_radius - 0.002) * local_normal[:2], torch.tensor([s], dtype=torch.float64)])
+            local_centre = torch.cat([(radius + world.target_radius - 0.002) * local_normal[:2], torch.tensor([s], dtype=torch.float64)])
             world.place_target(pose[:3, :3] @ local_centre + pose[:3, 3])
             reading = world.read_skin()
             assert int(reading.argmax()) == row * columns + column, (s, phi)
@@ -132,7 +149,7 @@ class TestSkin:
     def test_a_touch_on_the_arm_is_not_on_the_skin(self, world):
         world.set_arm_angle(50.0)
         shoulder = world.link_pose("link_2")  # the bare upper arm beside the shoulder, before the sleeve
-        point = shoulder[:3, :3] @ torch.tensor([0.0, -0.02, 0.038 + world.config.target_radius - 0.002], dtype=torch.float64) + shoulder[:3, 3]
+        point = shoulder[:3, :3] @ torch.tensor([0.0, -0.02, 0.038 + world.target_radius - 0.002], dtype=torch.float64) + shoulder[:3, 3]
         world.place_target(point)
         assert float(world.read_skin().max()) == 0.0
 
@@ -259,8 +276,8 @@ class TestSensors:
             assert obs.new_frame and obs.new_skin and int(obs.skin.argmax()) == 4
 
     def test_noise(self):
-        config = JacoWorldConfig(skin_noise_std=0.05, joint_noise_deg=0.5, seed=3)
-        with JacoSkinWorld(config) as noisy, JacoSkinWorld(config) as twin:
+        config = dict(skin_noise_std=0.05, joint_noise_deg=0.5, seed=3)
+        with JacoSkinWorld(**config) as noisy, JacoSkinWorld(**config) as twin:
             noisy.set_arm_angle(40.0)
             twin.set_arm_angle(40.0)
             skins = torch.stack([noisy.read_skin() for _ in range(50)])
@@ -306,11 +323,9 @@ class TestErrors:
     def test_options(self):
         with pytest.raises(TypeError, match="unexpected keyword argument 'colour'"):
             JacoSkinWorld(colour="red")
-        with pytest.raises(TypeError, match=r"unknown JacoSkinWorld options \['colour'\]"):
-            JacoSkinWorld(JacoWorldConfig(), colour="red")
-        with pytest.raises(ValueError, match="target_radius must be > 0"):
-            JacoWorldConfig(target_radius=0.0)
-        with pytest.raises(ValueError, match="dt must be a positive number of seconds"):
+        with pytest.raises(ValueError, match=r"target_radius must lie in \(0, inf\], got 0.0"):
+            JacoSkinWorld(target_radius=0.0)
+        with pytest.raises(ValueError, match="dt must be a positive, finite number of seconds"):
             JacoSkinWorld().step(0.0)
 
     def test_closed_world(self):
@@ -319,3 +334,51 @@ class TestErrors:
         world.close()  # idempotent
         with pytest.raises(RuntimeError, match="the world is closed"):
             world.render()
+
+
+@contextlib.contextmanager
+def _within(seconds: float):
+    """Fail (instead of hanging the suite) when the block runs longer than ``seconds``."""
+    def expire(*_):
+        raise TimeoutError(f"did not finish within {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+class TestNoHangs:
+    """Rates and durations that spun forever (issue 15): refused by name, or done in O(1)."""
+
+    @pytest.mark.parametrize("option, value, message", [
+        ("camera_rate_hz", float("inf"), r"camera_rate_hz must be a finite number, got inf"),
+        ("skin_rate_hz", 1e12, r"skin_rate_hz must lie in \(0, 10000\], got 1000000000000.0"),
+        ("camera_rate_hz", 0.0, r"camera_rate_hz must lie in \(0, 10000\], got 0.0"),
+        ("skin_noise_std", float("nan"), r"skin_noise_std must be a finite number, got nan"),
+        ("joint_noise_deg", -1.0, r"joint_noise_deg must lie in \[0, inf\], got -1.0"),
+        ("taxel_columns", 0, r"taxel_columns must be a positive integer, got 0"),
+    ])
+    def test_bad_rates_and_settings_are_refused(self, option, value, message):
+        with _within(20.0), pytest.raises(ValueError, match=message):
+            JacoSkinWorld(**{option: value})
+
+    def test_a_long_step_takes_one_tick_per_sensor(self):
+        with _within(20.0), JacoSkinWorld() as world:
+            obs = world.step(1e9)
+            assert obs.new_frame and obs.new_skin and obs.time == 1e9
+            assert obs.frame_time == pytest.approx(1e9, abs=1 / 30) and obs.skin_time == pytest.approx(1e9, abs=1 / 40)
+            for dt in (float("inf"), float("nan"), -1.0, True):
+                with pytest.raises(ValueError, match=r"dt must be a positive, finite number of seconds"):
+                    world.step(dt)
+
+    def test_gui_without_a_display_is_refused_at_once(self, monkeypatch):
+        monkeypatch.delenv("DISPLAY", raising=False)
+        monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+        start = time.monotonic()
+        with _within(5.0), pytest.raises(RuntimeError, match="gui=True needs a display"):
+            JacoSkinWorld(gui=True)
+        assert time.monotonic() - start < 1.0

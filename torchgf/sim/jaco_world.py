@@ -19,197 +19,101 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field, fields, replace
-from typing import NamedTuple, Sequence
+from types import SimpleNamespace
+from typing import Sequence
 
 import torch
 from torch import Tensor
 
 from torchgf.robots.jaco import SKIN_LINK, JacoArm, OneJointProtocol
 from torchgf.sim.camera import PinholeCamera
+from torchgf.sim.jaco_ground_truth import LIGHT as _LIGHT, JacoGroundTruth
+from torchgf.sim.jaco_readings import Observation, SkinDistance, Touch, check_display, check_world_settings, vector3
 from torchgf.sim.skin import Skin
 from torchgf.vision.color import colour_band
 
-__all__ = ["JacoSkinWorld", "JacoWorldConfig", "Observation", "SkinDistance", "Touch"]
+__all__ = ["JacoSkinWorld", "Observation", "SkinDistance", "Touch"]
+
 
 _GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
-_LIGHT = {  # fixed, explicit lighting (the renderer's options are sticky: always pass them all)
-    "lightDirection": (-0.4, -1.0, 1.2),
-    "lightColor": (1.0, 1.0, 1.0),
-    "lightDistance": 3.0,
-    "lightAmbientCoeff": 0.6,
-    "lightDiffuseCoeff": 0.45,
-    "lightSpecularCoeff": 0.0,
-    "shadow": 0,
-}
 
 
-@dataclass
-class JacoWorldConfig:
-    """Every option of :class:`JacoSkinWorld`, with its one default.
+class JacoSkinWorld(JacoGroundTruth):
+    """The JACO arm with its skin, a coloured target and a fixed camera, in PyBullet.
 
-    Attributes:
-        gui: open PyBullet's GUI instead of DIRECT (headless) mode.
+    Use it as a context manager or call :meth:`close`. Every setting is a keyword argument
+    with its one default; they are checked (finite, in range) here, where they enter.
+
+    Args:
+        gui: open PyBullet's GUI instead of DIRECT (headless) mode (refused without a display).
         seed: seeds the skin's and the proprioception's noise.
         urdf: the arm's URDF (path or text); None: the shipped ``urdf/jaco2_skin.urdf``.
-        taxel_rows, taxel_columns: the skin's taxel grid (along x around the upper arm).
+        taxel_rows, taxel_columns: the skin's taxel grid (rows along the upper arm, 40 mm apart;
+            12 columns around it, 21 mm apart, so that those at +-15 and +-45 degrees face the camera).
         skin_spread_taxels: the pressure's spread over neighbouring taxels, in taxel pitches.
         skin_noise_std: the skin's sensor noise (std of additive Gaussian noise, activation units).
-        skin_rate_hz: the skin's read-out rate (the paper: 40 Hz).
+        skin_rate_hz: the skin's read-out rate (the paper: 40 Hz), in (0, 1e4].
         contact_tolerance: m; the target within this distance of the skin touches it.
         full_pressure_depth: m of penetration at which a contact's pressure reaches 1.
         joint_noise_deg: the proprioception's noise (std, degrees) on every joint reading.
-        protocol: the one-joint protocol (which joint moves, its zero, the fixed pose of the others).
+        protocol: the one-joint protocol (which joint moves, its zero, the fixed pose of the
+            others); a :class:`OneJointProtocol`, a dict of its fields, or None for its defaults.
         initial_angle_deg: the protocol angle at construction.
         target_colour: the target's colour, a name of :data:`torchgf.vision.color.NAMED_COLOURS`.
-        target_radius: the spherical target's radius, m.
+        target_radius: the spherical target's radius, m (0.015: a small ball, about 2 px in
+            radius in the image, so that a touch is seen inside the sleeve's silhouette).
         image_width, image_height: the camera's resolution (the paper: 160 x 120).
         camera_fov_deg: the camera's vertical field of view, degrees.
         camera_distance: m from the arm's motion plane to the camera, along joint_2's axis.
         camera_look_at: (horizontal offset from the shoulder axis in the motion plane, height) m:
             where the optical axis meets the motion plane (image right = +horizontal).
-        camera_rate_hz: the camera's frame rate (the paper: 30 frames/s).
-    """
-
-    gui: bool = False
-    seed: int = 0
-    urdf: str | None = None
-    taxel_rows: int = 8
-    taxel_columns: int = 2
-    skin_spread_taxels: float = 0.5
-    skin_noise_std: float = 0.0
-    skin_rate_hz: float = 40.0
-    contact_tolerance: float = 1e-3
-    full_pressure_depth: float = 1e-3
-    joint_noise_deg: float = 0.0
-    protocol: OneJointProtocol = field(default_factory=OneJointProtocol)
-    initial_angle_deg: float = 50.0
-    target_colour: str = "red"
-    target_radius: float = 0.03
-    image_width: int = 160
-    image_height: int = 120
-    camera_fov_deg: float = 40.0
-    camera_distance: float = 1.25
-    camera_look_at: tuple[float, float] = (-0.04, 0.41)
-    camera_rate_hz: float = 30.0
-
-    def __post_init__(self) -> None:
-        if isinstance(self.protocol, dict):  # from a YAML / Hydra config
-            self.protocol = OneJointProtocol(**self.protocol)
-        if not isinstance(self.protocol, OneJointProtocol):
-            raise TypeError(f"protocol must be a OneJointProtocol or a dict of its fields, got {type(self.protocol).__name__}")
-        self.camera_look_at = tuple(float(v) for v in self.camera_look_at)
-        if len(self.camera_look_at) != 2:
-            raise ValueError(f"camera_look_at must be (horizontal, height) in metres, got {self.camera_look_at}")
-        for name in ("target_radius", "camera_distance", "camera_rate_hz", "skin_rate_hz"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("skin_noise_std", "joint_noise_deg", "contact_tolerance"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        colour_band(self.target_colour)  # an unknown colour: ValueError listing the known ones
-
-
-@dataclass(frozen=True)
-class Observation:
-    """One reading of the world's sensors.
-
-    Attributes:
-        rgb: ``(H, W, 3)`` uint8 camera frame (a view of the renderer's RGBA buffer);
-            :func:`torchgf.vision.color.locate_target` takes it as it is (fastest), and
-            :func:`torchgf.vision.color.image_to_tensor` makes it ``(1, 3, H, W)`` float.
-        skin: ``(T,)`` float32 taxel activations in [0, 1].
-        joint_angle_deg: proprioception of the protocol angle, degrees (with the joint noise).
-        joint_positions: ``(6,)`` float64 proprioception of every joint, radians (with the noise).
-        time: simulated time of the reading, s.
-        frame_time, skin_time: when the frame and the skin reading were taken, s (they are held
-            between their sensor's ticks in :meth:`JacoSkinWorld.step`).
-        new_frame, new_skin: whether this reading brought a new frame / skin sample.
-    """
-
-    rgb: Tensor
-    skin: Tensor
-    joint_angle_deg: float
-    joint_positions: Tensor
-    time: float
-    frame_time: float
-    skin_time: float
-    new_frame: bool = True
-    new_skin: bool = True
-
-
-class Touch(NamedTuple):
-    """Where :meth:`JacoSkinWorld.touch_taxel` put the target: ``taxel`` index; ``target_position``
-    ``(3,)`` m; ``contact_point`` ``(3,)`` m (the taxel's centre on the skin); ``contact_pixel`` and
-    ``target_pixel`` ``(2,)`` px (x, y)."""
-
-    taxel: int
-    target_position: Tensor
-    contact_point: Tensor
-    contact_pixel: Tensor
-    target_pixel: Tensor
-
-
-class SkinDistance(NamedTuple):
-    """The nearest point of the skin sleeve's surface to each query point (``...`` = the queries'
-    batch shape): ``distance`` ``(...,)`` m (negative inside the sleeve), ``point`` ``(..., 3)`` m,
-    ``normal`` ``(..., 3)`` the outward normal there, ``pixel`` ``(..., 2)`` where the camera sees
-    that point (x, y) px, ``s`` ``(...,)`` m along the sleeve and ``phi`` ``(...,)`` rad around it
-    (skin-frame coordinates, see :mod:`torchgf.robots.jaco`)."""
-
-    distance: Tensor
-    point: Tensor
-    normal: Tensor
-    pixel: Tensor
-    s: Tensor
-    phi: Tensor
-
-
-def _vector3(value, name: str) -> Tensor:
-    v = torch.as_tensor(value, dtype=torch.float64).reshape(-1)
-    if v.numel() != 3:
-        raise ValueError(f"{name} must be 3 numbers (x, y, z) in metres, got {value!r}")
-    if not bool(torch.isfinite(v).all()):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
-
-
-class JacoSkinWorld:
-    """The JACO arm with its skin, a coloured target and a fixed camera, in PyBullet.
-
-    Build it from plain keyword arguments (the fields of :class:`JacoWorldConfig`) or from a
-    config: ``JacoSkinWorld(seed=1)``, ``JacoSkinWorld(cfg)``, ``JacoSkinWorld(cfg, gui=True)``.
-    Use it as a context manager or call :meth:`close`.
+        camera_rate_hz: the camera's frame rate (the paper: 30 frames/s), in (0, 1e4].
 
     Sensors: :meth:`observe` reads all of them now; :meth:`step` advances simulated time and
     samples the camera at ``camera_rate_hz`` and the skin at ``skin_rate_hz`` (holding each
     reading until its next tick). Ground truth: :meth:`arm_silhouette`, :meth:`skin_silhouette`,
     :meth:`target_silhouette` (segmentation mask), :meth:`target_pixel`, :meth:`taxel_pixels`,
     :meth:`distance_to_skin`, :attr:`camera` (its ``project`` and ``unproject_to_plane``).
+    :attr:`config` holds the settings it was built with (read-only by convention).
 
     Examples:
         >>> with JacoSkinWorld() as world:
         ...     world.set_arm_angle(30.0)
-        ...     touch = world.touch_taxel(5)
+        ...     touch = world.touch_taxel(55)
         ...     obs = world.observe()
-        ...     int(obs.skin.argmax()) == 5
+        ...     int(obs.skin.argmax()) == 55
         True
     """
 
-    def __init__(self, config: JacoWorldConfig | None = None, **overrides) -> None:
+    def __init__(
+        self, *, gui: bool = False, seed: int = 0, urdf: str | None = None, taxel_rows: int = 8, taxel_columns: int = 12,
+        skin_spread_taxels: float = 0.5, skin_noise_std: float = 0.0, skin_rate_hz: float = 40.0,
+        contact_tolerance: float = 1e-3, full_pressure_depth: float = 1e-3, joint_noise_deg: float = 0.0,
+        protocol: OneJointProtocol | dict | None = None, initial_angle_deg: float = 50.0, target_colour: str = "red",
+        target_radius: float = 0.015, image_width: int = 160, image_height: int = 120, camera_fov_deg: float = 40.0,
+        camera_distance: float = 1.25, camera_look_at: tuple[float, float] = (-0.04, 0.41), camera_rate_hz: float = 30.0,
+    ) -> None:
+        if protocol is None:
+            protocol = OneJointProtocol()
+        elif isinstance(protocol, dict) or hasattr(protocol, "keys"):  # from a YAML / Hydra config
+            protocol = OneJointProtocol(**dict(protocol))
+        if not isinstance(protocol, OneJointProtocol):
+            raise TypeError(f"protocol must be a OneJointProtocol or a dict of its fields, got {type(protocol).__name__}")
+        config = SimpleNamespace(
+            gui=bool(gui), seed=seed, urdf=urdf, taxel_rows=taxel_rows, taxel_columns=taxel_columns,
+            skin_spread_taxels=skin_spread_taxels, skin_noise_std=skin_noise_std, skin_rate_hz=skin_rate_hz,
+            contact_tolerance=contact_tolerance, full_pressure_depth=full_pressure_depth, joint_noise_deg=joint_noise_deg,
+            protocol=protocol, initial_angle_deg=initial_angle_deg, target_colour=target_colour, target_radius=target_radius,
+            image_width=image_width, image_height=image_height, camera_fov_deg=camera_fov_deg,
+            camera_distance=camera_distance, camera_look_at=tuple(float(v) for v in camera_look_at), camera_rate_hz=camera_rate_hz,
+        )
+        check_world_settings(config)
+        check_display(config.gui)
         import pybullet
         from pybullet_utils import bullet_client
 
-        if config is None:
-            config = JacoWorldConfig(**overrides)
-        elif overrides:
-            unknown = set(overrides) - {f.name for f in fields(JacoWorldConfig)}
-            if unknown:
-                raise TypeError(f"unknown JacoSkinWorld options {sorted(unknown)}; known: {[f.name for f in fields(JacoWorldConfig)]}")
-            config = replace(config, **overrides)
-        if not isinstance(config, JacoWorldConfig):
-            raise TypeError(f"config must be a JacoWorldConfig, got {type(config).__name__}")
         self.config = config
+        self.target_radius = float(target_radius)
         self._pb = pybullet
         self._client = None
         self._temporary_urdf = None
@@ -355,44 +259,10 @@ class JacoSkinWorld:
         self._skin_frame = (state[4], pb.getMatrixFromQuaternion(state[5]))  # PyBullet's, for the contacts
         self._version += 1
 
-    @property
-    def joint_positions(self) -> Tensor:
-        """The arm's true joint vector ``(6,)``, radians (float64)."""
-        return self._q.clone()
-
-    def link_pose(self, link: str) -> Tensor:
-        """A link's pose now as PyBullet has it (``(4, 4)`` float64, world frame)."""
-        if link not in self._link_index:
-            raise ValueError(f"link must be one of {sorted(self._link_index)}, got {link!r}")
-        state = self.client.getLinkState(self.arm_id, self._link_index[link], computeForwardKinematics=True)
-        pose = torch.eye(4, dtype=torch.float64)
-        pose[:3, :3] = torch.tensor(self.client.getMatrixFromQuaternion(state[5]), dtype=torch.float64).reshape(3, 3)
-        pose[:3, 3] = torch.tensor(state[4], dtype=torch.float64)
-        return pose
-
-    def _skin_pose(self) -> Tensor:
-        return self.arm.skin_pose(self._q[None])[0]
-
-    def taxel_positions(self) -> Tensor:
-        """Every taxel's centre now, ``(T, 3)`` m (world frame)."""
-        return self.arm.taxel_positions(self._q[None])[0]
-
-    def taxel_normals(self) -> Tensor:
-        """Every taxel's outward normal now, ``(T, 3)``."""
-        return self.arm.taxel_normals(self._q[None])[0]
-
-    def taxel_pixels(self) -> Tensor:
-        """Where the camera sees every taxel's centre now, ``(T, 2)`` (x, y) px."""
-        return self.camera.project(self.taxel_positions())
-
-    def visible_taxels(self) -> Tensor:
-        """``(T,)`` bool: the taxels on the camera's side of the sleeve (touchable in view)."""
-        return self.skin.visible_from_front()
-
     # -- the target ---------------------------------------------------------------------------
     def place_target(self, xyz: Sequence[float] | Tensor) -> None:
         """Put the target's centre at ``xyz`` (3,) metres, world frame (no collision check)."""
-        position = _vector3(xyz, "xyz")
+        position = vector3(xyz, "xyz")
         self.client.resetBasePositionAndOrientation(self.target_id, position.tolist(), (0.0, 0.0, 0.0, 1.0))
         self.target_position = position
         self.target_visible = True
@@ -424,99 +294,13 @@ class JacoSkinWorld:
                 f"taxel {index} is on the back of the sleeve, hidden from the camera; the visible taxels are "
                 f"{torch.nonzero(visible).flatten().tolist()}"
             )
-        if not 0 <= depth < self.config.target_radius:
-            raise ValueError(f"depth must be in [0, target_radius={self.config.target_radius}) m, got {depth}")
+        if not 0 <= depth < self.target_radius:
+            raise ValueError(f"depth must be in [0, target_radius={self.target_radius}) m, got {depth}")
         positions, normals = self.arm.taxels(self._q[None])
         contact, normal = positions[0, index], normals[0, index]
-        centre = contact + (self.config.target_radius - depth) * normal
+        centre = contact + (self.target_radius - depth) * normal
         self.place_target(centre)
         return Touch(index, centre, contact, self.camera.project(contact), self.camera.project(centre))
-
-    def target_pixel(self) -> Tensor:
-        """Where the camera sees the target's centre, ``(2,)`` (x, y) px."""
-        return self.camera.project(self.target_position)
-
-    # -- the motion plane ---------------------------------------------------------------------
-    @property
-    def motion_plane(self) -> tuple[Tensor, Tensor]:
-        """The plane the protocol moves the arm in: ``(point (3,), unit normal (3,))`` (through the
-        upper arm's axis; the normal is joint_2's axis, pointing to the camera)."""
-        return self.plane_point.clone(), self.plane_normal.clone()
-
-    def pixel_to_plane(self, pixels: Tensor, offset: float = 0.0) -> Tensor:
-        """The world points seen at ``pixels`` ``(..., 2)`` px on the motion plane, or on the
-        parallel plane ``offset`` metres toward the camera: ``(..., 3)`` m."""
-        if not isinstance(pixels, Tensor):
-            pixels = torch.as_tensor(pixels, dtype=torch.float64)
-        point = self.plane_point + float(offset) * self.plane_normal
-        return self.camera.unproject_to_plane(pixels.to(torch.float64), point, self.plane_normal)
-
-    # -- ground truth: geometry ---------------------------------------------------------------
-    def distance_to_skin(self, xyz: Sequence[float] | Tensor) -> SkinDistance:
-        """The distance from points to the skin sleeve's surface (its lateral cylinder of radius
-        ``skin_radius``, ``s`` in ``[-L/2, L/2]``), and the nearest point of it.
-
-        Args:
-            xyz: ``(..., 3)`` m, world frame.
-        Returns:
-            :class:`SkinDistance` (distance, point, normal, pixel, s, phi).
-        """
-        points = torch.as_tensor(xyz, dtype=torch.float64)
-        if points.shape[-1:] != (3,):
-            raise ValueError(f"xyz must have shape (..., 3) in metres, got {tuple(points.shape)}")
-        if not bool(torch.isfinite(points).all()):
-            raise ValueError("xyz must be finite")
-        pose = self._skin_pose()
-        rotation, translation = pose[:3, :3], pose[:3, 3]
-        local = (points - translation) @ rotation  # R^T (p - t)
-        radius, half = self.skin.radius, self.skin.length / 2
-        s = local[..., 2].clamp(-half, half)
-        phi = torch.atan2(local[..., 0], local[..., 1])
-        rho = torch.hypot(local[..., 0], local[..., 1])
-        normal_local = torch.stack([torch.sin(phi), torch.cos(phi), torch.zeros_like(phi)], dim=-1)
-        nearest_local = torch.cat([radius * normal_local[..., :2], s[..., None]], dim=-1)
-        distance = (local - nearest_local).norm(dim=-1)
-        inside = (rho < radius) & (local[..., 2].abs() <= half)
-        distance = torch.where(inside, -distance, distance)
-        point = nearest_local @ rotation.T + translation
-        normal = normal_local @ rotation.T
-        return SkinDistance(distance, point, normal, self.camera.project(point), s, phi)
-
-    # -- ground truth: the renderer's segmentation mask -----------------------------------------
-    def _segmentation(self) -> Tensor:
-        if self._segmentation_cache is not None and self._segmentation_cache[0] == self._version:
-            return self._segmentation_cache[1]
-        pybullet = self._pb
-        _, _, _, _, mask = self.client.getCameraImage(
-            self.camera.width, self.camera.height, self._view, self._projection,
-            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, **_LIGHT,
-        )
-        segmentation = torch.as_tensor(mask, dtype=torch.int64).reshape(self.camera.height, self.camera.width)
-        self._segmentation_cache = (self._version, segmentation)
-        return segmentation
-
-    def segmentation(self) -> tuple[Tensor, Tensor]:
-        """The renderer's segmentation now: ``(body id (H, W), link index (H, W))`` int64; body
-        -1 is the background, link -1 a body's base."""
-        mask = self._segmentation()
-        body = torch.where(mask >= 0, mask & ((1 << 24) - 1), mask)
-        link = torch.where(mask >= 0, (mask >> 24) - 1, torch.full_like(mask, -1))
-        return body, link
-
-    def arm_silhouette(self) -> Tensor:
-        """``(H, W)`` bool: the pixels where the camera sees the arm (skin included)."""
-        body, _ = self.segmentation()
-        return body == self.arm_id
-
-    def skin_silhouette(self) -> Tensor:
-        """``(H, W)`` bool: the pixels where the camera sees the skin sleeve."""
-        body, link = self.segmentation()
-        return (body == self.arm_id) & (link == self.skin_link)
-
-    def target_silhouette(self) -> Tensor:
-        """``(H, W)`` bool: the pixels where the camera sees the target (its visible part)."""
-        body, _ = self.segmentation()
-        return body == self.target_id
 
     # -- sensors ------------------------------------------------------------------------------
     def render(self) -> Tensor:
@@ -590,18 +374,17 @@ class JacoSkinWorld:
             :class:`Observation` with the held frame and skin reading, their times, and
             ``new_frame``/``new_skin`` telling whether they were taken during this step.
         """
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive, finite number of seconds, got {dt!r}")
         self.time += float(dt)
         eps = 1e-9
-        new_frame = new_skin = False
         frame_period, skin_period = 1.0 / self.config.camera_rate_hz, 1.0 / self.config.skin_rate_hz
-        while self._frame_tick * frame_period <= self.time + eps:
-            self._frame_tick += 1
-            new_frame = True
-        while self._skin_tick * skin_period <= self.time + eps:
-            self._skin_tick += 1
-            new_skin = True
+        # the next tick after the step, by arithmetic (a loop over the ticks of a long step would
+        # spin for dt * rate iterations): the smallest k with k * period > time + eps
+        frame_tick = max(self._frame_tick, math.floor((self.time + eps) / frame_period) + 1)
+        skin_tick = max(self._skin_tick, math.floor((self.time + eps) / skin_period) + 1)
+        new_frame, new_skin = frame_tick > self._frame_tick, skin_tick > self._skin_tick
+        self._frame_tick, self._skin_tick = frame_tick, skin_tick
         if new_frame:
             self._held["rgb"] = self.render()
             self._held["frame_time"] = (self._frame_tick - 1) * frame_period

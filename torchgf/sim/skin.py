@@ -31,6 +31,25 @@ def surface_coordinates(points: Tensor) -> tuple[Tensor, Tensor]:
     return points[..., 2], torch.atan2(points[..., 0], points[..., 1])
 
 
+def sleeve_nearest_points(local: Tensor, radius: float, length: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+    """The nearest point of the sleeve's surface (its lateral cylinder, ``s`` in ``[-L/2, L/2]``)
+    to skin-frame points ``local`` ``(..., 3)`` m.
+
+    Returns:
+        ``(distance (...,) m, negative inside the sleeve; point (..., 3) m; outward normal (..., 3);
+        s (...,) m; phi (...,) rad)``, all in the skin frame.
+    """
+    half = length / 2
+    s = local[..., 2].clamp(-half, half)
+    phi = torch.atan2(local[..., 0], local[..., 1])
+    rho = torch.hypot(local[..., 0], local[..., 1])
+    normal = torch.stack([torch.sin(phi), torch.cos(phi), torch.zeros_like(phi)], dim=-1)
+    nearest = torch.cat([radius * normal[..., :2], s[..., None]], dim=-1)
+    distance = (local - nearest).norm(dim=-1)
+    inside = (rho < radius) & (local[..., 2].abs() <= half)
+    return torch.where(inside, -distance, distance), nearest, normal, s, phi
+
+
 def contact_pressure(distance: Tensor | float, tolerance: float = 1e-3, full_depth: float = 1e-3) -> Tensor | float:
     """The pressure of a contact from the signed distance between the object and the skin
     (m, negative when they interpenetrate): 0 beyond ``tolerance``, rising linearly to 1 at
