@@ -16,7 +16,8 @@ def run_debug(name, tmp_path, *extra):
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"experiment={name}", f"debug={name}", *extra])
+        cfg = compose(config_name="config", overrides=[f"experiment={name}", f"debug={name}",
+                                                       f"experiment.cache_dir={tmp_path / 'cache'}", *extra])
     metrics = run_experiment(cfg, run_dir=tmp_path)
     assert json.loads((tmp_path / "metrics.json").read_text())["experiment"] == name
     return metrics

@@ -33,8 +33,10 @@ def arm_mask(angle_deg: float, half_width: float = 1.5) -> torch.Tensor:
 
 def trained_model(n_events=3000, seed=0, mode="sparse"):
     gen = torch.Generator().manual_seed(seed)
-    model = BodySchema(T, H, W, mode=mode, rank=64 if mode == "factored" else None, teaching_sigma_px=1.5,
-                       lr=0.2 if mode != "factored" else 0.1)
+    # the synthetic arm is drawn at half the camera's scale (60 x 80 px, taxels 3 px apart): the
+    # filters, the motor code and the mask at about half the camera model's widths
+    model = BodySchema(T, H, W, mode=mode, rank=64, teaching_sigma_px=1.5, motor_sigma_units=1.5, large_filter=5,
+                       mask_sigma_px=6.0, lr=0.2 if mode != "factored" else 0.1)
     for _ in range(n_events // 50):
         angle = torch.rand(50, generator=gen) * 100
         j = torch.randint(T, (50,), generator=gen)
@@ -113,5 +115,21 @@ def test_errors():
         m.arm_field(10.0, torch.zeros(1, 5))
     with pytest.raises(ValueError, match=r"values must lie in \[0.0, 100.0\]"):
         m.body_schema(120.0)
+    # values are checked where they write weights (learn), not on the forward path (no host sync)
     with pytest.raises(ValueError, match="touch holds non-finite"):
-        m.arm_field(10.0, torch.full((1, T), float("nan")))
+        m.learn(torch.tensor([10.0]), torch.full((1, T), float("nan")), torch.zeros(1, H, W))
+    assert torch.equal(m.arm_in_eye.weight, torch.zeros_like(m.arm_in_eye.weight))  # nothing was written
+    with pytest.raises(ValueError, match=r"seen must have shape \(B=1,\)"):
+        m.relate(torch.zeros(1, H, W), torch.zeros(1, 2), seen=torch.ones(2, dtype=torch.bool))
+
+
+def test_not_seen_is_a_mask_and_no_orientation_below_the_floor(model):
+    """An unseen target (its coordinates NaN) gives no field, no proximity and no orientation;
+    a far target, whose product field is below the floor, no orientation either."""
+    arm = model.peripersonal_field(torch.tensor([30.0, 30.0]))
+    r = model.relate(arm, torch.tensor([[float("nan"), float("nan")], [79.0, 0.0]]), seen=torch.tensor([False, True]))
+    assert r.field[0].abs().max() == 0 and r.proximity[0] == 0
+    assert r.proximity[1] < model.orientation_floor
+    assert torch.isnan(r.orientation_rad).all()
+    near = model.relate(arm[:1], taxel_pixels(torch.tensor([30.0]))[:, 6] + torch.tensor([[0.0, -6.0]]))
+    assert near.proximity[0] >= model.orientation_floor and torch.isfinite(near.orientation_rad).all()

@@ -17,13 +17,16 @@ needed to reach IoU 0.7 with and without the touch gate.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Optional
 
 import torch
 from tqdm import tqdm
 
 from torchgf.experiments.checkpoint import Checkpoint
+from torchgf.experiments import body_schema_store as store
 from torchgf.experiments import jaco_protocol as P
 from torchgf.experiments.io import atomic_savefig
 
@@ -31,9 +34,10 @@ from torchgf.experiments.io import atomic_savefig
 @dataclass
 class Config:
     name: str = "exp1_body_schema"
-    world: P.WorldSettings = field(default_factory=P.WorldSettings)
-    model: P.ModelSettings = field(default_factory=P.ModelSettings)
-    learning: P.LearningSettings = field(default_factory=lambda: P.LearningSettings(n_events=6000))
+    world: Any = field(default_factory=P.WorldConfig)
+    model: Any = field(default_factory=P.ModelConfig)
+    learning: P.LearningSettings = field(default_factory=P.LearningSettings)
+    cache_dir: Optional[str] = "~/.cache/torchgf/body_schema"  # where the learned body schema is also kept for Exps. 2, 3
     angles_deg: list = field(default_factory=lambda: list(P.EVAL_ANGLES_DEG))  # Figs. 6-8
     map_step_px: int = 8  # the vector map's target grid
     iou_level: float = 0.7
@@ -42,9 +46,12 @@ class Config:
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     from torchgf.plotting import body_schema as plots
 
+    store.refuse_resume(cfg.name, checkpoint)
+    started = time.monotonic()
     with P.make_world(cfg.world, seed) as world:
         height, width = world.image_size
-        learned, truths = P.learn_in_world(world, cfg, seed, device, extra_angles_deg=cfg.angles_deg)
+        learned, truths = store.learned_body_schema(world, cfg, seed, device, run_dir, cfg.angles_deg,
+                                                    cache_dir=cfg.cache_dir, always_learn=True)
         model = learned["model"]
 
         angles = torch.tensor(cfg.angles_deg, dtype=torch.float32, device=device)
@@ -65,8 +72,8 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         grid = torch.stack(torch.meshgrid(xs, ys, indexing="xy"), -1).reshape(-1, 2)
         positions = world.pixel_to_plane(grid, offset=P.front_offset(world))
         readings = []
-        for k, a in enumerate(tqdm(cfg.angles_deg, desc="receptive-field map", leave=False)):
-            readings.append(P.read_targets(world, model, float(a), positions, cfg.world.target_colour, fields[k:k + 1]))
+        for k, a in enumerate(tqdm(cfg.angles_deg, desc="receptive-field map", leave=False, disable=None)):
+            readings.append(P.read_targets(world, model, float(a), positions, world.target_colour, fields[k:k + 1]))
 
     iou_final = {a: P.iou(denoised[k] > 0.5, truths[float(a)]) for k, a in enumerate(cfg.angles_deg)}
     atomic_savefig(plots.body_schema_fields(cfg.angles_deg, schema, frames), run_dir / "fig6_body_schema.png", dpi=110)
@@ -78,7 +85,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
 
     all_readings = P.concat_readings(readings)
     metrics = {
-        "mode": cfg.model.mode,
+        "mode": model.arm_in_eye.mode,
         **P.iou_metrics(learned),
         "iou_by_angle": {f"{a:g}": v for a, v in iou_final.items()},
         **P.reading_metrics(all_readings),
@@ -86,4 +93,5 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         "iou_curves": {k: [[e, v] for e, v in c] for k, c in learned["curves"].items()},
         "reading_by_angle": {f"{a:g}": P.reading_metrics(r) for a, r in zip(cfg.angles_deg, readings)},
     }
+    metrics["summary"] = P.summarize(cfg.name, metrics, started)
     return metrics

@@ -12,6 +12,7 @@ plane (radius, angle of the sweep, offset toward the camera).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import torch
 from tqdm import tqdm
 
 from torchgf.experiments.checkpoint import Checkpoint
+from torchgf.experiments import body_schema_store as store
 from torchgf.experiments import jaco_protocol as P
 from torchgf.experiments.io import atomic_savefig
 from torchgf.experiments.metrics import finite_or_none, spearman
@@ -65,17 +67,20 @@ def sweep_metrics(name: str, angles, r: P.TargetReading) -> dict:
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     from torchgf.plotting import body_schema as plots
 
+    store.refuse_resume(cfg.name, checkpoint)
+    started = time.monotonic()
     if not cfg.targets:
         raise ValueError("experiment.targets must name at least one target")
     targets = [t if isinstance(t, PolarTarget) else PolarTarget(**t) for t in cfg.targets]
     angles = [float(a) for a in torch.arange(0.0, 100.0 + 1e-6, cfg.sweep_step_deg).tolist()]
     with P.make_world(cfg.world, seed) as world:
-        learned, _ = P.learn_in_world(world, cfg, seed, device)
+        learned, _ = store.learned_body_schema(world, cfg, seed, device, run_dir, body_schema=cfg.body_schema,
+                                               cache_dir=cfg.cache_dir)
         model = learned["model"]
         positions = torch.stack([P.polar_position(world, t.radius_m, t.angle_deg, t.offset_m) for t in targets])
         per_angle = []
-        for a in tqdm(angles, desc="arm sweep", leave=False):
-            per_angle.append(P.read_targets(world, model, a, positions, cfg.world.target_colour))
+        for a in tqdm(angles, desc="arm sweep", leave=False, disable=None):
+            per_angle.append(P.read_targets(world, model, a, positions, world.target_colour))
         world.set_arm_angle(50.0)
         world.hide_target()
         frame = world.render()
@@ -98,9 +103,12 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
     atomic_savefig(plots.proximity_orientation_panels(names, angles, per_target, "arm angle (°)",
                                                       "Fig. 11 - proximity and orientation of each target as the arm moves"),
                    run_dir / "fig11_proximity_orientation.png", dpi=100)
-    return {
-        "mode": cfg.model.mode,
+    metrics = {
+        "mode": model.arm_in_eye.mode,
         **P.iou_metrics(learned),
         **P.reading_metrics(P.concat_readings(per_target)),
         "targets": {n: sweep_metrics(n, angles, r) for n, r in zip(names, per_target)},
     }
+    peaks = {n: max((p for p in m["proximity"] if p is not None), default=None) for n, m in metrics["targets"].items()}
+    metrics["summary"] = P.summarize(cfg.name, metrics, started, peak_proximity=peaks)
+    return metrics

@@ -10,6 +10,7 @@ length from the shoulder end) on the side the path comes from.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import torch
 from tqdm import tqdm
 
 from torchgf.experiments.checkpoint import Checkpoint
+from torchgf.experiments import body_schema_store as store
 from torchgf.experiments import jaco_protocol as P
 from torchgf.experiments.exp2_arm_moves import sweep_metrics
 from torchgf.experiments.io import atomic_savefig
@@ -51,11 +53,11 @@ def path_points(world, path: TargetPath, arm_angle_deg: float, steps: int) -> to
     centre, along = pose[:3, 3], pose[:3, 2]
     if (centre + along - shoulder).norm() < (centre - along - shoulder).norm():
         along = -along  # along: from the shoulder end toward the elbow end
-    point_on_axis = centre + (path.end_s - 0.5) * world.arm.skin_length * along
+    point_on_axis = centre + (path.end_s - 0.5) * world.skin.length * along
     side = start - point_on_axis  # the sleeve's side that faces the start, in the arm's plane
     side = side - side.dot(along) * along - side.dot(normal) * normal
     side = side / side.norm().clamp_min(1e-9)
-    end = point_on_axis + (world.arm.skin_radius + world.config.target_radius - 1e-3) * side
+    end = point_on_axis + (world.skin.radius + world.target_radius - 1e-3) * side
     t = torch.linspace(0.0, 1.0, steps, dtype=torch.float64)[:, None]
     return start[None] * (1 - t) + end[None] * t
 
@@ -63,16 +65,19 @@ def path_points(world, path: TargetPath, arm_angle_deg: float, steps: int) -> to
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     from torchgf.plotting import body_schema as plots
 
+    store.refuse_resume(cfg.name, checkpoint)
+    started = time.monotonic()
     if not cfg.paths or cfg.steps < 2:
         raise ValueError(f"experiment.paths must hold at least one path and steps >= 2, got {len(cfg.paths)} paths, {cfg.steps} steps")
     paths = [p if isinstance(p, TargetPath) else TargetPath(**p) for p in cfg.paths]
     with P.make_world(cfg.world, seed) as world:
-        learned, _ = P.learn_in_world(world, cfg, seed, device)
+        learned, _ = store.learned_body_schema(world, cfg, seed, device, run_dir, body_schema=cfg.body_schema,
+                                               cache_dir=cfg.cache_dir)
         model = learned["model"]
         readings, fields = [], []
-        for path in tqdm(paths, desc="target paths", leave=False):
+        for path in tqdm(paths, desc="target paths", leave=False, disable=None):
             points = path_points(world, path, cfg.arm_angle_deg, cfg.steps)
-            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, cfg.world.target_colour, keep_fields=True)
+            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, keep_fields=True)
             readings.append(r)
             fields.append(f)
         world.set_arm_angle(cfg.arm_angle_deg)
@@ -94,10 +99,12 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
     atomic_savefig(plots.field_snapshots(fields[0].cpu(), readings[0].target_px, snap,
                                          f"Fig. 14 - TH's field along path {names[0]} (cyan +: target; arrow: orientation)"),
                    run_dir / "fig14_field_snapshots.png", dpi=100)
-    return {
-        "mode": cfg.model.mode,
+    metrics = {
+        "mode": model.arm_in_eye.mode,
         **P.iou_metrics(learned),
         **P.reading_metrics(P.concat_readings(readings)),
         "paths": {n: {**sweep_metrics(n, steps, r), "steps": steps} for n, r in zip(names, readings)},
         "contact_at_end": {n: bool(r.touched[-1]) for n, r in zip(names, readings)},
     }
+    metrics["summary"] = P.summarize(cfg.name, metrics, started, contact_at_end=metrics["contact_at_end"])
+    return metrics

@@ -17,57 +17,38 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple, Optional
 
 import torch
+from hydra_zen import builds, instantiate
 from torch import Tensor
 from tqdm import tqdm
 
 from torchgf.experiments.metrics import angle_between_deg, finite_or_none, iou, spearman
 from torchgf.models.body_schema import BodySchema
 from torchgf.nn import GainField, GoSignalSGD
+from torchgf.sim.jaco_world import JacoSkinWorld
 
 log = logging.getLogger("torchgf")
 
 EVAL_ANGLES_DEG = [20.0, 50.0, 70.0, 100.0]
 
-
-@dataclass
-class WorldSettings:
-    """The JACO world of these experiments (the other options keep JacoWorldConfig's defaults)."""
-
-    taxel_rows: int = 8  # along the sleeve: 40 mm apart, about 6 px in the image
-    taxel_columns: int = 12  # around it, 21 mm apart: those at +-15 and +-45 degrees face the camera
-    touch_max_phi_deg: float = 50.0  # touch only taxels whose normal is within this of the camera's:
-    # a ball touching there is seen inside the sleeve's silhouette (at 45 degrees, on its edge)
-    target_radius: float = 0.015  # m: a small ball, about 2 px in radius in the image
-    target_colour: str = "red"
-    skin_noise_std: float = 0.0
-    joint_noise_deg: float = 0.0
-    gui: bool = False
-
-
-@dataclass
-class ModelSettings:
-    """BodySchema's options (see :class:`torchgf.models.body_schema.BodySchema`)."""
-
-    mode: str = "sparse"  # the GainField's mode: full, sparse or factored
-    rank: int = 64  # factored mode only
-    n_motor_units: int = 100
-    motor_sigma_units: float = 2.0
-    lr: float = 0.1
-    teaching_sigma_px: float = 2.0
-    target_sigma_px: float = 4.0
-    mask_sigma_px: float = 10.0
-    large_filter: int = 7
-    small_filter: int = 3
+# The world and the model, generated from their constructors' signatures: every value that runs is
+# in the config (``torchgf --cfg job``); the seed and the sizes that come from the world are given at run time.
+WorldConfig = builds(JacoSkinWorld, populate_full_signature=True, zen_exclude=("seed",))
+ModelConfig = builds(BodySchema, populate_full_signature=True, zen_partial=True,
+                     zen_exclude=("n_taxels", "height", "width", "touch_threshold", "device", "dtype"))
 
 
 @dataclass
 class LearningSettings:
-    n_events: int = 4000  # events of the learning stream
+    n_events: int = 6000  # events of the learning stream
     p_touch: float = 0.5  # the fraction of events in which the target touches the skin
     batch_size: int = 16  # events per SGD step (each event's update is its own, summed)
+    touch_max_phi_deg: float = 50.0  # touch only taxels whose normal is within this of the camera's:
+    # a ball touching there is seen inside the sleeve's silhouette (at 45 degrees, on its edge)
+    touch_threshold: Optional[float] = None  # None: the skin's, from its noise (Skin.touch_threshold)
+    false_touch_rate: float = 0.01  # the rate of no-contact readings read as a touch that sets it
     eval_every: int = 200  # events between two measurements of the body schema's IoU
     eval_angles_deg: list = field(default_factory=lambda: list(EVAL_ANGLES_DEG))
     compare_ungated: bool = True  # also learn without the touch gate from the same stream
@@ -79,38 +60,36 @@ class LearningSettings:
 @dataclass
 class SweepExperiment:
     """The settings shared by Experiments 2 and 3: the world, the model and a learning phase
-    without the comparisons of Experiment 1."""
+    without the comparisons of Experiment 1, whose result is reused when it was learned before."""
 
-    world: WorldSettings = field(default_factory=WorldSettings)
-    model: ModelSettings = field(default_factory=ModelSettings)
+    world: Any = field(default_factory=WorldConfig)
+    model: Any = field(default_factory=ModelConfig)
     learning: LearningSettings = field(default_factory=lambda: LearningSettings(compare_ungated=False, compare_factored=False))
+    body_schema: Optional[str] = None  # a saved body schema (body_schema.pt of an earlier run) to use instead of learning
+    cache_dir: Optional[str] = "~/.cache/torchgf/body_schema"  # learned body schemas by config; null: always learn
 
 
-def make_world(settings: WorldSettings, seed: int):
-    from torchgf.sim.jaco_world import JacoSkinWorld
-
-    return JacoSkinWorld(gui=settings.gui, seed=seed, taxel_rows=settings.taxel_rows, taxel_columns=settings.taxel_columns,
-                         target_radius=settings.target_radius, target_colour=settings.target_colour,
-                         skin_noise_std=settings.skin_noise_std, joint_noise_deg=settings.joint_noise_deg)
+def make_world(world_cfg, seed: int) -> JacoSkinWorld:
+    return instantiate(world_cfg, seed=seed)
 
 
-def make_model(settings: ModelSettings, n_taxels: int, height: int, width: int, device, *, mode: str | None = None,
-               lr: float | None = None) -> BodySchema:
-    mode = mode or settings.mode
-    return BodySchema(n_taxels, height, width, n_motor_units=settings.n_motor_units,
-                      motor_sigma_units=settings.motor_sigma_units, mode=mode,
-                      rank=settings.rank if mode == "factored" else None, lr=lr if lr is not None else settings.lr,
-                      teaching_sigma_px=settings.teaching_sigma_px, target_sigma_px=settings.target_sigma_px,
-                      mask_sigma_px=settings.mask_sigma_px, large_filter=settings.large_filter,
-                      small_filter=settings.small_filter, device=device)
+def touch_threshold(world, settings: LearningSettings) -> float:
+    """The touch threshold the model runs with: the setting, or the skin's for its noise."""
+    if settings.touch_threshold is not None:
+        return float(settings.touch_threshold)
+    return world.skin.touch_threshold(settings.false_touch_rate)
+
+
+def make_model(model_cfg, world, settings: LearningSettings, device, **overrides) -> BodySchema:
+    height, width = world.image_size
+    return instantiate(model_cfg)(world.num_taxels, height, width, touch_threshold=touch_threshold(world, settings),
+                                  device=device, **overrides)
 
 
 def touchable_taxels(world, max_phi_deg: float) -> Tensor:
     """The taxels facing the camera within ``max_phi_deg`` (phi = 0 is the sleeve's front)."""
-    from torchgf.robots.jaco import taxel_surface_coordinates
-
-    _, phi = taxel_surface_coordinates(world.arm.taxel_rows, world.arm.taxel_columns, world.arm.skin_length)
-    ok = (phi.abs() <= math.radians(max_phi_deg)) & world.visible_taxels().to(phi.device)
+    phi = world.skin.taxel_phi
+    ok = (phi.abs() <= math.radians(max_phi_deg)) & world.visible_taxels()
     index = ok.nonzero().flatten()
     if index.numel() == 0:
         raise ValueError(f"no taxel faces the camera within touch_max_phi_deg={max_phi_deg}")
@@ -119,7 +98,7 @@ def touchable_taxels(world, max_phi_deg: float) -> Tensor:
 
 def front_offset(world) -> float:
     """How far in front of the arm's plane a free target must be to touch nothing: m."""
-    return world.arm.skin_radius + world.config.target_radius + 0.01
+    return world.skin.radius + world.target_radius + 0.01
 
 
 class Stream(NamedTuple):
@@ -134,17 +113,17 @@ class Stream(NamedTuple):
     touched: Tensor
 
 
-def record_stream(world, settings: LearningSettings, world_settings: WorldSettings, generator: torch.Generator) -> Stream:
+def record_stream(world, settings: LearningSettings, generator: torch.Generator) -> Stream:
     from torchgf.vision.color import locate_target
 
     n = settings.n_events
     if not 0 <= settings.p_touch <= 1:
         raise ValueError(f"p_touch must lie in [0, 1], got {settings.p_touch}")
-    touchable = touchable_taxels(world, world_settings.touch_max_phi_deg)
+    touchable = touchable_taxels(world, settings.touch_max_phi_deg)
     height, width = world.image_size
     offset = front_offset(world)
     angles, skins, coords, seen, touched = [], [], [], [], []
-    for _ in tqdm(range(n), desc="learning stream: touch events", leave=False):
+    for _ in tqdm(range(n), desc="learning stream: touch events", leave=False, disable=None):
         angle = float(torch.rand((), generator=generator, dtype=torch.float64)) * 100.0
         world.set_arm_angle(angle)
         if float(torch.rand((), generator=generator)) < settings.p_touch:
@@ -155,7 +134,7 @@ def record_stream(world, settings: LearningSettings, world_settings: WorldSettin
             pixel = torch.rand(2, generator=generator, dtype=torch.float64) * torch.tensor([width - 1.0, height - 1.0], dtype=torch.float64)
             world.place_target(world.pixel_to_plane(pixel, offset=offset))
         obs = world.observe()
-        where = locate_target(obs.rgb, world_settings.target_colour)
+        where = locate_target(obs.rgb, world.target_colour)
         angles.append(min(max(obs.joint_angle_deg, 0.0), 100.0))
         skins.append(obs.skin)
         coords.append(where.coords[0].to(torch.float32))
@@ -217,18 +196,19 @@ def _first_reaching(curve: list[tuple[int, float]], level: float) -> int | None:
     return None
 
 
-def learn_body_schema(stream: Stream, settings: LearningSettings, model_settings: ModelSettings, n_taxels: int,
-                      height: int, width: int, truths: dict[float, Tensor], device) -> dict:
+def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], device) -> dict:
     """HE learned from the stream with the touch gate, and the comparisons (ungated, factored).
+    ``cfg`` holds the ``model`` config and the ``learning`` settings.
 
     Returns a dict with ``model`` (the gated BodySchema), ``curves`` {learner: [(events, min IoU)]},
-    ``final_iou`` {learner: {angle: IoU}}, and the extra learners.
+    ``final_iou`` {learner: {angle: IoU}}, ``touch_events`` and ``false_touch_rate`` (the share of
+    the no-contact events whose reading crossed the touch threshold).
     """
-    gated = make_model(model_settings, n_taxels, height, width, device)
+    settings = cfg.learning
+    gated = make_model(cfg.model, world, settings, device)
     learners: dict[str, object] = {"touch_gated": gated}
-    if settings.compare_factored and model_settings.mode != "factored":
-        learners["touch_gated_factored"] = make_model(model_settings, n_taxels, height, width, device, mode="factored",
-                                                      lr=settings.factored_lr)
+    if settings.compare_factored and gated.arm_in_eye.mode != "factored":
+        learners["touch_gated_factored"] = make_model(cfg.model, world, settings, device, mode="factored", lr=settings.factored_lr)
     if settings.compare_ungated:
         for lr in settings.ungated_lrs:
             learners[f"ungated_lr{lr:g}"] = UngatedLearner(gated, lr)
@@ -238,8 +218,9 @@ def learn_body_schema(stream: Stream, settings: LearningSettings, model_settings
 
     curves: dict[str, list[tuple[int, float]]] = {name: [(0, min(measure(l).values()))] for name, l in learners.items()}
     n = stream.angle_deg.shape[0]
-    touched_seen = stream.seen & (stream.skin.amax(1) > gated.touch_threshold)
-    for start in tqdm(range(0, n, settings.batch_size), desc="learning HE", leave=False):
+    felt = stream.skin.amax(1) > gated.touch_threshold
+    touched_seen = stream.seen & felt
+    for start in tqdm(range(0, n, settings.batch_size), desc="learning HE", leave=False, disable=None):
         sl = slice(start, min(n, start + settings.batch_size))
         angle, skin, px = stream.angle_deg[sl].to(device), stream.skin[sl].to(device), stream.target_px[sl].to(device)
         go = touched_seen[sl].to(device).float()
@@ -253,24 +234,25 @@ def learn_body_schema(stream: Stream, settings: LearningSettings, model_settings
             for name, learner in learners.items():
                 curves[name].append((done, min(measure(learner).values())))
     final = {name: measure(l) for name, l in learners.items()}
+    free = stream.touched < 0
+    false_rate = float(felt[free].float().mean()) if bool(free.any()) else None
     return {"model": gated, "learners": learners, "curves": curves, "final_iou": final,
-            "touch_events": int(touched_seen.sum())}
+            "touch_events": int(touched_seen.sum()), "false_touch_rate": false_rate}
 
 
 def learn_in_world(world, cfg, seed: int, device, extra_angles_deg=()) -> tuple[dict, dict[float, Tensor]]:
     """The learning phase every body-schema experiment starts with: the true skin silhouettes at
     the evaluation angles (and ``extra_angles_deg``), the learning stream recorded in ``world``,
-    and HE learned from it. ``cfg`` holds ``world``, ``model`` and ``learning`` settings.
+    and HE learned from it. ``cfg`` holds ``model`` and ``learning``.
 
     Returns (the :func:`learn_body_schema` dict, {angle: true skin silhouette}).
     """
     generator = torch.Generator().manual_seed(seed)
-    height, width = world.image_size
     angles = sorted({float(a) for a in cfg.learning.eval_angles_deg} | {float(a) for a in extra_angles_deg})
     truths = true_skin_silhouettes(world, angles)
     eval_truths = {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg}
-    stream = record_stream(world, cfg.learning, cfg.world, generator)
-    learned = learn_body_schema(stream, cfg.learning, cfg.model, world.num_taxels, height, width, eval_truths, device)
+    stream = record_stream(world, cfg.learning, generator)
+    learned = learn_body_schema(stream, cfg, world, eval_truths, device)
     return learned, truths
 
 
@@ -320,10 +302,11 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
         truth = world.distance_to_skin(p)
         true_px = world.target_pixel().float()
         px = where.coords.float()
+        found = where.found[:1].to(device)
         if not bool(where.found[0]):
             px = torch.full((1, 2), float("nan"))
         with torch.no_grad():
-            r = model.relate(arm_field, torch.nan_to_num(px, nan=-1e4).to(device), obs.skin[None].float().to(device))
+            r = model.relate(arm_field, px.to(device), obs.skin[None].float().to(device), seen=found)
             r = type(r)(*(t.cpu() for t in r))
         touched = bool(obs.skin.max() > model.touch_threshold)
         # proximity needs the target seen, or felt: a touch confirms it (1) even when the arm hides it
@@ -389,4 +372,25 @@ def iou_metrics(learned: dict) -> dict:
     if "touch_gated_factored" in final:
         out["iou_by_angle_factored"] = {f"{a:g}": v for a, v in final["touch_gated_factored"].items()}
     out["touch_events"] = learned["touch_events"]
+    out["touch_threshold"] = learned["model"].touch_threshold
+    out["false_touch_rate"] = learned.get("false_touch_rate")
     return out
+
+
+def summarize(name: str, metrics: dict, started: float, **extra) -> dict:
+    """The key metrics of a run, logged in a few lines at its end (and returned for metrics.json).
+    The run time is logged only: metrics.json stays byte-identical between reruns."""
+    import time
+
+    iou_by_angle = metrics.get("iou_by_angle", {})
+    summary = {
+        "iou_min": min(iou_by_angle.values()) if iou_by_angle else None,
+        "proximity_distance_spearman": metrics.get("proximity_distance_spearman"),
+        "orientation_error_deg_median": metrics.get("orientation_error_deg_median"),
+        "touch_threshold": metrics.get("touch_threshold"),
+        "false_touch_rate": metrics.get("false_touch_rate"),
+        **extra,
+    }
+    text = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in summary.items())
+    log.info("%s done in %.0f s: %s", name, time.monotonic() - started, text)
+    return summary

@@ -41,7 +41,9 @@ class PeripersonalReading(NamedTuple):
         proximity: ``(B,)`` in [0, 1]: ``field``'s amplitude at the mutual centre, 1 on a touch.
         orientation: ``(B, 2)`` px, mutual centre minus target position (toward the arm).
         orientation_rad: ``(B,)`` the angle of ``orientation`` in the image (atan2(dy, dx), y down);
-            NaN where the mutual centre is within half a pixel of the target (no direction).
+            NaN where there is no direction: the mutual centre within half a pixel of the target,
+            the proximity below ``orientation_floor`` (the product field is then only the
+            Gaussians' far tails, and its winner no place), or the target not seen.
     """
 
     field: Tensor
@@ -59,23 +61,30 @@ class BodySchema(nn.Module):
         height, width: the visual field, H x W (the paper: 120 x 160, the camera's pixels).
         n_motor_units: the motor angle's population code (the paper: 100 units).
         motor_low_deg, motor_high_deg: the coded range of the motor angle (the paper: 0..100°).
-        motor_sigma_units: the motor code's tuning width, in unit spacings.
+        motor_sigma_units: the motor code's tuning width, in unit spacings (2: neighbouring
+            angles share units, so that HE generalises between the random angles it is taught at).
         motor_truncate: the motor code is exactly zero beyond this many sigmas (sparse inputs).
-        mode, rank: the GainField's mode (``full``, ``sparse``, ``factored``) and rank.
-        lr: the go-signal SGD learning rate.
+        mode, rank: the GainField's mode (``full``, ``sparse``, ``factored``) and rank (factored only).
+        lr: the go-signal SGD learning rate. This and the other defaults are the values
+            Experiment 1 runs (with them its body schema reaches IoU >= 0.7 at 20-100° in 6000 events).
         teaching_sigma_px: the width of the Gaussian field of the touched target that HE learns
             to predict (the desired output D), px: narrow, so that the learned arm is sharp.
         target_sigma_px: the width of the target's Gaussian field (TE) in TH, px: the product
             of two Gaussians peaks between their centres, closer to the narrower one, so a
             wider TE makes the mutual centre (and so the orientation) move toward the arm.
-        mask_sigma_px: the Gaussian 2-D mask on HE's output (the peripersonal space's reach), px.
+        mask_sigma_px: the Gaussian 2-D mask around the denoised arm (the peripersonal space's
+            reach), px: 10 px is about 7 cm at the arm (the 32 cm sleeve spans about 48 px).
         large_filter, large_threshold, small_filter, small_threshold: the denoising of Fig. 7:
             a mean filter of ``large_filter`` px then a binary threshold at ``large_threshold``
             times the filtered field's maximum, then a mean filter of ``small_filter`` px and a
-            threshold at ``small_threshold`` (its input is binary).
+            threshold at ``small_threshold`` (its input is binary). 7 px for the larger: wider than
+            the 6 px gaps between taxel rows the schema is learned at, narrower than the arm.
         touch_threshold: a taxel activation above this is a touch (the go-signal and the
-            proximity's confirmation); activations at or below it are read as 0 (the skin's
-            detection threshold, which keeps the tactile vector sparse).
+            proximity's confirmation); activations at or below it are read as 0 (which keeps the
+            tactile vector sparse). Set it from the skin's noise:
+            :meth:`torchgf.sim.skin.Skin.touch_threshold`; 0.05 is the noise-free skin's.
+        orientation_floor: below this proximity no orientation is reported (NaN): 0.01, 1 % of
+            a touch, where the arm's and the target's fields barely overlap.
 
     Attributes:
         motor: the :class:`PopulationCode` of the angle.
@@ -85,15 +94,16 @@ class BodySchema(nn.Module):
     """
 
     def __init__(self, n_taxels: int, height: int = 120, width: int = 160, *, n_motor_units: int = 100,
-                 motor_low_deg: float = 0.0, motor_high_deg: float = 100.0, motor_sigma_units: float = 1.5,
-                 motor_truncate: float = 3.0, mode: str = "sparse", rank: int | None = None, lr: float = 0.2,
-                 teaching_sigma_px: float = 1.5, target_sigma_px: float = 4.0, mask_sigma_px: float = 6.0, large_filter: int = 5,
+                 motor_low_deg: float = 0.0, motor_high_deg: float = 100.0, motor_sigma_units: float = 2.0,
+                 motor_truncate: float = 3.0, mode: str = "sparse", rank: int = 64, lr: float = 0.1,
+                 teaching_sigma_px: float = 2.0, target_sigma_px: float = 4.0, mask_sigma_px: float = 10.0, large_filter: int = 7,
                  large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
-                 touch_threshold: float = 0.05, device=None, dtype=None) -> None:
+                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, device=None, dtype=None) -> None:
         super().__init__()
         if n_taxels < 1:
             raise ValueError(f"n_taxels must be >= 1, got {n_taxels}")
-        for name, v in (("large_threshold", large_threshold), ("small_threshold", small_threshold), ("touch_threshold", touch_threshold)):
+        for name, v in (("large_threshold", large_threshold), ("small_threshold", small_threshold),
+                        ("touch_threshold", touch_threshold), ("orientation_floor", orientation_floor)):
             if not 0 <= v < 1:
                 raise ValueError(f"{name} must lie in [0, 1), got {v}")
         self.n_taxels, self.height, self.width = int(n_taxels), int(height), int(width)
@@ -114,6 +124,7 @@ class BodySchema(nn.Module):
         self.small = MeanFieldFilter(small_filter, threshold=small_threshold)
         self.winner = WinnerTakeAll("hard")
         self.touch_threshold = float(touch_threshold)
+        self.orientation_floor = float(orientation_floor)
 
     # -- HE -------------------------------------------------------------------------------------
     def _on_device(self, t: Tensor, name: str) -> None:
@@ -137,7 +148,6 @@ class BodySchema(nn.Module):
         self._on_device(touch, "touch")
         if touch.shape[1] != self.n_taxels:
             raise ValueError(f"touch must have shape (B, T={self.n_taxels}), got shape {tuple(touch.shape)}")
-        check_finite(touch, "touch")
         touch = touch.to(self.motor.centers.dtype)
         # a taxel below the detection threshold is silent: the tactile vector stays sparse
         return torch.where(touch > self.touch_threshold, touch, torch.zeros_like(touch))
@@ -158,6 +168,7 @@ class BodySchema(nn.Module):
         ``go`` defaults to the touch itself: 1 where any taxel exceeds ``touch_threshold``, else 0
         (no touch, no learning). Returns the go-weighted error.
         """
+        check_finite(touch, "touch")  # sensor data about to write weights: checked once, here
         touch = self._touch(touch)
         check_tensor(target_field, "target_field", ndim=3, dims=f"(B, H={self.height}, W={self.width})")
         if go is None:
@@ -192,9 +203,12 @@ class BodySchema(nn.Module):
         return self.target_field_of(target_px.to(self.motor.centers.dtype))
 
     # -- TH -------------------------------------------------------------------------------------
-    def relate(self, arm_field: Tensor, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:
+    def relate(self, arm_field: Tensor, target_px: Tensor, touch: Tensor | None = None,
+               seen: Tensor | None = None) -> PeripersonalReading:
         """TH: the target relative to the arm, from the arm's receptive field ``(B, H, W)``
-        (e.g. :meth:`peripersonal_field`) and the target's position ``(B, 2)`` px."""
+        (e.g. :meth:`peripersonal_field`) and the target's position ``(B, 2)`` px; ``seen``
+        ``(B,)`` bool (default all) marks where vision found it: elsewhere ``target_px`` is
+        ignored (it may be NaN), TE is empty, and only a touch gives a proximity."""
         dims = f"(B, H={self.height}, W={self.width})"
         check_tensor(arm_field, "arm_field", ndim=3, dims=dims)
         if tuple(arm_field.shape[1:]) != (self.height, self.width):
@@ -204,7 +218,15 @@ class BodySchema(nn.Module):
             raise ValueError(f"target_px must have shape (B={arm_field.shape[0]}, 2), got shape {tuple(target_px.shape)}")
         self._on_device(arm_field, "arm_field")
         self._on_device(target_px, "target_px")
-        product = arm_field * self.target_field(target_px)
+        if seen is None:
+            target = self.target_field(target_px)
+        else:
+            check_tensor(seen, "seen", ndim=1, dims=f"(B={arm_field.shape[0]},)")
+            if seen.shape[0] != arm_field.shape[0] or seen.dtype != torch.bool:
+                raise ValueError(f"seen must have shape (B={arm_field.shape[0]},) and dtype bool, got {tuple(seen.shape)} {seen.dtype}")
+            target_px = torch.where(seen[:, None], target_px, torch.zeros_like(target_px))
+            target = self.target_field(target_px) * seen.to(arm_field.dtype).view(-1, 1, 1)
+        product = arm_field * target
         win = self.winner(product)
         proximity = win.value.clamp(0.0, 1.0)
         if touch is not None:
@@ -212,7 +234,8 @@ class BodySchema(nn.Module):
             proximity = torch.where(touched, torch.ones_like(proximity), proximity)
         orientation = win.coords - target_px.to(win.coords.dtype)
         angle = torch.atan2(orientation[:, 1], orientation[:, 0])
-        angle = torch.where(orientation.norm(dim=1) >= 0.5, angle, torch.full_like(angle, math.nan))
+        directed = (orientation.norm(dim=1) >= 0.5) & (win.value >= self.orientation_floor)
+        angle = torch.where(directed, angle, torch.full_like(angle, math.nan))
         return PeripersonalReading(product, win.coords, proximity, orientation, angle)
 
     def forward(self, angle_deg: Tensor | float, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:

@@ -113,7 +113,7 @@ class JacoSkinWorld(JacoGroundTruth):
         from pybullet_utils import bullet_client
 
         self.config = config
-        self.target_radius = float(target_radius)
+        self.target_radius, self.target_colour = float(target_radius), str(target_colour)
         self._pb = pybullet
         self._client = None
         self._temporary_urdf = None
@@ -196,6 +196,11 @@ class JacoSkinWorld(JacoGroundTruth):
         self.target_position = torch.tensor(self._parking, dtype=torch.float64)
         self.hide_target()
         self.set_arm_angle(config.initial_angle_deg)
+
+    def reseed(self, seed: int) -> None:
+        """Restart the skin's and the proprioception's noise from ``seed`` (as at construction)."""
+        self.skin.generator.manual_seed(int(seed))
+        self._joint_generator.manual_seed(int(seed) + 1)
 
     # -- life cycle -------------------------------------------------------------------------
     def close(self) -> None:

@@ -15,6 +15,7 @@ it), or surface coordinates ``(s, phi)``: ``s`` along z (m), ``phi`` around z fr
 from __future__ import annotations
 
 import math
+from statistics import NormalDist
 
 import torch
 from torch import Tensor, nn
@@ -29,6 +30,23 @@ def surface_coordinates(points: Tensor) -> tuple[Tensor, Tensor]:
     check_tensor(points, "points", last=3, dims="(..., 3)")
     check_floating(points, "points")
     return points[..., 2], torch.atan2(points[..., 0], points[..., 1])
+
+
+NOISE_FREE_TOUCH_THRESHOLD = 0.05  # activation: a neighbour two taxel pitches from a press reads exp(-8) = 3e-4
+
+
+def noise_touch_threshold(noise_std: float, num_taxels: int, false_touch_rate: float = 0.01,
+                          floor: float = NOISE_FREE_TOUCH_THRESHOLD) -> float:
+    """The activation above which a reading is a touch, so that a reading without contact (each
+    of the ``num_taxels`` activations ``max(0, N(0, noise_std))``) fires it at most at
+    ``false_touch_rate``: ``P(max_t a_t > theta) = 1 - Phi(theta / std)^T``, so
+    ``theta = std * Phi^-1((1 - rate)^(1/T))``, and at least ``floor``."""
+    if not 0 < false_touch_rate < 1:
+        raise ValueError(f"false_touch_rate must lie in (0, 1), got {false_touch_rate}")
+    if noise_std == 0:
+        return float(floor)
+    z = NormalDist().inv_cdf((1.0 - false_touch_rate) ** (1.0 / num_taxels))
+    return max(float(floor), float(noise_std) * z)
 
 
 def sleeve_nearest_points(local: Tensor, radius: float, length: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
@@ -177,6 +195,11 @@ class Skin(nn.Module):
         """``(T,)`` bool: taxels on the front half of the sleeve (``|phi| <= pi/2``, the side the
         camera looks at, edges included)."""
         return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
+
+    def touch_threshold(self, false_touch_rate: float = 0.01) -> float:
+        """The activation above which a reading of this skin is a touch: a reading without contact
+        exceeds it with probability ``false_touch_rate`` (:func:`noise_touch_threshold`)."""
+        return noise_touch_threshold(self.noise_std, self.num_taxels, false_touch_rate)
 
     def pressure(self, distance: Tensor | float) -> Tensor | float:
         """Contact signed distances ``(N,)`` m (or one float) -> pressures in [0, 1]
