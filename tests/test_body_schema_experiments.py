@@ -7,17 +7,27 @@ import json
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
 
 from torchgf.experiments import register_configs, run_experiment
 from torchgf.resources import config_dir
 
 
-def run_debug(name, tmp_path, *extra):
+def compose_debug(name, cache, *extra):
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"experiment={name}", f"debug={name}",
-                                                       f"experiment.cache_dir={tmp_path / 'cache'}", *extra])
+        return compose(config_name="config", overrides=[f"experiment={name}", f"debug={name}",
+                                                        f"experiment.cache_dir={cache}", *extra])
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("body_schema_cache")
+
+
+def run_debug(name, tmp_path, *extra, cache=None):
+    cfg = compose_debug(name, cache or tmp_path / "cache", *extra)
     metrics = run_experiment(cfg, run_dir=tmp_path)
     assert json.loads((tmp_path / "metrics.json").read_text())["experiment"] == name
     return metrics
@@ -47,8 +57,8 @@ def test_exp1_proximity_falls_with_distance_and_orientation_points_to_the_skin(e
     assert metrics["orientation_error_deg_median"] < 45.0
 
 
-def test_exp2_arm_moves(tmp_path):
-    metrics = run_debug("exp2_arm_moves", tmp_path)
+def test_exp2_arm_moves(tmp_path, cache):
+    metrics = run_debug("exp2_arm_moves", tmp_path, cache=cache)
     targets = metrics["targets"]
     # C lies on the arm's path: the arm touches it (proximity 1, confirmed by the skin)
     assert any(targets["C"]["touched"]) and max(p or 0.0 for p in targets["C"]["proximity"]) == 1.0
@@ -59,11 +69,66 @@ def test_exp2_arm_moves(tmp_path):
     assert (tmp_path / "fig11_proximity_orientation.png").exists()
 
 
-def test_exp3_targets_approach_to_contact(tmp_path):
-    metrics = run_debug("exp3_target_moves", tmp_path)
+def test_exp3_targets_approach_to_contact(tmp_path, cache):
+    metrics = run_debug("exp3_target_moves", tmp_path, cache=cache)
     for name, path in metrics["paths"].items():
         assert metrics["contact_at_end"][name], name
         assert path["proximity"][-1] == 1.0
         assert path["proximity"][-1] > path["proximity"][0]
         assert path["true_distance_m"][0] > path["true_distance_m"][-1]
     assert (tmp_path / "fig14_field_snapshots.png").exists()
+    # no orientation below the proximity floor (a far target has no direction)
+    for path in metrics["paths"].values():
+        for p, o in zip(path["proximity"], path["orientation_rad"]):
+            if p is None or p < 0.01:
+                assert o is None
+
+
+def test_the_learned_body_schema_is_an_artifact_reused_across_experiments(exp1, tmp_path, cache):
+    """Exp. 2 learned HE into the cache (its test runs first); Exp. 3 of the same learning config
+    loaded it: one cached file, the same weights, the same IoU; Exp. 1 saved its own."""
+    import torch
+
+    from torchgf.experiments.body_schema_store import learning_key
+
+    files = sorted(cache.glob("*.pt"))
+    assert len(files) == 1
+    saved = torch.load(files[0], weights_only=True)
+    assert set(saved) >= {"state_dict", "n_taxels", "height", "width", "touch_events"} and saved["n_taxels"] == 96
+    cfg2 = OmegaConf.to_object(compose_debug("exp2_arm_moves", cache).experiment)
+    cfg3 = OmegaConf.to_object(compose_debug("exp3_target_moves", cache).experiment)
+    assert files[0].stem == learning_key(cfg2, 0) == learning_key(cfg3, 0)
+    assert learning_key(cfg2, 1) != learning_key(cfg2, 0)
+    _, exp1_dir = exp1
+    own = torch.load(exp1_dir / "body_schema.pt", weights_only=True)
+    assert own["state_dict"]["arm_in_eye.weight"].abs().sum() > 0
+
+
+def test_a_saved_body_schema_of_another_world_is_refused(exp1, tmp_path):
+    _, exp1_dir = exp1
+    with pytest.raises(ValueError, match=r"body_schema=.* was learned for \(taxels, height, width\) = \(96, 120, 160\), this world has \(16, 120, 160\)"):
+        run_debug("exp2_arm_moves", tmp_path, f"experiment.body_schema={exp1_dir / 'body_schema.pt'}", "experiment.world.taxel_columns=2")
+
+
+def test_resume_is_refused_in_one_line(tmp_path):
+    with pytest.raises(ValueError, match=r"resume=true: exp2_arm_moves cannot resume a run"):
+        run_debug("exp2_arm_moves", tmp_path, "resume=true")
+
+
+def test_every_constructor_default_is_the_config_default():
+    """No default written twice: each world and model argument the experiment configs do not
+    override equals the constructor signature's default."""
+    import inspect
+
+    from torchgf.models.body_schema import BodySchema
+    from torchgf.sim.jaco_world import JacoSkinWorld
+
+    for name in ("exp1_body_schema", "exp2_arm_moves", "exp3_target_moves"):
+        exp = compose_debug(name, "x").experiment
+        for node, cls in ((exp.world, JacoSkinWorld), (exp.model, BodySchema)):
+            values = OmegaConf.to_container(node)
+            assert len(values) > 10
+            for arg, p in inspect.signature(cls).parameters.items():
+                if arg in values:
+                    default = list(p.default) if isinstance(p.default, tuple) else p.default
+                    assert values[arg] == default, (name, arg)

@@ -382,3 +382,30 @@ class TestNoHangs:
         with _within(5.0), pytest.raises(RuntimeError, match="gui=True needs a display"):
             JacoSkinWorld(gui=True)
         assert time.monotonic() - start < 1.0
+
+
+class TestTouchThreshold:
+    """The touch threshold follows the skin's noise: no-contact readings cross it at the set rate."""
+
+    @pytest.mark.parametrize("noise_std", [0.02, 0.05, 0.1])
+    def test_false_touch_rate_against_sampled_noise(self, noise_std):
+        from torchgf.sim.skin import noise_touch_threshold
+
+        theta = noise_touch_threshold(noise_std, 96, 0.01)
+        gen = torch.Generator().manual_seed(0)
+        readings = (torch.randn(40_000, 96, generator=gen, dtype=torch.float64) * noise_std).clamp(0, 1)
+        rate = float((readings.amax(1) > theta).double().mean())
+        assert rate == pytest.approx(0.01, abs=0.002)  # binomial sd at n = 40000: 0.0005
+
+    def test_noise_free_floor_and_touches_still_felt(self):
+        with JacoSkinWorld(skin_noise_std=0.05, seed=1) as world:
+            theta = world.skin.touch_threshold()
+            assert theta > 0.05
+            world.set_arm_angle(40.0)
+            false = sum(float(world.read_skin().max()) > theta for _ in range(300))
+            assert false <= 10  # expected 3 at 1 %
+            for taxel in world.visible_taxels().nonzero().flatten().tolist()[::5]:
+                world.touch_taxel(taxel)
+                assert float(world.read_skin()[taxel]) > theta
+        with JacoSkinWorld() as world:
+            assert world.skin.touch_threshold() == 0.05

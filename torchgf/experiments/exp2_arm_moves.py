@@ -23,7 +23,7 @@ from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments import body_schema_store as store
 from torchgf.experiments import jaco_protocol as P
 from torchgf.experiments.io import atomic_savefig
-from torchgf.experiments.metrics import finite_or_none, spearman
+from torchgf.experiments.metrics import angle_between_deg, finite_or_none, spearman
 
 
 @dataclass
@@ -58,6 +58,9 @@ def sweep_metrics(name: str, angles, r: P.TargetReading) -> dict:
         "true_distance_m": r.true_distance_m.tolist(),
         "true_direction_rad": torch.atan2(r.true_direction_px[:, 1], r.true_direction_px[:, 0]).tolist(),
         "touched": [bool(v) for v in r.touched.tolist()],
+        # TH's orientation against the direction to the nearest skin point, degrees (null: none)
+        "orientation_error_deg": [finite_or_none(v) for v in angle_between_deg(r.orientation_px, r.true_direction_px).where(
+            torch.isfinite(r.orientation_rad) & ~r.touched, torch.tensor(float("nan"))).tolist()],
     }
     ok = torch.isfinite(r.proximity)
     out["proximity_distance_spearman"] = finite_or_none(spearman(r.proximity[ok], r.true_distance_m[ok])) if int(ok.sum()) >= 3 else None

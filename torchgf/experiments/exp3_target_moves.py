@@ -83,6 +83,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         world.set_arm_angle(cfg.arm_angle_deg)
         world.hide_target()
         frame = world.render()
+        skin = world.skin_silhouette().clone()
         starts = [r.true_px[0].tolist() for r in readings]
 
     names = [p.name for p in paths]
@@ -93,11 +94,12 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         ax.plot(r.true_px[:, 0].numpy(), r.true_px[:, 1].numpy(), "y:", lw=1)
     atomic_savefig(fig, run_dir / "fig12_target_paths.png", dpi=110)
     atomic_savefig(plots.proximity_orientation_panels(names, steps, readings, "step along the path",
-                                                      "Fig. 13 - orientation and proximity of the approaching targets"),
+                                                      "Fig. 13 - orientation and proximity of the approaching targets",
+                                                      log_polar=True),
                    run_dir / "fig13_proximity_orientation.png", dpi=100)
     snap = sorted({int(round(k)) for k in torch.linspace(0, cfg.steps - 1, 8).tolist()})
-    atomic_savefig(plots.field_snapshots(fields[0].cpu(), readings[0].target_px, snap,
-                                         f"Fig. 14 - TH's field along path {names[0]} (cyan +: target; arrow: orientation)"),
+    atomic_savefig(plots.field_snapshots(fields[0].cpu(), readings[0], snap, skin,
+                                         f"Fig. 14 - TH's field along path {names[0]} (+: target; arrow: orientation, 5x; cyan: the skin)"),
                    run_dir / "fig14_field_snapshots.png", dpi=100)
     metrics = {
         "mode": model.arm_in_eye.mode,

@@ -123,31 +123,40 @@ def mean_field_filter(field: Tensor, kernel_size: int, threshold: float | None =
 
 
 def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True) -> Tensor:
-    """The paper's Gaussian 2-D mask on the output field (2.2.4.1): a Gaussian spread of the
-    field that gives it a soft, smooth outline, the receptive field around the arm.
+    """The paper's Gaussian 2-D mask on the output field (2.2.4.1): a 2-D Gaussian around the
+    field's active units, a soft and smooth outline around the arm (the peripersonal space).
 
-    The field is convolved with a Gaussian of ``sigma`` pixels (kernel of 6 sigma + 1,
-    zero padding: nothing comes from outside the view); with ``normalize`` each sample's
-    result is divided by its maximum, so a unit on the arm reads about 1.
+    ``out(p) = max_q field(q) exp(-|p - q|^2 / (2 sigma^2))``: every unit is the Gaussian of its
+    distance to the nearest (most active) unit of the field, so a binary arm reads 1 along its
+    whole length and falls off around it (a convolution, the blur this replaced, read 0.48 at the
+    sleeve's ends: the Gaussian's mass there is half outside the arm). The Gaussian is cut at
+    3 sigma along each axis (beyond, 0) and is separable, so the max runs as two 1-D passes. With ``normalize``
+    each sample is divided by its maximum (a binary field's is already 1).
 
     Args:
         field: ``(B, H, W)`` non-negative activities.
+        sigma: px.
     Returns:
         ``(B, H, W)``.
     """
-    import kornia
-
     check_tensor(field, "field", ndim=3, dims="(B, H, W)")
     check_floating(field, "field")
-    check_finite(field, "field")
     if not sigma > 0:
         raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
     if min(field.shape[1:]) < 1:
         raise ValueError(f"field must have at least one unit, got shape {tuple(field.shape)}")
     if field.shape[0] == 0:  # an empty batch
         return field.clone()
-    k = 2 * int(3 * sigma) + 1
-    spread = kornia.filters.gaussian_blur2d(field[:, None], (k, k), (sigma, sigma), border_type="constant")[:, 0]
+    radius = int(3 * sigma)
+    offsets = torch.arange(-radius, radius + 1, device=field.device, dtype=field.dtype)
+    kernel = torch.exp(-0.5 * (offsets / sigma) ** 2)
+    spread = field
+    for dim in (2, 1):  # along the width, then the height: max_ij f_ij g(x-i) g(y-j) is separable (g >= 0)
+        pad = [0, 0, 0, 0]
+        pad[2 * (2 - dim)] = pad[2 * (2 - dim) + 1] = radius
+        padded = torch.nn.functional.pad(spread, pad)
+        windows = padded.unfold(dim, 2 * radius + 1, 1)  # (B, H, W, k)
+        spread = (windows * kernel).amax(-1)
     if normalize:
         peak = spread.flatten(1).amax(dim=1).clamp_min(torch.finfo(spread.dtype).tiny)
         spread = spread / peak.view(-1, 1, 1)

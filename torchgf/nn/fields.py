@@ -77,8 +77,9 @@ class MeanFieldFilter(nn.Module):
 
 
 class GaussianMask2d(nn.Module):
-    """The Gaussian 2-D mask on the output field (2.2.4.1): spreads a field by a Gaussian of
-    ``sigma`` px into a smooth receptive field (the peripersonal space), peak-normalised.
+    """The Gaussian 2-D mask on the output field (2.2.4.1): a 2-D Gaussian of ``sigma`` px around
+    the field's active units (each unit: the Gaussian of its distance to the arm, peak 1 along the
+    whole arm), the smooth receptive field of the peripersonal space (:func:`gaussian_mask2d`).
     Shape: ``(B, H, W)`` -> ``(B, H, W)``."""
 
     def __init__(self, sigma: float, normalize: bool = True) -> None:

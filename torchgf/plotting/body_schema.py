@@ -48,33 +48,43 @@ def denoised_body_schema(angles, denoised, truths, ious):
 
 
 def receptive_field_map(angles, readings, fields, truths):
-    """Fig. 8: at each target location, an arrow along TH's orientation with a length
-    proportional to the proximity; the background is the arm's receptive field."""
+    """Fig. 8: at each target location, an arrow along TH's orientation, its length the proximity
+    times the target's true offset to the nearest skin point (so an arrow at proximity 1 reaches
+    the skin, and a target just off the arm draws a short one); none for a target over the arm
+    (the true skin silhouette at its pixel) or without an orientation. The background is the
+    arm's receptive field (the Gaussian mask around the denoised body schema)."""
     ncols = 2 if len(angles) > 2 else len(angles)
     nrows = math.ceil(len(angles) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 * ncols, 4.9 * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 * ncols, 4.9 * nrows), squeeze=False, layout="constrained")
+    q = None
     for ax, a, r, f, t in zip(axes.flat, angles, readings, fields, truths):
         ax.imshow(f.numpy(), cmap="Blues", vmin=0, vmax=1)
         _outline(ax, t, "k", 0.6)
-        seen = torch.isfinite(r.proximity) & (r.proximity > 0.005)
-        ok = seen & (r.orientation_px.norm(dim=1) >= 1.0)
-        on_arm = seen & ~ok  # the mutual centre is the target itself: no orientation (as in the paper)
-        ax.scatter(r.target_px[on_arm, 0], r.target_px[on_arm, 1], c=r.proximity[on_arm], cmap="autumn_r", vmin=0, vmax=1, s=10)
+        h, w = t.shape
+        pix = r.target_px.nan_to_num(-1).round().long()
+        inside = (pix[:, 0] >= 0) & (pix[:, 0] < w) & (pix[:, 1] >= 0) & (pix[:, 1] < h)
+        over_arm = torch.zeros_like(inside)
+        over_arm[inside] = t[pix[inside, 1], pix[inside, 0]]
+        seen = torch.isfinite(r.proximity)
+        ok = seen & torch.isfinite(r.orientation_rad) & ~over_arm & ~r.touched
+        ax.scatter(r.target_px[seen & over_arm, 0], r.target_px[seen & over_arm, 1], c="k", s=4, marker="x", lw=0.6)
         direction = r.orientation_px[ok] / r.orientation_px[ok].norm(dim=1, keepdim=True).clamp_min(1e-9)
-        length = 14.0 * r.proximity[ok]
+        length = r.proximity[ok] * r.true_direction_px[ok].norm(dim=1)
         p = r.target_px[ok]
         q = ax.quiver(p[:, 0], p[:, 1], direction[:, 0] * length, direction[:, 1] * length, r.proximity[ok],
-                      angles="xy", scale_units="xy", scale=1, cmap="autumn_r", width=0.006, clim=(0, 1))
-        far = torch.isfinite(r.proximity) & ~seen
-        ax.plot(r.target_px[far, 0], r.target_px[far, 1], ".", color="0.6", ms=2)
-        ax.set_title(f"{a:g}°")
+                      angles="xy", scale_units="xy", scale=1, cmap="autumn_r", width=0.005, clim=(0, 1))
+        none = seen & ~ok & ~over_arm
+        ax.plot(r.target_px[none, 0], r.target_px[none, 1], ".", color="0.6", ms=2)
+        ax.set_title(f"{a:g}°", fontsize=10)
         ax.set_xlim(0, f.shape[1])
         ax.set_ylim(f.shape[0], 0)
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.colorbar(q, ax=axes.ravel().tolist(), fraction=0.025, label="proximity")
-    fig.suptitle("Fig. 8 - receptive fields of TH: arrows point from each target to the arm, length ∝ proximity\n"
-                 "(dots: targets over the arm, no orientation; grey: proximity 0)")
+    if q is not None:
+        fig.colorbar(q, ax=axes.ravel().tolist(), fraction=0.025, label="proximity")
+    fig.suptitle("Fig. 8 - receptive fields of TH: arrows from each target toward the arm, length = proximity x offset\n"
+                 "(x: targets over the skin, no orientation; grey dots: proximity below the floor; blue: the arm's receptive field)",
+                 fontsize=10)
     return fig
 
 
@@ -132,54 +142,94 @@ def arrows_over_sweep(frame, target_px, readings, angles, title, px_per_proximit
     return fig
 
 
-def proximity_orientation_panels(names, xs, readings, xlabel, title):
-    """Figs. 11 and 13: per target (row): proximity, orientation (rad), and the polar view."""
-    fig = plt.figure(figsize=(13, 3.0 * len(names)))
+def _angle_up(v):
+    """Image vectors ``(N, 2)`` (y down) -> angles in rad with y up (counter-clockwise, as a reader
+    of the image sees them)."""
+    return torch.atan2(-v[:, 1], v[:, 0]).numpy()
+
+
+def _unwrap(angles):
+    """Unwrap the finite angles of a sequence (NaN: no orientation, kept as gaps); TH's angles are
+    then drawn on the branch of the true direction's, so that the two compare without 2 pi jumps."""
+    out = np.array(angles, dtype=float)
+    ok = np.isfinite(out)
+    if ok.any():
+        out[ok] = np.unwrap(out[ok])
+    return out
+
+
+def proximity_orientation_panels(names, xs, readings, xlabel, title, log_polar=False):
+    """Figs. 11 and 13, per target (row): the proximity (with the true distance), the orientation
+    (rad, unwrapped, y up: counter-clockwise from the image's right), and the polar view centred on
+    the target (the same angle; radius: the proximity on one scale for every row, or, with
+    ``log_polar``, log10 of it from the orientation floor 0.01 to 1, the paper's Fig. 13)."""
+    n = len(names)
+    fig = plt.figure(figsize=(13, 3.1 * n), layout="constrained")
+    cmap = plt.get_cmap("viridis")
+    x = np.asarray(xs, dtype=float)
     for row, (name, r) in enumerate(zip(names, readings)):
-        x = np.asarray(xs)
-        ax = fig.add_subplot(len(names), 3, 3 * row + 1)
-        ax.plot(x, r.proximity.numpy(), "o-", color="C0", label="proximity (TH)")
+        prox = r.proximity.numpy()
+        ax = fig.add_subplot(n, 3, 3 * row + 1)
+        ax.plot(x, prox, "o-", color="C0", ms=4, label="proximity (TH)")
+        ax.set(ylabel="proximity", ylim=(-0.02, 1.02), xlabel=xlabel)
         ax2 = ax.twinx()
         ax2.plot(x, r.true_distance_m.numpy() * 100, "s--", color="C3", ms=3, label="true distance to skin")
         ax2.set_ylabel("true distance (cm)", color="C3", fontsize=8)
-        ax.set(ylabel="proximity", ylim=(-0.02, 1.02))
-        ax.set_title(f"{name}: proximity", fontsize=9)
-        ax = fig.add_subplot(len(names), 3, 3 * row + 2)
-        true_angle = torch.atan2(r.true_direction_px[:, 1], r.true_direction_px[:, 0]).numpy()
-        ax.plot(x, r.orientation_rad.numpy(), "o-", label="TH orientation")
-        ax.plot(x, true_angle, "k.", ms=4, label="direction to the nearest skin point")
-        ax.set(ylabel="orientation (rad, image)", ylim=(-math.pi, math.pi))
-        ax.set_title(f"{name}: orientation", fontsize=9)
+        peak = np.nanmax(prox) if np.isfinite(prox).any() else float("nan")
+        ax.set_title(f"{name}: proximity (max {peak:.2g})", fontsize=9)
+        ax = fig.add_subplot(n, 3, 3 * row + 2)
+        true_theta = _unwrap(_angle_up(r.true_direction_px))
+        theta = np.where(np.isfinite(r.orientation_rad.numpy()), _angle_up(r.orientation_px), np.nan)
+        theta = true_theta + (theta - true_theta + np.pi) % (2 * np.pi) - np.pi  # on the truth's branch
+        ax.plot(x, theta, "o-", ms=4, label="TH orientation")
+        ax.plot(x, true_theta, "k.", ms=4, label="direction to the nearest skin point")
+        ax.set(ylabel="orientation (rad, y up)", xlabel=xlabel)
+        ax.set_title(f"{name}: orientation (unwrapped; none below proximity 0.01)", fontsize=9)
         if row == 0:
             ax.legend(fontsize=7)
-        ax = fig.add_subplot(len(names), 3, 3 * row + 3, projection="polar")
-        ok = np.isfinite(r.orientation_rad.numpy())
-        ax.scatter(-r.orientation_rad.numpy()[ok], r.proximity.numpy()[ok], c=x[ok], cmap="viridis", s=18)
-        ax.set_title(f"{name}: polar (radius = proximity)", fontsize=9)
-        for axis in fig.axes[-3:-1]:
-            axis.set_xlabel(xlabel, fontsize=8)
+        ax = fig.add_subplot(n, 3, 3 * row + 3, projection="polar")
+        ok = np.isfinite(theta) & np.isfinite(prox)
+        if log_polar:
+            radius = np.clip(np.log10(np.clip(prox, 1e-12, None)) + 2.0, 0.0, None)
+            ax.set_rlim(0, 2.05)
+            ax.set_rticks([0, 1, 2], labels=["0.01", "0.1", "1"])
+        else:
+            radius = prox
+            ax.set_rlim(0, 1.05)
+            ax.set_rticks([0.25, 0.5, 0.75, 1.0])
+        ax.tick_params(labelsize=7)
+        colours = cmap((x - x.min()) / max(np.ptp(x), 1e-9))
+        ax.scatter(theta[ok], radius[ok], c=colours[ok], s=18)
+        ax.set_title(f"{name}: polar, radius = {'log10 ' if log_polar else ''}proximity", fontsize=9)
     fig.suptitle(title)
-    fig.tight_layout()
     return fig
 
 
-def field_snapshots(fields, target_px, steps, title):
-    """Fig. 14: TH's field at steps of a target's path, with the orientation arrow."""
+def field_snapshots(fields, reading, steps, arm_mask, title, arrow_gain=5.0):
+    """Fig. 14: TH's field at steps of a target's path, all on one colour scale (0 to the largest
+    value shown), the skin's silhouette outlined, the target (+) and TH's orientation (arrow from
+    the target toward the mutual centre, ``arrow_gain`` times the offset: it is a few px) where
+    there is one."""
     n = len(steps)
-    fig, axes = plt.subplots(2, math.ceil(n / 2), figsize=(3.2 * math.ceil(n / 2), 5.4), squeeze=False)
+    ncols = math.ceil(n / 2)
+    fig, axes = plt.subplots(2, ncols, figsize=(3.3 * ncols, 5.8), squeeze=False, layout="constrained")
+    top = max(float(fields[k].max()) for k in steps) or 1.0
+    im = None
     for ax, k in zip(axes.flat, steps):
         f = fields[k].numpy()
-        ax.imshow(f, cmap="magma")
-        ax.plot(*target_px[k].tolist(), "c+", ms=8)
-        iy, ix = np.unravel_index(np.argmax(f), f.shape)
-        tx, ty = target_px[k].tolist()
-        if math.isfinite(tx) and math.hypot(ix - tx, iy - ty) >= 0.5:  # no direction at the target itself
-            ax.annotate("", (ix, iy), xytext=(tx, ty), arrowprops=dict(arrowstyle="->", color="w"))
-        ax.set_title(f"step {k}: max {f.max():.2f}", fontsize=9)
+        im = ax.imshow(f, cmap="magma", vmin=0, vmax=top)
+        _outline(ax, arm_mask, "c", 0.7)
+        tx, ty = reading.target_px[k].tolist()
+        ax.plot(tx, ty, "+", color="lime", ms=8)
+        if math.isfinite(float(reading.orientation_rad[k])):
+            dx, dy = (arrow_gain * (reading.mutual_centre[k] - reading.target_px[k])).tolist()
+            ax.annotate("", (tx + dx, ty + dy), xytext=(tx, ty), arrowprops=dict(arrowstyle="->", color="w", lw=1.2))
+        ax.set_title(f"step {k}: max {f.max():.2g}", fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
-    fig.suptitle(title)
-    fig.tight_layout()
+    if im is not None:
+        fig.colorbar(im, ax=axes.ravel().tolist(), fraction=0.03, label="TH activity (one scale)")
+    fig.suptitle(title, fontsize=10)
     return fig

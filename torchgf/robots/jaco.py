@@ -5,8 +5,8 @@ Three things live here, pure functions first:
 - :func:`dh_forward_kinematics`: the arm's classic Denavit-Hartenberg model (Kinova's table for the
   JACO2), an independent reference for the URDF's kinematics. Its last frame is the URDF's
   ``end_effector`` frame.
-- :func:`taxel_grid`: the skin's taxels, a ``rows x columns`` grid on the sleeve around the upper
-  arm (the paper's 250 x 320 mm sheet wrapped once around link_2), in the ``skin`` link's frame.
+- :func:`taxel_grid` (from :mod:`torchgf.robots.sleeve`, the sleeve's one home): the skin's taxels,
+  a ``rows x columns`` grid on the sleeve around the upper arm, in the ``skin`` link's frame.
 - :func:`protocol_joint_positions`: the paper's one-joint protocol (2.1.2): one joint moves in the
   camera's plane over 0..100 degrees, the others stay in a fixed pose.
 
@@ -32,6 +32,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, taxel_grid, taxel_surface_coordinates
 
 __all__ = [
     "JOINT_NAMES",
@@ -49,8 +50,6 @@ __all__ = [
 JOINT_NAMES = ("joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6")
 LINK_NAMES = ("base", "link_1", "link_2", "skin", "link_3", "link_4", "link_5", "hand", "end_effector")
 SKIN_LINK = "skin"
-SKIN_RADIUS = 0.25 / (2 * math.pi)  # m: the 250 mm sheet wraps once around the upper arm
-SKIN_LENGTH = 0.32  # m along the upper arm
 
 # Kinova's classic DH table of the JACO2 6-DOF arm (metres, radians)
 _D1, _D2, _D3, _D4, _D5, _D6, _E2 = 0.2755, 0.4100, 0.2073, 0.0741, 0.0741, 0.1600, 0.0098
@@ -104,45 +103,6 @@ def dh_forward_kinematics(q: Tensor) -> Tensor:
     for i in range(6):
         frames.append(frames[-1] @ local[:, i])
     return torch.stack(frames, dim=1)
-
-
-def taxel_surface_coordinates(rows: int, columns: int, length: float = SKIN_LENGTH) -> tuple[Tensor, Tensor]:
-    """Where the taxels' centres lie on the sleeve: ``(s (T,) m, phi (T,) rad)``, ``T = rows x
-    columns``, taxel ``t = row * columns + column``.
-
-    Rows run along the arm (row 0 at the shoulder end), ``s = -L/2 + (row + 1/2) L / rows``.
-    Columns run around it, ``phi = -pi + (column + 1/2) 2 pi / columns``: the sheet's seam is at
-    the back (``phi = pi``, hidden from the camera), the grid symmetric about the front (``phi = 0``).
-    With 2 columns the centres are at ``phi = -pi/2, +pi/2``: the sleeve's two edges in the image.
-    float64.
-    """
-    if int(rows) != rows or int(columns) != columns or rows < 1 or columns < 1:
-        raise ValueError(f"the taxel grid must be positive integers rows x columns, got {rows!r} x {columns!r}")
-    if not length > 0:
-        raise ValueError(f"length must be > 0 m, got {length}")
-    row = torch.arange(int(rows), dtype=torch.float64).repeat_interleave(int(columns))
-    column = torch.arange(int(columns), dtype=torch.float64).repeat(int(rows))
-    s = -length / 2 + (row + 0.5) * length / rows
-    phi = -math.pi + (column + 0.5) * 2 * math.pi / columns
-    return s, phi
-
-
-def taxel_grid(rows: int, columns: int, radius: float = SKIN_RADIUS, length: float = SKIN_LENGTH) -> tuple[Tensor, Tensor]:
-    """The taxels of a ``rows x columns`` grid on the sleeve, in the skin frame.
-
-    Args:
-        rows: taxels along the arm; columns: taxels around it (see :func:`taxel_surface_coordinates`).
-        radius, length: the sleeve's, metres.
-
-    Returns:
-        ``(positions (T, 3) m, normals (T, 3) unit, outward)``, float64.
-    """
-    if not radius > 0:
-        raise ValueError(f"radius must be > 0 m, got {radius}")
-    s, phi = taxel_surface_coordinates(rows, columns, length)
-    normals = torch.stack([torch.sin(phi), torch.cos(phi), torch.zeros_like(phi)], dim=-1)
-    positions = torch.stack([radius * torch.sin(phi), radius * torch.cos(phi), s], dim=-1)
-    return positions, normals
 
 
 @dataclass(frozen=True)

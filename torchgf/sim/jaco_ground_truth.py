@@ -10,7 +10,7 @@ import torch
 from torch import Tensor
 
 from torchgf.sim.jaco_readings import SkinDistance
-from torchgf.sim.skin import sleeve_nearest_points
+from torchgf.robots.sleeve import sleeve_nearest_points
 
 LIGHT = {  # fixed, explicit lighting (the renderer's options are sticky: always pass them all)
     "lightDirection": (-0.4, -1.0, 1.2),

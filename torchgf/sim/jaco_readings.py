@@ -108,7 +108,7 @@ def check_world_settings(s: SimpleNamespace) -> None:
         if isinstance(v, bool) or int(v) != v or v < 1:
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
     look = tuple(s.camera_look_at)
-    if len(look) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in look):
+    if len(look) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in look):
         raise ValueError(f"camera_look_at must be (horizontal, height), two finite numbers in metres, got {s.camera_look_at!r}")
     colour_band(s.target_colour)  # an unknown colour: ValueError listing the known ones
 

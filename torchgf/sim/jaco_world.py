@@ -3,13 +3,11 @@
 :class:`JacoSkinWorld` holds the ground, the arm (``urdf/jaco2_skin.urdf``) moved by the one-joint
 protocol (0..100 degrees), a coloured spherical target that protocols place and move, and three
 sensors on simulated time: the camera (160 x 120 at 30 Hz), the skin (taxel activations at 40 Hz)
-and proprioception (joint readings, optional noise). It also gives the ground truth every metric
-is measured against: silhouettes from the renderer's segmentation mask, the projected target and
-taxels, the distance from a point to the skin.
+and proprioception (joint readings, optional noise), and the ground truth every metric is measured
+against (:mod:`torchgf.sim.jaco_ground_truth`).
 
 The world is kinematic: the arm's joints and the target are set, not simulated (nothing falls);
 contacts come from PyBullet's collision detection between the target and the skin's link.
-
 Frames and units: world = the arm's base frame (z up, the arm on the floor at z = 0), metres,
 degrees for the protocol angle, radians for joint vectors, pixels (x = column, y = row) in images.
 """
@@ -93,20 +91,14 @@ class JacoSkinWorld(JacoGroundTruth):
         target_radius: float = 0.015, image_width: int = 160, image_height: int = 120, camera_fov_deg: float = 40.0,
         camera_distance: float = 1.25, camera_look_at: tuple[float, float] = (-0.04, 0.41), camera_rate_hz: float = 30.0,
     ) -> None:
+        config = SimpleNamespace(**{k: v for k, v in locals().items() if k != "self"})
         if protocol is None:
-            protocol = OneJointProtocol()
+            config.protocol = OneJointProtocol()
         elif isinstance(protocol, dict) or hasattr(protocol, "keys"):  # from a YAML / Hydra config
-            protocol = OneJointProtocol(**dict(protocol))
-        if not isinstance(protocol, OneJointProtocol):
+            config.protocol = OneJointProtocol(**dict(protocol))
+        if not isinstance(config.protocol, OneJointProtocol):
             raise TypeError(f"protocol must be a OneJointProtocol or a dict of its fields, got {type(protocol).__name__}")
-        config = SimpleNamespace(
-            gui=bool(gui), seed=seed, urdf=urdf, taxel_rows=taxel_rows, taxel_columns=taxel_columns,
-            skin_spread_taxels=skin_spread_taxels, skin_noise_std=skin_noise_std, skin_rate_hz=skin_rate_hz,
-            contact_tolerance=contact_tolerance, full_pressure_depth=full_pressure_depth, joint_noise_deg=joint_noise_deg,
-            protocol=protocol, initial_angle_deg=initial_angle_deg, target_colour=target_colour, target_radius=target_radius,
-            image_width=image_width, image_height=image_height, camera_fov_deg=camera_fov_deg,
-            camera_distance=camera_distance, camera_look_at=tuple(float(v) for v in camera_look_at), camera_rate_hz=camera_rate_hz,
-        )
+        config.gui, config.camera_look_at = bool(gui), tuple(camera_look_at)
         check_world_settings(config)
         check_display(config.gui)
         import pybullet

@@ -21,7 +21,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.robots.jaco import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordinates
+from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordinates
 
 
 def surface_coordinates(points: Tensor) -> tuple[Tensor, Tensor]:
@@ -47,25 +47,6 @@ def noise_touch_threshold(noise_std: float, num_taxels: int, false_touch_rate: f
         return float(floor)
     z = NormalDist().inv_cdf((1.0 - false_touch_rate) ** (1.0 / num_taxels))
     return max(float(floor), float(noise_std) * z)
-
-
-def sleeve_nearest_points(local: Tensor, radius: float, length: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
-    """The nearest point of the sleeve's surface (its lateral cylinder, ``s`` in ``[-L/2, L/2]``)
-    to skin-frame points ``local`` ``(..., 3)`` m.
-
-    Returns:
-        ``(distance (...,) m, negative inside the sleeve; point (..., 3) m; outward normal (..., 3);
-        s (...,) m; phi (...,) rad)``, all in the skin frame.
-    """
-    half = length / 2
-    s = local[..., 2].clamp(-half, half)
-    phi = torch.atan2(local[..., 0], local[..., 1])
-    rho = torch.hypot(local[..., 0], local[..., 1])
-    normal = torch.stack([torch.sin(phi), torch.cos(phi), torch.zeros_like(phi)], dim=-1)
-    nearest = torch.cat([radius * normal[..., :2], s[..., None]], dim=-1)
-    distance = (local - nearest).norm(dim=-1)
-    inside = (rho < radius) & (local[..., 2].abs() <= half)
-    return torch.where(inside, -distance, distance), nearest, normal, s, phi
 
 
 def contact_pressure(distance: Tensor | float, tolerance: float = 1e-3, full_depth: float = 1e-3) -> Tensor | float:
