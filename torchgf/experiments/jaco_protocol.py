@@ -77,7 +77,8 @@ def touch_threshold(world, settings: LearningSettings) -> float:
     """The touch threshold the model runs with: the setting, or the skin's for its noise."""
     if settings.touch_threshold is not None:
         return float(settings.touch_threshold)
-    return world.skin.touch_threshold(settings.false_touch_rate)
+    threshold = world.skin.touch_threshold  # the taxel skin's is a function of the rate, the EIT sheet's a value
+    return float(threshold(settings.false_touch_rate)) if callable(threshold) else float(threshold)
 
 
 def make_model(model_cfg, world, settings: LearningSettings, device, **overrides) -> BodySchema:

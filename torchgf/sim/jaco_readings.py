@@ -15,7 +15,7 @@ from torch import Tensor
 
 from torchgf.vision.color import colour_band
 
-__all__ = ["Observation", "SkinDistance", "Touch", "check_display", "check_world_settings"]
+__all__ = ["Observation", "SkinDistance", "Touch", "check_display", "check_world_settings", "make_skin"]
 
 MAX_RATE_HZ = 1e4  # a sensor rate above this has no meaning here (camera 30 Hz, skin 40 Hz)
 
@@ -110,6 +110,8 @@ def check_world_settings(s: SimpleNamespace) -> None:
     look = tuple(s.camera_look_at)
     if len(look) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in look):
         raise ValueError(f"camera_look_at must be (horizontal, height), two finite numbers in metres, got {s.camera_look_at!r}")
+    if s.skin not in ("taxels", "eit"):
+        raise ValueError(f"skin must be 'taxels' or 'eit', got {s.skin!r}")
     colour_band(s.target_colour)  # an unknown colour: ValueError listing the known ones
 
 
@@ -117,3 +119,18 @@ def check_display(gui: bool) -> None:
     """PyBullet's GUI without a display blocks forever (measured): refuse it at once instead."""
     if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise RuntimeError("gui=True needs a display, and none is set (DISPLAY is empty); use gui=False (headless)")
+
+
+def make_skin(s: SimpleNamespace, radius: float, length: float):
+    """The world's skin for its settings ``s`` on a sleeve of ``radius`` and ``length`` m: the taxel
+    skin, or the EIT sheet (its own noise model and threshold: ``skin_noise_std`` and
+    ``skin_spread_taxels`` are the taxel skin's)."""
+    common = dict(radius=radius, length=length, tolerance=s.contact_tolerance, full_depth=s.full_pressure_depth,
+                  rate_hz=s.skin_rate_hz, seed=s.seed)
+    if s.skin == "eit":
+        from torchgf.sim.eit_skin import EITSkin
+
+        return EITSkin(s.taxel_rows, s.taxel_columns, **common)
+    from torchgf.sim.skin import Skin
+
+    return Skin(s.taxel_rows, s.taxel_columns, spread_taxels=s.skin_spread_taxels, noise_std=s.skin_noise_std, **common)

@@ -26,8 +26,7 @@ from torch import Tensor
 from torchgf.robots.jaco import SKIN_LINK, JacoArm, OneJointProtocol
 from torchgf.sim.camera import PinholeCamera
 from torchgf.sim.jaco_ground_truth import LIGHT as _LIGHT, JacoGroundTruth
-from torchgf.sim.jaco_readings import Observation, SkinDistance, Touch, check_display, check_world_settings, vector3
-from torchgf.sim.skin import Skin
+from torchgf.sim.jaco_readings import Observation, SkinDistance, Touch, check_display, check_world_settings, make_skin, vector3
 from torchgf.vision.color import colour_band
 
 __all__ = ["JacoSkinWorld", "Observation", "SkinDistance", "Touch"]
@@ -46,6 +45,8 @@ class JacoSkinWorld(JacoGroundTruth):
         gui: open PyBullet's GUI instead of DIRECT (headless) mode (refused without a display).
         seed: seeds the skin's and the proprioception's noise.
         urdf: the arm's URDF (path or text); None: the shipped ``urdf/jaco2_skin.urdf``.
+        skin: ``"taxels"`` (:class:`~torchgf.sim.skin.Skin`) or ``"eit"`` (the paper's EIT sheet,
+            :class:`~torchgf.sim.eit_skin.EITSkin`, read as a tactile grid of the same rows x columns).
         taxel_rows, taxel_columns: the skin's taxel grid (rows along the upper arm, 40 mm apart;
             12 columns around it, 21 mm apart, so that those at +-15 and +-45 degrees face the camera).
         skin_spread_taxels: the pressure's spread over neighbouring taxels, in taxel pitches.
@@ -84,7 +85,7 @@ class JacoSkinWorld(JacoGroundTruth):
     """
 
     def __init__(
-        self, *, gui: bool = False, seed: int = 0, urdf: str | None = None, taxel_rows: int = 8, taxel_columns: int = 12,
+        self, *, gui: bool = False, seed: int = 0, urdf: str | None = None, skin: str = "taxels", taxel_rows: int = 8, taxel_columns: int = 12,
         skin_spread_taxels: float = 0.5, skin_noise_std: float = 0.0, skin_rate_hz: float = 40.0,
         contact_tolerance: float = 1e-3, full_pressure_depth: float = 1e-3, joint_noise_deg: float = 0.0,
         protocol: OneJointProtocol | dict | None = None, initial_angle_deg: float = 50.0, target_colour: str = "red",
@@ -111,11 +112,7 @@ class JacoSkinWorld(JacoGroundTruth):
         self._temporary_urdf = None
 
         self.arm = JacoArm(config.urdf, taxel_rows=config.taxel_rows, taxel_columns=config.taxel_columns, protocol=config.protocol, dtype=torch.float64)
-        self.skin = Skin(
-            config.taxel_rows, config.taxel_columns, radius=self.arm.skin_radius, length=self.arm.skin_length,
-            spread_taxels=config.skin_spread_taxels, noise_std=config.skin_noise_std, tolerance=config.contact_tolerance,
-            full_depth=config.full_pressure_depth, rate_hz=config.skin_rate_hz, seed=config.seed,
-        )
+        self.skin = make_skin(config, self.arm.skin_radius, self.arm.skin_length)
         self.target_band = colour_band(config.target_colour)
         self._joint_generator = torch.Generator().manual_seed(int(config.seed) + 1)
 
@@ -340,7 +337,7 @@ class JacoSkinWorld(JacoGroundTruth):
         """A skin reading now: ``(T,)`` float32 activations in [0, 1] (with the sensor noise)."""
         skin = self.skin
         contacts = [(c[2], math.atan2(c[0], c[1]), skin.pressure(c[3])) for c in self._contacts()]
-        return skin.add_noise(skin.from_contacts(contacts))
+        return skin.read_contacts(contacts)
 
     def read_proprioception(self) -> tuple[float, Tensor]:
         """The joint readings now: ``(protocol angle, degrees; joint vector (6,) radians)``, with

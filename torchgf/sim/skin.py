@@ -236,6 +236,10 @@ class Skin(nn.Module):
         noise = torch.randn(activations.shape, generator=self.generator, dtype=activations.dtype) * self.noise_std
         return (activations + noise.to(activations.device)).clamp(0.0, 1.0)
 
+    def read_contacts(self, contacts: list[tuple[float, float, float]]) -> Tensor:
+        """One noisy reading ``(T,)`` from ``[(s m, phi rad, pressure), ...]`` (the world's skin tick)."""
+        return self.add_noise(self.from_contacts(contacts))
+
     def read(self, points: Tensor, pressure: Tensor) -> Tensor:
         """One sensor reading: :meth:`forward` plus the sensor noise, ``(T,)`` in [0, 1]."""
         return self.add_noise(self.forward(points, pressure))
