@@ -184,7 +184,7 @@ class TestTargetField:
 def world():
     from torchgf.sim.jaco_world import JacoSkinWorld
 
-    with JacoSkinWorld() as world:
+    with JacoSkinWorld(taxel_columns=2, target_radius=0.03) as world:  # the 16-taxel grid these tests walk
         yield world
 
 
