@@ -125,3 +125,88 @@ class TestModule:
             camera.project(torch.zeros(4, 2))
         with pytest.raises(TypeError, match="points must be a floating-point tensor"):
             camera.project(torch.zeros(4, 3, dtype=torch.long))
+
+
+class TestImageSensor:
+    """The image sensor against the analytic moments of shot noise, read noise and quantisation."""
+
+    def _moments(self, sensor, irradiance, illumination):
+        from torchgf.sim.image_sensor import sensor_response
+
+        gen = torch.Generator().manual_seed(0)
+        img = sensor(torch.full((200, 200), irradiance, dtype=torch.float64), illumination, gen)
+        return float(img.mean()), float(img.var())
+
+    @pytest.mark.parametrize("irradiance, illumination", [(0.4, 1.0), (0.4, 0.2), (0.05, 1.0)])
+    def test_mean_and_variance(self, irradiance, illumination):
+        from torchgf.sim.image_sensor import ImageSensor
+
+        sensor = ImageSensor()
+        full, read = sensor.full_well_electrons, sensor.read_noise_electrons
+        electrons = irradiance * illumination * full
+        step = full / 255  # electrons per digital number at gain 1
+        variance = (electrons + read**2 + step**2 / 12) / full**2
+        mean, var = self._moments(sensor, irradiance, illumination)
+        assert mean == pytest.approx(electrons / full, abs=0.5 / 255)
+        assert var == pytest.approx(variance, rel=0.05)
+
+    def test_full_well_saturates(self):
+        from torchgf.sim.image_sensor import ImageSensor
+
+        mean, _ = self._moments(ImageSensor(), 3.0, 1.0)
+        assert mean > 0.995  # electrons clip at the full well, the ADC at full scale
+        assert mean <= 1.0
+
+    def test_automatic_gain_and_its_cap(self):
+        from torchgf.sim.image_sensor import ImageSensor
+
+        uncapped, _ = self._moments(ImageSensor(max_auto_gain=float("inf")), 0.4, 0.2)
+        assert uncapped == pytest.approx(0.4, abs=1 / 255)  # the old gain control: dark looks lit
+        capped, _ = self._moments(ImageSensor(max_auto_gain=2.0), 0.4, 0.2)
+        assert capped == pytest.approx(2.0 * 0.4 * 0.2, abs=1 / 255)
+        fixed, _ = self._moments(ImageSensor(gain=1.5), 0.4, 0.2)
+        assert fixed == pytest.approx(1.5 * 0.4 * 0.2, abs=1 / 255)
+
+    def test_pixel_snr_against_the_analytic_value(self):
+        from torchgf.sim.image_sensor import ImageSensor
+
+        sensor = ImageSensor()
+        for illumination in (1.0, 0.2):
+            electrons = 0.4 * illumination * sensor.full_well_electrons
+            analytic = electrons / math.sqrt(electrons + sensor.read_noise_electrons**2
+                                             + (sensor.full_well_electrons / 255) ** 2 / 12)
+            snr = sensor.pixel_snr(torch.full((120, 160), 0.4), illumination, torch.Generator().manual_seed(1))
+            assert snr == pytest.approx(analytic, rel=0.05)
+
+    def test_same_stream_same_image(self):
+        from torchgf.sim.image_sensor import ImageSensor
+
+        x = torch.rand(48, 64, generator=torch.Generator().manual_seed(2))
+        a = ImageSensor()(x, 0.2, torch.Generator().manual_seed(5))
+        b = ImageSensor()(x, 0.2, torch.Generator().manual_seed(5))
+        assert torch.equal(a, b) and not torch.equal(a, ImageSensor()(x, 0.2, torch.Generator().manual_seed(6)))
+        assert torch.equal(a, (a * 255).round() / 255)  # 8-bit digital numbers
+
+    def test_runs_on_every_device(self, device, dtype):
+        from torchgf.sim.camera import ImageSensor  # re-exported beside the pinhole camera
+
+        img = ImageSensor()(torch.full((2, 48, 64), 0.4, device=device, dtype=dtype), 0.2)
+        assert img.shape == (2, 48, 64) and img.dtype == dtype and img.device.type == torch.device(device).type
+
+    @pytest.mark.parametrize("setting, value", [
+        ("full_well_electrons", float("nan")), ("full_well_electrons", 0.5), ("read_noise_electrons", -1.0),
+        ("read_noise_electrons", float("inf")), ("gain", 0.0), ("max_auto_gain", 0.5),
+        ("max_auto_gain", float("nan")), ("auto_gain_target", 1.5), ("bits", 0), ("bits", 8.5)])
+    def test_bad_settings_name_themselves(self, setting, value):
+        from torchgf.sim.image_sensor import ImageSensor
+
+        with pytest.raises(ValueError, match=setting):
+            ImageSensor(**{setting: value})
+
+    def test_bad_input(self):
+        from torchgf.sim.image_sensor import ImageSensor
+
+        with pytest.raises(ValueError, match="irradiance"):
+            ImageSensor()(torch.ones(5))
+        with pytest.raises(TypeError, match="irradiance"):
+            ImageSensor()(torch.ones(4, 4, dtype=torch.int64))

@@ -23,7 +23,7 @@ def robot():
 def world():
     from torchgf.sim.khepera_world import KheperaWorld
 
-    w = KheperaWorld(ir_noise=False, camera_noise_std=0.0, wheel_slip_std=0.0, seed=0)
+    w = KheperaWorld(ir_noise_scale=0.0, wheel_slip_std=0.0, seed=0)
     yield w
     w.close()
 
@@ -115,17 +115,20 @@ class TestWorld:
         assert obs.ir[2].item() == pytest.approx(robot.ir_response(torch.tensor([0.02]))[0].item(), abs=1e-3)
 
     def test_illumination(self, world):
-        obs = world.reset([0.0, 0.1, 1.0])
+        """The dark frame holds 5x fewer photons: its mean digital value is dark_illumination times
+        the lit one (the sensor is linear with a fixed gain; 8-bit rounding and noise average out)."""
+        world.reset([0.0, 0.1, 1.0])
         world.set_light(True)
-        light = world.camera_image(world.pose)
+        light = world.observe()
         world.set_light(False)
-        dark = world.camera_image(world.pose)
+        dark = world.observe()
         world.set_light(True)
-        assert light.shape == (world.camera_height, world.camera_width)
-        assert 0 <= float(light.min()) and float(light.max()) <= 1
-        # 80 % less brightness (up to 8-bit rounding)
-        assert float(dark.mean()) == pytest.approx(world.dark_brightness * float(light.mean()), abs=2 / 255)
-        assert obs.brightness == pytest.approx(float(obs.image.mean()))
+        assert light.image.shape == (world.camera_height, world.camera_width)
+        assert 0 <= float(light.image.min()) and float(light.image.max()) <= 1
+        assert float(dark.image.mean()) == pytest.approx(world.dark_illumination * float(light.image.mean()), abs=1 / 255)
+        assert light.brightness == pytest.approx(float(light.image.mean()))
+        # against the sensor's own mean response: gain 1 maps the irradiance to the digital value
+        assert float(light.image.mean()) == pytest.approx(float(world.last_irradiance.mean()), abs=1 / 255)
 
     def test_light_switches_with_probability_p_l(self, world):
         world.reset([0.0, 0.0, 0.0])
@@ -156,9 +159,10 @@ class TestWorld:
     def test_snapshots_turn_on_the_spot(self, world):
         world.reset([0.0, 0.1, 0.0])
         a = world.observe(heading_offset=math.pi / 2)
+        a_irradiance = world.last_irradiance
         world.reset([0.0, 0.1, math.pi / 2])
         b = world.observe()
-        torch.testing.assert_close(a.image, b.image)
+        torch.testing.assert_close(a_irradiance, world.last_irradiance)
         torch.testing.assert_close(a.pose, b.pose)
 
     def test_bad_input(self, world):
@@ -169,10 +173,114 @@ class TestWorld:
         with pytest.raises(ValueError, match="pose"):
             world.reset([0.0, 0.0])
 
-    def test_bad_construction(self):
+    @pytest.mark.parametrize("setting, value", [
+        ("wheel_slip_std", float("inf")), ("wheel_slip_std", -0.1), ("dark_illumination", float("nan")),
+        ("light_switch_probability", 1.5), ("object_size", (-0.1, 0.1)), ("object_center", (float("nan"), 0.0)),
+        ("camera_fov", float("nan")), ("dt", float("inf")), ("ir_noise_scale", float("nan")), ("arena_size", 0.05),
+        ("wall_height", 0.01), ("landmarks", -1), ("camera_width", 4), ("seed", -1), ("scene_seed", 1.5)])
+    def test_bad_construction_names_the_setting(self, setting, value):
         from torchgf.sim.khepera_world import KheperaWorld
 
-        with pytest.raises(ValueError, match="light_switch_probability"):
-            KheperaWorld(light_switch_probability=1.5)
+        with pytest.raises(ValueError, match=setting):
+            KheperaWorld(**{setting: value})
+
+    def test_bad_scene_and_sensor(self):
+        from torchgf.sim.camera import ImageSensor
+        from torchgf.sim.khepera_world import KheperaWorld
+
         with pytest.raises(ValueError, match="inside the arena"):
             KheperaWorld(object_center=(0.39, 0.0))
+        with pytest.raises(ValueError, match="scene"):
+            KheperaWorld(scene="garden")
+        with pytest.raises(ValueError, match="read_noise_electrons"):
+            KheperaWorld(camera_sensor=ImageSensor(read_noise_electrons=float("nan")))
+        with pytest.raises(TypeError, match="camera_sensor"):
+            KheperaWorld(camera_sensor="ccd")
+
+
+def _drive(world, steps, snapshot_every=0):
+    from torchgf.sim.khepera_world import RandomExploration
+
+    policy = RandomExploration(world.robot, seed=world.exploration_seed)
+    obs = world.reset()
+    out = [obs]
+    for k in range(steps):
+        obs = world.step(policy(obs.ir))
+        out.append(obs)
+        if snapshot_every and k % snapshot_every == 0:
+            out.append(world.observe(heading_offset=1.0))
+    return out
+
+
+class TestStreams:
+    def test_camera_noise_leaves_the_trajectory_identical(self):
+        """Camera noise, IR noise, wheel slip, light and exploration draw from separate streams: a
+        camera with another read noise and gain (a different number of draws per frame too) gives
+        the same poses, odometry, IR readings and light states, only other images."""
+        from torchgf.sim.camera import ImageSensor
+        from torchgf.sim.khepera_world import KheperaWorld
+
+        runs = []
+        for sensor in (ImageSensor(), ImageSensor(read_noise_electrons=0.0, max_auto_gain=4.0)):
+            with KheperaWorld(seed=3, camera_sensor=sensor, light_switch_probability=0.2) as world:
+                runs.append(_drive(world, 60))
+        a, b = runs
+        for x, y in zip(a, b):
+            torch.testing.assert_close(x.pose, y.pose, rtol=0, atol=0)
+            torch.testing.assert_close(x.odometry, y.odometry, rtol=0, atol=0)
+            torch.testing.assert_close(x.ir, y.ir, rtol=0, atol=0)
+            assert x.light_on == y.light_on
+        assert any(not torch.equal(x.image, y.image) for x, y in zip(a, b))
+        assert len({x.light_on for x in a}) == 2  # the light did switch
+
+    def test_stream_seeds_differ_and_are_reproducible(self):
+        from torchgf.sim.khepera_world import STREAMS, stream_seeds
+
+        s0 = stream_seeds(0)
+        assert set(s0) == set(STREAMS) and len(set(s0.values())) == len(STREAMS)
+        assert stream_seeds(0) == s0 and stream_seeds(1) != s0
+        assert len(stream_seeds(2**80)) == len(STREAMS)  # seeds beyond 64 bits do not overflow
+
+
+class TestScenes:
+    def test_office_boards_are_plain_and_the_office_shows_above_them(self):
+        """Facing a board a few cm away the camera sees a plain surface (the office arena's boards
+        carry no texture); from mid-arena the office above the boards varies across the top rows,
+        and no two of the four views along the axes are alike (the office has no symmetry)."""
+        from torchgf.sim.khepera_world import KheperaWorld
+
+        with KheperaWorld(seed=0) as world:
+            x = world.half - world.robot.body_radius - 0.03
+            near = world.render_grey([x, 0.1, 0.0]).astype(np.float64) / 65280
+            assert near.std() < 0.01  # one plain grey
+            views = [world.render_grey([0.0, 0.0, k * math.pi / 2]).astype(np.float64) / 65280 for k in range(4)]
+        for view in views:
+            assert view[:8].std() > 0.05
+        for i in range(4):
+            for j in range(i + 1, 4):
+                assert np.abs(views[i] - views[j]).mean() > 0.02
+
+
+class TestUrdfValidation:
+    def _write(self, tmp_path, old, new):
+        from torchgf.resources import urdf_path
+
+        text = urdf_path("khepera.urdf").read_text()
+        assert old in text
+        path = tmp_path / "khepera.urdf"
+        path.write_text(text.replace(old, new))
+        return path
+
+    def test_zero_wheel_radius_is_refused(self, tmp_path):
+        path = self._write(tmp_path, '<cylinder radius="0.0076"', '<cylinder radius="0.0"')
+        with pytest.raises(ValueError, match="wheel_radius"):
+            Khepera(path)
+
+    def test_negative_mass_is_refused(self, tmp_path):
+        path = self._write(tmp_path, '<mass value="0.07"/>', '<mass value="-0.07"/>')
+        with pytest.raises(ValueError, match="mass"):
+            Khepera(path)
+
+    def test_non_finite_speed_is_refused(self):
+        with pytest.raises(ValueError, match="max_speed"):
+            Khepera(max_speed=float("inf"))

@@ -381,8 +381,8 @@ def make_world(cfg: Config, seed: int):
     return KheperaWorld(arena_size=cfg.arena_size, wall_segments=cfg.wall_segments,
                         object_center=(cfg.object_x, cfg.object_y), object_size=(cfg.object_width, cfg.object_depth),
                         landmarks=cfg.landmarks, camera_width=cfg.camera_width, camera_height=cfg.camera_height,
-                        camera_fov=cfg.camera_fov, dt=cfg.dt, dark_brightness=cfg.dark_brightness,
-                        camera_noise_std=cfg.camera_noise_std, wheel_slip_std=cfg.wheel_slip_std, seed=seed)
+                        camera_fov=cfg.camera_fov, dt=cfg.dt, dark_illumination=cfg.dark_brightness,
+                        wheel_slip_std=cfg.wheel_slip_std, seed=seed)
 
 
 @contextlib.contextmanager
@@ -515,7 +515,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
         gen = torch.Generator(device=device).manual_seed(seed)
         model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width, device=device)
-        policy = RandomExploration(world.robot, speed=cfg.speed, seed=seed)
+        policy = RandomExploration(world.robot, speed=cfg.speed, seed=world.exploration_seed)
         obs = world.reset()
         obs, explored = explore(cfg, world, model, policy, obs, cfg.progress)
         reward_constants = model.calibrate_reward(explored["odometry_positions"], cfg)

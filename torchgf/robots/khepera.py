@@ -69,8 +69,8 @@ class Khepera(nn.Module):
             raise ValueError(f"encoder_pulses_per_turn must be >= 1, got {encoder_pulses_per_turn}")
         for name, value in (("max_speed", max_speed), ("speed_unit", speed_unit), ("ir_range", ir_range),
                             ("ir_opening", ir_opening)):
-            if not value > 0:
-                raise ValueError(f"{name} must be > 0, got {value}")
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
         if ir_range < IR_CURVE_DISTANCES_M[0]:
             raise ValueError(f"ir_range must be >= {IR_CURVE_DISTANCES_M[0]} m, got {ir_range}")
         self.urdf_path = Path(urdf) if urdf is not None else self._default_urdf()
@@ -120,7 +120,7 @@ class Khepera(nn.Module):
                              f"ir_0_joint .. ir_7_joint and camera_joint expected): {err!r}") from None
         if body is None or wheel is None:
             raise ValueError(f"{path}: the body and wheel collision geometry must be cylinders")
-        return {
+        geometry = {
             "body_radius": float(body.radius),
             "body_height": float(body.length),
             "body_bottom": body_z - float(body.length) / 2,
@@ -131,6 +131,18 @@ class Khepera(nn.Module):
             "sensor_directions": [_rpy_yaw(m) for m in sensors],
             "camera_position": [float(camera[i][3]) for i in range(3)],
         }
+        for name in ("body_radius", "body_height", "wheel_radius", "wheel_base", "sensor_height"):
+            if not (math.isfinite(geometry[name]) and geometry[name] > 0):
+                raise ValueError(f"{path}: {name} must be finite and > 0, got {geometry[name]}")
+        numbers = [v for row in geometry["sensor_positions"] for v in row] + geometry["sensor_directions"] \
+            + geometry["camera_position"]
+        if not all(math.isfinite(v) for v in numbers):
+            raise ValueError(f"{path}: the sensor and camera poses must be finite")
+        for link in links.values():
+            mass = link.inertial.mass if link.inertial is not None else None
+            if mass is not None and not (math.isfinite(float(mass)) and float(mass) > 0):
+                raise ValueError(f"{path}: link {link.name!r} has mass {mass}, expected a finite mass > 0")
+        return geometry
 
     @property
     def n_sensors(self) -> int:
@@ -203,10 +215,11 @@ class Khepera(nn.Module):
         reading = torch.where(d <= xs[0], torch.full_like(reading, self.max_reading), reading)
         return reading.to(distance.dtype) if distance.is_floating_point() else reading
 
-    def ir_noise(self, readings: Tensor, generator: torch.Generator | None = None) -> Tensor:
-        """KiKS's relative noise (+-25 % at reading 1 to +-10 % at 1000), rounded and clipped to 10 bits."""
+    def ir_noise(self, readings: Tensor, generator: torch.Generator | None = None, scale: float = 1.0) -> Tensor:
+        """KiKS's relative noise (+-25 % at reading 1 to +-10 % at 1000) times ``scale``, rounded and
+        clipped to 10 bits."""
         check_tensor(readings, "readings")
-        amplitude = 0.25 - 0.05 * torch.log10(readings.clamp_min(1.0))
+        amplitude = (0.25 - 0.05 * torch.log10(readings.clamp_min(1.0))) * float(scale)
         u = torch.rand(readings.shape, generator=generator, device=readings.device, dtype=readings.dtype) * 2 - 1
         return (readings * (1 + amplitude * u)).round().clamp(0.0, self.max_reading)
 

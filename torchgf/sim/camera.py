@@ -16,6 +16,8 @@ matrices ``pybullet.computeViewMatrix`` and ``computeProjectionMatrixFOV`` would
 projected by :meth:`PinholeCamera.project` lands on the pixel where ``getCameraImage`` draws it.
 
 The pure functions come first; :class:`PinholeCamera` holds the matrices as buffers.
+The image sensor behind the lens (shot noise, read noise, full well, gain, quantisation) is
+:mod:`torchgf.sim.image_sensor`; its names are re-exported here.
 """
 
 from __future__ import annotations
@@ -306,3 +308,12 @@ class PinholeCamera(nn.Module):
             f"look_at={self.look_at}, up={self.up}, near={self.near}, far={self.far}, "
             f"principal_point={self.principal_point}"
         )
+
+
+
+from torchgf.sim.image_sensor import (  # noqa: E402  (re-exported: the sensor behind this camera's lens)
+    CCD_FULL_WELL_ELECTRONS,
+    CCD_READ_NOISE_ELECTRONS,
+    ImageSensor,
+    sensor_response,
+)

@@ -1,35 +1,59 @@
 """The Khepera in its arena, in PyBullet (DIRECT mode, TinyRenderer): Strösslin et al. 2002, section 4.
 
-An 80 x 80 cm arena with walls 10 cm high, one rectangular object inside, grey-scale walls made of
-segments of different grey and a few taller "office" blocks outside, so that views differ from
-place to place. The robot is our URDF (``urdf/khepera.urdf``), moved kinematically by its
-differential drive (:class:`torchgf.robots.Khepera`); its eight infrared sensors are ray casts
-(three rays across each sensor's 30 degree cone, the nearest hit counts) through the response
-curve and noise of the Khepera; its camera renders a small grey image.
-
-Illumination is on or off. Off, the image brightness is reduced by 80 % (``dark_brightness``)
-before the camera's sensor noise (``camera_noise_std``) and 8-bit quantisation; the light switches
+The scene (:mod:`torchgf.sim.khepera_scenes`) is the paper's boarded arena on a table in an office
+(``scene="office"``, the default) or a textured arena (``"textured"``), with one rectangular object.
+The robot (our URDF, :class:`torchgf.robots.Khepera`) moves kinematically by its differential
+drive; its wheels slip (``wheel_slip_std``) and its encoders count 600 pulses per turn, so odometry
+drifts as on the real robot; a move into an obstacle is refused (``collided``). Its eight IR
+sensors are ray casts (``ir_rays`` per 30 degree cone, the nearest hit counts) through the response
+curve and noise; its camera renders an irradiance image that an
+:class:`~torchgf.sim.image_sensor.ImageSensor` reads (shot and read noise, full well, fixed gain,
+8 bits); with the light off it receives ``dark_illumination`` of the photons. The light switches
 at each step with probability ``light_switch_probability`` (``P_L``).
 
-The wheels slip on the floor (``wheel_slip_std``, relative), and the encoders count the wheels'
-rotations (600 pulses per turn), so odometry drifts from the true pose as on the real robot.
-The robot cannot enter a wall or the object: a move that would is refused (``collided``).
-
-:class:`RandomExploration` is the random exploration that avoids walls.
+Camera noise, IR noise, wheel slip, light switching, the start pose and the exploration each draw
+from their own random stream (:func:`stream_seeds`), so changing one changes nothing else.
+``record=True`` keeps the noise-free stream for :meth:`KheperaWorld.save_recording`
+(:mod:`torchgf.sim.recording`); ``replay=path`` plays one back instead of simulating (no
+PyBullet), applying this world's sensor models: it follows the recorded trajectory whatever wheel
+speeds it is given, and refuses a recording of other world settings (the sensors' excepted) or a
+run that diverges from it. :class:`~torchgf.sim.exploration.RandomExploration` is re-exported.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from torchgf.robots.khepera import Khepera
+from torchgf.sim.image_sensor import ImageSensor
+from torchgf.sim.khepera_scenes import SCENES, build_scene
+from torchgf.sim._checks import check_int, check_number
+from torchgf.sim.exploration import RandomExploration
+from torchgf.sim.recording import (IRRADIANCE_SCALE, OBSERVE, RESET, STEP, Recording, RecordingError,
+                                   read_recording, recording_from_events, write_recording)
 
-__all__ = ["KheperaObservation", "KheperaWorld", "RandomExploration"]
+__all__ = ["WORLD_VERSION", "KheperaObservation", "KheperaWorld", "RandomExploration", "stream_seeds"]
+
+#: Bumped whenever the simulated stream changes (scene, physics, rendering): a recording of another
+#: version is refused.
+WORLD_VERSION = 2
+STREAMS = ("camera", "ir", "wheel_slip", "light", "start", "exploration")
+#: Settings that act at the sensors (applied at replay): they may differ from a recording's.
+SENSOR_SETTINGS = ("camera_sensor", "dark_illumination", "ir_noise_scale")
+
+
+def stream_seeds(seed: int) -> dict[str, int]:
+    """The seeds of the world's independent random streams (:data:`STREAMS`), derived from ``seed``."""
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    children = np.random.SeedSequence(int(seed)).spawn(len(STREAMS))
+    return {name: int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for name, c in zip(STREAMS, children)}
 
 
 @dataclass
@@ -37,10 +61,9 @@ class KheperaObservation:
     """What the robot senses at one step (and the ground truth beside it).
 
     Attributes:
-        image: ``(H, W)`` grey image in ``[0, 1]`` (after illumination and noise), or None when
-            the world does not render.
-        brightness: the mean pixel brightness of ``image`` (``rV`` of the gating network; 0
-            without rendering).
+        image: ``(H, W)`` digital grey image in ``[0, 1]`` (after the sensor), or None when the
+            world does not render.
+        brightness: the mean pixel value of ``image`` (``rV`` of the gating network; 0 without rendering).
         ir: ``(8,)`` infrared readings, 0 .. 1023.
         odometry: ``(3,)`` the dead-reckoned pose ``(x, y, theta)`` (m, rad).
         pose: ``(3,)`` the true pose.
@@ -63,26 +86,31 @@ class KheperaWorld:
     r"""The Khepera in its 80 x 80 cm arena with one rectangular object (PyBullet DIRECT).
 
     Args:
-        arena_size: the inner side of the square arena (m); the origin is its centre.
-        wall_height, wall_thickness: the walls (m); the walls are taller than the IR sensors.
-        wall_segments: each wall is made of this many segments of different grey.
-        object_center, object_size: the rectangular object's centre ``(x, y)`` and its side lengths
-            ``(sx, sy)`` (m); ``object_size=(0, 0)`` leaves it out.
-        object_height: its height (m).
-        landmarks: the number of taller grey blocks outside the arena (the office around it).
-        camera_width, camera_height: the image size (px).
-        camera_fov: the horizontal field of view (degrees).
+        scene: ``"office"`` (the paper's arena on a table in an office) or ``"textured"``.
+        arena_size: the inner side of the square arena (m); the origin is its centre on the floor.
+        wall_height: the boards' height (m, 0.10: taller than the IR sensors, lower than the camera's
+            view of the office from mid-arena). wall_thickness: their thickness (m).
+        wall_segments: grey segments per wall (``textured`` only).
+        object_center, object_size: the rectangular object's centre ``(x, y)`` and side lengths
+            ``(sx, sy)`` (m); ``object_size=(0, 0)`` leaves it out. object_height: its height (m).
+        landmarks: pieces of furniture in the office (or grey blocks around the textured arena).
+        camera_width, camera_height: the image size (px); camera_fov: horizontal field of view (deg).
         dt: the time step (s).
         light_switch_probability: ``P_L``, the probability that the light switches at a step.
-        dark_brightness: the image brightness factor with the light off (0.2: reduced by 80 %).
-        camera_noise_std: the camera's Gaussian sensor noise (brightness units).
-        wheel_slip_std: relative wheel slip per step (the odometry error).
-        ir_noise: whether the IR readings are noisy.
+        dark_illumination: the fraction of the photons the sensor receives with the light off.
+        camera_sensor: the :class:`~torchgf.sim.image_sensor.ImageSensor` (default: the era's CCD,
+            fixed gain).
+        wheel_slip_std: relative wheel slip, standard deviation per wheel and step (0.005, the value
+            the gating experiment runs: the place fields laid by odometry stay within a few cm of
+            where they belong, as its metric ``place_centre_error_m`` shows).
+        ir_noise_scale: the IR noise relative to KiKS's (+-25 % .. +-10 %); 0 noise-free.
         ir_rays: rays cast per IR sensor across its cone.
         render: whether to render camera images (False: ``image`` is None).
-        scene_seed: the seed of the scene's grey levels and blocks (fixed: the same world every run).
-        seed: the seed of the noise (sensors, slip, light switching).
+        scene_seed: the seed of the scene's grey levels and furniture (the same world every run).
+        seed: the seed of the random streams (:func:`stream_seeds`).
         robot: the :class:`~torchgf.robots.Khepera` (default one from the shipped URDF).
+        record: keep the noise-free stream for :meth:`save_recording`.
+        replay: a recording to play back instead of simulating.
 
     Examples:
         >>> with KheperaWorld(seed=0) as world:
@@ -90,73 +118,100 @@ class KheperaWorld:
         ...     obs = world.step(torch.tensor([0.05, 0.05]))
     """
 
-    def __init__(self, *, arena_size: float = 0.8, wall_height: float = 0.1, wall_thickness: float = 0.02,
-                 wall_segments: int = 10, object_center: tuple[float, float] = (0.17, -0.12),
-                 object_size: tuple[float, float] = (0.16, 0.10), object_height: float = 0.08, landmarks: int = 12,
-                 camera_width: int = 64, camera_height: int = 48, camera_fov: float = 60.0, dt: float = 0.2,
-                 light_switch_probability: float = 0.0, dark_brightness: float = 0.2,
-                 camera_noise_std: float = 0.02, wheel_slip_std: float = 0.01, ir_noise: bool = True,
-                 ir_rays: int = 3, render: bool = True, scene_seed: int = 0, seed: int = 0,
-                 robot: Khepera | None = None) -> None:
+    def __init__(self, *, scene: str = "office", arena_size: float = 0.8, wall_height: float = 0.1,
+                 wall_thickness: float = 0.02, wall_segments: int = 10,
+                 object_center: tuple[float, float] = (0.17, -0.12), object_size: tuple[float, float] = (0.16, 0.10),
+                 object_height: float = 0.08, landmarks: int = 12, camera_width: int = 64, camera_height: int = 48,
+                 camera_fov: float = 60.0, dt: float = 0.2, light_switch_probability: float = 0.0,
+                 dark_illumination: float = 0.2, camera_sensor: ImageSensor | None = None,
+                 wheel_slip_std: float = 0.005, ir_noise_scale: float = 1.0, ir_rays: int = 3, render: bool = True,
+                 scene_seed: int = 0, seed: int = 0, robot: Khepera | None = None, record: bool = False,
+                 replay: str | None = None) -> None:
+        if scene not in SCENES:
+            raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
+        self.robot = robot if robot is not None else Khepera()
+        r = self.robot.body_radius
+        self.arena_size = check_number("arena_size", arena_size, 4 * r, 10.0, open_low=True)
+        self.half = self.arena_size / 2
+        self.wall_height = check_number("wall_height", wall_height, self.robot.sensor_height, 5.0, open_low=True)
+        self.wall_thickness = check_number("wall_thickness", wall_thickness, 0.0, 1.0, open_low=True)
+        self.object_height = check_number("object_height", object_height, 0.0, 5.0, open_low=True)
+        if len(object_center) != 2 or len(object_size) != 2:
+            raise ValueError(f"object_center and object_size must be (x, y) pairs, got {object_center}, {object_size}")
+        self.object_center = tuple(check_number("object_center", v, -self.half, self.half) for v in object_center)
+        self.object_size = tuple(check_number("object_size", v, 0.0, self.arena_size) for v in object_size)
+        self.has_object = self.object_size[0] > 0 and self.object_size[1] > 0
+        (ox, oy), (sx, sy) = self.object_center, self.object_size
+        if self.has_object and (abs(ox) + sx / 2 >= self.half or abs(oy) + sy / 2 >= self.half):
+            raise ValueError(f"the object (centre {object_center}, size {object_size}) must lie inside the "
+                             f"arena (half side {self.half} m)")
+        wall_segments = check_int("wall_segments", wall_segments, 1)
+        landmarks = check_int("landmarks", landmarks, 0)
+        self.ir_rays = check_int("ir_rays", ir_rays, 1)
+        self.camera_width = check_int("camera_width", camera_width, 8)
+        self.camera_height = check_int("camera_height", camera_height, 8)
+        self.camera_fov = check_number("camera_fov", camera_fov, 0.0, 179.0, open_low=True)
+        self.dt = check_number("dt", dt, 0.0, 10.0, open_low=True)
+        self.light_switch_probability = check_number("light_switch_probability", light_switch_probability, 0.0, 1.0)
+        self.dark_illumination = check_number("dark_illumination", dark_illumination, 0.0, 1.0)
+        self.wheel_slip_std = check_number("wheel_slip_std", wheel_slip_std, 0.0, 1.0)
+        self.ir_noise_scale = check_number("ir_noise_scale", ir_noise_scale, 0.0, 4.0)
+        self.camera_sensor = camera_sensor if camera_sensor is not None else ImageSensor()
+        if not isinstance(self.camera_sensor, ImageSensor):
+            raise TypeError(f"camera_sensor must be an ImageSensor or None, got {type(camera_sensor).__name__}")
+        self.render = bool(render)
+        self.seed = int(seed)
+        self.settings = {"scene": scene, "arena_size": self.arena_size, "wall_height": self.wall_height,
+                         "wall_thickness": self.wall_thickness, "wall_segments": wall_segments,
+                         "object_center": list(self.object_center), "object_size": list(self.object_size),
+                         "object_height": self.object_height, "landmarks": landmarks,
+                         "camera_width": self.camera_width, "camera_height": self.camera_height,
+                         "camera_fov": self.camera_fov, "dt": self.dt,
+                         "light_switch_probability": self.light_switch_probability,
+                         "wheel_slip_std": self.wheel_slip_std, "ir_rays": self.ir_rays, "render": self.render,
+                         "scene_seed": check_int("scene_seed", scene_seed, 0), "seed": self.seed,
+                         "urdf": self.robot.urdf_path.name}
+        seeds = stream_seeds(seed)
+        self.exploration_seed = seeds["exploration"]
+        self._camera_gen = torch.Generator().manual_seed(seeds["camera"])
+        self._ir_gen = torch.Generator().manual_seed(seeds["ir"])
+        self._slip_gen = torch.Generator().manual_seed(seeds["wheel_slip"])
+        self._light_rng = np.random.default_rng(seeds["light"])
+        self._start_rng = np.random.default_rng(seeds["start"])
+        half_cone = self.robot.ir_opening / 2
+        self._ray_offsets = np.linspace(-half_cone, half_cone, self.ir_rays) if self.ir_rays > 1 else np.zeros(1)
+        self._sensor_xy = self.robot.sensor_positions.detach().cpu().double().numpy()
+        self._sensor_dir = self.robot.sensor_directions.detach().cpu().double().numpy()
+        self._camera_xyz = self.robot.camera_position.detach().cpu().double().tolist()
+
+        self.light_on = True
+        self._pose = torch.zeros(3, dtype=torch.float64)
+        self._odometry = torch.zeros(3, dtype=torch.float64)
+        self._wheel_rotation = torch.zeros(2, dtype=torch.float64)  # total wheel rotations (rad) counted
+        self._pulses = torch.zeros(2, dtype=torch.float64)
+        self.step_count = 0
+        self.n_collisions = 0
+        self.last_irradiance: Tensor | None = None
+        self._events: list | None = [] if record else None
+        self._closed = True
+        self._replay: Recording | None = None
+        self._cursor = 0
+        if replay is not None:
+            self._replay = read_recording(replay, world_version=WORLD_VERSION)
+            differ = sorted(k for k in set(self.settings) | set(self._replay.settings)
+                            if self.settings.get(k) != self._replay.settings.get(k))
+            if differ:
+                details = ", ".join(f"{k}={self._replay.settings.get(k)!r} (here {self.settings.get(k)!r})" for k in differ)
+                raise RecordingError(f"{replay} was recorded with other world settings: {details}")
+            return
         import pybullet as p
 
         self._p = p
-        self.robot = robot if robot is not None else Khepera()
-        r = self.robot.body_radius
-        if not arena_size > 4 * r:
-            raise ValueError(f"arena_size must exceed four body radii ({4 * r} m), got {arena_size}")
-        if not wall_height > self.robot.sensor_height:
-            raise ValueError(f"wall_height must exceed the IR sensors' height {self.robot.sensor_height} m, "
-                             f"got {wall_height}")
-        if wall_segments < 1 or landmarks < 0 or ir_rays < 1:
-            raise ValueError(f"wall_segments and ir_rays must be >= 1 and landmarks >= 0, got {wall_segments}, "
-                             f"{ir_rays}, {landmarks}")
-        if camera_width < 8 or camera_height < 8:
-            raise ValueError(f"the camera must have at least 8 x 8 px, got {camera_width} x {camera_height}")
-        if not 0 < camera_fov < 180:
-            raise ValueError(f"camera_fov must lie in (0, 180) degrees, got {camera_fov}")
-        if not 0 <= light_switch_probability <= 1:
-            raise ValueError(f"light_switch_probability must lie in [0, 1], got {light_switch_probability}")
-        if not 0 <= dark_brightness <= 1:
-            raise ValueError(f"dark_brightness must lie in [0, 1], got {dark_brightness}")
-        if not dt > 0 or camera_noise_std < 0 or wheel_slip_std < 0:
-            raise ValueError(f"dt must be > 0 and the noise levels >= 0, got dt={dt}, "
-                             f"camera_noise_std={camera_noise_std}, wheel_slip_std={wheel_slip_std}")
-        self.arena_size = float(arena_size)
-        self.half = self.arena_size / 2
-        self.wall_height = float(wall_height)
-        self.wall_thickness = float(wall_thickness)
-        self.object_center = (float(object_center[0]), float(object_center[1]))
-        self.object_size = (float(object_size[0]), float(object_size[1]))
-        self.has_object = self.object_size[0] > 0 and self.object_size[1] > 0
-        if self.has_object:
-            ox, oy = self.object_center
-            sx, sy = self.object_size
-            if abs(ox) + sx / 2 >= self.half or abs(oy) + sy / 2 >= self.half:
-                raise ValueError(f"the object (centre {object_center}, size {object_size}) must lie inside the "
-                                 f"arena (half side {self.half} m)")
-        self.camera_width = int(camera_width)
-        self.camera_height = int(camera_height)
-        self.camera_fov = float(camera_fov)
-        self.dt = float(dt)
-        self.light_switch_probability = float(light_switch_probability)
-        self.dark_brightness = float(dark_brightness)
-        self.camera_noise_std = float(camera_noise_std)
-        self.wheel_slip_std = float(wheel_slip_std)
-        self.ir_noise = bool(ir_noise)
-        self.ir_rays = int(ir_rays)
-        self.render = bool(render)
-        self._rng = np.random.default_rng(seed)
-        self._torch_gen = torch.Generator().manual_seed(int(seed))
-        self._sensor_xy = self.robot.sensor_positions.detach().cpu().double().numpy()
-        self._sensor_dir = self.robot.sensor_directions.detach().cpu().double().numpy()
-        self._camera_xyz = self.robot.camera_position.detach().cpu().double().numpy()
-        half_cone = self.robot.ir_opening / 2
-        self._ray_offsets = np.linspace(-half_cone, half_cone, self.ir_rays) if self.ir_rays > 1 else np.zeros(1)
-
         self.client = p.connect(p.DIRECT)
         self._closed = False
-        self._build_scene(wall_segments, landmarks, object_height, scene_seed)
+        build_scene(p, self.client, scene, scene_seed=scene_seed, half=self.half, wall_height=self.wall_height,
+                    wall_thickness=self.wall_thickness, wall_segments=wall_segments, object_center=self.object_center,
+                    object_size=self.object_size, object_height=self.object_height, landmarks=landmarks)
         self._robot_id = p.loadURDF(str(self.robot.urdf_path), basePosition=[0, 0, 0], physicsClientId=self.client)
         for link in range(-1, p.getNumJoints(self._robot_id, physicsClientId=self.client)):
             # the robot never stops its own rays (they start on its skin)
@@ -164,47 +219,7 @@ class KheperaWorld:
         vfov = 2 * math.degrees(math.atan(math.tan(math.radians(self.camera_fov) / 2)
                                           * self.camera_height / self.camera_width))
         self._projection = p.computeProjectionMatrixFOV(fov=vfov, aspect=self.camera_width / self.camera_height,
-                                                        nearVal=0.005, farVal=4.0)
-        self.light_on = True
-        self._pose = np.zeros(3)
-        self._odometry = np.zeros(3)
-        self._wheel_rotation = np.zeros(2)  # total wheel rotations (rad) counted by the encoders
-        self._pulses = np.zeros(2)
-        self.step_count = 0
-        self.n_collisions = 0
-
-    # -- the scene ---------------------------------------------------------------------------------
-    def _box(self, half_extents, position, grey: float) -> int:
-        p = self._p
-        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=list(half_extents), physicsClientId=self.client)
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=list(half_extents), rgbaColor=[grey, grey, grey, 1],
-                                  physicsClientId=self.client)
-        return p.createMultiBody(0, col, vis, basePosition=list(position), physicsClientId=self.client)
-
-    def _build_scene(self, wall_segments: int, landmarks: int, object_height: float, scene_seed: int) -> None:
-        rng = np.random.default_rng(scene_seed)
-        h, t, s = self.wall_height / 2, self.wall_thickness / 2, self.half
-        self._box((s + 0.5, s + 0.5, 0.005), (0, 0, -0.005), 0.55)  # the floor
-        seg = 2 * (s + 2 * t) / wall_segments
-        for axis in (0, 1):
-            for sign in (1, -1):
-                greys = rng.uniform(0.15, 0.95, wall_segments)
-                for k in range(wall_segments):
-                    a = -(s + 2 * t) + (k + 0.5) * seg
-                    if axis == 0:
-                        pos, half = (sign * (s + t), a, h), (t, seg / 2, h)
-                    else:
-                        pos, half = (a, sign * (s + t), h), (seg / 2, t, h)
-                    self._box(half, pos, float(greys[k]))
-        if self.has_object:
-            (ox, oy), (sx, sy) = self.object_center, self.object_size
-            self._box((sx / 2, sy / 2, object_height / 2), (ox, oy, object_height / 2), 0.3)
-        for k in range(landmarks):
-            angle = 2 * math.pi * (k + rng.uniform(0.2, 0.8)) / max(landmarks, 1)
-            dist = s + rng.uniform(0.25, 0.7)
-            width, height = rng.uniform(0.08, 0.25), rng.uniform(0.25, 0.7)
-            self._box((width, width, height / 2), (dist * math.cos(angle), dist * math.sin(angle), height / 2),
-                      float(rng.uniform(0.05, 0.9)))
+                                                        nearVal=0.005, farVal=8.0)
 
     # -- geometry ----------------------------------------------------------------------------------
     def obstacle_distance(self, xy) -> float:
@@ -224,12 +239,12 @@ class KheperaWorld:
         """A pose with the body at least ``clearance`` (m) from every obstacle, random heading."""
         lim = self.half - self.robot.body_radius - clearance
         for _ in range(10000):
-            x, y = self._rng.uniform(-lim, lim, 2)
+            x, y = self._start_rng.uniform(-lim, lim, 2)
             if self.obstacle_distance((x, y)) >= clearance:
-                return np.array([x, y, self._rng.uniform(-math.pi, math.pi)])
+                return np.array([x, y, self._start_rng.uniform(-math.pi, math.pi)])
         raise RuntimeError("found no free pose in the arena: is the object as large as the arena?")
 
-    # -- sensing -----------------------------------------------------------------------------------
+    # -- the noise-free stream ---------------------------------------------------------------------
     def ir_distances(self, pose) -> np.ndarray:
         """Ray-cast distances (m, ``inf`` for no hit within range) from each IR sensor: ``(8,)``."""
         x, y, th = (float(v) for v in pose)
@@ -238,8 +253,8 @@ class KheperaWorld:
         sy = y + s * self._sensor_xy[:, 0] + c * self._sensor_xy[:, 1]
         angles = th + self._sensor_dir[:, None] + self._ray_offsets[None, :]  # (8, R)
         rng = self.robot.ir_range
-        z = self.robot.sensor_height
-        starts = np.stack([np.repeat(sx, self.ir_rays), np.repeat(sy, self.ir_rays), np.full(angles.size, z)], 1)
+        starts = np.stack([np.repeat(sx, self.ir_rays), np.repeat(sy, self.ir_rays),
+                           np.full(angles.size, self.robot.sensor_height)], 1)
         ends = starts.copy()
         ends[:, 0] += rng * np.cos(angles).ravel()
         ends[:, 1] += rng * np.sin(angles).ravel()
@@ -247,58 +262,62 @@ class KheperaWorld:
         frac = np.array([h[2] if h[0] >= 0 else np.inf for h in hits]).reshape(8, self.ir_rays)
         return frac.min(axis=1) * rng
 
-    def ir_readings(self, pose) -> Tensor:
-        """The IR readings (0 .. 1023) at ``pose``: response curve, then noise. ``(8,)`` float32."""
-        d = torch.as_tensor(self.ir_distances(pose), dtype=torch.float32)
-        readings = self.robot.ir_response(d)
-        if self.ir_noise:
-            readings = self.robot.ir_noise(readings, self._torch_gen)
-        return readings
-
     def render_grey(self, pose) -> np.ndarray:
-        """The noise-free, fully lit grey image ``(H, W)`` in ``[0, 1]`` from the camera at ``pose``."""
+        """The noise-free irradiance image ``(H, W)`` in ``[0, 1]`` (fractions of the sensor's full
+        well under full light) at ``pose``, as stored in a recording (uint16 steps of 1/65 280)."""
         p = self._p
         x, y, th = (float(v) for v in pose)
         c, s = math.cos(th), math.sin(th)
         cx, cy, cz = self._camera_xyz
         eye = [x + c * cx - s * cy, y + s * cx + c * cy, cz]
-        target = [eye[0] + c, eye[1] + s, cz]
-        view = p.computeViewMatrix(eye, target, [0, 0, 1])
+        view = p.computeViewMatrix(eye, [eye[0] + c, eye[1] + s, cz], [0, 0, 1])
         _, _, rgba, _, _ = p.getCameraImage(self.camera_width, self.camera_height, view, self._projection,
                                             shadow=0, lightDirection=[0.4, 0.6, 1.0], lightAmbientCoeff=0.6,
                                             lightDiffuseCoeff=0.4, lightSpecularCoeff=0.0,
                                             renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
                                             physicsClientId=self.client)
         rgb = np.asarray(rgba, dtype=np.float32).reshape(self.camera_height, self.camera_width, 4)[..., :3]
-        return (rgb @ np.array([0.299, 0.587, 0.114], dtype=np.float32)) / 255.0
+        grey = (rgb @ np.array([0.299, 0.587, 0.114], dtype=np.float32)) / 255.0
+        return np.round(grey * IRRADIANCE_SCALE).astype(np.uint16)
 
-    def camera_image(self, pose, light_on: bool | None = None) -> Tensor:
-        """The camera image at ``pose`` under the illumination (current one by default): brightness
-        factor, Gaussian sensor noise, 8-bit quantisation. ``(H, W)`` float32 in ``[0, 1]``."""
-        light_on = self.light_on if light_on is None else light_on
-        grey = self.render_grey(pose) * (1.0 if light_on else self.dark_brightness)
-        if self.camera_noise_std > 0:
-            grey = grey + self._rng.normal(0.0, self.camera_noise_std, grey.shape).astype(np.float32)
-        grey = np.round(np.clip(grey, 0.0, 1.0) * 255.0) / 255.0
-        return torch.from_numpy(grey.astype(np.float32))
+    def _sense(self, kind: int, heading_offset: float, collided: bool) -> KheperaObservation:
+        """Take (or replay) the noise-free sample of this event, then apply the sensor models."""
+        if self._replay is not None:
+            a, i = self._replay.arrays, self._replay.check_event(self._cursor, kind, heading_offset)
+            self._cursor += 1
+            pose = torch.from_numpy(a["pose"][i].copy())
+            odo = torch.from_numpy(a["odometry"][i].copy())
+            if kind != OBSERVE:
+                self._pose, self._odometry = pose.clone(), odo.clone()
+                self.light_on = bool(a["light_on"][i])
+            collided = bool(a["collided"][i])
+            irradiance_u16 = a["irradiance"][i] if self.render else None
+            distances = torch.from_numpy(a["ir_distance"][i].astype(np.float32))
+        else:
+            pose, odo = self._pose.clone(), self._odometry.clone()
+            pose[2] += heading_offset
+            odo[2] += heading_offset
+            irradiance_u16 = self.render_grey(pose.tolist()) if self.render else None
+            distances = torch.from_numpy(self.ir_distances(pose.tolist()).astype(np.float32))
+            if self._events is not None:
+                self._events.append((kind, heading_offset, collided, irradiance_u16, distances.numpy(),
+                                     odo.numpy(), pose.numpy(), self.light_on))
+        image = None
+        if irradiance_u16 is not None:
+            self.last_irradiance = torch.from_numpy(irradiance_u16.astype(np.float32)) / IRRADIANCE_SCALE
+            illumination = 1.0 if self.light_on else self.dark_illumination
+            image = self.camera_sensor(self.last_irradiance, illumination, self._camera_gen)
+        ir = self.robot.ir_response(distances)
+        if self.ir_noise_scale > 0:
+            ir = self.robot.ir_noise(ir, self._ir_gen, scale=self.ir_noise_scale)
+        return KheperaObservation(image=image, brightness=float(image.mean()) if image is not None else 0.0,
+                                  ir=ir, odometry=odo.float(), pose=pose.float(), light_on=self.light_on,
+                                  obstacle_distance=self.obstacle_distance(pose[:2].tolist()), collided=collided)
 
     def observe(self, heading_offset: float = 0.0) -> KheperaObservation:
         """What the robot senses now; ``heading_offset`` (rad) turns it on the spot first (for
         snapshots in several directions; the odometry turns along)."""
-        pose = self._pose.copy()
-        odo = self._odometry.copy()
-        pose[2] += heading_offset
-        odo[2] += heading_offset
-        image = self.camera_image(pose) if self.render else None
-        return KheperaObservation(
-            image=image,
-            brightness=float(image.mean()) if image is not None else 0.0,
-            ir=self.ir_readings(pose),
-            odometry=torch.tensor(odo, dtype=torch.float32),
-            pose=torch.tensor(pose, dtype=torch.float32),
-            light_on=self.light_on,
-            obstacle_distance=self.obstacle_distance(pose[:2]),
-        )
+        return self._sense(OBSERVE, float(heading_offset), False)
 
     # -- acting ------------------------------------------------------------------------------------
     def set_light(self, on: bool) -> None:
@@ -306,26 +325,27 @@ class KheperaWorld:
 
     def reset(self, pose=None) -> KheperaObservation:
         """Put the robot at ``pose`` ``(x, y, theta)`` (default: a random free pose) and calibrate the
-        odometry there."""
+        odometry there (a replay starts where the recording did)."""
+        self._wheel_rotation.zero_()
+        self._pulses.zero_()
+        self.step_count = 0
+        if self._replay is not None:
+            return self._sense(RESET, 0.0, False)
         if pose is None:
             pose = self.random_free_pose()
-        pose = np.asarray(pose, dtype=np.float64).reshape(-1)
-        if pose.shape != (3,) or not np.isfinite(pose).all():
-            raise ValueError(f"pose must be a finite (x, y, theta), got {pose}")
-        if self.obstacle_distance(pose[:2]) < 0:
-            raise ValueError(f"pose {pose[:2]} puts the robot inside a wall or the object")
-        self._pose = pose.copy()
-        self._odometry = pose.copy()
-        self._wheel_rotation[:] = 0.0
-        self._pulses[:] = 0.0
-        self.step_count = 0
+        pose = torch.as_tensor(np.asarray(pose, dtype=np.float64)).reshape(-1)
+        if pose.shape != (3,) or not bool(torch.isfinite(pose).all()):
+            raise ValueError(f"pose must be a finite (x, y, theta), got {pose.tolist()}")
+        if self.obstacle_distance(pose[:2].tolist()) < 0:
+            raise ValueError(f"pose {pose[:2].tolist()} puts the robot inside a wall or the object")
+        self._pose = pose.clone()
+        self._odometry = pose.clone()
         self._place_robot()
-        return self.observe()
+        return self._sense(RESET, 0.0, False)
 
     def _place_robot(self) -> None:
-        x, y, th = self._pose
-        self._p.resetBasePositionAndOrientation(self._robot_id, [x, y, 0.0],
-                                                self._p.getQuaternionFromEuler([0, 0, th]),
+        x, y, th = self._pose.tolist()
+        self._p.resetBasePositionAndOrientation(self._robot_id, [x, y, 0.0], self._p.getQuaternionFromEuler([0, 0, th]),
                                                 physicsClientId=self.client)
 
     def step(self, wheel_speeds) -> KheperaObservation:
@@ -334,37 +354,51 @@ class KheperaWorld:
         The light first switches with probability ``light_switch_probability``.
         """
         speeds = torch.as_tensor(wheel_speeds, dtype=torch.float64).reshape(-1)
-        if speeds.shape != (2,) or not bool(torch.isfinite(speeds).all()):
+        if speeds.shape != (2,) or not math.isfinite(float(speeds.sum())):
             raise ValueError(f"wheel_speeds must be two finite speeds (left, right) in m/s, got {wheel_speeds}")
-        if self.light_switch_probability > 0 and self._rng.random() < self.light_switch_probability:
+        self.step_count += 1
+        if self._replay is not None:
+            light = self.light_on
+            obs = self._sense(STEP, 0.0, False)
+            if self.light_switch_probability == 0 and obs.light_on != light:
+                raise RecordingError(f"the run diverged from the recording at event {self._cursor - 1}: the light "
+                                     f"is {'on' if light else 'off'} here, {'on' if obs.light_on else 'off'} there")
+            self.n_collisions += int(obs.collided)
+            return obs
+        if self.light_switch_probability > 0 and self._light_rng.random() < self.light_switch_probability:
             self.light_on = not self.light_on
-        commanded = speeds.clamp(-self.robot.max_speed, self.robot.max_speed).numpy() * self.dt
-        ground = commanded * (1.0 + self.wheel_slip_std * self._rng.standard_normal(2))
-        new_pose = self.robot.integrate(torch.tensor(self._pose[None]), torch.tensor(ground[None]))[0].numpy()
-        collided = self.obstacle_distance(new_pose[:2]) < 0
+        commanded = speeds.clamp(-self.robot.max_speed, self.robot.max_speed) * self.dt
+        slip = torch.randn(2, generator=self._slip_gen, dtype=torch.float64)
+        ground = commanded * (1.0 + self.wheel_slip_std * slip)
+        new_pose = self.robot.integrate(self._pose[None], ground[None])[0]
+        collided = self.obstacle_distance(new_pose[:2].tolist()) < 0
         if collided:  # blocked: the motors stall, nothing moves, the encoders count nothing
             self.n_collisions += 1
         else:
             self._pose = new_pose
             self._wheel_rotation += commanded / self.robot.wheel_radius
-            pulses = self.robot.encoder_pulses(torch.tensor(self._wheel_rotation)).numpy()
+            pulses = self.robot.encoder_pulses(self._wheel_rotation)
             increments = pulses - self._pulses
             self._pulses = pulses
-            self._odometry = self.robot.odometry(torch.tensor(self._odometry[None]),
-                                                 torch.tensor(increments[None]))[0].numpy()
+            self._odometry = self.robot.integrate(self._odometry[None], (increments * self.robot.metres_per_pulse)[None])[0]
             self._place_robot()
-        self.step_count += 1
-        obs = self.observe()
-        obs.collided = collided
-        return obs
+        return self._sense(STEP, 0.0, collided)
 
     @property
     def pose(self) -> np.ndarray:
-        return self._pose.copy()
+        return self._pose.numpy().copy()
 
     @property
     def odometry(self) -> np.ndarray:
-        return self._odometry.copy()
+        return self._odometry.numpy().copy()
+
+    # -- recording ---------------------------------------------------------------------------------
+    def save_recording(self, path: str | Path) -> Path:
+        """Write the noise-free stream recorded since construction (``record=True``) to ``path``."""
+        if self._events is None:
+            raise RuntimeError("this world does not record: build it with record=True")
+        return write_recording(path, recording_from_events(self._events, self.settings, WORLD_VERSION,
+                                                           (self.camera_height, self.camera_width) if self.render else (0, 0)))
 
     # -- lifetime ----------------------------------------------------------------------------------
     def close(self) -> None:
@@ -384,62 +418,3 @@ class KheperaWorld:
         except Exception:
             pass
 
-
-class RandomExploration:
-    r"""Random exploration that avoids walls.
-
-    A persistent random walk (the turn rate follows an Ornstein-Uhlenbeck process) at ``speed``;
-    when a front IR sensor reads more than ``avoid_reading`` the robot turns on the spot away
-    from the side that reads more, until the front is clear.
-
-    Args:
-        robot: the :class:`~torchgf.robots.Khepera` (for its wheel base).
-        speed: the forward speed (m/s).
-        turn_rate_std: the stationary spread of the random turn rate (rad/s).
-        turn_persistence: the turn rate's correlation from one step to the next, in ``[0, 1)``.
-        avoid_reading: the front IR reading above which the robot turns away.
-        avoid_turn_rate: the turn rate (rad/s) while avoiding.
-        seed: the seed of the random walk.
-
-    Shape:
-        - ``__call__``: IR readings ``(8,)`` -> wheel speeds ``(2,)`` (m/s).
-    """
-
-    def __init__(self, robot: Khepera, *, speed: float = 0.08, turn_rate_std: float = 1.0,
-                 turn_persistence: float = 0.9, avoid_reading: float = 120.0, avoid_turn_rate: float = 2.0,
-                 seed: int = 0) -> None:
-        if not speed > 0 or turn_rate_std < 0 or not 0 <= turn_persistence < 1 or not avoid_turn_rate > 0:
-            raise ValueError(f"need speed > 0, turn_rate_std >= 0, turn_persistence in [0, 1) and "
-                             f"avoid_turn_rate > 0; got {speed}, {turn_rate_std}, {turn_persistence}, "
-                             f"{avoid_turn_rate}")
-        self.robot = robot
-        self.speed = float(speed)
-        self.turn_rate_std = float(turn_rate_std)
-        self.turn_persistence = float(turn_persistence)
-        self.avoid_reading = float(avoid_reading)
-        self.avoid_turn_rate = float(avoid_turn_rate)
-        self._rng = np.random.default_rng(seed)
-        self._turn = 0.0
-        self._avoiding = 0.0  # the avoidance turn's sign while avoiding, else 0
-
-    def __call__(self, ir: Tensor) -> Tensor:
-        ir = torch.as_tensor(ir).reshape(-1)
-        if ir.shape != (8,):
-            raise ValueError(f"ir must hold the 8 IR readings, got shape {tuple(ir.shape)}")
-        front = ir[:6].double().numpy()
-        b = self.robot.wheel_base
-        if front.max() > self.avoid_reading:
-            if self._avoiding == 0.0:
-                left, right = front[:3].sum(), front[3:].sum()
-                self._avoiding = -1.0 if left > right else 1.0
-                if left == right:
-                    self._avoiding = 1.0 if self._rng.random() < 0.5 else -1.0
-            w = self._avoiding * self.avoid_turn_rate
-            return torch.tensor([-w * b / 2, w * b / 2], dtype=torch.float32)
-        if self._avoiding != 0.0:  # just cleared: carry on turning the same way a little
-            self._turn = self._avoiding * self.turn_rate_std
-            self._avoiding = 0.0
-        a = self.turn_persistence
-        self._turn = a * self._turn + math.sqrt(1 - a * a) * self.turn_rate_std * self._rng.standard_normal()
-        v, w = self.speed, self._turn
-        return torch.tensor([v - w * b / 2, v + w * b / 2], dtype=torch.float32)
