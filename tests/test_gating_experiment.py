@@ -24,9 +24,27 @@ def _compose(*overrides):
 
 @pytest.fixture(scope="module")
 def debug_run(tmp_path_factory):
+    """The debug run, live, recording its sensor stream."""
     path = tmp_path_factory.mktemp("gating_light_dark")
-    metrics = run_experiment(_compose("debug=gating_light_dark"), run_dir=path)
+    metrics = run_experiment(_compose("debug=gating_light_dark", f"experiment.record={path / 'stream.tgfrec'}"),
+                             run_dir=path)
     return metrics, path
+
+
+def test_replay_gives_the_live_runs_metrics_bytes(debug_run, tmp_path):
+    """The recording replayed through the model (no simulator) writes the same metrics.json bytes."""
+    _, live = debug_run
+    run_experiment(_compose("debug=gating_light_dark", f"experiment.replay={live / 'stream.tgfrec'}"), run_dir=tmp_path)
+    assert (tmp_path / "metrics.json").read_bytes() == (live / "metrics.json").read_bytes()
+
+
+def test_replay_of_another_seed_is_refused(debug_run, tmp_path):
+    from torchgf.sim.recording import RecordingError
+
+    _, live = debug_run
+    with pytest.raises(RecordingError, match="seed=0 \\(here 1\\)"):
+        run_experiment(_compose("debug=gating_light_dark", "seed=1", f"experiment.replay={live / 'stream.tgfrec'}"),
+                       run_dir=tmp_path)
 
 
 def _finite(obj):
@@ -55,7 +73,10 @@ def test_debug_run_writes_metrics_and_figures(debug_run):
             assert overall == pytest.approx(sum(w * v for w, v in parts if w > 0), rel=1e-5)
         for place in ("open", "border"):
             assert set(written["reward_by_region"][cond][place]) == {"learned", "vision_only", "touch_only", "equal"}
-    for fig in ("fig3a_gates_light", "fig3b_gates_dark", "gate_learning", "localisation"):
+    for cond in ("light", "dark"):  # the sensor's pixel SNR: 5x fewer photons give about sqrt(5) less
+        assert written["pixel_snr"][cond] > 1
+    assert written["pixel_snr"]["light"] > 1.8 * written["pixel_snr"]["dark"]
+    for fig in ("fig3_gates", "gate_learning", "localisation"):
         assert (path / f"{fig}.png").stat().st_size > 15_000
     # the scene was explored: one place per location and snapshot, cells in the superior colliculus
     cells = metrics["cells"]
@@ -84,7 +105,20 @@ def test_registered_and_yaml_overrides_only():
     assert cfg.experiment.name == "gating_light_dark"
     assert cfg.experiment.learn_steps == Config().learn_steps  # the experiment YAML restates nothing
     debug = _compose("debug=gating_light_dark")
-    assert debug.experiment.learn_steps < Config().learn_steps and debug.experiment.object_width == 0.0
+    assert debug.experiment.learn_steps < Config().learn_steps and list(debug.experiment.world.object_size) == [0.0, 0.0]
+    # the world's defaults are its constructor's (generated from the signature)
+    import inspect
+
+    from torchgf.sim.khepera_world import KheperaWorld
+
+    for name, parameter in inspect.signature(KheperaWorld).parameters.items():
+        if name in cfg.experiment.world and name != "camera_sensor":
+            default = parameter.default
+            value = cfg.experiment.world[name]
+            assert (list(value) if not isinstance(value, (str, int, float, bool)) else value) == \
+                (list(default) if isinstance(default, tuple) else default), name
+    with pytest.raises(Exception, match="no_such_setting"):
+        _compose("experiment.world.no_such_setting=1")
 
 
 def test_config_errors_are_one_line():
@@ -146,8 +180,8 @@ def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
     states = []
     for _ in range(2):
         with torch.no_grad(), make_world(cfg, seed=5) as world:
-            model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width)
-            policy = RandomExploration(world.robot, speed=cfg.speed, seed=5)
+            model = SpatialLearningModel(cfg, world.camera_height, world.camera_width)
+            policy = RandomExploration(world.robot, seed=world.exploration_seed)
             _, stats = explore(cfg, world, model, policy, world.reset(), progress=False)
             states.append(model.state_dict())
     assert states[0].keys() == states[1].keys()

@@ -85,14 +85,18 @@ import contextlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import List, NamedTuple, Optional
+from typing import Any, List, NamedTuple, Optional
 
 import torch
+from hydra_zen import builds, instantiate
 from torch import Tensor, nn
 from tqdm import tqdm
 
 from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.experiments.io import atomic_savefig
+from torchgf.sim.exploration import RandomExploration
+from torchgf.sim.image_sensor import ImageSensor
+from torchgf.sim.khepera_world import KheperaWorld
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, _gating_inputs
 from torchgf.nn.hebbian import FusedWeightedMean
 from torchgf.nn.place_cells import (
@@ -115,21 +119,11 @@ FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal"
 class Config:
     name: str = "gating_light_dark"
     # -- the world (section 4) --
-    arena_size: float = 0.8  # m, inner side
-    object_x: float = 0.17  # m, centre of the rectangular object
-    object_y: float = -0.12
-    object_width: float = 0.16  # m along x; 0 leaves the object out
-    object_depth: float = 0.10  # m along y
-    wall_segments: int = 10  # grey segments per wall
-    landmarks: int = 12  # taller grey blocks outside the arena (the office)
-    camera_width: int = 64  # px
-    camera_height: int = 48  # px
-    camera_fov: float = 60.0  # degrees, horizontal
-    dt: float = 0.2  # s per step
-    speed: float = 0.08  # m/s, exploration speed
-    dark_brightness: float = 0.2  # light off: brightness reduced by 80 %
-    camera_noise_std: float = 0.02  # camera sensor noise (brightness units)
-    wheel_slip_std: float = 0.005  # relative wheel slip per step (odometry drift)
+    world: Any = field(default_factory=builds(
+        KheperaWorld, populate_full_signature=True, zen_partial=True, zen_exclude=("seed", "robot", "record", "replay"),
+        camera_sensor=builds(ImageSensor, populate_full_signature=True)))  # the seed and the stream come from the run
+    exploration: Any = field(default_factory=builds(RandomExploration, populate_full_signature=True, zen_partial=True,
+                                                    zen_exclude=("robot", "seed")))
     light_switch_probability: float = 0.01  # P_L, during gate learning
     # -- phases --
     explore_steps: int = 3000
@@ -181,6 +175,9 @@ class Config:
     figure_steps: int = 400  # evaluation steps shown in Fig. 3a/3b
     threads: int = 1  # torch CPU threads in this run (small tensors: one thread is fastest)
     progress: bool = True
+    # -- recorded sensor streams (torchgf.sim.recording) --
+    record: Optional[str] = None  # write the world's noise-free stream to this file
+    replay: Optional[str] = None  # replay this recording instead of simulating (sensor models applied anew)
 
 
 def _check_config(cfg: Config) -> None:
@@ -190,7 +187,7 @@ def _check_config(cfg: Config) -> None:
     for name in positive_ints:
         if getattr(cfg, name) < 1:
             raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
-    for name in ("view_sigma", "tactile_sigma", "place_sigma", "speed", "dt", "max_gate"):
+    for name in ("view_sigma", "tactile_sigma", "place_sigma", "max_gate"):
         if not getattr(cfg, name) > 0:
             raise ValueError(f"{name} must be > 0, got {getattr(cfg, name)}")
     if not 0 <= cfg.code_threshold < 1:
@@ -375,14 +372,9 @@ class SpatialLearningModel(nn.Module):
 
 
 # ---------------------------------------------------------------------------------------------------
-def make_world(cfg: Config, seed: int):
-    from torchgf.sim.khepera_world import KheperaWorld
-
-    return KheperaWorld(arena_size=cfg.arena_size, wall_segments=cfg.wall_segments,
-                        object_center=(cfg.object_x, cfg.object_y), object_size=(cfg.object_width, cfg.object_depth),
-                        landmarks=cfg.landmarks, camera_width=cfg.camera_width, camera_height=cfg.camera_height,
-                        camera_fov=cfg.camera_fov, dt=cfg.dt, dark_illumination=cfg.dark_brightness,
-                        wheel_slip_std=cfg.wheel_slip_std, seed=seed)
+def make_world(cfg: Config, seed: int) -> KheperaWorld:
+    """The world of ``cfg.world`` with ``seed`` (recording or replaying as ``cfg`` says)."""
+    return instantiate(cfg.world)(seed=seed, record=cfg.record is not None, replay=cfg.replay)
 
 
 @contextlib.contextmanager
@@ -473,16 +465,17 @@ def _mean_or_none(x: Tensor) -> float | None:
 
 def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
     """The metrics of the two evaluation runs."""
-    gates, errors, fractions, region_errors, region_rewards = {}, {}, {}, {}, {}
+    gates, errors, fractions, region_errors, region_rewards, region_mse = {}, {}, {}, {}, {}, {}
     decoders = ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")
     for cond, res in evals.items():
         border = res["border"]
         distance = {name: (res[name] - res["true"]).norm(dim=-1) for name in decoders}
-        gates[cond], region_errors[cond], region_rewards[cond] = {}, {}, {}
+        gates[cond], region_errors[cond], region_rewards[cond], region_mse[cond] = {}, {}, {}, {}
         for place, mask in (("open", ~border), ("border", border)):
             g = res["gates"][mask]
             gates[cond][place] = {"vision": _mean_or_none(g[:, 0]), "touch": _mean_or_none(g[:, 1])}
             region_errors[cond][place] = {name: _mean_or_none(d[mask]) for name, d in distance.items()}
+            region_mse[cond][place] = {name: _mean_or_none(d[mask].square()) for name, d in distance.items()}
             region_rewards[cond][place] = {name: _mean_or_none(q[mask]) for name, q in res["reward"].items()}
         errors[cond] = {name: float(d.mean()) for name, d in distance.items()}
         fractions[cond] = float(border.float().mean())
@@ -503,19 +496,18 @@ def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
         "dark_learned_no_worse_than_best_fixed": bool(errors["dark"]["learned"] <= best_fixed_dark + cfg.error_tolerance_m),
     }
     return {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets,
-            "localisation_error_by_region_m": region_errors, "reward_by_region": region_rewards}
+            "localisation_error_by_region_m": region_errors, "localisation_mse_by_region_m2": region_mse,
+            "reward_by_region": region_rewards}
 
 
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     from torchgf.plotting import gating as plots
-    from torchgf.sim.khepera_world import RandomExploration
-
     _check_config(cfg)
     run_dir = Path(run_dir)
     with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
         gen = torch.Generator(device=device).manual_seed(seed)
-        model = SpatialLearningModel(cfg, cfg.camera_height, cfg.camera_width, device=device)
-        policy = RandomExploration(world.robot, speed=cfg.speed, seed=world.exploration_seed)
+        model = SpatialLearningModel(cfg, world.camera_height, world.camera_width, device=device)
+        policy = instantiate(cfg.exploration)(world.robot, seed=world.exploration_seed)
         obs = world.reset()
         obs, explored = explore(cfg, world, model, policy, obs, cfg.progress)
         reward_constants = model.calibrate_reward(explored["odometry_positions"], cfg)
@@ -523,6 +515,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         evals = {}
         for cond, light_on in (("light", True), ("dark", False)):
             obs, evals[cond] = evaluate(cfg, world, model, policy, obs, light_on, cfg.progress)
+        if cfg.record is not None:
+            world.save_recording(cfg.record)
+        snr_gen = torch.Generator().manual_seed(seed)  # its own stream: the run's streams stay untouched
+        pixel_snr = {cond: world.camera_sensor.pixel_snr(world.last_irradiance, illumination, snr_gen)
+                     for cond, illumination in (("light", 1.0), ("dark", world.dark_illumination))}
 
     metrics = summarise(cfg, evals)
     q = learned["reward"]
@@ -537,21 +534,18 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         "reward": {"first_tenth": float(q[:tenth].mean()), "last_tenth": float(q[-tenth:].mean())},
         "reward_constants": reward_constants,
         "gating_weights": model.gating.weight.cpu().tolist(),
+        "pixel_snr": pixel_snr,
     })
 
     n = min(cfg.figure_steps, cfg.eval_steps)
-    for cond, fname, title in (("light", "fig3a_gates_light.png", "(a) good illumination"),
-                               ("dark", "fig3b_gates_dark.png", "(b) illumination reduced by 80 %")):
-        res = evals[cond]
-        fig = plots.gates_along_trajectory(res["gates"][:n], res["border"][:n], title=title)
-        atomic_savefig(fig, run_dir / fname, dpi=110)
-        plots.close(fig)
+    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=world.dt, signal="place_code")
+    atomic_savefig(fig, run_dir / "fig3_gates.png", dpi=110)
+    plots.close(fig)
     fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
     atomic_savefig(fig, run_dir / "gate_learning.png", dpi=110)
     plots.close(fig)
     fig = plots.localisation(metrics["localisation_error_m"], evals["light"], model.place_cells.active_centres.cpu(),
-                             arena_size=cfg.arena_size,
-                             obstacle=(cfg.object_x, cfg.object_y, cfg.object_width, cfg.object_depth))
+                             arena_size=world.arena_size, obstacle=(*world.object_center, *world.object_size))
     atomic_savefig(fig, run_dir / "localisation.png", dpi=110)
     plots.close(fig)
     return metrics

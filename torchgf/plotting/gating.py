@@ -124,3 +124,95 @@ def localisation(errors: dict, trajectory: dict, centres: torch.Tensor, *, arena
     ax_map.set_title("Arena, place cells and decoding", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def fig3(light: dict, dark: dict, *, steps: int, dt: float | None = None, signal: str = ""):
+    """Fig. 3 as the paper draws it: the gates along a trajectory in good light (a) and at reduced
+    light (b), border positions shaded. ``light``/``dark``: evaluation results with ``gates (T, 2)``
+    and ``border (T,)``; the first ``steps`` steps are drawn."""
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.6), sharex=True)
+    for ax, res, name in ((axes[0], light, "(a) good illumination"), (axes[1], dark, "(b) reduced illumination")):
+        g = np.asarray(res["gates"][:steps], dtype=float)
+        b = np.asarray(res["border"][:steps], dtype=bool)
+        t = np.arange(len(g)) * (dt or 1.0)
+        for start, stop in _stretches(b):
+            ax.axvspan(t[start] - 0.5 * (dt or 1.0), t[stop - 1] + 0.5 * (dt or 1.0), color=BORDER_COLOUR, lw=0)
+        ax.step(t, g[:, 0], where="mid", color=VISION_COLOUR, lw=1.2, label="$g^{VC}$ (vision)")
+        ax.step(t, g[:, 1], where="mid", color=TOUCH_COLOUR, lw=1.2, label="$g^{TC}$ (touch)")
+        ax.set_ylim(0, max(float(g.max()) * 1.35, 1e-3))
+        ax.set_ylabel("gate value")
+        parts = [f"{k}: VC {g[m, 0].mean():.2f}, TC {g[m, 1].mean():.2f}" for k, m in (("open", ~b), ("border", b))
+                 if m.any()]
+        ax.set_title(f"{name}; " + "; ".join(parts), fontsize=9)
+    handles, labels = axes[0].get_legend_handles_labels()
+    handles.append(plt.Rectangle((0, 0), 1, 1, color=BORDER_COLOUR))
+    labels.append("border (obstacle within IR range)")
+    axes[0].legend(handles, labels, loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
+    axes[1].set_xlabel("time (s)" if dt else "step")
+    fig.suptitle(f"Gate values in open-field and border positions{' (' + signal + ')' if signal else ''}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def seeds_summary(summary: dict):
+    """The learned gates and the localisation errors by condition x region, mean and standard
+    deviation over seeds, one row per quality signal. ``summary[signal][cond][place]`` holds
+    ``{"gates": {"vision": (mean, std), "touch": ...}, "errors": {decoder: (mean, std)}, "n": seeds}``."""
+    signals = list(summary)
+    fig, axes = plt.subplots(len(signals), 2, figsize=(12, 3.6 * len(signals)), squeeze=False)
+    cells = [(c, p) for c in ("light", "dark") for p in ("open", "border")]
+    for row, signal in enumerate(signals):
+        ax_g, ax_e = axes[row]
+        x = np.arange(len(cells))
+        for k, (modality, colour) in enumerate((("vision", VISION_COLOUR), ("touch", TOUCH_COLOUR))):
+            m = [summary[signal][c][p]["gates"][modality][0] for c, p in cells]
+            s = [summary[signal][c][p]["gates"][modality][1] for c, p in cells]
+            ax_g.bar(x + (k - 0.5) * 0.38, m, 0.38, yerr=s, color=colour, capsize=3, label=modality)
+        ax_g.set_xticks(x, [f"{c}\n{p}" for c, p in cells], fontsize=8)
+        ax_g.set_ylabel("learned gate")
+        n = summary[signal]["light"]["open"]["n"]
+        ax_g.set_title(f"{signal}: gates, mean +- std over {n} seeds", fontsize=9)
+        ax_g.legend(fontsize=8)
+        decoders = list(summary[signal]["light"]["open"]["errors"])
+        width = 0.8 / len(decoders)
+        for k, name in enumerate(decoders):
+            m = [summary[signal][c][p]["errors"][name][0] for c, p in cells]
+            s = [summary[signal][c][p]["errors"][name][1] for c, p in cells]
+            ax_e.bar(x + (k - (len(decoders) - 1) / 2) * width, m, width, yerr=s, capsize=2, label=name.replace("_", " "))
+        ax_e.set_xticks(x, [f"{c}\n{p}" for c, p in cells], fontsize=8)
+        ax_e.set_ylabel("localisation error (m)")
+        ax_e.set_title(f"{signal}: localisation error by decoder", fontsize=9)
+        ax_e.legend(fontsize=7, ncol=3)
+    fig.tight_layout()
+    return fig
+
+
+def cue_combination(points: list[dict]):
+    """The normative check: the learned vision share ``g_V / (g_V + g_T)`` against the share that
+    maximum-likelihood cue combination gives from the inverse variances of the vision-only and
+    touch-only localisation errors. ``points``: dicts with ``learned_share``, ``ml_share``,
+    ``light`` (fraction), ``ir_noise`` and ``region``."""
+    fig, ax = plt.subplots(figsize=(5.4, 5.0))
+    markers = {"open": "o", "border": "s"}
+    lights = sorted({p["light"] for p in points})
+    cmap = plt.get_cmap("viridis")
+    for p in points:
+        colour = cmap(lights.index(p["light"]) / max(len(lights) - 1, 1))
+        ax.scatter(p["ml_share"], p["learned_share"], marker=markers.get(p["region"], "o"), color=colour,
+                   s=30 + 40 * p["ir_noise"], edgecolor="k", lw=0.5)
+    ax.plot([0, 1], [0, 1], color="0.5", lw=0.8, ls="--")
+    for light in lights:
+        ax.scatter([], [], color=cmap(lights.index(light) / max(len(lights) - 1, 1)), label=f"light {light:.0%}")
+    for region, marker in markers.items():
+        ax.scatter([], [], marker=marker, color="w", edgecolor="k", label=region)
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("vision share from inverse variances (ML cue combination)")
+    ax.set_ylabel("learned vision share $g_V / (g_V + g_T)$")
+    ml = np.array([p["ml_share"] for p in points], dtype=float)
+    learned = np.array([p["learned_share"] for p in points], dtype=float)
+    r = float(np.corrcoef(ml, learned)[0, 1]) if len(points) > 2 and ml.std() > 0 and learned.std() > 0 else float("nan")
+    ax.set_title(f"Learned vs normative vision share (r = {r:.2f}; marker size: IR noise)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig

@@ -5,6 +5,9 @@ import importlib
 
 _EXPORTS = {
     "PinholeCamera": "torchgf.sim.camera",
+    "ImageSensor": "torchgf.sim.image_sensor",
+    "RandomExploration": "torchgf.sim.exploration",
+    "RecordingError": "torchgf.sim.recording",
     "Skin": "torchgf.sim.skin",
     "JacoSkinWorld": "torchgf.sim.jaco_world",
     "KheperaWorld": "torchgf.sim.khepera_world",

@@ -1,0 +1,176 @@
+"""The gating experiment over seeds and sensor settings, by replaying recorded sensor streams.
+
+``python scripts/gating_study.py seeds --out DIR [--seeds 0 1 2 3 4] [--signals place_code path_integration]``
+    records each seed's world stream once (a live run, ``DIR/recordings/seed<N>.tgfrec``, kept for
+    later studies), replays it for every quality signal, and writes ``DIR/seeds_summary.json`` (the
+    gates, localisation errors and rewards by condition x region, mean and std over seeds, and
+    how many seeds meet each of the paper's orderings) and ``DIR/seeds_summary.png``.
+
+``python scripts/gating_study.py cue-combination --out DIR [--seed 0] [--light 1 0.5 0.2 0.1] [--ir-noise 0.5 1 2]``
+    the normative check: for each reduced light level and IR noise scale, a replay (the recording
+    serves every sensor setting) whose dark condition runs at that light; per region, the learned
+    vision share ``g_V / (g_V + g_T)`` against the share that maximum-likelihood cue combination
+    gives from the inverse mean squared errors of vision-only and touch-only decoding. Writes
+    ``DIR/cue_combination.json`` (the points and their Pearson correlation) and ``.png``.
+
+Every run is a normal ``torchgf experiment=gating_light_dark`` run (its folder under ``DIR`` has
+``metrics.json`` and the figures); ``--debug`` uses the debug config (a few minutes in all);
+further ``--override key=value`` pairs go to every run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+from pathlib import Path
+
+from torchgf.experiments.io import atomic_savefig, atomic_write_json
+
+SIGNAL_KEY = "experiment.model.quality"
+CONDITIONS = ("light", "dark")
+REGIONS = ("open", "border")
+
+
+def _compose(overrides: list[str]):
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from torchgf.experiments import register_configs
+    from torchgf.resources import config_dir
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose(config_name="config", overrides=["experiment=gating_light_dark", "threads=1",
+                                                        "experiment.progress=false", *overrides])
+
+
+def run_once(run_dir: Path, overrides: list[str]) -> dict:
+    """One run (or its metrics.json when that run is already complete)."""
+    from torchgf.experiments import run_experiment
+
+    done = run_dir / "metrics.json"
+    if done.is_file():
+        return json.loads(done.read_text())
+    print(f"run {run_dir}: {' '.join(overrides)}", flush=True)
+    return run_experiment(_compose(overrides), run_dir=run_dir)
+
+
+def _stream_overrides(out: Path, seed: int, base: list[str]) -> list[str]:
+    """Record the seed's stream on its first run, replay it afterwards."""
+    stream = out / "recordings" / f"seed{seed}.tgfrec"
+    stream.parent.mkdir(parents=True, exist_ok=True)
+    key = "experiment.replay" if stream.is_file() else "experiment.record"
+    return [*base, f"seed={seed}", f"{key}={stream}"]
+
+
+def _mean_std(values: list[float | None]) -> tuple[float | None, float | None]:
+    v = [x for x in values if x is not None]
+    if not v:
+        return None, None
+    return statistics.fmean(v), (statistics.stdev(v) if len(v) > 1 else 0.0)
+
+
+def summarise_seeds(runs: dict[str, list[dict]]) -> dict:
+    """``runs[signal]``: the metrics of each seed -> mean and std by condition x region."""
+    out = {}
+    for signal, metrics in runs.items():
+        out[signal] = {}
+        for cond in CONDITIONS:
+            out[signal][cond] = {}
+            for place in REGIONS:
+                decoders = metrics[0]["localisation_error_by_region_m"][cond][place]
+                rewards = metrics[0]["reward_by_region"][cond][place]
+                out[signal][cond][place] = {
+                    "n": len(metrics),
+                    "gates": {m: _mean_std([r["gates"][cond][place][m] for r in metrics]) for m in ("vision", "touch")},
+                    "errors": {d: _mean_std([r["localisation_error_by_region_m"][cond][place][d] for r in metrics])
+                               for d in decoders},
+                    "reward": {d: _mean_std([r["reward_by_region"][cond][place][d] for r in metrics]) for d in rewards},
+                }
+        out[signal]["targets_met"] = {t: sum(bool(r["targets"][t]) for r in metrics) for t in metrics[0]["targets"]}
+        out[signal]["seeds"] = [r["seed"] for r in metrics]
+    return out
+
+
+def seeds(args) -> None:
+    from torchgf.plotting import gating as plots
+
+    out = Path(args.out)
+    runs: dict[str, list[dict]] = {s: [] for s in args.signals}
+    for seed in args.seeds:
+        for signal in args.signals:
+            overrides = _stream_overrides(out, seed, [*args.base, f"{SIGNAL_KEY}={signal}"])
+            runs[signal].append(run_once(out / signal / f"seed{seed}", overrides))
+    summary = summarise_seeds(runs)
+    atomic_write_json(out / "seeds_summary.json", summary)
+    fig = plots.seeds_summary({s: {c: summary[s][c] for c in CONDITIONS} for s in summary})
+    atomic_savefig(fig, out / "seeds_summary.png", dpi=110)
+    plots.close(fig)
+    print(json.dumps({s: summary[s]["targets_met"] for s in summary}, indent=1))
+
+
+def ml_share(error_vision: float, error_touch: float) -> float:
+    """The vision share of maximum-likelihood cue combination from two mean squared errors (m^2):
+    ``(1 / e_V) / (1 / e_V + 1 / e_T)``."""
+    return (1 / error_vision) / (1 / error_vision + 1 / error_touch)
+
+
+def cue_combination(args) -> None:
+    import numpy as np
+
+    from torchgf.plotting import gating as plots
+
+    out = Path(args.out)
+    points = []
+    for light in args.light:
+        for noise in args.ir_noise:
+            overrides = _stream_overrides(out, args.seed, [*args.base, f"experiment.world.dark_illumination={light}",
+                                                           f"experiment.world.ir_noise_scale={noise}"])
+            m = run_once(out / f"light{light}_ir{noise}", overrides)
+            for place in REGIONS:
+                g = m["gates"]["dark"][place]
+                mse = m["localisation_mse_by_region_m2"]["dark"][place]
+                if g["vision"] is None or mse["vision_only"] is None:
+                    continue
+                total = g["vision"] + g["touch"]
+                points.append({"light": light, "ir_noise": noise, "region": place,
+                               "learned_share": g["vision"] / total if total > 0 else float("nan"),
+                               "ml_share": ml_share(mse["vision_only"], mse["touch_only"]),
+                               "mse_vision_m2": mse["vision_only"], "mse_touch_m2": mse["touch_only"]})
+    good = [p for p in points if math.isfinite(p["learned_share"])]
+    ml = np.array([p["ml_share"] for p in good])
+    learned = np.array([p["learned_share"] for p in good])
+    r = float(np.corrcoef(ml, learned)[0, 1]) if len(good) > 2 and ml.std() > 0 and learned.std() > 0 else None
+    atomic_write_json(out / "cue_combination.json", {"points": points, "pearson_r": r, "seed": args.seed}, allow_nan=True)
+    fig = plots.cue_combination(good)
+    atomic_savefig(fig, out / "cue_combination.png", dpi=110)
+    plots.close(fig)
+    print(f"{len(good)} points, Pearson r = {r}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="study", required=True)
+    for name in ("seeds", "cue-combination"):
+        p = sub.add_parser(name)
+        p.add_argument("--out", required=True)
+        p.add_argument("--debug", action="store_true", help="the debug config (short phases)")
+        p.add_argument("--override", action="append", default=[], help="key=value for every run")
+    sub.choices["seeds"].add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    sub.choices["seeds"].add_argument("--signals", nargs="+", default=["place_code", "path_integration"])
+    cc = sub.choices["cue-combination"]
+    cc.add_argument("--seed", type=int, default=0)
+    cc.add_argument("--light", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1])
+    cc.add_argument("--ir-noise", type=float, nargs="+", default=[0.5, 1.0, 2.0])
+    args = parser.parse_args(argv)
+    args.base = (["debug=gating_light_dark"] if args.debug else []) + list(args.override)
+    (seeds if args.study == "seeds" else cue_combination)(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
