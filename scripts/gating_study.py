@@ -29,7 +29,7 @@ from pathlib import Path
 
 from torchgf.experiments.io import atomic_savefig, atomic_write_json
 
-SIGNAL_KEY = "experiment.model.quality"
+SIGNAL_KEY = "experiment.model.quality"  # the model's quality-signal setting
 CONDITIONS = ("light", "dark")
 REGIONS = ("open", "border")
 
@@ -101,9 +101,13 @@ def seeds(args) -> None:
 
     out = Path(args.out)
     runs: dict[str, list[dict]] = {s: [] for s in args.signals}
+    has_key = SIGNAL_KEY.rsplit(".", 1)[1] in _compose(args.base).experiment.model
+    if not has_key and args.signals != ["place_code"]:
+        raise SystemExit(f"this model has no {SIGNAL_KEY}: only --signals place_code (eq. 6) runs")
     for seed in args.seeds:
         for signal in args.signals:
-            overrides = _stream_overrides(out, seed, [*args.base, f"{SIGNAL_KEY}={signal}"])
+            choice = [f"{SIGNAL_KEY}={signal}"] if has_key else []
+            overrides = _stream_overrides(out, seed, [*args.base, *choice])
             runs[signal].append(run_once(out / signal / f"seed{seed}", overrides))
     summary = summarise_seeds(runs)
     atomic_write_json(out / "seeds_summary.json", summary)

@@ -1,82 +1,39 @@
 """``experiment=gating_light_dark``: the learned visual/tactile gate of Strösslin et al. 2002 (Fig. 3).
 
-A Khepera explores an 80 x 80 cm arena with one rectangular object (PyBullet). Three phases:
+A Khepera explores the paper's 80 x 80 cm boarded arena on a table in an office, with one
+rectangular object (:class:`~torchgf.sim.khepera_world.KheperaWorld`, node ``world``; its camera
+is a CCD with a fixed gain, node ``world.camera_sensor``). Three phases:
 
 1. Exploration, light on. At every new location (no idiothetic place cell active above its
    creation threshold) the robot turns on the spot and takes ``views_per_place`` snapshots; each
-   snapshot creates a view cell (Gabor magnitudes), a tactile cell (the 8 scaled IR values) and an
-   allothetic place cell linked to the most active view and tactile cells, with its field centre
-   at the odometry position; one idiothetic (path-integration) place cell marks the location.
-   At every step the allothetic synapses learn by eq. (2) with the idiothetic code as postsynaptic
-   rate, and the superior colliculus creates unimodal and multimodal cells on strong simultaneous
-   visual and tactile input and learns by eq. (2).
-2. Gate learning: the robot wanders on while the light switches at each step with probability
-   ``P_L``; at each step the gating network's gates (plus exploratory noise) weigh eq. (5), the
-   reward of eq. (6) rates the resulting place code and modulates the Hebbian update.
-3. Evaluation in good light and at 80 % reduced light (no switching, no learning): the learned
-   gates along the trajectory (Fig. 3a, 3b) and the localisation error of the population vector
-   of the allothetic code with the learned gates and with fixed weightings (vision only, touch
-   only, equal).
-
-The constants of eq. (6) are calibrated against the idiothetic reference code (unless given):
-``sigma_opt`` and ``act_opt`` are the spread and mean activity of the path-integration code during
-exploration; ``sigma_size`` is half the distance from ``sigma_opt`` to the spread of a uniform code
-over all place cells, and ``d_size`` makes the spread bracket vanish for such a uniform code;
-``sigma_act = act_opt / 2``; ``d_act = 0`` (with both offsets positive, the product of eq. (6)
-would reward codes that are disperse *and* at a wrong activity).
+   creates a view cell, a tactile cell and an allothetic place cell centred at the odometry
+   position; one idiothetic (path-integration) cell marks the location. At every step the
+   allothetic synapses and the superior colliculus learn by eq. (2).
+2. Gate learning: the light switches at each step with probability ``light_switch_probability``
+   (``P_L``); the gating network's gates (plus exploratory noise) weigh eq. (5), the model's
+   quality signal rates the resulting code and modulates the Hebbian update.
+3. Evaluation in good light and with 5x fewer photons (no switching, no learning): the gates along
+   the trajectory (Fig. 3a, 3b) and the localisation error of the population vector with the
+   learned gates and with fixed weightings (vision only, touch only, equal).
 
 A step is "border" when an IR sensor reads anything (an obstacle within its range), "open" else.
+The model (:class:`~torchgf.models.SpatialLearningModel`, node ``model``) documents its own choices.
+The experiment's YAML turns the model's gain control off (the camera's fixed gain is the faithful
+sensor; ``world.camera_sensor.max_auto_gain=inf`` is the uncapped automatic gain instead) and sets
+``view_sigma`` to the model's tuning for gain-controlled images times their mean lit brightness
+(0.0073 x 0.41), the same tuning in good light.
 
-Choices the paper leaves open, and why:
+Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
+instead of simulating, with this run's sensor models (same seed: the same metrics.json bytes).
 
-- One allothetic place cell per snapshot (direction-specific place cells, all of a location
-  sharing its field centre). View cells are tuned to a heading (a 60 degree camera; a 0.1 rad
-  turn changes the Gabor magnitudes about as much as another place does); a place cell averaging
-  (eq. 3) over the view cells of all 24 headings would see at most one of them at a time, so its
-  visual term would peak near 1/24 while its tactile term reaches 1, and eq. (5) would weigh
-  scales rather than senses.
-- ``code_threshold``: spread (eq. 6) and population vector use the activity above half the peak;
-  with 1600 place cells the low-level activity of the rest would dominate both.
-- Camera gain control (``gain_control``): the Gabor bank sees the image divided by its mean
-  brightness (as a camera's automatic gain would give it); rV stays the mean brightness of the
-  *unprocessed* image, as the paper words it. Without it the dark image's Gabor magnitudes are
-  5 times smaller than the stored ones and match the low-contrast views stored during
-  exploration: in the dark the view cells fired at up to 0.85 at wrong places, and vision-only
-  localisation was at chance (0.30 m in the open field, seed 0); with it, 0.11 m (light 0.11 m).
-  ``view_sigma`` = 0.0073 is the former 0.003 divided by the mean lit brightness (0.41): the same
-  tuning in good light.
-- The learning rule credits the exploratory part of the gates (``gate_post="fluctuation"``); with
-  the emitted gate itself as postsynaptic rate (``gate_post="rate"``, eq. 2 literally) the weights
-  move toward the inputs whatever the reward's sign and the reward of eq. (6) did not grow in our
-  trials. The reward is taken relative to the reward of the noise-free gates at the same step
-  (``gate_baseline="unperturbed"``): the reward of eq. (6) varies far more from place to place
-  than with the exploratory noise, and a running mean (``"running"``) removes none of that.
-- The fixed point of eq. (2), ``w -> r_j``, bounds each weight from above by its input, so the
-  gates reach at most ``gate_gain * |x|^2`` (|x|^2 about 0.19 in light, 0.02 in the dark). Eq. (6)
-  rewards an activity ``act_opt``: a vision-only code needs ``g_VC = act_opt / mean visual term``,
-  about 1 in light. With ``gate_gain`` 2 the gates stayed below 0.4 and the large open-field
-  tactile term (every open-field tactile cell fires at 1 when no IR sensor reads) was used to
-  fill the activity bracket; ``gate_gain`` 10 lets the light gate reach it. The exploration
-  (``gate_exploration_std`` 0.05) keeps a few per cent of gates of that scale, and
-  ``gate_initial_weight`` 0.01 keeps the starting gates (``gain * w0 * sum x``, about 0.06 in
-  light) where they were with gain 2: with 0.05 the starting code was far too active, the activity
-  bracket of eq. (6) was flat at about 0 and the debug run's reward did not grow (0.0094 -> 0.0095).
-- Touch is weighed by what eq. (6) finds, and here it finds little: every open-field tactile cell
-  fires at 1 when no sensor reads (touch-only decoding 0.24 m in the open field, seed 0), and near
-  a wall a contact pattern matches contacts at every wall (0.46 m, worse than the centre guess).
-  In a sweep of the gate ratio on recorded steps, adding touch to vision raised the spread and the
-  error in all four conditions, also with ``tactile_sigma`` 2 to 8 times wider; the reward's
-  optimum is vision alone, and the learned gates follow it (Fig. 3's touch-above-vision orderings
-  are not met).
-
-Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
+Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates);
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
-(mean distance of the decoded from the true position, m; ``centre_guess`` always answers the
-centre of the place fields: chance level), the same split by region,
-``localisation_error_by_region_m.{light,dark}.{open,border}.*``, the mean reward of eq. (6) that
-the learned gates' code and each fixed weighting's code earn, ``reward_by_region.{light,dark}.{open,border}.{learned,vision_only,touch_only,equal}``
-(what the gate learner is rewarded for, region by region), ``targets`` (the paper's orderings, checked),
-cell counts, the reward before and after learning, the calibrated reward constants.
+(mean distance of the decoded from the true position, m; ``centre_guess`` always answers the centre
+of the place fields: chance level), the same by region (``localisation_error_by_region_m``) and as
+mean squared errors (``localisation_mse_by_region_m2``, m^2); ``reward_by_region`` (the quality
+signal each weighting's code earns); ``targets`` (the paper's orderings, checked); ``pixel_snr``
+(the camera's measured pixel SNR of the last frame, lit and dark); cell counts, the reward before
+and after learning, the calibrated reward constants.
 """
 
 from __future__ import annotations
@@ -221,7 +178,7 @@ def evaluate(cfg: Config, world, model: SpatialLearningModel, policy, obs, light
         for name, g in (("learned", out.gates), *fixed.items()):
             code = model.place_code(out, g)
             rec[name].append(model.decode(code)[0].cpu())
-            rewards[name].append(model.code_reward(code)[0].cpu())
+            rewards[name].append(model.code_quality(code, obs.odometry[None, :2])[0].cpu())
     res = {k: torch.stack(v) if k != "border" else torch.tensor(v) for k, v in rec.items()}
     res["reward"] = {k: torch.stack(v) for k, v in rewards.items()}
     pi_rates = model.path_integration(res["odometry"].to(dev))
@@ -311,7 +268,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     })
 
     n = min(cfg.figure_steps, cfg.eval_steps)
-    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=world.dt, signal="place_code")
+    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=world.dt, signal=model.quality)
     atomic_savefig(fig, run_dir / "fig3_gates.png", dpi=110)
     plots.close(fig)
     fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
