@@ -1,36 +1,40 @@
 """``experiment=gating_light_dark``: the learned visual/tactile gate of Strösslin et al. 2002 (Fig. 3).
 
-A Khepera explores an 80 x 80 cm arena with one rectangular object (PyBullet). Three phases:
+A Khepera explores the paper's 80 x 80 cm boarded arena on a table in an office, with one
+rectangular object (:class:`~torchgf.sim.khepera_world.KheperaWorld`, node ``world``; its camera
+is a CCD with a fixed gain, node ``world.camera_sensor``). Three phases:
 
 1. Exploration, light on. At every new location (no idiothetic place cell active above its
    creation threshold) the robot turns on the spot and takes ``views_per_place`` snapshots; each
-   snapshot creates a view cell (Gabor magnitudes), a tactile cell (the 8 scaled IR values) and an
-   allothetic place cell linked to the most active view and tactile cells, with its field centre
-   at the odometry position; one idiothetic (path-integration) place cell marks the location.
-   At every step the allothetic synapses learn by eq. (2) with the idiothetic code as postsynaptic
-   rate, and the superior colliculus creates unimodal and multimodal cells on strong simultaneous
-   visual and tactile input and learns by eq. (2).
-2. Gate learning: the robot wanders on while the light switches at each step with probability
-   ``P_L``; at each step the gating network's gates (plus exploratory noise) weigh eq. (5), the
-   reward of eq. (6) rates the resulting place code and modulates the Hebbian update.
-3. Evaluation in good light and at 80 % reduced light (no switching, no learning): the learned
-   gates along the trajectory (Fig. 3a, 3b) and the localisation error of the population vector
-   of the allothetic code with the learned gates and with fixed weightings (vision only, touch
-   only, equal).
+   creates a view cell, a tactile cell and an allothetic place cell centred at the odometry
+   position; one idiothetic (path-integration) cell marks the location. At every step the
+   allothetic synapses and the superior colliculus learn by eq. (2).
+2. Gate learning: the light switches at each step with probability ``light_switch_probability``
+   (``P_L``); the gating network's gates (plus exploratory noise) weigh eq. (5), the model's
+   quality signal rates the resulting code and modulates the Hebbian update.
+3. Evaluation in good light and with 5x fewer photons (no switching, no learning): the gates along
+   the trajectory (Fig. 3a, 3b) and the localisation error of the population vector with the
+   learned gates and with fixed weightings (vision only, touch only, equal).
 
-The model is :class:`torchgf.models.SpatialLearningModel` (the ``model`` node of the config: its
-arguments, defaults and the reason for each are documented there); the constants of eq. (6) are
-calibrated against the idiothetic code after exploration. A step is "border" when an IR sensor
-reads anything (an obstacle within its range), "open" else.
+A step is "border" when an IR sensor reads anything (an obstacle within its range), "open" else.
+The model (:class:`~torchgf.models.SpatialLearningModel`, node ``model``) documents its own choices;
+the constants of eq. (6) are calibrated against the idiothetic code after exploration.
+The experiment's YAML turns the model's gain control off (the camera's fixed gain is the faithful
+sensor; ``world.camera_sensor.max_auto_gain=inf`` is the uncapped automatic gain instead) and sets
+``view_sigma`` to the model's tuning for gain-controlled images times their mean lit brightness
+(0.0073 x 0.41), the same tuning in good light.
 
-Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates),
+Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
+instead of simulating, with this run's sensor models (same seed: the same metrics.json bytes).
+
+Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates);
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
-(mean distance of the decoded from the true position, m; ``centre_guess`` always answers the
-centre of the place fields: chance level), the same split by region,
-``localisation_error_by_region_m.{light,dark}.{open,border}.*``, the mean reward of eq. (6) that
-the learned gates' code and each fixed weighting's code earn, ``reward_by_region.{light,dark}.{open,border}.{learned,vision_only,touch_only,equal}``
-(what the gate learner is rewarded for, region by region), ``targets`` (the paper's orderings, checked),
-cell counts, the reward before and after learning, the calibrated reward constants.
+(mean distance of the decoded from the true position, m; ``centre_guess`` always answers the centre
+of the place fields: chance level), the same by region (``localisation_error_by_region_m``) and as
+mean squared errors (``localisation_mse_by_region_m2``, m^2); ``reward_by_region`` (the quality
+signal each weighting's code earns); ``targets`` (the paper's orderings, checked); ``pixel_snr``
+(the camera's measured pixel SNR of the last frame, lit and dark); cell counts, the reward before
+and after learning, the calibrated reward constants.
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ import contextlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import torch
 from hydra_zen import builds, instantiate
@@ -49,6 +53,9 @@ from tqdm import tqdm
 from torchgf.experiments.io import atomic_savefig
 from torchgf.models.spatial_learning import SpatialLearningModel
 from torchgf.nn.place_cells import population_vector
+from torchgf.sim.exploration import RandomExploration
+from torchgf.sim.image_sensor import ImageSensor
+from torchgf.sim.khepera_world import KheperaWorld
 
 #: The fixed weightings ``(g_VC, g_TC)`` the learned gate is compared with.
 FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal": (0.5, 0.5)}
@@ -58,21 +65,11 @@ FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal"
 class Config:
     name: str = "gating_light_dark"
     # -- the world (section 4) --
-    arena_size: float = 0.8  # m, inner side
-    object_x: float = 0.17  # m, centre of the rectangular object
-    object_y: float = -0.12
-    object_width: float = 0.16  # m along x; 0 leaves the object out
-    object_depth: float = 0.10  # m along y
-    wall_segments: int = 10  # grey segments per wall
-    landmarks: int = 12  # taller grey blocks outside the arena (the office)
-    camera_width: int = 64  # px
-    camera_height: int = 48  # px
-    camera_fov: float = 60.0  # degrees, horizontal
-    dt: float = 0.2  # s per step
-    speed: float = 0.08  # m/s, exploration speed
-    dark_brightness: float = 0.2  # light off: brightness reduced by 80 %
-    camera_noise_std: float = 0.02  # camera sensor noise (brightness units)
-    wheel_slip_std: float = 0.005  # relative wheel slip per step (odometry drift)
+    world: Any = field(default_factory=builds(
+        KheperaWorld, populate_full_signature=True, zen_partial=True, zen_exclude=("seed", "robot", "record", "replay"),
+        camera_sensor=builds(ImageSensor, populate_full_signature=True)))  # the seed and the stream come from the run
+    exploration: Any = field(default_factory=builds(RandomExploration, populate_full_signature=True, zen_partial=True,
+                                                    zen_exclude=("robot", "seed")))
     light_switch_probability: float = 0.01  # P_L, during gate learning
     # -- phases --
     explore_steps: int = 3000
@@ -88,6 +85,9 @@ class Config:
     figure_steps: int = 400  # evaluation steps shown in Fig. 3a/3b
     threads: int = 1  # torch CPU threads in this run (small tensors: one thread is fastest)
     progress: bool = True
+    # -- recorded sensor streams (torchgf.sim.recording) --
+    record: Optional[str] = None  # write the world's noise-free stream to this file
+    replay: Optional[str] = None  # replay this recording instead of simulating (sensor models applied anew)
 
 
 def _check_config(cfg: Config) -> None:
@@ -95,25 +95,17 @@ def _check_config(cfg: Config) -> None:
     for name in positive_ints:
         if getattr(cfg, name) < 1:
             raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
-    for name in ("speed", "dt"):
-        if not getattr(cfg, name) > 0:
-            raise ValueError(f"{name} must be > 0, got {getattr(cfg, name)}")
 
 
 def make_model(cfg: Config, device=None) -> SpatialLearningModel:
-    """The model ``cfg.model`` describes, for the world's camera image size."""
-    return instantiate(cfg.model)(cfg.camera_height, cfg.camera_width, device=device)
+    """The model ``cfg.model`` describes, for the camera image size of ``cfg.world``."""
+    return instantiate(cfg.model)(cfg.world.camera_height, cfg.world.camera_width, device=device)
 
 
 # ---------------------------------------------------------------------------------------------------
-def make_world(cfg: Config, seed: int):
-    from torchgf.sim.khepera_world import KheperaWorld
-
-    return KheperaWorld(arena_size=cfg.arena_size, wall_segments=cfg.wall_segments,
-                        object_center=(cfg.object_x, cfg.object_y), object_size=(cfg.object_width, cfg.object_depth),
-                        landmarks=cfg.landmarks, camera_width=cfg.camera_width, camera_height=cfg.camera_height,
-                        camera_fov=cfg.camera_fov, dt=cfg.dt, dark_brightness=cfg.dark_brightness,
-                        camera_noise_std=cfg.camera_noise_std, wheel_slip_std=cfg.wheel_slip_std, seed=seed)
+def make_world(cfg: Config, seed: int) -> KheperaWorld:
+    """The world of ``cfg.world`` with ``seed`` (recording or replaying as ``cfg`` says)."""
+    return instantiate(cfg.world)(seed=seed, record=cfg.record is not None, replay=cfg.replay)
 
 
 @contextlib.contextmanager
@@ -187,7 +179,7 @@ def evaluate(cfg: Config, world, model: SpatialLearningModel, policy, obs, light
         for name, g in (("learned", out.gates), *fixed.items()):
             code = model.place_code(out, g)
             rec[name].append(model.decode(code)[0].cpu())
-            rewards[name].append(model.code_reward(code)[0].cpu())
+            rewards[name].append(model.code_quality(code, obs.odometry[None, :2])[0].cpu())
     res = {k: torch.stack(v) if k != "border" else torch.tensor(v) for k, v in rec.items()}
     res["reward"] = {k: torch.stack(v) for k, v in rewards.items()}
     pi_rates = model.path_integration(res["odometry"].to(dev))
@@ -204,16 +196,17 @@ def _mean_or_none(x: Tensor) -> float | None:
 
 def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
     """The metrics of the two evaluation runs."""
-    gates, errors, fractions, region_errors, region_rewards = {}, {}, {}, {}, {}
+    gates, errors, fractions, region_errors, region_rewards, region_mse = {}, {}, {}, {}, {}, {}
     decoders = ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")
     for cond, res in evals.items():
         border = res["border"]
         distance = {name: (res[name] - res["true"]).norm(dim=-1) for name in decoders}
-        gates[cond], region_errors[cond], region_rewards[cond] = {}, {}, {}
+        gates[cond], region_errors[cond], region_rewards[cond], region_mse[cond] = {}, {}, {}, {}
         for place, mask in (("open", ~border), ("border", border)):
             g = res["gates"][mask]
             gates[cond][place] = {"vision": _mean_or_none(g[:, 0]), "touch": _mean_or_none(g[:, 1])}
             region_errors[cond][place] = {name: _mean_or_none(d[mask]) for name, d in distance.items()}
+            region_mse[cond][place] = {name: _mean_or_none(d[mask].square()) for name, d in distance.items()}
             region_rewards[cond][place] = {name: _mean_or_none(q[mask]) for name, q in res["reward"].items()}
         errors[cond] = {name: float(d.mean()) for name, d in distance.items()}
         fractions[cond] = float(border.float().mean())
@@ -234,19 +227,18 @@ def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
         "dark_learned_no_worse_than_best_fixed": bool(errors["dark"]["learned"] <= best_fixed_dark + cfg.error_tolerance_m),
     }
     return {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets,
-            "localisation_error_by_region_m": region_errors, "reward_by_region": region_rewards}
+            "localisation_error_by_region_m": region_errors, "localisation_mse_by_region_m2": region_mse,
+            "reward_by_region": region_rewards}
 
 
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     from torchgf.plotting import gating as plots
-    from torchgf.sim.khepera_world import RandomExploration
-
     _check_config(cfg)
     run_dir = Path(run_dir)
     with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
         gen = torch.Generator(device=device).manual_seed(seed)
         model = make_model(cfg, device)
-        policy = RandomExploration(world.robot, speed=cfg.speed, seed=seed)
+        policy = instantiate(cfg.exploration)(world.robot, seed=world.exploration_seed)
         obs = world.reset()
         obs, explored = explore(cfg, world, model, policy, obs, cfg.progress)
         reward_constants = model.calibrate_reward(explored["odometry_positions"])
@@ -254,6 +246,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         evals = {}
         for cond, light_on in (("light", True), ("dark", False)):
             obs, evals[cond] = evaluate(cfg, world, model, policy, obs, light_on, cfg.progress)
+        if cfg.record is not None:
+            world.save_recording(cfg.record)
+        snr_gen = torch.Generator().manual_seed(seed)  # its own stream: the run's streams stay untouched
+        pixel_snr = {cond: world.camera_sensor.pixel_snr(world.last_irradiance, illumination, snr_gen)
+                     for cond, illumination in (("light", 1.0), ("dark", world.dark_illumination))}
 
     metrics = summarise(cfg, evals)
     q = learned["reward"]
@@ -268,21 +265,18 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         "reward": {"first_tenth": float(q[:tenth].mean()), "last_tenth": float(q[-tenth:].mean())},
         "reward_constants": reward_constants,
         "gating_weights": model.gating.weight.cpu().tolist(),
+        "pixel_snr": pixel_snr,
     })
 
     n = min(cfg.figure_steps, cfg.eval_steps)
-    for cond, fname, title in (("light", "fig3a_gates_light.png", "(a) good illumination"),
-                               ("dark", "fig3b_gates_dark.png", "(b) illumination reduced by 80 %")):
-        res = evals[cond]
-        fig = plots.gates_along_trajectory(res["gates"][:n], res["border"][:n], title=title)
-        atomic_savefig(fig, run_dir / fname, dpi=110)
-        plots.close(fig)
+    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=world.dt, signal=model.quality)
+    atomic_savefig(fig, run_dir / "fig3_gates.png", dpi=110)
+    plots.close(fig)
     fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
     atomic_savefig(fig, run_dir / "gate_learning.png", dpi=110)
     plots.close(fig)
     fig = plots.localisation(metrics["localisation_error_m"], evals["light"], model.place_cells.active_centres.cpu(),
-                             arena_size=cfg.arena_size,
-                             obstacle=(cfg.object_x, cfg.object_y, cfg.object_width, cfg.object_depth))
+                             arena_size=world.arena_size, obstacle=(*world.object_center, *world.object_size))
     atomic_savefig(fig, run_dir / "localisation.png", dpi=110)
     plots.close(fig)
     return metrics
