@@ -50,8 +50,9 @@ def test_model_without_the_simulator_and_state_dict_round_trip():
     assert fresh.place_cells.n_cells == 0 and fresh.view_cells.n_cells == 0
 
 
-def test_gain_control_makes_the_view_features_independent_of_the_illumination():
-    """The Gabor bank sees the image over its mean brightness; rV is the raw mean brightness."""
+def test_the_view_features_scale_with_the_illumination():
+    """The Gabor bank sees the camera's image as it is (a fixed-gain camera): its magnitudes scale
+    with the brightness, and rV is the image's mean brightness."""
     model = _synthetic_model()
     torch.manual_seed(1)
     image = torch.rand(1, 48, 64, dtype=torch.float64) * 0.6 + 0.2
@@ -59,13 +60,12 @@ def test_gain_control_makes_the_view_features_independent_of_the_illumination():
     model = model.double()
     lit, _, lit_brightness = model.sense(image, ir)
     dim, _, dim_brightness = model.sense(0.2 * image, ir)
-    torch.testing.assert_close(dim, lit)
+    torch.testing.assert_close(dim, 0.2 * lit)
     assert dim_brightness.item() == pytest.approx(0.2 * float(image.mean()))
+    assert lit_brightness.item() == pytest.approx(float(image.mean()))
     g = model.gabor
     bank = GaborFilterBank(g.wavelengths, g.n_orientations, g.stride, g.pool, dtype=torch.float64)
-    torch.testing.assert_close(lit, bank.features(image / image.mean()))
-    model.gain_control = False  # the raw image: magnitudes scale with the brightness
-    torch.testing.assert_close(model.sense(0.2 * image, ir)[0], 0.2 * model.sense(image, ir)[0])
+    torch.testing.assert_close(lit, bank.features(image))
 
 
 def test_the_models_fused_step_equals_the_modules_one_by_one():

@@ -19,10 +19,8 @@ is a CCD with a fixed gain, node ``world.camera_sensor``). Three phases:
 A step is "border" when an IR sensor reads anything (an obstacle within its range), "open" else.
 The model (:class:`~torchgf.models.SpatialLearningModel`, node ``model``) documents its own choices;
 the constants of eq. (6) are calibrated against the idiothetic code after exploration.
-The experiment's YAML turns the model's gain control off (the camera's fixed gain is the faithful
-sensor; ``world.camera_sensor.max_auto_gain=inf`` is the uncapped automatic gain instead) and sets
-``view_sigma`` to the model's tuning for gain-controlled images times their mean lit brightness
-(0.0073 x 0.41), the same tuning in good light.
+The camera has a fixed gain, the faithful sensor; ``world.camera_sensor.max_auto_gain=inf`` is an
+uncapped automatic gain (the earlier gain-control hack, now a camera setting).
 
 Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
 instead of simulating, with this run's sensor models (same seed: the same metrics.json bytes).

@@ -65,8 +65,6 @@ class SpatialLearningModel(nn.Module):
       term peaking near 1/24 against a tactile term of 1.
     - ``code_threshold``: spread and population vector use the activity above half the peak; with
       1600 place cells the low-level activity of the rest would dominate both.
-    - ``gain_control``: without it the dark image's Gabor magnitudes are 5x smaller than the
-      stored ones and vision-only localisation was at chance (0.30 m open field); with it 0.11 m.
     - ``gate_baseline="unperturbed"``: eq. (6) varies far more from place to place than with the
       exploratory noise, and a running mean removes none of that.
     - ``gate_post``, ``gate_gain``, ``gate_initial_weight``: see
@@ -78,9 +76,7 @@ class SpatialLearningModel(nn.Module):
         image_height, image_width: the camera image size (px).
         gabor_wavelengths, gabor_orientations, gabor_stride, gabor_pool: the Gabor bank
             (:class:`~torchgf.vision.gabor.GaborFilterBank`; px, count, px, grid points).
-        gain_control: the Gabor bank sees the image divided by its mean brightness (a camera's
-            automatic gain); rV stays the mean brightness of the unprocessed image.
-        view_sigma: eq. (1) for view cells, in Gabor-magnitude units of the gain-controlled image.
+        view_sigma: eq. (1) for view cells, in Gabor-magnitude units of the camera's image.
         tactile_sigma: eq. (1) for tactile cells, in scaled-proximity units.
         sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k, sc_fan_in,
             sc_multimodal_fan_in, sc_lr: the superior colliculus
@@ -110,7 +106,6 @@ class SpatialLearningModel(nn.Module):
                  gabor_orientations: int = _default(GaborFilterBank, "n_orientations"),
                  gabor_stride: int = _default(GaborFilterBank, "stride"),
                  gabor_pool: int = _default(GaborFilterBank, "pool"),
-                 gain_control: bool = True,
                  view_sigma: float = _default(ViewCells, "sigma"),
                  tactile_sigma: float = _default(TactileCells, "sigma"),
                  sc_visual_threshold: float = _default(SuperiorColliculus, "visual_threshold"),
@@ -148,7 +143,6 @@ class SpatialLearningModel(nn.Module):
             raise ValueError(f"quality must be one of {QUALITY_SIGNALS}, got {quality!r}")
         self.quality = quality
         self.code_threshold = float(code_threshold)
-        self.gain_control = bool(gain_control)
         self.unperturbed_baseline = gate_baseline == "unperturbed"
         self.place_sigma = float(place_sigma)
         self.reward_overrides = {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size,
@@ -192,8 +186,6 @@ class SpatialLearningModel(nn.Module):
         dev = self.gabor.kernels.device
         images = images.to(dev)
         brightness = images.flatten(1).mean(-1)
-        if self.gain_control:
-            images = images / brightness.clamp_min(1e-3)[:, None, None]
         return self.gabor.features(images), scale_proximity(ir.to(dev)), brightness
 
     # -- exploration -----------------------------------------------------------------------------

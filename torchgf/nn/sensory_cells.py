@@ -130,12 +130,12 @@ class ViewCells(SensoryCells):
     Args:
         n_features: D, the length of a view's Gabor feature vector
             (:class:`torchgf.vision.gabor.GaborFilterBank` gives ``n_filters * grid_h * grid_w``).
-        sigma: the tuning width of eq. (1), in units of the Gabor magnitudes; 0.0073 is 0.003
-            divided by the mean lit brightness (0.41), the same tuning for gain-controlled images.
+        sigma: the tuning width of eq. (1), in units of the Gabor magnitudes of the camera's
+            8-bit image in [0, 1] (fixed gain); 0.003 separates views a few cm apart in good light.
         capacity: cells preallocated.
     """
 
-    def __init__(self, n_features: int, sigma: float = 0.0073, capacity: int = 64, *, device=None, dtype=None) -> None:
+    def __init__(self, n_features: int, sigma: float = 0.003, capacity: int = 64, *, device=None, dtype=None) -> None:
         super().__init__(n_features, sigma, capacity, device=device, dtype=dtype)
 
 
