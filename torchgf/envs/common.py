@@ -15,7 +15,8 @@ import sys
 import numpy as np
 import torch
 
-__all__ = ["check_action", "world_seed", "HumanWindow", "display_available", "render_modes_here", "one_torch_thread"]
+__all__ = ["check_action", "world_seed", "HumanWindow", "display_available", "render_modes_here", "one_torch_thread",
+           "ClosesWorld"]
 
 
 def one_torch_thread(method):
@@ -146,3 +147,20 @@ class HumanWindow:
         if self._figure is not None:
             self._plt.close(self._figure)
             self._figure = None
+
+
+class ClosesWorld:
+    """The ``close()`` both environments share: release the world's PyBullet client and the
+    human-mode window (idempotent). Mixed in before ``gymnasium.Env``."""
+
+    world = None
+    _window = None
+
+    @one_torch_thread
+    def close(self) -> None:
+        """Release the PyBullet client and the window (idempotent)."""
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+        if self._window is not None:
+            self._window.close()

@@ -37,14 +37,14 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from torchgf.envs.common import HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
+from torchgf.envs.common import ClosesWorld, HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
 
 __all__ = ["JacoSkinEnv"]
 
 _RESET_OPTIONS = {"arm_angle_deg", "target_position"}
 
 
-class JacoSkinEnv(gymnasium.Env):
+class JacoSkinEnv(ClosesWorld, gymnasium.Env):
     """The JACO-with-skin world behind the Gymnasium API.
 
     Args:
@@ -245,12 +245,3 @@ class JacoSkinEnv(gymnasium.Env):
                 raise RuntimeError("call reset() before render()")
             return self._frame.copy()
         return None
-
-    @one_torch_thread
-    def close(self) -> None:
-        """Release the PyBullet client and the window (idempotent)."""
-        if self.world is not None:
-            self.world.close()
-            self.world = None
-        if self._window is not None:
-            self._window.close()

@@ -29,14 +29,14 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from torchgf.envs.common import HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
+from torchgf.envs.common import ClosesWorld, HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
 
 __all__ = ["KheperaArenaEnv"]
 
 _RESET_OPTIONS = {"pose", "light_on"}
 
 
-class KheperaArenaEnv(gymnasium.Env):
+class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
     """The Khepera arena behind the Gymnasium API.
 
     Args:
@@ -177,12 +177,3 @@ class KheperaArenaEnv(gymnasium.Env):
         if self.render_mode == "rgb_array":
             return self._top_view()
         return None
-
-    @one_torch_thread
-    def close(self) -> None:
-        """Release the PyBullet client and the window (idempotent)."""
-        if self.world is not None:
-            self.world.close()
-            self.world = None
-        if self._window is not None:
-            self._window.close()

@@ -1,6 +1,6 @@
 """The robots: kinematics from our URDFs (pytorch-kinematics, yourdfpy), imported on first use."""
 
-import importlib
+from torchgf._lazy import lazy_exports
 
 _EXPORTS = {
     "JacoArm": "torchgf.robots.jaco",
@@ -10,10 +10,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'torchgf.robots' has no attribute {name!r}")
+__getattr__ = lazy_exports("torchgf.robots", _EXPORTS)
 
 
 __all__ = list(_EXPORTS)

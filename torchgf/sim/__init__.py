@@ -1,7 +1,7 @@
 """The PyBullet worlds (imports pybullet on first use): the JACO arm with its skin before a fixed
 camera, and the Khepera in its arena."""
 
-import importlib
+from torchgf._lazy import lazy_exports
 
 _EXPORTS = {
     "PinholeCamera": "torchgf.sim.camera",
@@ -14,10 +14,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'torchgf.sim' has no attribute {name!r}")
+__getattr__ = lazy_exports("torchgf.sim", _EXPORTS)
 
 
 __all__ = list(_EXPORTS)
