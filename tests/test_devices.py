@@ -1,4 +1,6 @@
-"""Every Module on every device this machine has: the same numbers as on the CPU.
+"""The JACO arm and the body schema on every device this machine has (the `device` fixture of
+conftest.py): the same numbers as on the CPU. (The nn modules' device cases are in their own test
+files, with the same fixture.)
 
 Each case builds a module and its inputs on a device and returns its outputs. The reference is
 the same case built on the CPU (from the same seed): the device's outputs, moved to the CPU, must
@@ -6,7 +8,7 @@ agree with it; every output, parameter and buffer must live on the device; the s
 carry the module to the CPU and give the same outputs there; ``.to(device)`` of a CPU-built
 module must give them too.
 
-On a machine without an accelerator every case is skipped, not passed: ``pytest tests/test_devices.py``
+On a machine without an accelerator the device cases are skipped, not passed: ``pytest --device cuda``
 is the check to run where a GPU is lent. The cases themselves run on the CPU here (finite
 outputs), so that a case broken by a change fails before anyone lends a GPU.
 """
@@ -18,11 +20,6 @@ import copy
 import pytest
 import torch
 
-# Accelerators only: on the CPU the reference would be compared with itself.
-DEVICES = [
-    pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here")),
-    pytest.param("mps", marks=pytest.mark.skipif(not torch.backends.mps.is_available(), reason="no MPS device here")),
-]
 
 
 def _flat(out) -> list[torch.Tensor]:
@@ -82,9 +79,10 @@ def _assert_same(outputs, reference, device):
         torch.testing.assert_close(g.detach().cpu(), w.detach().cpu(), rtol=1e-4, atol=1e-5, equal_nan=True)
 
 
-@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_module_gives_the_cpu_numbers_on_the_device(case, device):
+    if device.type == "cpu":
+        pytest.skip("the reference is the CPU: on the CPU it would be compared with itself")
     reference_module, run = CASES[case]("cpu")
     reference = run(reference_module, "cpu")
     # built on the device
