@@ -123,6 +123,12 @@ def test_errors():
         m.relate(torch.zeros(1, H, W), torch.zeros(1, 2), seen=torch.ones(2, dtype=torch.bool))
 
 
+@pytest.mark.parametrize("n", [0, 1, 2, 2.5, True])
+def test_a_motor_code_too_small_to_decode_is_refused_by_name(n):
+    with pytest.raises(ValueError, match=r"n_motor_units must be an int >= 3"):
+        BodySchema(T, H, W, n_motor_units=n)
+
+
 def test_not_seen_is_a_mask_and_no_orientation_below_the_floor(model):
     """An unseen target (its coordinates NaN) gives no field, no proximity and no orientation;
     a far target, whose product field is below the floor, no orientation either."""

@@ -106,6 +106,9 @@ class BodySchema(nn.Module):
                         ("touch_threshold", touch_threshold), ("orientation_floor", orientation_floor)):
             if not 0 <= v < 1:
                 raise ValueError(f"{name} must lie in [0, 1), got {v}")
+        if isinstance(n_motor_units, bool) or not isinstance(n_motor_units, int) or n_motor_units < 3:
+            raise ValueError(f"n_motor_units must be an int >= 3 (the motor code's peak decoding reads three "
+                             f"units), got {n_motor_units!r}")
         self.n_taxels, self.height, self.width = int(n_taxels), int(height), int(width)
         spacing = (motor_high_deg - motor_low_deg) / (n_motor_units - 1)
         self.motor = PopulationCode(n_motor_units, low=motor_low_deg, high=motor_high_deg,
