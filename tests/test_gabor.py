@@ -88,10 +88,16 @@ class TestMagnitudes:
 
     @pytest.mark.parametrize("image, match", [
         (torch.rand(48, 64), "images"), (torch.rand(1, 3, 48, 64), "grey"),
-        (torch.full((1, 48, 64), float("nan")), "non-finite"), (torch.zeros(1, 48, 64, dtype=torch.long), "floating")])
+        (torch.zeros(1, 48, 64, dtype=torch.long), "floating")])
     def test_bad_images(self, image, match):
         with pytest.raises((ValueError, TypeError), match=match):
             gabor_magnitudes(image, gabor_kernels((4.0,), 2), stride=4)
+
+    def test_no_value_check_on_the_forward_path(self):
+        """Images are checked for NaN where sensor data enters the model (SpatialLearningModel.sense),
+        not in the filter bank: NaN in, NaN out, no host synchronisation."""
+        out = gabor_magnitudes(torch.full((1, 48, 64), float("nan")), gabor_kernels((4.0,), 2), stride=4)
+        assert torch.isnan(out).all()
 
 
 class TestGaborFilterBank:
@@ -129,4 +135,6 @@ def test_fuzz_gabor_bank(data):
     image = data.draw(st.one_of(tensors(), shaped((None, 1, 16, 16)), shaped((None, 12, 20))))
     out = call(bank, image)
     if out is not None:
-        assert out.shape[0] == image.shape[0] and _finite_inputs(image)
+        assert out.shape[0] == image.shape[0]
+        if _finite_inputs(image):
+            assert bool(torch.isfinite(out).all())

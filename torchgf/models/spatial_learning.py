@@ -16,7 +16,7 @@ from typing import NamedTuple, Optional, Sequence
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_tensor
+from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
 from torchgf.nn.hebbian import FusedWeightedMean
 from torchgf.nn.place_cells import (
@@ -183,6 +183,7 @@ class SpatialLearningModel(nn.Module):
         """
         check_tensor(images, "images", ndim=3, dims="(B, H, W)")
         check_tensor(ir, "ir", ndim=2, last=8, dims=f"({images.shape[0]}, 8)")
+        check_finite(images, "images")
         dev = self.gabor.kernels.device
         images = images.to(dev)
         brightness = images.flatten(1).mean(-1)

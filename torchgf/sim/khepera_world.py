@@ -23,7 +23,6 @@ run that diverges from it. :class:`~torchgf.sim.exploration.RandomExploration` i
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +34,7 @@ from torchgf.sim.image_sensor import ImageSensor
 from torchgf.sim.khepera_scenes import SCENES, build_scene
 from torchgf.sim._checks import check_int, check_number
 from torchgf.sim.exploration import RandomExploration
+from torchgf.sim.khepera_readings import STREAMS, KheperaObservation, stream_seeds
 from torchgf.sim.recording import (IRRADIANCE_SCALE, OBSERVE, RESET, STEP, Recording, RecordingError,
                                    read_recording, recording_from_events, write_recording)
 
@@ -43,43 +43,8 @@ __all__ = ["WORLD_VERSION", "KheperaObservation", "KheperaWorld", "RandomExplora
 #: Bumped whenever the simulated stream changes (scene, physics, rendering): a recording of another
 #: version is refused.
 WORLD_VERSION = 2
-STREAMS = ("camera", "ir", "wheel_slip", "light", "start", "exploration")
 #: Settings that act at the sensors (applied at replay): they may differ from a recording's.
 SENSOR_SETTINGS = ("camera_sensor", "dark_illumination", "ir_noise_scale")
-
-
-def stream_seeds(seed: int) -> dict[str, int]:
-    """The seeds of the world's independent random streams (:data:`STREAMS`), derived from ``seed``."""
-    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    children = np.random.SeedSequence(int(seed)).spawn(len(STREAMS))
-    return {name: int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for name, c in zip(STREAMS, children)}
-
-
-@dataclass
-class KheperaObservation:
-    """What the robot senses at one step (and the ground truth beside it).
-
-    Attributes:
-        image: ``(H, W)`` digital grey image in ``[0, 1]`` (after the sensor), or None when the
-            world does not render.
-        brightness: the mean pixel value of ``image`` (``rV`` of the gating network; 0 without rendering).
-        ir: ``(8,)`` infrared readings, 0 .. 1023.
-        odometry: ``(3,)`` the dead-reckoned pose ``(x, y, theta)`` (m, rad).
-        pose: ``(3,)`` the true pose.
-        light_on: whether the illumination is on.
-        obstacle_distance: the true distance from the body's edge to the nearest wall or object (m).
-        collided: whether the last move was refused because it would have entered an obstacle.
-    """
-
-    image: Tensor | None
-    brightness: float
-    ir: Tensor
-    odometry: Tensor
-    pose: Tensor
-    light_on: bool
-    obstacle_distance: float
-    collided: bool = False
 
 
 class KheperaWorld:

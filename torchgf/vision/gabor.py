@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._checks import check_floating, check_tensor
 
 __all__ = ["GaborFilterBank", "gabor_kernels", "gabor_magnitudes"]
 
@@ -87,8 +87,7 @@ def gabor_magnitudes(images: Tensor, kernels: Tensor, stride: int, pool: int = 1
         ``(B, F, h, w)`` non-negative, ``h = ceil(ceil(H / stride) / pool)`` (likewise ``w``).
     """
     check_tensor(images, "images", ndim=(3, 4), dims="(B, 1, H, W) or (B, H, W)")
-    check_floating(images, "images")
-    check_finite(images, "images")
+    check_floating(images, "images")  # values are not checked here (no host sync): NaN in, NaN out
     check_tensor(kernels, "kernels", ndim=4, dims="(F, 2, k, k)")
     if kernels.shape[1] != 2 or kernels.shape[2] != kernels.shape[3]:
         raise ValueError(f"kernels must have shape (F, 2, k, k), got {tuple(kernels.shape)}")
