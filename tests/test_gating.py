@@ -38,6 +38,10 @@ class TestEquation6:
             PlaceCodeReward(sigma_size=0.0)
         with pytest.raises(ValueError, match="one shape"):  # eq. (6) is internal: shapes, not values
             PlaceCodeReward()(torch.zeros(2), torch.zeros(3))
+        with pytest.raises(TypeError, match="activity must be a floating-point tensor"):
+            PlaceCodeReward()(torch.zeros(6), torch.zeros(6, dtype=torch.bool))
+        with pytest.raises(ValueError, match="spread is on meta but activity is on cpu"):
+            PlaceCodeReward()(torch.zeros(6, device="meta"), torch.zeros(6))
 
 
 class TestRewardModulatedHebbianRule:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_tensor
+from torchgf.functional._checks import check_floating, check_same_device, check_tensor
 
 __all__ = ["GATING_INPUTS", "gating_inputs", "gating_reward", "path_integration_agreement"]
 
@@ -39,6 +39,9 @@ def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_s
     check_tensor(activity, "activity", ndim=1, dims="(B,)")
     if spread.shape != activity.shape:
         raise ValueError(f"spread {tuple(spread.shape)} and activity {tuple(activity.shape)} must have one shape")
+    check_floating(spread, "spread")
+    check_floating(activity, "activity")
+    check_same_device("spread", spread, "activity", activity)
     size = (spread - sigma_opt).square_().mul_(-0.5 / sigma_size**2).exp_().sub_(d_size)
     act = (activity - act_opt).square_().mul_(-0.5 / sigma_act**2).exp_().sub_(d_act)
     return size.mul_(act)
