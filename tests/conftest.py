@@ -11,8 +11,17 @@ value in that dtype (a module against its functional form, a fast path against a
 
 from __future__ import annotations
 
+import os
+
 import pytest
 import torch
+from hypothesis import settings
+
+# Under CI (CI=true) the property tests draw the same examples every run, so that a landing does
+# not depend on the draw; elsewhere they draw afresh (`--hypothesis-seed=N` replays a draw).
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+    settings.load_profile("ci")
 
 # rtol, atol for comparing two implementations of the same value in a dtype. float32 sums of a
 # few thousand terms differ by a few ulps times sqrt(n); 1e-5 covers the layers' sizes in tests.
