@@ -176,7 +176,8 @@ def test_bad_actions_are_refused_by_name(arena, action, error, words):
 
 def test_the_bounds_of_the_action_space_are_accepted(arena):
     for action in ([-1.0, 1.0], [1.0, -1.0], np.array([1.0, 1.0], np.float32)):
-        arena.step(action)
+        obs, reward, terminated, truncated, info = arena.step(action)
+        assert arena.observation_space.contains(obs), f"action {action}: the observation left its space"
 
 
 def test_jaco_bad_actions_are_refused():
