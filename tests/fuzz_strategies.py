@@ -65,3 +65,10 @@ def finite(*ts, bound: float = float("inf")) -> bool:
             if t.numel() and not bool((t.isfinite() & (t.abs() < bound)).all()):
                 return False
     return True
+
+
+def no_non_finite(*ts) -> bool:
+    """True when no floating tensor among ``ts`` that holds data has a NaN or inf (``meta``
+    tensors hold no data and count as clean)."""
+    return all(not isinstance(t, torch.Tensor) or not t.is_floating_point() or t.device.type == "meta"
+               or bool(torch.isfinite(t).all()) for t in ts)

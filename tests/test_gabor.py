@@ -117,15 +117,12 @@ class TestGaborFilterBank:
 
 
 # -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
-from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from fuzz_strategies import FUZZ, call, no_non_finite, shaped, special, tensors  # noqa: E402
 from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from torchgf.vision.gabor import GaborFilterBank  # noqa: E402
 
 
-def _finite_inputs(*ts):
-    return all(not isinstance(t, torch.Tensor) or not t.is_floating_point() or t.device.type == "meta"
-               or bool(torch.isfinite(t).all()) for t in ts)
 
 
 @FUZZ
@@ -136,5 +133,5 @@ def test_fuzz_gabor_bank(data):
     out = call(bank, image)
     if out is not None:
         assert out.shape[0] == image.shape[0]
-        if _finite_inputs(image):
+        if no_non_finite(image):
             assert bool(torch.isfinite(out).all())

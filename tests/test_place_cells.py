@@ -166,16 +166,13 @@ def test_inputs_on_another_device_are_refused_by_name():
 
 
 # -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
-from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from fuzz_strategies import FUZZ, call, no_non_finite, shaped, special, tensors  # noqa: E402
 from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from torchgf.nn import SuperiorColliculus  # noqa: E402
 from torchgf.nn.place_cells import AllotheticPlaceCells, IdiotheticPlaceCells  # noqa: E402
 
 
-def _finite_inputs(*ts):
-    return all(not isinstance(t, torch.Tensor) or not t.is_floating_point() or t.device.type == "meta"
-               or bool(torch.isfinite(t).all()) for t in ts)
 
 
 @FUZZ
@@ -195,7 +192,7 @@ def test_fuzz_superior_colliculus_and_place_cells(data):
             for k, v in sc.state_dict().items():
                 assert torch.equal(v, before[k]), k
         else:
-            assert _finite_inputs(vc[0], tc[0]), "a non-finite rate reached the SC weights"
+            assert no_non_finite(vc[0], tc[0]), "a non-finite rate reached the SC weights"
     place = IdiotheticPlaceCells()
     place.create(torch.tensor([0.1, 0.2]))
     pos = data.draw(st.one_of(tensors(), shaped((None, 2))))
@@ -215,7 +212,7 @@ def test_fuzz_superior_colliculus_and_place_cells(data):
     except (ValueError, TypeError):  # refused: nothing changed
         assert torch.equal(allo.visual.weight, weights[0]) and torch.equal(allo.tactile.weight, weights[1])
     else:
-        assert _finite_inputs(post), "a non-finite post_rates reached the weights"
+        assert no_non_finite(post), "a non-finite post_rates reached the weights"
     assert bool(torch.isfinite(allo.visual.weight).all() and torch.isfinite(allo.tactile.weight).all())
 
 

@@ -106,15 +106,12 @@ class TestTactileCells:
 
 
 # -- boundary fuzzing: only named errors, and nothing that passes the checks leaves non-finite weights
-from fuzz_strategies import FUZZ, call, shaped, special, tensors  # noqa: E402
+from fuzz_strategies import FUZZ, call, no_non_finite, shaped, special, tensors  # noqa: E402
 from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from torchgf.nn import TactileCells, ViewCells  # noqa: E402
 
 
-def _finite_inputs(*ts):
-    return all(not isinstance(t, torch.Tensor) or not t.is_floating_point() or t.device.type == "meta"
-               or bool(torch.isfinite(t).all()) for t in ts)
 
 
 @FUZZ
@@ -130,7 +127,7 @@ def test_fuzz_sensory_cells(data):
             assert out.shape == (x.shape[0], cells.n_cells)
         created = call(cells.create, x)
         if created is not None:
-            assert _finite_inputs(x)
+            assert no_non_finite(x)
 
 
 # -- issue 15: state that validates, dtypes refused by name, autograd -------------------------------
