@@ -5,7 +5,8 @@
     torchgf -m experiment=exp1_body_schema seed=0,1,2   # a sweep, in parallel (joblib)
 
 A run that the runner refuses (a bad run setting, a run folder in use or holding another run, a
-resume that does not fit) ends with one line on stderr and exit status 1; so does a run folder
+resume that does not fit) ends with one line on stderr and exit status 1, in a sweep too (after
+Hydra's line naming the job's overrides); so does a run folder
 that cannot be written (checked by :class:`RunFolderCheck` before Hydra writes its log there).
 ``HYDRA_FULL_ERROR=1`` gives the traceback instead.
 """
@@ -20,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import hydra
+from hydra.errors import CompactHydraException
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
@@ -61,6 +63,11 @@ class RunFolderCheck(Callback):
         _check_writable(config, "hydra.sweep.dir")
 
 
+class SweepJobRefused(CompactHydraException):
+    """A sweep job's :class:`RunRefused`, re-raised so that Hydra's sweeper reports it as one
+    line (Hydra prints a CompactHydraException's message, not its traceback)."""
+
+
 @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="config")
 def _app(cfg: DictConfig) -> None:
     from torchgf.experiments.runner import in_sweep
@@ -68,8 +75,10 @@ def _app(cfg: DictConfig) -> None:
     try:
         run_experiment(cfg)
     except RunRefused as exc:
-        if in_sweep() or _full_errors():
-            raise  # a sweep's launcher reports each job's error itself
+        if _full_errors():
+            raise
+        if in_sweep():  # the sweeper re-raises the first failed job's error after every job ran
+            raise SweepJobRefused(f"torchgf: error: {exc}") from None
         log.error("%s", exc)
         raise SystemExit(f"torchgf: error: {exc}") from None
 
