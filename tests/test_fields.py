@@ -174,3 +174,48 @@ def test_fuzz_fields(data):
     out = call(GaussianField2d(5, 6, 1.5), coords)
     if out is not None:
         assert out.shape == (coords.shape[0], 5, 6)
+
+
+class TestSubpixelWinner:
+    """The winner refined over its 3 x 3 neighbourhood, against the analytic peak position."""
+
+    @settings(max_examples=15, deadline=None)
+    @given(x=st.floats(2.0, 37.0), y=st.floats(2.0, 27.0), sigma=st.floats(1.0, 6.0))
+    def test_gaussian_refinement_finds_a_gaussian_peak(self, x, y, sigma):
+        field = TF.gaussian_field2d(torch.tensor([[x, y]], dtype=torch.float64), 30, 40, sigma)
+        coords = WinnerTakeAll(subpixel="gaussian")(field).coords
+        torch.testing.assert_close(coords, torch.tensor([[x, y]], dtype=torch.float64), rtol=0, atol=1e-9)
+
+    @settings(max_examples=15, deadline=None)
+    @given(x=st.floats(1.0, 18.0), y=st.floats(1.0, 13.0), ax=st.floats(0.1, 3.0), ay=st.floats(0.1, 3.0))
+    def test_parabolic_refinement_finds_a_paraboloid_vertex(self, x, y, ax, ay):
+        ys, xs = torch.meshgrid(torch.arange(15.0, dtype=torch.float64), torch.arange(20.0, dtype=torch.float64), indexing="ij")
+        field = (5.0 - ax * (xs - x) ** 2 - ay * (ys - y) ** 2)[None]
+        coords = WinnerTakeAll(subpixel="parabolic")(field).coords
+        torch.testing.assert_close(coords, torch.tensor([[x, y]], dtype=torch.float64), rtol=0, atol=1e-9)
+
+    def test_whole_pixel_kept_where_no_neighbours_or_flat(self, dtype):
+        field = torch.zeros(3, 5, 6, dtype=dtype)
+        field[0, 0, 0] = 1.0  # corner: no neighbour on either side
+        field[0, 0, 1] = 0.5
+        field[1, 2, 3] = 1.0  # isolated peak on zeros: no logarithm, and a parabola through 0, 1, 0
+        field[2] = 1.0  # flat: the first unit wins, and stays
+        for method in ("parabolic", "gaussian"):
+            out = WinnerTakeAll(subpixel=method)(field)
+            whole = WinnerTakeAll()(field)
+            assert torch.equal(out.winners, whole.winners) and torch.equal(out.value, whole.value)
+            assert out.coords[0].tolist() == [0.0, 0.0] and out.coords[2].tolist() == [0.0, 0.0]
+        assert WinnerTakeAll(subpixel="gaussian")(field).coords[1].tolist() == [3.0, 2.0]
+        assert WinnerTakeAll(subpixel="parabolic")(field).coords[1].tolist() == [3.0, 2.0]  # symmetric: offset 0
+
+    def test_offsets_stay_within_half_a_pixel(self):
+        field = torch.rand(64, 9, 11, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+        for method in ("parabolic", "gaussian"):
+            whole = WinnerTakeAll()(field).coords
+            assert float((WinnerTakeAll(subpixel=method)(field).coords - whole).abs().max()) <= 0.5
+
+    def test_bad_settings(self):
+        with pytest.raises(ValueError, match="subpixel must be one of"):
+            WinnerTakeAll(subpixel="cubic")
+        with pytest.raises(ValueError, match="mode must be 'hard'"):
+            WinnerTakeAll("soft", subpixel="gaussian")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import torch
 from torch import Tensor, nn
 
 from torchgf.functional.fields import (
@@ -51,6 +52,41 @@ class GaussianField2d(nn.Module):
         return f"height={self.height}, width={self.width}, sigma={self.sigma}"
 
 
+SUBPIXEL_METHODS = ("none", "parabolic", "gaussian")
+
+
+def subpixel_peak(field: Tensor, coords: Tensor, method: str = "gaussian") -> Tensor:
+    """The peak of ``field`` ``(B, H, W)`` near its whole-pixel winner ``coords`` ``(B, 2)`` (x, y)
+    px, refined along each axis from the winner and its two neighbours ``f(-1), f(0), f(+1)``:
+    the vertex of the parabola through them, ``offset = (f(-1) - f(+1)) / (2 (f(-1) - 2 f(0) + f(+1)))``,
+    clamped to ``[-1/2, 1/2]`` px. ``method="parabolic"`` fits the values (exact for a paraboloid),
+    ``"gaussian"`` their logarithms (exact for a Gaussian bump, the shape of TH's product of two
+    Gaussian fields near its peak). An axis keeps the whole pixel where the winner lies on the
+    border, the three values are flat, or (gaussian) any of them is not > 0. ``-> (B, 2)`` px."""
+    if method not in SUBPIXEL_METHODS:
+        raise ValueError(f"method must be one of {SUBPIXEL_METHODS}, got {method!r}")
+    if method == "none":
+        return coords
+    b, h, w = field.shape
+    x, y = coords[:, 0].long(), coords[:, 1].long()
+    rows = torch.arange(b, device=field.device)
+    refined = []
+    for axis, (centre, size) in enumerate(((x, w), (y, h))):
+        lo, hi = (centre - 1).clamp(0, size - 1), (centre + 1).clamp(0, size - 1)
+        at = (lambda c: field[rows, y, c]) if axis == 0 else (lambda r: field[rows, r, x])
+        values = torch.stack([at(lo), at(centre), at(hi)])  # (3, B)
+        inside = (centre > 0) & (centre < size - 1)
+        if method == "gaussian":
+            inside = inside & (values > 0).all(0)
+            values = torch.log(values.clamp_min(torch.finfo(values.dtype).tiny))
+        curvature = values[0] - 2 * values[1] + values[2]
+        ok = inside & (curvature < 0)
+        offset = (values[0] - values[2]) / (2 * torch.where(ok, curvature, torch.ones_like(curvature)))
+        offset = torch.where(ok, offset.clamp(-0.5, 0.5), torch.zeros_like(offset))
+        refined.append(coords[:, axis] + offset.to(coords.dtype))
+    return torch.stack(refined, dim=1)
+
+
 class WinnerTakeAll(nn.Module):
     """Winner-take-all over ``(B, H, W)``.
 
@@ -58,22 +94,35 @@ class WinnerTakeAll(nn.Module):
         mode: ``"hard"`` (one winner, deterministic ties) or ``"soft"`` (softmax).
         temperature: the softmax's temperature (``"soft"`` only), in the field's units; smaller
             is sharper.
+        subpixel: ``"hard"`` only: ``"none"`` (the whole-pixel winner), or the winner's
+            coordinates refined over its 3 x 3 neighbourhood, ``"parabolic"`` or ``"gaussian"``
+            (:func:`subpixel_peak`): a whole-pixel winner gives a direction to a target 1-2 px
+            away only in steps of 27-45 degrees; ``winners`` and ``value`` stay the whole pixel's.
 
     Shape: ``(B, H, W)`` -> :class:`WinnerTakeAllResult`
     ``(winners (B, H, W), coords (B, 2) as (x, y) px, value (B,))``.
     """
 
-    def __init__(self, mode: str = "hard", temperature: float = 1.0) -> None:
+    def __init__(self, mode: str = "hard", temperature: float = 1.0, subpixel: str = "none") -> None:
         super().__init__()
         if mode not in ("hard", "soft"):
             raise ValueError(f"mode must be 'hard' or 'soft', got {mode!r}")
-        self.mode, self.temperature = mode, _positive("temperature", temperature)
+        if subpixel not in SUBPIXEL_METHODS:
+            raise ValueError(f"subpixel must be one of {SUBPIXEL_METHODS}, got {subpixel!r}")
+        if subpixel != "none" and mode != "hard":
+            raise ValueError(f"subpixel={subpixel!r} refines the hard winner; mode must be 'hard', got {mode!r}")
+        self.mode, self.temperature, self.subpixel = mode, _positive("temperature", temperature), subpixel
 
     def forward(self, field: Tensor) -> WinnerTakeAllResult:
-        return winner_take_all(field, mode=self.mode, temperature=self.temperature)
+        result = winner_take_all(field, mode=self.mode, temperature=self.temperature)
+        if self.subpixel == "none":
+            return result
+        return result._replace(coords=subpixel_peak(field, result.coords, self.subpixel))
 
     def extra_repr(self) -> str:
-        return f"mode={self.mode!r}" + (f", temperature={self.temperature}" if self.mode == "soft" else "")
+        extra = f", temperature={self.temperature}" if self.mode == "soft" else ""
+        extra += f", subpixel={self.subpixel!r}" if self.subpixel != "none" else ""
+        return f"mode={self.mode!r}" + extra
 
 
 class MeanFieldFilter(nn.Module):
