@@ -132,3 +132,25 @@ def test_every_constructor_default_is_the_config_default():
                 if arg in values:
                     default = list(p.default) if isinstance(p.default, tuple) else p.default
                     assert values[arg] == default, (name, arg)
+
+
+def test_figure_orientations_drawn_on_the_truth_branch():
+    """Figs. 11/13: each drawn orientation is the 2 pi shift of TH's angle nearest the (unwrapped)
+    truth, against a naive search over shifts; a TH angle of +pi beside a truth of -pi + 0.04
+    (Fig. 11 C's last steps) is drawn at -pi."""
+    import math
+
+    import numpy as np
+
+    from torchgf.plotting.body_schema import on_branch
+
+    rng = np.random.default_rng(0)
+    angles = rng.uniform(-math.pi, math.pi, 200)
+    reference = rng.uniform(-4 * math.pi, 4 * math.pi, 200)
+    drawn = on_branch(angles, reference)
+    shifts = angles[:, None] + 2 * math.pi * np.arange(-5, 6)[None]
+    naive = shifts[np.arange(200), np.abs(shifts - reference[:, None]).argmin(1)]
+    np.testing.assert_allclose(drawn, naive, atol=1e-12)
+    np.testing.assert_allclose(on_branch([math.pi, math.pi], [-math.pi + 0.04, -3.0]), [-math.pi, -math.pi], atol=1e-12)
+    out = on_branch([float("nan"), 0.5], [1.0, float("nan")])
+    assert math.isnan(out[0]) and out[1] == 0.5

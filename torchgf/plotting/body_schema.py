@@ -158,6 +158,16 @@ def _unwrap(angles):
     return out
 
 
+def on_branch(angles, reference):
+    """``angles`` (rad, NaN: none) moved by multiples of 2 pi onto the branch of ``reference``
+    (the same length, e.g. the unwrapped true direction): each lands within pi of its reference
+    (``[ref - pi, ref + pi)``), so a direction at +pi is drawn beside a truth at -pi, not 2 pi
+    away; where the reference is NaN the angle is kept on ``(-pi, pi]``. numpy arrays."""
+    angles, reference = np.asarray(angles, dtype=float), np.asarray(reference, dtype=float)
+    moved = reference + (angles - reference + np.pi) % (2 * np.pi) - np.pi
+    return np.where(np.isfinite(reference), moved, angles)
+
+
 def proximity_orientation_panels(names, xs, readings, xlabel, title, log_polar=False):
     """Figs. 11 and 13, per target (row): the proximity (with the true distance), the orientation
     (rad, unwrapped, y up: counter-clockwise from the image's right), and the polar view centred on
@@ -180,7 +190,7 @@ def proximity_orientation_panels(names, xs, readings, xlabel, title, log_polar=F
         ax = fig.add_subplot(n, 3, 3 * row + 2)
         true_theta = _unwrap(_angle_up(r.true_direction_px))
         theta = np.where(np.isfinite(r.orientation_rad.numpy()), _angle_up(r.orientation_px), np.nan)
-        theta = true_theta + (theta - true_theta + np.pi) % (2 * np.pi) - np.pi  # on the truth's branch
+        theta = on_branch(theta, true_theta)
         ax.plot(x, theta, "o-", ms=4, label="TH orientation")
         ax.plot(x, true_theta, "k.", ms=4, label="direction to the nearest skin point")
         ax.set(ylabel="orientation (rad, y up)", xlabel=xlabel)
