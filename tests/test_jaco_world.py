@@ -398,6 +398,19 @@ class TestTouchThreshold:
         rate = float((readings.amax(1) > theta).double().mean())
         assert rate == pytest.approx(0.01, abs=0.002)  # binomial sd at n = 40000: 0.0005
 
+    def test_false_touch_rate_of_the_skins_own_reading_path(self):
+        """The world's no-contact reading (``Skin.read_contacts([])`` = ``add_noise`` of zeros: float32
+        noise, clipped) crosses the default threshold at the analytic rate 1 - Phi(theta / std)^T
+        = 1 %: 40 000 readings (fixed seed, drawn in one call) give 400 expected, binomial sd 19.9;
+        the bound is 5 sd."""
+        from torchgf.sim.skin import Skin
+
+        skin = Skin(8, 12, noise_std=0.05, seed=3)
+        assert torch.equal(skin.read_contacts([]), Skin(8, 12, noise_std=0.05, seed=3).add_noise(torch.zeros(96)))
+        readings = skin.add_noise(torch.zeros(40_000, 96))
+        count = int((readings.amax(1) > skin.touch_threshold()).sum())
+        assert abs(count - 400) <= 100
+
     def test_noise_free_floor_and_touches_still_felt(self):
         with JacoSkinWorld(skin_noise_std=0.05, seed=1) as world:
             theta = world.skin.touch_threshold()
