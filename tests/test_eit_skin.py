@@ -149,6 +149,34 @@ class TestLocalisation:
         cells = image @ skin.cell_average.T
         assert cells.argmax(1).tolist() == list(range(skin.num_taxels))
 
+    def test_localised_readout_is_the_decoded_contact_on_the_grid(self, skin):
+        """The localised tactile vector: the cells' maximum times bilinear weights at the decoded
+        contact, against a naive loop over the four cells around each point."""
+        s, phi = skin.taxel_s[:, None], skin.taxel_phi[:, None]
+        reading = skin.sense(s, phi, torch.ones_like(s), noise=False)
+        pitch_x, pitch_y = 1e3 * skin.width / skin.columns, 1e3 * skin.length / skin.rows
+        expected = torch.zeros(skin.num_taxels, skin.num_taxels, dtype=torch.float64)
+        for b, (x, y) in enumerate(reading.location_mm.tolist()):
+            u = min(max((x + 500 * skin.width) / pitch_x - 0.5, 0.0), skin.columns - 1)
+            v = min(max((y + 500 * skin.length) / pitch_y - 0.5, 0.0), skin.rows - 1)
+            for r in {math.floor(v), min(math.floor(v) + 1, skin.rows - 1)}:
+                for c in {math.floor(u), min(math.floor(u) + 1, skin.columns - 1)}:
+                    expected[b, r * skin.columns + c] = (1 - abs(v - r)) * (1 - abs(u - c))
+        peak = skin.cells(reading.image).amax(1, keepdim=True)
+        torch.testing.assert_close(reading.tactile, peak * expected)
+        torch.testing.assert_close(skin.cell_weights(reading.location_mm).sum(1), torch.ones(skin.num_taxels, dtype=torch.float64))
+        assert reading.tactile.argmax(1).tolist() == list(range(skin.num_taxels))  # each press on its own cell
+        centres = torch.stack([1e3 * skin.radius * skin.taxel_phi, 1e3 * skin.taxel_s], dim=1)
+        torch.testing.assert_close(skin.cell_weights(centres), torch.eye(skin.num_taxels, dtype=torch.float64))
+
+    def test_cells_readout_is_the_cell_readings(self, cache_dir, skin):
+        cells = EITSkin(mesh_size=MESH, cache_dir=cache_dir, readout="cells").double()
+        s, phi = skin.taxel_s[:3, None], skin.taxel_phi[:3, None]
+        reading = cells.sense(s, phi, torch.ones_like(s), noise=False)
+        torch.testing.assert_close(reading.tactile, skin.cells(reading.image))
+        with pytest.raises(ValueError, match="readout must be one of"):
+            EITSkin(mesh_size=MESH, cache_dir=cache_dir, readout="peak")
+
     def test_no_contact_is_silent_and_unlocated(self, skin):
         empty = torch.zeros(3, 0, dtype=torch.float64)
         reading = skin.sense(empty, empty, empty, noise=False)
@@ -167,12 +195,15 @@ class TestLocalisation:
 class TestNoContactStatistics:
     def test_false_touch_rate_at_the_default_threshold(self, skin):
         """20 000 no-contact readings: the share with any cell above the default threshold is at
-        most 1 % (the threshold's union bound), and each cell's sampled spread is the analytic one."""
+        most 1 % (the threshold's union bound), and each cell's sampled spread is the analytic one;
+        the localised tactile vector, at most the cells' maximum, crosses it no more often."""
         empty = torch.zeros(20000, 0, dtype=torch.float64)
         reading = skin.sense(empty, empty, empty)
-        false_touch = (reading.tactile > skin.touch_threshold).any(1).double().mean()
+        false_touch = (skin.cells(reading.image) > skin.touch_threshold).any(1).double().mean()
         assert false_touch <= 0.01
         assert false_touch > 0.001  # the bound is not vacuous: the threshold is not far too high
+        assert skin.readout == "localised"
+        assert (reading.tactile > skin.touch_threshold).any(1).double().mean() <= false_touch
         assert skin.false_touch_bound() == pytest.approx(skin.false_touch_rate, rel=1e-6)
         assert false_touch <= skin.false_touch_bound(0.0) and skin.false_touch_bound(1.0) < 1e-9
         raw = reading.image @ skin.cell_average.T * skin.cell_scale

@@ -20,20 +20,29 @@ and ``y = s`` along it. A reading, for a batch of events, each with N contacts:
 3. **reconstruction**: one-step Gauss-Newton difference imaging, ``image = H (v - v0)``,
    ``H = (S^T S + regularisation * diag(S^T S)^prior_exponent)^-1 S^T`` (pyeit's JAC, Kotre's
    prior): the reconstructed log-conductivity change on every triangle, ``(B, E)``;
-4. **tactile vector**: the image averaged over each cell of a ``rows x columns`` grid on the
+4. **cell readings**: the image averaged over each cell of a ``rows x columns`` grid on the
    sheet (area-weighted), divided by the value a full press on that cell's centre gives, clipped
    to [0, 1]: ``(B, T)``, ``T = rows * columns``, cell ``t = row * columns + column``, rows along
    the arm from the shoulder end, columns around it from the seam: exactly the taxel skin's layout
-   (:func:`torchgf.robots.jaco.taxel_surface_coordinates`), so it is the body schema's touch input
-   in place of the taxel activations;
-5. **decoded contact** (diagnostics): the centroid, in mm on the sheet, of the image's part above
-   half its maximum.
+   (:func:`torchgf.robots.sleeve.taxel_surface_coordinates`);
+5. **decoded contact**: the centroid, in mm on the sheet, of the image's part above half its
+   maximum (the paper's skin localises a contact);
+6. **tactile vector**, the body schema's touch input in place of the taxel activations, by
+   ``readout``: ``"localised"`` (default) puts the cell readings' maximum (the press's amplitude)
+   on the decoded contact, split bilinearly over the (up to) four cells around it; ``"cells"`` is
+   the cell readings themselves. Why: the image is blurred over about three cells around the arm
+   (14 of 96 cells above the touch threshold per press, 84 % of the activity off the pressed
+   cell, against 5 and 34 % for the taxel skin), so the press-to-tactile matrix of the cells
+   readout is ill-conditioned (condition number 136 against 3) and the least-squares HE that
+   go-signal SGD learns weighs the taught presses by -2.6 to 3.9 in the all-taxels body schema,
+   a checkerboard of blobs; the localised readout is within 0.1 cell pitch of the press.
 
-Every step after the mesh is a batched matrix product in torch. A no-contact reading is the
-noise alone, ``tactile = clamp(A n)`` with ``n ~ N(0, sigma_v^2 I)``: each cell's standard
-deviation is known exactly (:attr:`EITSkin.no_contact_std`), and the default
-:attr:`EITSkin.touch_threshold` is the smallest threshold whose union bound on the chance that
-any cell of a no-contact reading exceeds it is ``false_touch_rate`` (1 %).
+Every step after the mesh is batched torch arithmetic. A no-contact reading is the noise alone,
+``cells = clamp(A n)`` with ``n ~ N(0, sigma_v^2 I)``: each cell's standard deviation is known
+exactly (:attr:`EITSkin.no_contact_std`), and the default :attr:`EITSkin.touch_threshold` is the
+smallest threshold whose union bound on the chance that any cell of a no-contact reading exceeds
+it is ``false_touch_rate`` (1 %); the localised readout's maximum is at most the cells' (the
+bilinear weights sum to 1), so the bound holds for it too.
 """
 
 from __future__ import annotations
@@ -50,7 +59,9 @@ from torchgf.robots.jaco import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordina
 from torchgf.sim.eit import sheet
 from torchgf.sim.skin import contact_pressure
 
-__all__ = ["EITReading", "EITSkin"]
+__all__ = ["EITReading", "EITSkin", "READOUTS"]
+
+READOUTS = ("localised", "cells")
 
 
 class EITReading(NamedTuple):
@@ -97,6 +108,7 @@ class EITSkin(nn.Module):
         tolerance, full_depth: the contact model of :func:`torchgf.sim.skin.contact_pressure`, m.
         rate_hz: the read-out rate (the paper's: 40 Hz).
         seed: the noise generator's seed.
+        readout: ``"localised"`` or ``"cells"``, how the image becomes the tactile vector (step 6).
         cache_dir: where the sheet model is cached (None: ``$XDG_CACHE_HOME/torchgf/eit`` or
             ``~/.cache/torchgf/eit``).
 
@@ -132,6 +144,7 @@ class EITSkin(nn.Module):
         full_depth: float = 1e-3,
         rate_hz: float = 40.0,
         seed: int | None = 0,
+        readout: str = "localised",
         cache_dir: str | os.PathLike | None = None,
     ) -> None:
         super().__init__()
@@ -153,8 +166,11 @@ class EITSkin(nn.Module):
             raise ValueError(f"false_touch_rate must be in (0, 1), got {false_touch_rate!r}")
         if touch_threshold is not None and not (math.isfinite(touch_threshold) and 0 <= touch_threshold < 1):
             raise ValueError(f"touch_threshold must be None or in [0, 1), got {touch_threshold!r}")
+        if readout not in READOUTS:
+            raise ValueError(f"readout must be one of {READOUTS}, got {readout!r}")
         contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
         s, phi = taxel_surface_coordinates(rows, columns, length)
+        self.readout = readout
         self.rows, self.columns, self.electrodes = int(rows), int(columns), int(electrodes)
         self.radius, self.length, self.width = float(radius), float(length), float(width)
         self.mesh_size, self.contact_radius, self.contrast = float(mesh_size), float(contact_radius), float(contrast)
@@ -188,8 +204,8 @@ class EITSkin(nn.Module):
         if not bool((own > 0).all()):
             raise RuntimeError(f"a press on a cell's centre does not raise that cell's reading: {own.tolist()} (mesh too coarse for the grid?)")
         self.cell_scale = 1.0 / own
-        readout = self.cell_scale[:, None] * (cell_average @ model["reconstruction"])  # (T, M)
-        self.register_buffer("no_contact_std", self.voltage_noise_std * readout.norm(dim=1))
+        cell_readout = self.cell_scale[:, None] * (cell_average @ model["reconstruction"])  # (T, M)
+        self.register_buffer("no_contact_std", self.voltage_noise_std * cell_readout.norm(dim=1))
         self.touch_threshold = (sheet.threshold_for_rate(self.no_contact_std, self.false_touch_rate)
                                 if touch_threshold is None else float(touch_threshold))
         if self.touch_threshold >= 1.0:  # the tactile vector is clipped to [0, 1]: no touch could pass
@@ -269,8 +285,8 @@ class EITSkin(nn.Module):
         """``(B, M)`` voltages -> ``(B, E)`` reconstructed log-conductivity change (step 3)."""
         return (voltages - self.reference_voltages) @ self.reconstruction.T
 
-    def tactile(self, image: Tensor) -> Tensor:
-        """``(B, E)`` image -> ``(B, T)`` tactile vector in [0, 1] (step 4)."""
+    def cells(self, image: Tensor) -> Tensor:
+        """``(B, E)`` image -> ``(B, T)`` cell readings in [0, 1] (step 4)."""
         return (image @ self.cell_average.T * self.cell_scale).clamp(0.0, 1.0)
 
     def locate_mm(self, image: Tensor) -> Tensor:
@@ -279,12 +295,35 @@ class EITSkin(nn.Module):
         weight = (image - 0.5 * peak).clamp_min(0.0) * self.element_areas
         return 1e3 * (weight @ self.element_centres) / weight.sum(1, keepdim=True)
 
+    def cell_weights(self, location_mm: Tensor) -> Tensor:
+        """``(B, 2)`` sheet points (x around, y along, mm; NaN: none) -> ``(B, T)`` bilinear weights
+        on the cell centres (hat functions one pitch wide, clamped to the outermost centres, so
+        each row sums to 1; all 0 where the point is NaN)."""
+        pitch_x, pitch_y = 1e3 * self.width / self.columns, 1e3 * self.length / self.rows
+        u = ((location_mm[:, 0] + 500.0 * self.width) / pitch_x - 0.5).clamp(0.0, self.columns - 1)
+        v = ((location_mm[:, 1] + 500.0 * self.length) / pitch_y - 0.5).clamp(0.0, self.rows - 1)
+        grid_u = torch.arange(self.columns, dtype=location_mm.dtype, device=location_mm.device)
+        grid_v = torch.arange(self.rows, dtype=location_mm.dtype, device=location_mm.device)
+        along = (1.0 - (v[:, None] - grid_v).abs()).clamp_min(0.0)  # (B, rows)
+        around = (1.0 - (u[:, None] - grid_u).abs()).clamp_min(0.0)  # (B, columns)
+        return (along[:, :, None] * around[:, None, :]).flatten(1).nan_to_num(0.0)
+
+    def tactile(self, image: Tensor, location_mm: Tensor | None = None) -> Tensor:
+        """``(B, E)`` image -> ``(B, T)`` tactile vector in [0, 1] by :attr:`readout` (step 6);
+        ``location_mm`` ``(B, 2)``: the image's decoded contact, if already computed."""
+        cells = self.cells(image)
+        if self.readout == "cells":
+            return cells
+        where = self.locate_mm(image) if location_mm is None else location_mm
+        return cells.amax(1, keepdim=True) * self.cell_weights(where)
+
     def decode(self, voltages: Tensor) -> EITReading:
         """Measured ``voltages (B, M)`` -> the :class:`EITReading` they give (steps 3-5)."""
         check_tensor(voltages, "voltages", ndim=2, last=self.num_measurements, dims=f"(B, M={self.num_measurements})")
         check_floating(voltages, "voltages")
         image = self.image(voltages.to(self.reference_voltages))
-        return EITReading(voltages, image, self.tactile(image), self.locate_mm(image))
+        where = self.locate_mm(image)
+        return EITReading(voltages, image, self.tactile(image, where), where)
 
     def sense(self, s: Tensor, phi: Tensor, pressure: Tensor, noise: bool = True) -> EITReading:
         """Contacts at sleeve coordinates ``s`` m, ``phi`` rad with ``pressure`` in [0, 1], each
@@ -307,7 +346,8 @@ class EITSkin(nn.Module):
             change = self.conductivity_change(s, phi, pressure)
         voltages = self.voltages(change, noise=noise)
         image = self.image(voltages)
-        reading = EITReading(voltages, image, self.tactile(image), self.locate_mm(image))
+        where = self.locate_mm(image)
+        reading = EITReading(voltages, image, self.tactile(image, where), where)
         return EITReading(*(x[0] for x in reading)) if unbatched else reading
 
     def from_surface(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
@@ -354,5 +394,5 @@ class EITSkin(nn.Module):
             f"electrodes={self.electrodes}, mesh_size={self.mesh_size}, elements={self.num_elements}, "
             f"contact_radius={self.contact_radius}, contrast={self.contrast}, noise_std={self.noise_std}, "
             f"regularisation={self.regularisation}, prior_exponent={self.prior_exponent}, "
-            f"touch_threshold={self.touch_threshold:.4f}, rate_hz={self.rate_hz}"
+            f"touch_threshold={self.touch_threshold:.4f}, rate_hz={self.rate_hz}, readout={self.readout!r}"
         )
