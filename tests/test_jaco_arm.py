@@ -148,9 +148,9 @@ class TestModule:
         one = arm.forward_kinematics(configurations[3:4])
         torch.testing.assert_close(one["hand"][0], frames["hand"][3])
         assert arm.taxel_positions(configurations).shape == (8, arm.num_taxels, 3)
-        assert arm(configurations).shape == (8, 16, 3)
+        assert arm(configurations).shape == (8, 96, 3)
         normals = arm.taxel_normals(configurations)
-        torch.testing.assert_close(normals.norm(dim=-1), torch.ones(8, 16, dtype=torch.float64))
+        torch.testing.assert_close(normals.norm(dim=-1), torch.ones(8, 96, dtype=torch.float64))
 
     def test_gradients(self, arm, configurations):
         q = configurations[:2].clone().requires_grad_(True)
@@ -198,11 +198,13 @@ class TestModule:
 
 class TestTaxelGrid:
     def test_default_grid(self, arm):
-        assert (arm.taxel_rows, arm.taxel_columns, arm.num_taxels) == (8, 2, 16)
-        s, phi = taxel_surface_coordinates(8, 2)
-        # rows along the arm 40 mm apart, centred on the sleeve; columns at the sleeve's two sides
-        torch.testing.assert_close(s.view(8, 2)[:, 0], torch.linspace(-0.14, 0.14, 8, dtype=torch.float64))
-        torch.testing.assert_close(phi[:2], torch.tensor([-math.pi / 2, math.pi / 2], dtype=torch.float64))
+        assert (arm.taxel_rows, arm.taxel_columns, arm.num_taxels) == (8, 12, 96)
+        s, phi = taxel_surface_coordinates(8, 12)
+        # rows along the arm 40 mm apart, centred on the sleeve; columns 30 degrees apart, symmetric about the front
+        torch.testing.assert_close(s.view(8, 12)[:, 0], torch.linspace(-0.14, 0.14, 8, dtype=torch.float64))
+        torch.testing.assert_close(phi[:12], torch.linspace(-11 * math.pi / 12, 11 * math.pi / 12, 12, dtype=torch.float64))
+        _, two = taxel_surface_coordinates(8, 2)  # 2 columns: the sleeve's two sides
+        torch.testing.assert_close(two[:2], torch.tensor([-math.pi / 2, math.pi / 2], dtype=torch.float64))
 
     @pytest.mark.parametrize("rows, columns", [(1, 1), (4, 6), (10, 3)])
     def test_grid_on_the_sleeve(self, rows, columns):

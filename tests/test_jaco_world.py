@@ -176,8 +176,9 @@ class TestSkinModel:
         skin = Skin()
         # a press at the back seam (phi = pi) spreads to both sides of the seam alike
         points = torch.tensor([[0.0, -skin.radius, 0.0]])
-        reading = skin(points, torch.ones(1))
-        torch.testing.assert_close(reading[0::2], reading[1::2])
+        reading = skin(points, torch.ones(1)).view(skin.rows, skin.columns)
+        torch.testing.assert_close(reading, reading.flip(1))
+        assert float(reading.max()) == pytest.approx(math.exp(-1.0), rel=1e-5)  # half a pitch from the seam and between two rows: one sigma each way
         assert float(skin(torch.zeros(0, 3), torch.zeros(0)).abs().max()) == 0.0
         with pytest.raises(ValueError, match=r"pressure must have shape \(N,\) = \(1,\)"):
             skin(points, torch.ones(2))

@@ -32,7 +32,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, taxel_grid, taxel_surface_coordinates
+from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, TAXEL_COLUMNS, TAXEL_ROWS, taxel_grid, taxel_surface_coordinates
 
 __all__ = [
     "JOINT_NAMES",
@@ -189,9 +189,8 @@ class JacoArm(nn.Module):
 
     Args:
         urdf: a URDF path or text; default the shipped ``urdf/jaco2_skin.urdf``.
-        taxel_rows: taxels along the upper arm (default 8: 40 mm apart, about 5 px in the image).
-        taxel_columns: taxels around it (default 2: the sleeve's two edges as the camera sees it,
-            both touchable in view). 8 x 2 = 16 taxels, the paper's 16-electrode skin.
+        taxel_rows, taxel_columns: the skin's taxel grid along and around the upper arm (default
+            :data:`torchgf.robots.sleeve.TAXEL_ROWS` x :data:`~torchgf.robots.sleeve.TAXEL_COLUMNS`, 8 x 12).
         protocol: the one-joint protocol (:class:`OneJointProtocol`).
         dtype, device: of the chain and the buffers.
 
@@ -209,15 +208,15 @@ class JacoArm(nn.Module):
         >>> arm = JacoArm()
         >>> q = arm.protocol_joint_positions([0.0, 50.0, 100.0])   # (3, 6) rad
         >>> arm.taxel_positions(q).shape
-        torch.Size([3, 16, 3])
+        torch.Size([3, 96, 3])
     """
 
     def __init__(
         self,
         urdf: str | Path | None = None,
         *,
-        taxel_rows: int = 8,
-        taxel_columns: int = 2,
+        taxel_rows: int = TAXEL_ROWS,
+        taxel_columns: int = TAXEL_COLUMNS,
         protocol: OneJointProtocol = OneJointProtocol(),
         dtype: torch.dtype = torch.float32,
         device=None,

@@ -13,10 +13,16 @@ import math
 import torch
 from torch import Tensor
 
-__all__ = ["SKIN_LENGTH", "SKIN_RADIUS", "sleeve_nearest_points", "taxel_grid", "taxel_surface_coordinates"]
+__all__ = ["SKIN_LENGTH", "SKIN_RADIUS", "TAXEL_COLUMNS", "TAXEL_ROWS", "sleeve_nearest_points", "taxel_grid",
+           "taxel_surface_coordinates"]
 
 SKIN_RADIUS = 0.25 / (2 * math.pi)  # m: the 250 mm sheet wraps once around the upper arm
 SKIN_LENGTH = 0.32  # m along the upper arm
+# The taxel grid every skin and the arm default to: 8 rows along the arm (40 mm apart, about 5 px
+# in the image) x 12 columns around it (21 mm apart, so that those at +-15 and +-45 degrees face
+# the camera: 32 touchable taxels where 2 columns gave the sleeve's two edges only).
+TAXEL_ROWS = 8
+TAXEL_COLUMNS = 12
 
 
 def taxel_surface_coordinates(rows: int, columns: int, length: float = SKIN_LENGTH) -> tuple[Tensor, Tensor]:

@@ -9,6 +9,7 @@ _EXPORTS = {
     "RandomExploration": "torchgf.sim.exploration",
     "RecordingError": "torchgf.sim.recording",
     "Skin": "torchgf.sim.skin",
+    "EITSkin": "torchgf.sim.eit_skin",
     "JacoSkinWorld": "torchgf.sim.jaco_world",
     "KheperaWorld": "torchgf.sim.khepera_world",
 }

@@ -52,12 +52,12 @@ import os
 from typing import NamedTuple
 
 import torch
-from torch import Tensor, nn
+from torch import Tensor
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.robots.jaco import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordinates
+from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, TAXEL_COLUMNS, TAXEL_ROWS
 from torchgf.sim.eit import sheet
-from torchgf.sim.skin import contact_pressure
+from torchgf.sim.skin import SleeveSkin
 
 __all__ = ["EITReading", "EITSkin", "READOUTS"]
 
@@ -77,12 +77,12 @@ class EITReading(NamedTuple):
     location_mm: Tensor
 
 
-class EITSkin(nn.Module):
+class EITSkin(SleeveSkin):
     """The skin sleeve as one EIT sheet: contacts on the sleeve -> a tactile vector ``(B, T)``.
 
     Args:
-        rows, columns: the tactile grid (rows along the arm, columns around it; default 8 x 2 = 16,
-            the taxel skin's layout, so the body schema keeps its size).
+        rows, columns: the tactile grid (rows along the arm, columns around it; default the
+            sleeve's 8 x 12, the taxel skin's layout, so the body schema keeps its size).
         radius, length: the sleeve's, m (default the JACO's: a 250 mm sheet wrapped once, 320 mm long);
             the sheet is ``2 pi radius`` x ``length``.
         electrodes: on the sheet's perimeter, equally spaced (the paper's sheet: 16).
@@ -127,8 +127,8 @@ class EITSkin(nn.Module):
 
     def __init__(
         self,
-        rows: int = 8,
-        columns: int = 2,
+        rows: int = TAXEL_ROWS,
+        columns: int = TAXEL_COLUMNS,
         radius: float = SKIN_RADIUS,
         length: float = SKIN_LENGTH,
         electrodes: int = 16,
@@ -147,10 +147,9 @@ class EITSkin(nn.Module):
         readout: str = "localised",
         cache_dir: str | os.PathLike | None = None,
     ) -> None:
-        super().__init__()
-        width = 2 * math.pi * radius if radius > 0 else radius
-        positive = {"radius": radius, "length": length, "contact_radius": contact_radius, "contrast": contrast,
-                    "regularisation": regularisation, "rate_hz": rate_hz}
+        super().__init__(rows, columns, radius, length, tolerance, full_depth, rate_hz, seed)
+        width = 2 * math.pi * self.radius
+        positive = {"contact_radius": contact_radius, "contrast": contrast, "regularisation": regularisation}
         for name, value in positive.items():
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
@@ -168,15 +167,11 @@ class EITSkin(nn.Module):
             raise ValueError(f"touch_threshold must be None or in [0, 1), got {touch_threshold!r}")
         if readout not in READOUTS:
             raise ValueError(f"readout must be one of {READOUTS}, got {readout!r}")
-        contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
-        s, phi = taxel_surface_coordinates(rows, columns, length)
-        self.readout = readout
-        self.rows, self.columns, self.electrodes = int(rows), int(columns), int(electrodes)
-        self.radius, self.length, self.width = float(radius), float(length), float(width)
+        s, phi = self.taxel_s, self.taxel_phi
+        self.readout, self.electrodes, self.width = readout, int(electrodes), float(width)
         self.mesh_size, self.contact_radius, self.contrast = float(mesh_size), float(contact_radius), float(contrast)
         self.noise_std, self.regularisation, self.prior_exponent = float(noise_std), float(regularisation), float(prior_exponent)
-        self.false_touch_rate, self.tolerance, self.full_depth = float(false_touch_rate), float(tolerance), float(full_depth)
-        self.rate_hz = float(rate_hz)
+        self.false_touch_rate = float(false_touch_rate)
 
         model = sheet.load_sheet_model(self.width, self.length, self.electrodes, self.mesh_size,
                                        self.regularisation, self.prior_exponent, cache_dir)
@@ -190,7 +185,7 @@ class EITSkin(nn.Module):
             "quadrature": sheet.quadrature_points(nodes, elements).reshape(-1, 2).contiguous(),  # (3E, 2) m
             "sensitivity": model["sensitivity"], "reference_voltages": model["reference_voltages"],
             "reconstruction": model["reconstruction"], "cell_average": cell_average,
-            "cell_scale": torch.ones(self.num_taxels, dtype=torch.float64), "taxel_s": s, "taxel_phi": phi,
+            "cell_scale": torch.ones(self.num_taxels, dtype=torch.float64),
         }
         for name, value in buffers.items():
             self.register_buffer(name, value)
@@ -214,10 +209,6 @@ class EITSkin(nn.Module):
                 f"needs a touch threshold of {self.touch_threshold:.3f}, above a full press's reading of 1 "
                 f"(lower noise_std, or raise contrast or regularisation)")
         self.to(torch.float32)
-        self.seed = seed
-        self.generator = torch.Generator()
-        if seed is not None:
-            self.generator.manual_seed(int(seed))
 
     def false_touch_bound(self, threshold: float | None = None) -> float:
         """The union bound on the chance that a no-contact reading has a cell above ``threshold``
@@ -226,11 +217,6 @@ class EITSkin(nn.Module):
 
     # ---- sizes and the taxel skin's interface ------------------------------------------------
     @property
-    def num_taxels(self) -> int:
-        """T, the tactile vector's length (``rows * columns``)."""
-        return self.rows * self.columns
-
-    @property
     def num_measurements(self) -> int:
         """M, the voltages per frame: ``electrodes * (electrodes - 3)`` (208 for 16)."""
         return self.electrodes * (self.electrodes - 3)
@@ -238,19 +224,6 @@ class EITSkin(nn.Module):
     @property
     def num_elements(self) -> int:
         return int(self.elements.shape[0])
-
-    @property
-    def period_s(self) -> float:
-        """Seconds between two read-outs."""
-        return 1.0 / self.rate_hz
-
-    def visible_from_front(self, tolerance_rad: float = 1e-6) -> Tensor:
-        """``(T,)`` bool: the cells on the front half of the sleeve (``|phi| <= pi/2``)."""
-        return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
-
-    def pressure(self, distance: Tensor | float) -> Tensor | float:
-        """Contact signed distances (m) -> pressures in [0, 1] (:func:`torchgf.sim.skin.contact_pressure`)."""
-        return contact_pressure(distance, self.tolerance, self.full_depth)
 
     def sheet_xy(self, s: Tensor, phi: Tensor) -> Tensor:
         """Sleeve coordinates ``s`` m, ``phi`` rad (any shape ``(...)``) -> sheet ``(..., 2)`` m

@@ -24,6 +24,7 @@ import torch
 from torch import Tensor
 
 from torchgf.robots.jaco import SKIN_LINK, JacoArm, OneJointProtocol
+from torchgf.robots.sleeve import TAXEL_COLUMNS, TAXEL_ROWS
 from torchgf.sim.camera import PinholeCamera
 from torchgf.sim.jaco_ground_truth import LIGHT as _LIGHT, JacoGroundTruth
 from torchgf.sim.jaco_readings import Observation, SkinDistance, Touch, check_display, check_world_settings, make_skin, vector3
@@ -47,8 +48,8 @@ class JacoSkinWorld(JacoGroundTruth):
         urdf: the arm's URDF (path or text); None: the shipped ``urdf/jaco2_skin.urdf``.
         skin: ``"taxels"`` (:class:`~torchgf.sim.skin.Skin`) or ``"eit"`` (the paper's EIT sheet,
             :class:`~torchgf.sim.eit_skin.EITSkin`, read as a tactile grid of the same rows x columns).
-        taxel_rows, taxel_columns: the skin's taxel grid (rows along the upper arm, 40 mm apart;
-            12 columns around it, 21 mm apart, so that those at +-15 and +-45 degrees face the camera).
+        taxel_rows, taxel_columns: the skin's taxel grid along and around the upper arm (the
+            sleeve's, :data:`torchgf.robots.sleeve.TAXEL_ROWS` x ``TAXEL_COLUMNS``: 8 x 12).
         skin_spread_taxels: the pressure's spread over neighbouring taxels, in taxel pitches.
         skin_noise_std: the skin's sensor noise (std of additive Gaussian noise, activation units).
         skin_rate_hz: the skin's read-out rate (the paper: 40 Hz), in (0, 1e4].
@@ -85,7 +86,7 @@ class JacoSkinWorld(JacoGroundTruth):
     """
 
     def __init__(
-        self, *, gui: bool = False, seed: int = 0, urdf: str | None = None, skin: str = "taxels", taxel_rows: int = 8, taxel_columns: int = 12,
+        self, *, gui: bool = False, seed: int = 0, urdf: str | None = None, skin: str = "taxels", taxel_rows: int = TAXEL_ROWS, taxel_columns: int = TAXEL_COLUMNS,
         skin_spread_taxels: float = 0.5, skin_noise_std: float = 0.0, skin_rate_hz: float = 40.0,
         contact_tolerance: float = 1e-3, full_pressure_depth: float = 1e-3, joint_noise_deg: float = 0.0,
         protocol: OneJointProtocol | dict | None = None, initial_angle_deg: float = 50.0, target_colour: str = "red",

@@ -21,7 +21,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordinates
+from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, TAXEL_COLUMNS, TAXEL_ROWS, taxel_surface_coordinates
 
 
 def surface_coordinates(points: Tensor) -> tuple[Tensor, Tensor]:
@@ -103,11 +103,65 @@ def taxel_activations(
     return (pressure[:, None] * weight).amax(dim=0)
 
 
-class Skin(nn.Module):
+class SleeveSkin(nn.Module):
+    """What every skin of the sleeve shares (the taxel skin, the EIT sheet): a ``rows x columns``
+    grid of cells on the sleeve (:func:`torchgf.robots.sleeve.taxel_surface_coordinates`), the
+    contact model, the read-out rate and the noise generator. A subclass turns contacts into the
+    tactile vector ``(T,)`` (``read_contacts``).
+
+    Args:
+        rows, columns: the grid; radius, length: the sleeve's, m; tolerance, full_depth: the
+        contact model of :func:`contact_pressure`, m; rate_hz: the read-out rate; seed: the
+        noise generator's seed (None: unseeded).
+
+    Attributes:
+        taxel_s, taxel_phi: ``(T,)`` buffers, the cells' centres on the sleeve (m, rad).
+    """
+
+    def __init__(self, rows: int, columns: int, radius: float, length: float, tolerance: float, full_depth: float,
+                 rate_hz: float, seed: int | None) -> None:
+        super().__init__()
+        for name, value, unit in (("radius", radius, " m"), ("length", length, " m"), ("rate_hz", rate_hz, " Hz")):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
+                raise ValueError(f"{name} must be a finite number > 0{unit}, got {value!r}")
+        contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
+        s, phi = taxel_surface_coordinates(rows, columns, length)
+        self.rows, self.columns = int(rows), int(columns)
+        self.radius, self.length = float(radius), float(length)
+        self.tolerance, self.full_depth, self.rate_hz = float(tolerance), float(full_depth), float(rate_hz)
+        self.register_buffer("taxel_s", s)
+        self.register_buffer("taxel_phi", phi)
+        self.seed = seed
+        self.generator = torch.Generator()
+        if seed is not None:
+            self.generator.manual_seed(int(seed))
+
+    @property
+    def num_taxels(self) -> int:
+        """T, the tactile vector's length (``rows * columns``)."""
+        return self.rows * self.columns
+
+    @property
+    def period_s(self) -> float:
+        """Seconds between two read-outs."""
+        return 1.0 / self.rate_hz
+
+    def visible_from_front(self, tolerance_rad: float = 1e-6) -> Tensor:
+        """``(T,)`` bool: cells on the front half of the sleeve (``|phi| <= pi/2``, the side the
+        camera looks at, edges included)."""
+        return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
+
+    def pressure(self, distance: Tensor | float) -> Tensor | float:
+        """Contact signed distances ``(N,)`` m (or one float) -> pressures in [0, 1]
+        (:func:`contact_pressure`)."""
+        return contact_pressure(distance, self.tolerance, self.full_depth)
+
+
+class Skin(SleeveSkin):
     """The skin sleeve's taxels, read at ``rate_hz``: contacts -> ``(T,)`` activations.
 
     Args:
-        rows, columns: the taxel grid (along x around the arm; default 8 x 2 = 16 taxels).
+        rows, columns: the taxel grid along x around the arm (default the sleeve's, 8 x 12).
         radius, length: the sleeve's, metres (default the JACO's: 250 mm around, 320 mm long).
         spread_taxels: the pressure's Gaussian spread, in taxel pitches along each grid direction
             (0.5: a press on a taxel gives its neighbours along the arm exp(-2) = 0.14).
@@ -127,8 +181,8 @@ class Skin(nn.Module):
 
     def __init__(
         self,
-        rows: int = 8,
-        columns: int = 2,
+        rows: int = TAXEL_ROWS,
+        columns: int = TAXEL_COLUMNS,
         radius: float = SKIN_RADIUS,
         length: float = SKIN_LENGTH,
         spread_taxels: float = 0.5,
@@ -138,54 +192,21 @@ class Skin(nn.Module):
         rate_hz: float = 40.0,
         seed: int | None = 0,
     ) -> None:
-        super().__init__()
-        if not radius > 0 or not length > 0:
-            raise ValueError(f"radius and length must be > 0 m, got {radius}, {length}")
+        super().__init__(rows, columns, radius, length, tolerance, full_depth, rate_hz, seed)
         if not spread_taxels > 0:
             raise ValueError(f"spread_taxels must be > 0 taxel pitches, got {spread_taxels}")
         if not noise_std >= 0:
             raise ValueError(f"noise_std must be >= 0, got {noise_std}")
-        if not rate_hz > 0:
-            raise ValueError(f"rate_hz must be > 0 Hz, got {rate_hz}")
-        contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
-        s, phi = taxel_surface_coordinates(rows, columns, length)
-        self.rows, self.columns = int(rows), int(columns)
-        self.radius, self.length = float(radius), float(length)
         self.spread_taxels, self.noise_std = float(spread_taxels), float(noise_std)
-        self.tolerance, self.full_depth, self.rate_hz = float(tolerance), float(full_depth), float(rate_hz)
         self.sigma_along = self.spread_taxels * self.length / self.rows
         self.sigma_around = self.spread_taxels * 2 * math.pi * self.radius / self.columns
-        self.register_buffer("taxel_s", s.float())
-        self.register_buffer("taxel_phi", phi.float())
+        self.float()  # the taxels' coordinates in float32, the readings' dtype
         self._taxels: list[tuple[float, float]] | None = None  # (s, phi) as floats, for from_contacts
-        self.seed = seed
-        self.generator = torch.Generator()
-        if seed is not None:
-            self.generator.manual_seed(int(seed))
-
-    @property
-    def num_taxels(self) -> int:
-        return self.rows * self.columns
-
-    @property
-    def period_s(self) -> float:
-        """Seconds between two read-outs."""
-        return 1.0 / self.rate_hz
-
-    def visible_from_front(self, tolerance_rad: float = 1e-6) -> Tensor:
-        """``(T,)`` bool: taxels on the front half of the sleeve (``|phi| <= pi/2``, the side the
-        camera looks at, edges included)."""
-        return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
 
     def touch_threshold(self, false_touch_rate: float = 0.01) -> float:
         """The activation above which a reading of this skin is a touch: a reading without contact
         exceeds it with probability ``false_touch_rate`` (:func:`noise_touch_threshold`)."""
         return noise_touch_threshold(self.noise_std, self.num_taxels, false_touch_rate)
-
-    def pressure(self, distance: Tensor | float) -> Tensor | float:
-        """Contact signed distances ``(N,)`` m (or one float) -> pressures in [0, 1]
-        (:func:`contact_pressure`)."""
-        return contact_pressure(distance, self.tolerance, self.full_depth)
 
     def forward(self, points: Tensor, pressure: Tensor) -> Tensor:
         """Noise-free activations ``(T,)`` from contacts at skin-frame ``points (N, 3)`` m with
