@@ -30,12 +30,11 @@ and ``y = s`` along it. A reading, for a batch of events, each with N contacts:
 6. **tactile vector**, the body schema's touch input in place of the taxel activations, by
    ``readout``: ``"localised"`` (default) puts the cell readings' maximum (the press's amplitude)
    on the decoded contact, split bilinearly over the (up to) four cells around it; ``"cells"`` is
-   the cell readings themselves. Why: the image is blurred over about three cells around the arm
-   (14 of 96 cells above the touch threshold per press, 84 % of the activity off the pressed
-   cell, against 5 and 34 % for the taxel skin), so the press-to-tactile matrix of the cells
-   readout is ill-conditioned (condition number 136 against 3) and the least-squares HE that
-   go-signal SGD learns weighs the taught presses by -2.6 to 3.9 in the all-taxels body schema,
-   a checkerboard of blobs; the localised readout is within 0.1 cell pitch of the press.
+   the cell readings themselves. Why: on the 8 x 12 grid the image of a press spreads over 14
+   cells (84 % of the activity off the pressed one), so the cells readout's press-to-tactile
+   matrix is ill-conditioned (condition number 136, the taxel skin's 3) and the least-squares HE
+   that go-signal SGD learns weighs the taught presses by -2.6 to 3.9 in the all-taxels body
+   schema, separate blobs; the localised readout's matrix has condition number 1.6.
 
 Every step after the mesh is batched torch arithmetic. A no-contact reading is the noise alone,
 ``cells = clamp(A n)`` with ``n ~ N(0, sigma_v^2 I)``: each cell's standard deviation is known
