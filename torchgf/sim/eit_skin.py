@@ -20,20 +20,28 @@ and ``y = s`` along it. A reading, for a batch of events, each with N contacts:
 3. **reconstruction**: one-step Gauss-Newton difference imaging, ``image = H (v - v0)``,
    ``H = (S^T S + regularisation * diag(S^T S)^prior_exponent)^-1 S^T`` (pyeit's JAC, Kotre's
    prior): the reconstructed log-conductivity change on every triangle, ``(B, E)``;
-4. **tactile vector**: the image averaged over each cell of a ``rows x columns`` grid on the
+4. **cell readings**: the image averaged over each cell of a ``rows x columns`` grid on the
    sheet (area-weighted), divided by the value a full press on that cell's centre gives, clipped
    to [0, 1]: ``(B, T)``, ``T = rows * columns``, cell ``t = row * columns + column``, rows along
    the arm from the shoulder end, columns around it from the seam: exactly the taxel skin's layout
-   (:func:`torchgf.robots.jaco.taxel_surface_coordinates`), so it is the body schema's touch input
-   in place of the taxel activations;
-5. **decoded contact** (diagnostics): the centroid, in mm on the sheet, of the image's part above
-   half its maximum.
+   (:func:`torchgf.robots.sleeve.taxel_surface_coordinates`);
+5. **decoded contact**: the centroid, in mm on the sheet, of the image's part above half its
+   maximum (the paper's skin localises a contact);
+6. **tactile vector**, the body schema's touch input in place of the taxel activations, by
+   ``readout``: ``"localised"`` (default) puts the cell readings' maximum (the press's amplitude)
+   on the decoded contact, split bilinearly over the (up to) four cells around it; ``"cells"`` is
+   the cell readings themselves. Why: on the 8 x 12 grid the image of a press spreads over 14
+   cells (84 % of the activity off the pressed one), so the cells readout's press-to-tactile
+   matrix is ill-conditioned (condition number 136, the taxel skin's 3) and the least-squares HE
+   that go-signal SGD learns weighs the taught presses by -2.6 to 3.9 in the all-taxels body
+   schema, separate blobs; the localised readout's matrix has condition number 1.6.
 
-Every step after the mesh is a batched matrix product in torch. A no-contact reading is the
-noise alone, ``tactile = clamp(A n)`` with ``n ~ N(0, sigma_v^2 I)``: each cell's standard
-deviation is known exactly (:attr:`EITSkin.no_contact_std`), and the default
-:attr:`EITSkin.touch_threshold` is the smallest threshold whose union bound on the chance that
-any cell of a no-contact reading exceeds it is ``false_touch_rate`` (1 %).
+Every step after the mesh is batched torch arithmetic. A no-contact reading is the noise alone,
+``cells = clamp(A n)`` with ``n ~ N(0, sigma_v^2 I)``: each cell's standard deviation is known
+exactly (:attr:`EITSkin.no_contact_std`), and the default :attr:`EITSkin.touch_threshold` is the
+smallest threshold whose union bound on the chance that any cell of a no-contact reading exceeds
+it is ``false_touch_rate`` (1 %); the localised readout's maximum is at most the cells' (the
+bilinear weights sum to 1), so the bound holds for it too.
 """
 
 from __future__ import annotations
@@ -43,14 +51,16 @@ import os
 from typing import NamedTuple
 
 import torch
-from torch import Tensor, nn
+from torch import Tensor
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.robots.jaco import SKIN_LENGTH, SKIN_RADIUS, taxel_surface_coordinates
+from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, TAXEL_COLUMNS, TAXEL_ROWS
 from torchgf.sim.eit import sheet
-from torchgf.sim.skin import contact_pressure
+from torchgf.sim.skin import SleeveSkin
 
-__all__ = ["EITReading", "EITSkin"]
+__all__ = ["EITReading", "EITSkin", "READOUTS"]
+
+READOUTS = ("localised", "cells")
 
 
 class EITReading(NamedTuple):
@@ -66,12 +76,12 @@ class EITReading(NamedTuple):
     location_mm: Tensor
 
 
-class EITSkin(nn.Module):
+class EITSkin(SleeveSkin):
     """The skin sleeve as one EIT sheet: contacts on the sleeve -> a tactile vector ``(B, T)``.
 
     Args:
-        rows, columns: the tactile grid (rows along the arm, columns around it; default 8 x 2 = 16,
-            the taxel skin's layout, so the body schema keeps its size).
+        rows, columns: the tactile grid (rows along the arm, columns around it; default the
+            sleeve's 8 x 12, the taxel skin's layout, so the body schema keeps its size).
         radius, length: the sleeve's, m (default the JACO's: a 250 mm sheet wrapped once, 320 mm long);
             the sheet is ``2 pi radius`` x ``length``.
         electrodes: on the sheet's perimeter, equally spaced (the paper's sheet: 16).
@@ -97,6 +107,7 @@ class EITSkin(nn.Module):
         tolerance, full_depth: the contact model of :func:`torchgf.sim.skin.contact_pressure`, m.
         rate_hz: the read-out rate (the paper's: 40 Hz).
         seed: the noise generator's seed.
+        readout: ``"localised"`` or ``"cells"``, how the image becomes the tactile vector (step 6).
         cache_dir: where the sheet model is cached (None: ``$XDG_CACHE_HOME/torchgf/eit`` or
             ``~/.cache/torchgf/eit``).
 
@@ -115,8 +126,8 @@ class EITSkin(nn.Module):
 
     def __init__(
         self,
-        rows: int = 8,
-        columns: int = 2,
+        rows: int = TAXEL_ROWS,
+        columns: int = TAXEL_COLUMNS,
         radius: float = SKIN_RADIUS,
         length: float = SKIN_LENGTH,
         electrodes: int = 16,
@@ -132,12 +143,12 @@ class EITSkin(nn.Module):
         full_depth: float = 1e-3,
         rate_hz: float = 40.0,
         seed: int | None = 0,
+        readout: str = "localised",
         cache_dir: str | os.PathLike | None = None,
     ) -> None:
-        super().__init__()
-        width = 2 * math.pi * radius if radius > 0 else radius
-        positive = {"radius": radius, "length": length, "contact_radius": contact_radius, "contrast": contrast,
-                    "regularisation": regularisation, "rate_hz": rate_hz}
+        super().__init__(rows, columns, radius, length, tolerance, full_depth, rate_hz, seed)
+        width = 2 * math.pi * self.radius
+        positive = {"contact_radius": contact_radius, "contrast": contrast, "regularisation": regularisation}
         for name, value in positive.items():
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
@@ -153,14 +164,13 @@ class EITSkin(nn.Module):
             raise ValueError(f"false_touch_rate must be in (0, 1), got {false_touch_rate!r}")
         if touch_threshold is not None and not (math.isfinite(touch_threshold) and 0 <= touch_threshold < 1):
             raise ValueError(f"touch_threshold must be None or in [0, 1), got {touch_threshold!r}")
-        contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
-        s, phi = taxel_surface_coordinates(rows, columns, length)
-        self.rows, self.columns, self.electrodes = int(rows), int(columns), int(electrodes)
-        self.radius, self.length, self.width = float(radius), float(length), float(width)
+        if readout not in READOUTS:
+            raise ValueError(f"readout must be one of {READOUTS}, got {readout!r}")
+        s, phi = self.taxel_s, self.taxel_phi
+        self.readout, self.electrodes, self.width = readout, int(electrodes), float(width)
         self.mesh_size, self.contact_radius, self.contrast = float(mesh_size), float(contact_radius), float(contrast)
         self.noise_std, self.regularisation, self.prior_exponent = float(noise_std), float(regularisation), float(prior_exponent)
-        self.false_touch_rate, self.tolerance, self.full_depth = float(false_touch_rate), float(tolerance), float(full_depth)
-        self.rate_hz = float(rate_hz)
+        self.false_touch_rate = float(false_touch_rate)
 
         model = sheet.load_sheet_model(self.width, self.length, self.electrodes, self.mesh_size,
                                        self.regularisation, self.prior_exponent, cache_dir)
@@ -174,7 +184,7 @@ class EITSkin(nn.Module):
             "quadrature": sheet.quadrature_points(nodes, elements).reshape(-1, 2).contiguous(),  # (3E, 2) m
             "sensitivity": model["sensitivity"], "reference_voltages": model["reference_voltages"],
             "reconstruction": model["reconstruction"], "cell_average": cell_average,
-            "cell_scale": torch.ones(self.num_taxels, dtype=torch.float64), "taxel_s": s, "taxel_phi": phi,
+            "cell_scale": torch.ones(self.num_taxels, dtype=torch.float64),
         }
         for name, value in buffers.items():
             self.register_buffer(name, value)
@@ -188,8 +198,8 @@ class EITSkin(nn.Module):
         if not bool((own > 0).all()):
             raise RuntimeError(f"a press on a cell's centre does not raise that cell's reading: {own.tolist()} (mesh too coarse for the grid?)")
         self.cell_scale = 1.0 / own
-        readout = self.cell_scale[:, None] * (cell_average @ model["reconstruction"])  # (T, M)
-        self.register_buffer("no_contact_std", self.voltage_noise_std * readout.norm(dim=1))
+        cell_readout = self.cell_scale[:, None] * (cell_average @ model["reconstruction"])  # (T, M)
+        self.register_buffer("no_contact_std", self.voltage_noise_std * cell_readout.norm(dim=1))
         self.touch_threshold = (sheet.threshold_for_rate(self.no_contact_std, self.false_touch_rate)
                                 if touch_threshold is None else float(touch_threshold))
         if self.touch_threshold >= 1.0:  # the tactile vector is clipped to [0, 1]: no touch could pass
@@ -198,10 +208,6 @@ class EITSkin(nn.Module):
                 f"needs a touch threshold of {self.touch_threshold:.3f}, above a full press's reading of 1 "
                 f"(lower noise_std, or raise contrast or regularisation)")
         self.to(torch.float32)
-        self.seed = seed
-        self.generator = torch.Generator()
-        if seed is not None:
-            self.generator.manual_seed(int(seed))
 
     def false_touch_bound(self, threshold: float | None = None) -> float:
         """The union bound on the chance that a no-contact reading has a cell above ``threshold``
@@ -210,11 +216,6 @@ class EITSkin(nn.Module):
 
     # ---- sizes and the taxel skin's interface ------------------------------------------------
     @property
-    def num_taxels(self) -> int:
-        """T, the tactile vector's length (``rows * columns``)."""
-        return self.rows * self.columns
-
-    @property
     def num_measurements(self) -> int:
         """M, the voltages per frame: ``electrodes * (electrodes - 3)`` (208 for 16)."""
         return self.electrodes * (self.electrodes - 3)
@@ -222,19 +223,6 @@ class EITSkin(nn.Module):
     @property
     def num_elements(self) -> int:
         return int(self.elements.shape[0])
-
-    @property
-    def period_s(self) -> float:
-        """Seconds between two read-outs."""
-        return 1.0 / self.rate_hz
-
-    def visible_from_front(self, tolerance_rad: float = 1e-6) -> Tensor:
-        """``(T,)`` bool: the cells on the front half of the sleeve (``|phi| <= pi/2``)."""
-        return self.taxel_phi.abs() <= math.pi / 2 + tolerance_rad
-
-    def pressure(self, distance: Tensor | float) -> Tensor | float:
-        """Contact signed distances (m) -> pressures in [0, 1] (:func:`torchgf.sim.skin.contact_pressure`)."""
-        return contact_pressure(distance, self.tolerance, self.full_depth)
 
     def sheet_xy(self, s: Tensor, phi: Tensor) -> Tensor:
         """Sleeve coordinates ``s`` m, ``phi`` rad (any shape ``(...)``) -> sheet ``(..., 2)`` m
@@ -269,8 +257,8 @@ class EITSkin(nn.Module):
         """``(B, M)`` voltages -> ``(B, E)`` reconstructed log-conductivity change (step 3)."""
         return (voltages - self.reference_voltages) @ self.reconstruction.T
 
-    def tactile(self, image: Tensor) -> Tensor:
-        """``(B, E)`` image -> ``(B, T)`` tactile vector in [0, 1] (step 4)."""
+    def cells(self, image: Tensor) -> Tensor:
+        """``(B, E)`` image -> ``(B, T)`` cell readings in [0, 1] (step 4)."""
         return (image @ self.cell_average.T * self.cell_scale).clamp(0.0, 1.0)
 
     def locate_mm(self, image: Tensor) -> Tensor:
@@ -279,12 +267,35 @@ class EITSkin(nn.Module):
         weight = (image - 0.5 * peak).clamp_min(0.0) * self.element_areas
         return 1e3 * (weight @ self.element_centres) / weight.sum(1, keepdim=True)
 
+    def cell_weights(self, location_mm: Tensor) -> Tensor:
+        """``(B, 2)`` sheet points (x around, y along, mm; NaN: none) -> ``(B, T)`` bilinear weights
+        on the cell centres (hat functions one pitch wide, clamped to the outermost centres, so
+        each row sums to 1; all 0 where the point is NaN)."""
+        pitch_x, pitch_y = 1e3 * self.width / self.columns, 1e3 * self.length / self.rows
+        u = ((location_mm[:, 0] + 500.0 * self.width) / pitch_x - 0.5).clamp(0.0, self.columns - 1)
+        v = ((location_mm[:, 1] + 500.0 * self.length) / pitch_y - 0.5).clamp(0.0, self.rows - 1)
+        grid_u = torch.arange(self.columns, dtype=location_mm.dtype, device=location_mm.device)
+        grid_v = torch.arange(self.rows, dtype=location_mm.dtype, device=location_mm.device)
+        along = (1.0 - (v[:, None] - grid_v).abs()).clamp_min(0.0)  # (B, rows)
+        around = (1.0 - (u[:, None] - grid_u).abs()).clamp_min(0.0)  # (B, columns)
+        return (along[:, :, None] * around[:, None, :]).flatten(1).nan_to_num(0.0)
+
+    def tactile(self, image: Tensor, location_mm: Tensor | None = None) -> Tensor:
+        """``(B, E)`` image -> ``(B, T)`` tactile vector in [0, 1] by :attr:`readout` (step 6);
+        ``location_mm`` ``(B, 2)``: the image's decoded contact, if already computed."""
+        cells = self.cells(image)
+        if self.readout == "cells":
+            return cells
+        where = self.locate_mm(image) if location_mm is None else location_mm
+        return cells.amax(1, keepdim=True) * self.cell_weights(where)
+
     def decode(self, voltages: Tensor) -> EITReading:
         """Measured ``voltages (B, M)`` -> the :class:`EITReading` they give (steps 3-5)."""
         check_tensor(voltages, "voltages", ndim=2, last=self.num_measurements, dims=f"(B, M={self.num_measurements})")
         check_floating(voltages, "voltages")
         image = self.image(voltages.to(self.reference_voltages))
-        return EITReading(voltages, image, self.tactile(image), self.locate_mm(image))
+        where = self.locate_mm(image)
+        return EITReading(voltages, image, self.tactile(image, where), where)
 
     def sense(self, s: Tensor, phi: Tensor, pressure: Tensor, noise: bool = True) -> EITReading:
         """Contacts at sleeve coordinates ``s`` m, ``phi`` rad with ``pressure`` in [0, 1], each
@@ -307,7 +318,8 @@ class EITSkin(nn.Module):
             change = self.conductivity_change(s, phi, pressure)
         voltages = self.voltages(change, noise=noise)
         image = self.image(voltages)
-        reading = EITReading(voltages, image, self.tactile(image), self.locate_mm(image))
+        where = self.locate_mm(image)
+        reading = EITReading(voltages, image, self.tactile(image, where), where)
         return EITReading(*(x[0] for x in reading)) if unbatched else reading
 
     def from_surface(self, s: Tensor, phi: Tensor, pressure: Tensor) -> Tensor:
@@ -354,5 +366,5 @@ class EITSkin(nn.Module):
             f"electrodes={self.electrodes}, mesh_size={self.mesh_size}, elements={self.num_elements}, "
             f"contact_radius={self.contact_radius}, contrast={self.contrast}, noise_std={self.noise_std}, "
             f"regularisation={self.regularisation}, prior_exponent={self.prior_exponent}, "
-            f"touch_threshold={self.touch_threshold:.4f}, rate_hz={self.rate_hz}"
+            f"touch_threshold={self.touch_threshold:.4f}, rate_hz={self.rate_hz}, readout={self.readout!r}"
         )
