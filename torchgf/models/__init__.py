@@ -1,6 +1,7 @@
 """The papers' models, composed of torchgf.nn modules."""
 
 from torchgf.models.body_schema import BodySchema, PeripersonalReading
+from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 
-__all__ = ["BodySchema", "PeripersonalReading", "SpatialLearningModel", "StepOutput"]
+__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "SpatialLearningModel", "StepOutput"]

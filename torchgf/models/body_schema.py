@@ -22,35 +22,14 @@ Shapes: angles ``(B,)`` degrees; touch ``(B, T)``; fields ``(B, H, W)``; pixel c
 
 from __future__ import annotations
 
-import math
-from typing import NamedTuple
-
 import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.nn import GainField, GaussianField2d, GaussianMask2d, GoSignalSGD, MeanFieldFilter, PopulationCode, WinnerTakeAll
+from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading
+from torchgf.nn import GainField, GaussianField2d, GoSignalSGD, PopulationCode
 
-
-class PeripersonalReading(NamedTuple):
-    """TH's output for each sample.
-
-    Attributes:
-        field: ``(B, H, W)`` the product of the arm's and the target's fields.
-        mutual_centre: ``(B, 2)`` px, the winner of ``field``.
-        proximity: ``(B,)`` in [0, 1]: ``field``'s amplitude at the mutual centre, 1 on a touch.
-        orientation: ``(B, 2)`` px, mutual centre minus target position (toward the arm).
-        orientation_rad: ``(B,)`` the angle of ``orientation`` in the image (atan2(dy, dx), y down);
-            NaN where there is no direction: the mutual centre within half a pixel of the target,
-            the proximity below ``orientation_floor`` (the product field is then only the
-            Gaussians' far tails, and its winner no place), or the target not seen.
-    """
-
-    field: Tensor
-    mutual_centre: Tensor
-    proximity: Tensor
-    orientation: Tensor
-    orientation_rad: Tensor
+__all__ = ["BodySchema", "PeripersonalReading"]
 
 
 class BodySchema(nn.Module):
@@ -102,10 +81,8 @@ class BodySchema(nn.Module):
         super().__init__()
         if n_taxels < 1:
             raise ValueError(f"n_taxels must be >= 1, got {n_taxels}")
-        for name, v in (("large_threshold", large_threshold), ("small_threshold", small_threshold),
-                        ("touch_threshold", touch_threshold), ("orientation_floor", orientation_floor)):
-            if not 0 <= v < 1:
-                raise ValueError(f"{name} must lie in [0, 1), got {v}")
+        if not 0 <= touch_threshold < 1:
+            raise ValueError(f"touch_threshold must lie in [0, 1), got {touch_threshold}")
         if isinstance(n_motor_units, bool) or not isinstance(n_motor_units, int) or n_motor_units < 3:
             raise ValueError(f"n_motor_units must be an int >= 3 (the motor code's peak decoding reads three "
                              f"units), got {n_motor_units!r}")
@@ -120,14 +97,16 @@ class BodySchema(nn.Module):
         nn.init.zeros_(self.arm_in_eye.factor_out if mode == "factored" else self.arm_in_eye.weight)
         self.rule = GoSignalSGD(lr=lr)
         self.teaching_field_of = GaussianField2d(height, width, teaching_sigma_px)
-        self.target_field_of = GaussianField2d(height, width, target_sigma_px)
-        self.mask = GaussianMask2d(mask_sigma_px)
-        self.large = MeanFieldFilter(large_filter, threshold=None)
-        self.large_threshold = float(large_threshold)
-        self.small = MeanFieldFilter(small_filter, threshold=small_threshold)
-        self.winner = WinnerTakeAll("hard")
+        self.readout = PeripersonalReadout(height, width, target_sigma_px=target_sigma_px, mask_sigma_px=mask_sigma_px,
+                                           large_filter=large_filter, large_threshold=large_threshold,
+                                           small_filter=small_filter, small_threshold=small_threshold,
+                                           orientation_floor=orientation_floor)
         self.touch_threshold = float(touch_threshold)
-        self.orientation_floor = float(orientation_floor)
+
+    @property
+    def orientation_floor(self) -> float:
+        """Below this proximity TH reports no orientation (the readout's)."""
+        return self.readout.orientation_floor
 
     # -- HE -------------------------------------------------------------------------------------
     def _on_device(self, t: Tensor, name: str) -> None:
@@ -186,24 +165,19 @@ class BodySchema(nn.Module):
         return self.arm_field(angle, torch.ones(angle.shape[0], self.n_taxels, dtype=angle.dtype, device=angle.device))
 
     def denoise(self, field: Tensor) -> Tensor:
-        """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``.
-
-        The first threshold is a fraction of each filtered field's maximum (0.5: the half-maximum
-        contour, the edge of a blurred silhouette); the second applies to the binary field."""
-        smoothed = self.large(field)
-        peak = smoothed.flatten(1).amax(1).clamp_min(torch.finfo(field.dtype).tiny).view(-1, 1, 1)
-        first = (smoothed >= self.large_threshold * peak).to(field.dtype)
-        return self.small(first)
+        """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``
+        (:meth:`PeripersonalReadout.denoise`)."""
+        return self.readout.denoise(field)
 
     def peripersonal_field(self, angle_deg: Tensor | float) -> Tensor:
         """The arm's receptive field: the Gaussian 2-D mask over the denoised body schema,
         peak 1 on the arm, falling off around it ``(B, H, W)``."""
-        return self.mask(self.denoise(self.body_schema(angle_deg)))
+        return self.readout.peripersonal(self.denoise(self.body_schema(angle_deg)))
 
     # -- TE -------------------------------------------------------------------------------------
     def target_field(self, target_px: Tensor) -> Tensor:
         """TE: the Gaussian field ``(B, H, W)`` of the target found at ``target_px`` ``(B, 2)``."""
-        return self.target_field_of(target_px.to(self.motor.centers.dtype))
+        return self.readout.target_field(target_px.to(self.motor.centers.dtype))
 
     # -- TH -------------------------------------------------------------------------------------
     def relate(self, arm_field: Tensor, target_px: Tensor, touch: Tensor | None = None,
@@ -212,34 +186,12 @@ class BodySchema(nn.Module):
         (e.g. :meth:`peripersonal_field`) and the target's position ``(B, 2)`` px; ``seen``
         ``(B,)`` bool (default all) marks where vision found it: elsewhere ``target_px`` is
         ignored (it may be NaN), TE is empty, and only a touch gives a proximity."""
-        dims = f"(B, H={self.height}, W={self.width})"
-        check_tensor(arm_field, "arm_field", ndim=3, dims=dims)
-        if tuple(arm_field.shape[1:]) != (self.height, self.width):
-            raise ValueError(f"arm_field must have shape {dims}, got shape {tuple(arm_field.shape)}")
+        check_tensor(arm_field, "arm_field", ndim=3, dims=f"(B, H={self.height}, W={self.width})")
         check_tensor(target_px, "target_px", ndim=2, last=2, dims=f"(B={arm_field.shape[0]}, 2)")
-        if target_px.shape[0] != arm_field.shape[0]:
-            raise ValueError(f"target_px must have shape (B={arm_field.shape[0]}, 2), got shape {tuple(target_px.shape)}")
         self._on_device(arm_field, "arm_field")
         self._on_device(target_px, "target_px")
-        if seen is None:
-            target = self.target_field(target_px)
-        else:
-            check_tensor(seen, "seen", ndim=1, dims=f"(B={arm_field.shape[0]},)")
-            if seen.shape[0] != arm_field.shape[0] or seen.dtype != torch.bool:
-                raise ValueError(f"seen must have shape (B={arm_field.shape[0]},) and dtype bool, got {tuple(seen.shape)} {seen.dtype}")
-            target_px = torch.where(seen[:, None], target_px, torch.zeros_like(target_px))
-            target = self.target_field(target_px) * seen.to(arm_field.dtype).view(-1, 1, 1)
-        product = arm_field * target
-        win = self.winner(product)
-        proximity = win.value.clamp(0.0, 1.0)
-        if touch is not None:
-            touched = self._touch(touch).amax(1) > self.touch_threshold
-            proximity = torch.where(touched, torch.ones_like(proximity), proximity)
-        orientation = win.coords - target_px.to(win.coords.dtype)
-        angle = torch.atan2(orientation[:, 1], orientation[:, 0])
-        directed = (orientation.norm(dim=1) >= 0.5) & (win.value >= self.orientation_floor)
-        angle = torch.where(directed, angle, torch.full_like(angle, math.nan))
-        return PeripersonalReading(product, win.coords, proximity, orientation, angle)
+        touched = None if touch is None else self._touch(touch).amax(1) > self.touch_threshold
+        return self.readout.relate(arm_field, target_px, touched, seen)
 
     def forward(self, angle_deg: Tensor | float, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:
         """HE (whole arm, masked) x TE -> TH, for an angle and a target seen at ``target_px``."""

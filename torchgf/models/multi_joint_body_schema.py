@@ -1,0 +1,339 @@
+"""A body schema over several joints (beyond Pugach et al. 2019, who move one): HE maps the joint
+angles' population codes and the touch to the visual field, and the paper's readout (denoising,
+mask, TE, TH: :class:`~torchgf.models.peripersonal_readout.PeripersonalReadout`) reads it.
+
+**The composition.** A link's place in the image depends only on the joints before it (the upper
+arm on J2, the forearm on J2 and J3, the hand on all three), so each skin part has its own gain
+field over the Kronecker product of its prefix joints' codes. The dense product of three
+100-unit codes, a hand patch and a 120 x 160 image would need 1e6 x T x 19200 weights (77 GB per
+taxel in float32), so two choices keep it small:
+
+- **separable image outputs**: each taxel's field is the outer product of a row code ``(H,)``
+  and a column code ``(W,)`` (H + W = 280 outputs instead of H x W = 19200: 69x fewer weights);
+  the teaching field of a touch, a Gaussian bump, is separable exactly, and the body schema is
+  the sum of the taxels' outer products, so the arm keeps its shape;
+- **coarser codes for deeper parts** (``units_by_depth``): a part over k joints codes each with
+  ``units_by_depth[k-1]`` units, since its code has that many units to the power k per taxel,
+  each of which the learning stream must visit.
+
+Each part's weight is a table of rows ``(T_part * n_code, H + W)``; a touch reads and writes only
+the rows of its taxels at the few code units that are not zero (each joint's code is truncated
+at ``motor_truncate`` sigmas), with the go-signal delta rule of :class:`torchgf.nn.GoSignalSGD`.
+
+Shapes: angles ``(B, J)`` degrees; touch ``(B, T)`` (the parts' taxels in the order of
+``parts``); fields ``(B, H, W)``; pixel coordinates ``(B, 2)`` as (x, y) = (column, row).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading
+from torchgf.nn import GaussianField2d, PopulationCode
+
+__all__ = ["MultiJointBodySchema", "product_code", "separable_marginals"]
+
+
+def product_code(codes: Sequence[Tensor], keep: int) -> tuple[Tensor, Tensor]:
+    """The Kronecker product of the joints' codes, each normalised to unit length and cut to its
+    ``keep`` largest units: ``codes[m]`` ``(B, n)`` -> ``(index (B, keep**M), value (B, keep**M))``,
+    index ``((i_0 n + i_1) n + i_2) ...`` into the ``n**M`` product units (unit length in total:
+    one learning rate suits any number of joints, whose raw product's squared norm grows as 3.5**M
+    for 2-unit-wide codes)."""
+    b = codes[0].shape[0]
+    index = torch.zeros(b, 1, dtype=torch.long, device=codes[0].device)
+    value = torch.ones(b, 1, dtype=codes[0].dtype, device=codes[0].device)
+    for code in codes:
+        n = code.shape[1]
+        code = code / code.norm(dim=1, keepdim=True).clamp_min(torch.finfo(code.dtype).tiny)
+        v, i = code.topk(min(keep, n), dim=1)
+        index = (index[:, :, None] * n + i[:, None, :]).reshape(b, -1)
+        value = (value[:, :, None] * v[:, None, :]).reshape(b, -1)
+    return index, value
+
+
+def separable_marginals(field: Tensor) -> Tensor:
+    """The separable outputs ``(B, H + W)`` whose outer product is ``field`` ``(B, H, W)`` when it
+    is separable (e.g. a Gaussian bump): the row sums and column sums, each over the square root
+    of the field's total (its rank-1 approximation by marginals otherwise)."""
+    total = field.sum((1, 2)).clamp_min(torch.finfo(field.dtype).tiny).sqrt()[:, None]
+    return torch.cat([field.sum(2), field.sum(1)], 1) / total
+
+
+class _PartField(nn.Module):
+    """One skin part's gain field: codes of its joints, and rows ``(T * n_code, H + W)``."""
+
+    def __init__(self, n_taxels: int, joints: tuple[int, ...], ranges: Sequence[Sequence[float]], n_units: int,
+                 sigma_units: float, truncate: float, out: int, device, dtype) -> None:
+        super().__init__()
+        self.n_taxels, self.joints, self.n_units = n_taxels, joints, n_units
+        self.codes = nn.ModuleList()
+        for j in joints:
+            low, high = (float(v) for v in ranges[j])
+            spacing = (high - low) / (n_units - 1)
+            self.codes.append(PopulationCode(n_units, low=low, high=high, sigma=sigma_units * spacing, out_of_range="error",
+                                             truncate=truncate, device=device, dtype=dtype))
+        self.keep = min(n_units, 2 * math.floor(truncate * sigma_units) + 1)  # the units within the truncation
+        self.n_code = n_units ** len(joints)
+        # learned by the delta rule in place, not by autograd: reading the schema builds no graph
+        self.weight = nn.Parameter(torch.zeros(n_taxels * self.n_code, out, device=device, dtype=dtype), requires_grad=False)
+
+    def code(self, angles: Tensor) -> tuple[Tensor, Tensor]:
+        return product_code([c(angles[:, j]) for c, j in zip(self.codes, self.joints)], self.keep)
+
+    def bags(self, index: Tensor, value: Tensor, touch: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """The rows each sample reads: (rows (P*K,), weights (P*K,), offsets (B,), sample of each pair (P,))."""
+        sample, taxel = touch.nonzero(as_tuple=True)  # sorted by sample
+        rows = (taxel[:, None] * self.n_code + index[sample]).reshape(-1)
+        weights = (touch[sample, taxel][:, None] * value[sample]).reshape(-1)
+        counts = torch.bincount(sample, minlength=touch.shape[0]) * index.shape[1]
+        offsets = torch.zeros_like(counts)
+        offsets[1:] = counts.cumsum(0)[:-1]
+        return rows, weights, offsets, sample
+
+    def forward(self, index: Tensor, value: Tensor, touch: Tensor) -> Tensor:
+        """Separable outputs ``(B, H + W)`` for the touch ``(B, T_part)`` at the codes."""
+        rows, weights, offsets, _ = self.bags(index, value, touch)
+        return F.embedding_bag(rows, self.weight, offsets, mode="sum", per_sample_weights=weights)
+
+    def per_taxel(self, index: Tensor, value: Tensor) -> Tensor:
+        """Every taxel's separable outputs ``(B, T_part, H + W)``."""
+        b, k = index.shape
+        rows = (torch.arange(self.n_taxels, device=index.device)[None, :, None] * self.n_code + index[:, None, :]).reshape(-1)
+        weights = value[:, None, :].expand(b, self.n_taxels, k).reshape(-1)
+        offsets = torch.arange(0, b * self.n_taxels * k, k, device=index.device)
+        return F.embedding_bag(rows, self.weight, offsets, mode="sum", per_sample_weights=weights).view(b, self.n_taxels, -1)
+
+    def extra_repr(self) -> str:
+        return f"n_taxels={self.n_taxels}, joints={self.joints}, n_units={self.n_units}, rows={tuple(self.weight.shape)}"
+
+
+class MultiJointBodySchema(nn.Module):
+    """HE over several joints, with BodySchema's readout (denoising, mask, TE, TH).
+
+    Args:
+        parts: ``{name: (n_taxels, joint_indices)}``, the skin parts in the touch vector's order
+            and the joints each part's place depends on (e.g. ``{"upper_arm": (T_u, (0,)),
+            "forearm": (T_f, (0, 1)), "hand": (T_h, (0, 1, 2))}``).
+        height, width: the visual field, H x W (the camera's pixels, 120 x 160).
+        joint_ranges_deg: ``((low, high), ...)`` the coded range of each joint, degrees (the
+            world's; an angle outside it is refused by name).
+        units_by_depth: a part over k joints codes each joint with ``units_by_depth[k-1]`` units:
+            100 for one joint (the paper's code), 50 and 25 deeper, which keeps the forearm's and
+            the hand's product codes at 2 500 and 15 625 units (each visited by the learning
+            stream) and the three-joint HE under the 2 GB budget.
+        motor_sigma_units: each joint code's tuning width in unit spacings (2, as BodySchema's:
+            neighbouring poses share units, so HE generalises between the poses it is taught at).
+        motor_truncate: each code is exactly zero beyond this many sigmas (3: 13 units per joint).
+        lr: the go-signal SGD learning rate on the unit-length product code: 0.35 is the step
+            of BodySchema's (lr 0.1 on a one-joint code of squared norm 3.5).
+        teaching_sigma_px: the width of the touched target's Gaussian field HE learns (D), px.
+        target_sigma_px, mask_sigma_px, large_filter, large_threshold, small_filter,
+            small_threshold, orientation_floor: the readout's, as :class:`~torchgf.models.BodySchema`'s
+            (the same values, for the same reasons: see there).
+        touch_threshold: a taxel activation above this is a touch (the go-signal); activations at
+            or below it read as 0. Set it from the skin's noise; 0.05 is the noise-free skin's.
+
+    Attributes:
+        fields: ``{part: _PartField}``, each with ``codes`` (one PopulationCode per joint) and
+            ``weight`` ``(T_part * n_units**k, H + W)``, starting at zero.
+        readout: the :class:`PeripersonalReadout`.
+    """
+
+    def __init__(self, parts: dict, height: int = 120, width: int = 160, *, joint_ranges_deg: Sequence[Sequence[float]],
+                 units_by_depth: Sequence[int] = (100, 50, 25), motor_sigma_units: float = 2.0, motor_truncate: float = 3.0,
+                 lr: float = 0.35, teaching_sigma_px: float = 2.0, target_sigma_px: float = 4.0, mask_sigma_px: float = 10.0,
+                 large_filter: int = 7, large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
+                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, device=None, dtype=None) -> None:
+        super().__init__()
+        if not isinstance(parts, dict) or not parts:
+            raise ValueError(f"parts must be a non-empty dict {{name: (n_taxels, joint_indices)}}, got {parts!r}")
+        ranges = [tuple(r) for r in joint_ranges_deg]
+        if any(len(r) != 2 or not r[1] > r[0] for r in ranges):
+            raise ValueError(f"joint_ranges_deg must be ((low, high), ...) with high > low, got {joint_ranges_deg!r}")
+        units = [int(u) for u in units_by_depth]
+        if any(u < 3 for u in units):
+            raise ValueError(f"units_by_depth must be ints >= 3 (a code's peak decoding reads three units), got {units_by_depth!r}")
+        if not 0 <= touch_threshold < 1:
+            raise ValueError(f"touch_threshold must lie in [0, 1), got {touch_threshold}")
+        if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not math.isfinite(lr) or not lr > 0:
+            raise ValueError(f"lr must be a finite number > 0, got {lr!r}")
+        self.height, self.width, self.n_joints = int(height), int(width), len(ranges)
+        self.fields = nn.ModuleDict()
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, spec in parts.items():
+            try:
+                n_taxels, joints = int(spec[0]), tuple(int(j) for j in spec[1])
+            except (TypeError, ValueError, IndexError):
+                raise ValueError(f"parts[{name!r}] must be (n_taxels, joint_indices), got {spec!r}") from None
+            if n_taxels < 1 or not joints or len(set(joints)) != len(joints) or not all(0 <= j < len(ranges) for j in joints):
+                raise ValueError(f"parts[{name!r}] must have n_taxels >= 1 and distinct joint indices in [0, {len(ranges)}), got {spec!r}")
+            if len(joints) > len(units):
+                raise ValueError(f"parts[{name!r}] depends on {len(joints)} joints but units_by_depth={units_by_depth!r} has {len(units)}")
+            self.fields[name] = _PartField(n_taxels, joints, ranges, units[len(joints) - 1], motor_sigma_units, motor_truncate,
+                                           self.height + self.width, device, dtype)
+            self.slices[name] = slice(start, start + n_taxels)
+            start += n_taxels
+        self.n_taxels = start
+        self.lr = float(lr)
+        self.touch_threshold = float(touch_threshold)
+        self.teaching_field_of = GaussianField2d(height, width, teaching_sigma_px)
+        self.readout = PeripersonalReadout(height, width, target_sigma_px=target_sigma_px, mask_sigma_px=mask_sigma_px,
+                                           large_filter=large_filter, large_threshold=large_threshold,
+                                           small_filter=small_filter, small_threshold=small_threshold,
+                                           orientation_floor=orientation_floor)
+
+    # -- inputs ---------------------------------------------------------------------------------
+    @property
+    def _weight(self) -> Tensor:
+        return next(iter(self.fields.values())).weight
+
+    def _on_device(self, t: Tensor, name: str) -> None:
+        if t.device != self._weight.device:
+            raise ValueError(f"{name} is on {t.device} but the model is on {self._weight.device}; move one of them")
+
+    def _angles(self, angles_deg: Tensor) -> Tensor:
+        check_tensor(angles_deg, "angles_deg", ndim=2, last=self.n_joints, dims=f"(B, J={self.n_joints})")
+        self._on_device(angles_deg, "angles_deg")
+        if angles_deg.dtype == torch.bool or angles_deg.is_complex():
+            raise TypeError(f"angles_deg must be real degrees, got dtype {angles_deg.dtype}")
+        return angles_deg.to(self._weight.dtype)
+
+    def _touch(self, touch: Tensor, batch: int) -> Tensor:
+        check_tensor(touch, "touch", ndim=2, last=self.n_taxels, dims=f"(B={batch}, T={self.n_taxels})")
+        self._on_device(touch, "touch")
+        if touch.shape[0] != batch:
+            raise ValueError(f"touch must have shape (B={batch}, T={self.n_taxels}), got shape {tuple(touch.shape)}")
+        touch = touch.to(self._weight.dtype)
+        return torch.where(touch > self.touch_threshold, touch, torch.zeros_like(touch))
+
+    def _parts(self, parts) -> list[str]:
+        names = list(self.fields) if parts is None else [parts] if isinstance(parts, str) else list(parts)
+        unknown = [p for p in names if p not in self.fields]
+        if unknown:
+            raise ValueError(f"parts must be among {list(self.fields)}, got {unknown}")
+        return names
+
+    # -- HE -------------------------------------------------------------------------------------
+    def separable_output(self, angles_deg: Tensor, touch: Tensor) -> Tensor:
+        """HE's separable outputs ``(B, H + W)`` (row code, then column code) for a touch ``(B, T)``."""
+        angles = self._angles(angles_deg)
+        touch = self._touch(touch, angles.shape[0])
+        return self._output(angles, touch)
+
+    def _output(self, angles: Tensor, touch: Tensor) -> Tensor:
+        z = torch.zeros(angles.shape[0], self.height + self.width, dtype=angles.dtype, device=angles.device)
+        for name, part in self.fields.items():
+            z = z + part(*part.code(angles), touch[:, self.slices[name]])
+        return z
+
+    def arm_field(self, angles_deg: Tensor, touch: Tensor) -> Tensor:
+        """HE's visual prediction ``(B, H, W)`` for a touch ``(B, T)``: the outer product of the
+        separable outputs (a touch is one place: its taxels lie together)."""
+        z = self.separable_output(angles_deg, touch)
+        return z[:, : self.height, None] * z[:, None, self.height:]
+
+    def teaching_field(self, target_px: Tensor) -> Tensor:
+        """The desired output D ``(B, H, W)`` for a touched target seen at ``target_px`` ``(B, 2)``."""
+        return self.teaching_field_of(target_px.to(self._weight.dtype))
+
+    @torch.no_grad()
+    def learn(self, angles_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+        """One go-signal SGD step of HE toward ``target_field`` ``(B, H, W)`` (e.g.
+        :meth:`teaching_field` of where vision found the touching target), on its separable
+        marginals (:func:`separable_marginals`).
+
+        ``go`` ``(B,)`` >= 0 defaults to 1 where any taxel exceeds ``touch_threshold``, else 0
+        (no touch, no learning). Returns the go-weighted error ``sum_b g_b |Z_b - D_b|^2 / 2`` of
+        the separable outputs before the step (the quantity the rule descends)."""
+        angles = self._angles(angles_deg)
+        check_finite(touch, "touch")  # sensor data about to write weights: checked once, here
+        touch = self._touch(touch, angles.shape[0])
+        check_tensor(target_field, "target_field", ndim=3, dims=f"(B, H={self.height}, W={self.width})")
+        if tuple(target_field.shape) != (angles.shape[0], self.height, self.width):
+            raise ValueError(f"target_field must have shape (B={angles.shape[0]}, H={self.height}, W={self.width}), "
+                             f"got shape {tuple(target_field.shape)}")
+        self._on_device(target_field, "target_field")
+        check_finite(target_field, "target_field")
+        if go is None:
+            go = (touch.amax(1) > self.touch_threshold).to(touch.dtype)
+        else:
+            check_tensor(go, "go", ndim=1, dims=f"(B={angles.shape[0]},)")
+            self._on_device(go, "go")
+            if go.shape[0] != angles.shape[0]:
+                raise ValueError(f"go must have shape (B={angles.shape[0]},), got shape {tuple(go.shape)}")
+            go = go.to(touch.dtype)
+            check_finite(go, "go")
+            if bool((go < 0).any()):
+                raise ValueError(f"go must be >= 0 (a go-signal scales the learning rate), got min {go.min().item():g}")
+        touch = touch * (go > 0).to(touch.dtype)[:, None]  # a zero go-signal reads and writes no row
+        d = separable_marginals(target_field.to(touch.dtype))
+        codes = {name: part.code(angles) for name, part in self.fields.items()}
+        z = torch.zeros_like(d)
+        for name, part in self.fields.items():
+            z = z + part(*codes[name], touch[:, self.slices[name]])
+        err = z - d
+        loss = 0.5 * (go * err.pow(2).sum(1)).sum()
+        if not bool(torch.isfinite(loss)):
+            raise FloatingPointError(f"the go-weighted error is {loss.item()}: learning diverged or the inputs overflow; "
+                                     f"the weights were left unchanged (lower lr={self.lr})")
+        delta = go[:, None] * err  # dE/dZ
+        for name, part in self.fields.items():
+            rows, weights, _, sample = part.bags(*codes[name], touch[:, self.slices[name]])
+            if rows.numel():
+                k = codes[name][0].shape[1]
+                part.weight.index_add_(0, rows, weights[:, None] * delta[sample].repeat_interleave(k, 0), alpha=-self.lr)
+        return loss
+
+    def body_schema(self, angles_deg: Tensor, parts=None) -> Tensor:
+        """The whole arm (or the named ``parts``) in the visual field: the sum over every taxel
+        of its field, the outer product of its separable outputs, ``(B, H, W)``."""
+        angles = self._angles(angles_deg)
+        field = torch.zeros(angles.shape[0], self.height, self.width, dtype=angles.dtype, device=angles.device)
+        for name in self._parts(parts):
+            part = self.fields[name]
+            z = part.per_taxel(*part.code(angles))  # (B, T_part, H + W)
+            field = field + torch.einsum("bth,btw->bhw", z[..., : self.height], z[..., self.height:])
+        return field
+
+    def denoise(self, field: Tensor) -> Tensor:
+        """Fig. 7's denoising, a binary ``(B, H, W)`` (:meth:`PeripersonalReadout.denoise`)."""
+        return self.readout.denoise(field)
+
+    def peripersonal_field(self, angles_deg: Tensor, parts=None) -> Tensor:
+        """The Gaussian 2-D mask over the denoised body schema: peak 1 on the arm ``(B, H, W)``."""
+        return self.readout.peripersonal(self.denoise(self.body_schema(angles_deg, parts)))
+
+    # -- TE, TH ---------------------------------------------------------------------------------
+    def target_field(self, target_px: Tensor) -> Tensor:
+        """TE: the Gaussian field ``(B, H, W)`` of the target found at ``target_px`` ``(B, 2)``."""
+        return self.readout.target_field(target_px.to(self._weight.dtype))
+
+    def relate(self, arm_field: Tensor, target_px: Tensor, touch: Tensor | None = None,
+               seen: Tensor | None = None) -> PeripersonalReading:
+        """TH, as :meth:`BodySchema.relate`: the target relative to the arm's receptive field
+        ``(B, H, W)``; ``touch`` ``(B, T)`` makes the proximity 1 where the skin feels it."""
+        check_tensor(arm_field, "arm_field", ndim=3, dims=f"(B, H={self.height}, W={self.width})")
+        check_tensor(target_px, "target_px", ndim=2, last=2, dims=f"(B={arm_field.shape[0]}, 2)")
+        self._on_device(arm_field, "arm_field")
+        self._on_device(target_px, "target_px")
+        touched = None if touch is None else self._touch(touch, arm_field.shape[0]).amax(1) > self.touch_threshold
+        return self.readout.relate(arm_field, target_px, touched, seen)
+
+    def forward(self, angles_deg: Tensor, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:
+        """HE (whole arm, masked) x TE -> TH, for the joint angles and a target seen at ``target_px``."""
+        return self.relate(self.peripersonal_field(angles_deg), target_px, touch)
+
+    def weight_bytes(self) -> int:
+        """HE's weight memory, bytes."""
+        return sum(p.numel() * p.element_size() for p in self.parameters())
+
+    def extra_repr(self) -> str:
+        return f"n_taxels={self.n_taxels}, field={self.height}x{self.width}, lr={self.lr}"

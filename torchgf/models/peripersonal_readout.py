@@ -1,0 +1,131 @@
+"""The readout every body-schema model shares (Pugach et al. 2019, 2.2.4): the denoising of the
+body schema (Fig. 7), the Gaussian 2-D mask that makes it the peripersonal space, TE (the
+target's Gaussian field) and TH (the product of the two, read by winner-take-all).
+
+:class:`PeripersonalReadout` holds no learned state; :class:`~torchgf.models.BodySchema` (one
+joint) and :class:`~torchgf.models.MultiJointBodySchema` (several) differ only in HE, the map
+from joints and touch to the visual field, and both read it through this module.
+
+Shapes: fields ``(B, H, W)``; pixel coordinates ``(B, 2)`` as (x, y) = (column, row).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from torchgf.functional._checks import check_tensor
+from torchgf.nn import GaussianField2d, GaussianMask2d, MeanFieldFilter, WinnerTakeAll
+
+
+class PeripersonalReading(NamedTuple):
+    """TH's output for each sample.
+
+    Attributes:
+        field: ``(B, H, W)`` the product of the arm's and the target's fields.
+        mutual_centre: ``(B, 2)`` px, the winner of ``field``.
+        proximity: ``(B,)`` in [0, 1]: ``field``'s amplitude at the mutual centre, 1 on a touch.
+        orientation: ``(B, 2)`` px, mutual centre minus target position (toward the arm).
+        orientation_rad: ``(B,)`` the angle of ``orientation`` in the image (atan2(dy, dx), y down);
+            NaN where there is no direction: the mutual centre within half a pixel of the target,
+            the proximity below ``orientation_floor`` (the product field is then only the
+            Gaussians' far tails, and its winner no place), or the target not seen.
+    """
+
+    field: Tensor
+    mutual_centre: Tensor
+    proximity: Tensor
+    orientation: Tensor
+    orientation_rad: Tensor
+
+
+class PeripersonalReadout(nn.Module):
+    """Denoising, mask, TE and TH over an ``height x width`` visual field.
+
+    Every argument is required: the models that own a readout give their defaults (each
+    documented there), so that a value is written once per model.
+
+    Args:
+        height, width: the visual field, H x W.
+        target_sigma_px: TE's Gaussian width, px.
+        mask_sigma_px: the Gaussian 2-D mask around the denoised arm, px.
+        large_filter, large_threshold, small_filter, small_threshold: the denoising of Fig. 7 (a
+            mean filter of ``large_filter`` px, a threshold at ``large_threshold`` times the
+            filtered field's maximum, then a mean filter of ``small_filter`` px thresholded at
+            ``small_threshold``).
+        orientation_floor: below this proximity no orientation is reported (NaN).
+    """
+
+    def __init__(self, height: int, width: int, *, target_sigma_px: float, mask_sigma_px: float, large_filter: int,
+                 large_threshold: float, small_filter: int, small_threshold: float, orientation_floor: float) -> None:
+        super().__init__()
+        for name, v in (("large_threshold", large_threshold), ("small_threshold", small_threshold),
+                        ("orientation_floor", orientation_floor)):
+            if not 0 <= v < 1:
+                raise ValueError(f"{name} must lie in [0, 1), got {v}")
+        self.height, self.width = int(height), int(width)
+        self.target_field_of = GaussianField2d(height, width, target_sigma_px)
+        self.mask = GaussianMask2d(mask_sigma_px)
+        self.large = MeanFieldFilter(large_filter, threshold=None)
+        self.large_threshold = float(large_threshold)
+        self.small = MeanFieldFilter(small_filter, threshold=small_threshold)
+        self.winner = WinnerTakeAll("hard")
+        self.orientation_floor = float(orientation_floor)
+
+    def denoise(self, field: Tensor) -> Tensor:
+        """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``.
+
+        The first threshold is a fraction of each filtered field's maximum (0.5: the half-maximum
+        contour, the edge of a blurred silhouette); the second applies to the binary field."""
+        smoothed = self.large(field)
+        peak = smoothed.flatten(1).amax(1).clamp_min(torch.finfo(field.dtype).tiny).view(-1, 1, 1)
+        first = (smoothed >= self.large_threshold * peak).to(field.dtype)
+        return self.small(first)
+
+    def peripersonal(self, denoised: Tensor) -> Tensor:
+        """The Gaussian 2-D mask over a denoised body schema ``(B, H, W)``: peak 1 on the arm."""
+        return self.mask(denoised)
+
+    def target_field(self, target_px: Tensor) -> Tensor:
+        """TE: the Gaussian field ``(B, H, W)`` of the target found at ``target_px`` ``(B, 2)``."""
+        return self.target_field_of(target_px)
+
+    def relate(self, arm_field: Tensor, target_px: Tensor, touched: Tensor | None = None,
+               seen: Tensor | None = None) -> PeripersonalReading:
+        """TH from the arm's receptive field ``(B, H, W)`` and the target's position ``(B, 2)`` px.
+
+        ``touched`` ``(B,)`` bool (the skin felt the target: proximity 1); ``seen`` ``(B,)`` bool
+        (default all) marks where vision found the target: elsewhere ``target_px`` is ignored (it
+        may be NaN), TE is empty, and only a touch gives a proximity. Shapes are checked here;
+        devices and dtypes by the model that calls it."""
+        dims = f"(B, H={self.height}, W={self.width})"
+        check_tensor(arm_field, "arm_field", ndim=3, dims=dims)
+        if tuple(arm_field.shape[1:]) != (self.height, self.width):
+            raise ValueError(f"arm_field must have shape {dims}, got shape {tuple(arm_field.shape)}")
+        check_tensor(target_px, "target_px", ndim=2, last=2, dims=f"(B={arm_field.shape[0]}, 2)")
+        if target_px.shape[0] != arm_field.shape[0]:
+            raise ValueError(f"target_px must have shape (B={arm_field.shape[0]}, 2), got shape {tuple(target_px.shape)}")
+        if seen is None:
+            target = self.target_field(target_px.to(arm_field.dtype))
+        else:
+            check_tensor(seen, "seen", ndim=1, dims=f"(B={arm_field.shape[0]},)")
+            if seen.shape[0] != arm_field.shape[0] or seen.dtype != torch.bool:
+                raise ValueError(f"seen must have shape (B={arm_field.shape[0]},) and dtype bool, got {tuple(seen.shape)} {seen.dtype}")
+            target_px = torch.where(seen[:, None], target_px, torch.zeros_like(target_px))
+            target = self.target_field(target_px.to(arm_field.dtype)) * seen.to(arm_field.dtype).view(-1, 1, 1)
+        product = arm_field * target
+        win = self.winner(product)
+        proximity = win.value.clamp(0.0, 1.0)
+        if touched is not None:
+            proximity = torch.where(touched, torch.ones_like(proximity), proximity)
+        orientation = win.coords - target_px.to(win.coords.dtype)
+        angle = torch.atan2(orientation[:, 1], orientation[:, 0])
+        directed = (orientation.norm(dim=1) >= 0.5) & (win.value >= self.orientation_floor)
+        angle = torch.where(directed, angle, torch.full_like(angle, math.nan))
+        return PeripersonalReading(product, win.coords, proximity, orientation, angle)
+
+    def extra_repr(self) -> str:
+        return f"field={self.height}x{self.width}, large_threshold={self.large_threshold}, orientation_floor={self.orientation_floor}"
