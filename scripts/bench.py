@@ -1,6 +1,6 @@
 """Benchmarks: ``python scripts/bench.py NAME [--quick] --json PATH``.
 
-NAME is one of the modules in ``scripts/benchmarks/`` (gain_field, perception, place_cells) or
+NAME is one of the modules in ``scripts/benchmarks/`` (gain_field, multi_joint, perception, place_cells, ...) or
 ``all``. Each module has ``run(quick: bool) -> list[dict]`` and ``columns``; the records are
 printed as a table and written atomically to ``--json``, each with the allocator it ran under
 (``--retain-freed-memory`` keeps freed memory in the process, see ``scripts/benchmarks/_memory.py``).

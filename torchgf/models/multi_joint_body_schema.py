@@ -85,7 +85,13 @@ class _PartField(nn.Module):
         self.weight = nn.Parameter(torch.zeros(n_taxels * self.n_code, out, device=device, dtype=dtype), requires_grad=False)
 
     def code(self, angles: Tensor) -> tuple[Tensor, Tensor]:
-        return product_code([c(angles[:, j]) for c, j in zip(self.codes, self.joints)], self.keep)
+        codes = []
+        for c, j in zip(self.codes, self.joints):
+            try:
+                codes.append(c(angles[:, j]))
+            except ValueError as exc:  # the code's range check, named for the caller's argument
+                raise ValueError(f"angles_deg[:, {j}] (joint {j}): {exc}") from None
+        return product_code(codes, self.keep)
 
     def bags(self, index: Tensor, value: Tensor, touch: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         """The rows each sample reads: (rows (P*K,), weights (P*K,), offsets (B,), sample of each pair (P,))."""
