@@ -1,0 +1,171 @@
+"""The tool-use study without the simulator: the reach of a field along an axis against an
+analytic value, and the two tool-map variants on a synthetic planar three-link arm drawn in a
+small image (each taxel seen at a known pixel, the stick along the hand)."""
+
+import math
+from types import SimpleNamespace
+
+import pytest
+import torch
+
+from torchgf.experiments import tool_use as U
+from torchgf.models import MultiJointBodySchema
+
+H, W = 40, 50
+LINKS = (16.0, 12.0, 5.0)  # px
+TAXELS = {"upper_arm": 4, "forearm": 3, "hand": 2}
+PX_PER_M = 50.0
+
+
+def capsule(a, b, sigma, h=H, w=W):
+    """exp(-d^2 / 2 sigma^2), d the distance to the segment a-b: a field whose 0.5 level lies
+    sigma sqrt(2 ln 2) beyond the segment's ends."""
+    ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij")
+    ab = b - a
+    t = (((xs - a[0]) * ab[0] + (ys - a[1]) * ab[1]) / ab.dot(ab)).clamp(0, 1)
+    d = torch.hypot(xs - (a[0] + t * ab[0]), ys - (a[1] + t * ab[1]))
+    return torch.exp(-d**2 / (2 * sigma**2))
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 33.0, 90.0, 200.0])
+def test_extent_along_axis_matches_the_analytic_edge(angle_deg):
+    u = torch.tensor([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))], dtype=torch.float64)
+    a, b = torch.tensor([25.0, 20.0]) - 6 * u, torch.tensor([25.0, 20.0]) + 9 * u
+    sigma = 3.0
+    field = capsule(a, b, sigma)[None]
+    grip = (a + 2 * u)[None]  # 2 px in from the segment's near end
+    far, extent = U.extent_along_axis(field, grip, (grip + 5 * u), level=0.5)
+    half = sigma * math.sqrt(2 * math.log(2))
+    assert float(far) == pytest.approx(13.0 + half, abs=0.05)
+    assert float(extent) == pytest.approx(15.0 + 2 * half, abs=0.1)
+    # a grip outside the field: no reach
+    far, extent = U.extent_along_axis(field, torch.tensor([[2.0, 2.0]]), torch.tensor([[3.0, 2.0]]))
+    assert float(far) == 0.0 and float(extent) == 0.0
+
+
+class PlanarWorld:
+    """Three planar links from a shoulder, taxels evenly along each, the stick along the hand."""
+
+    joint_ranges_deg = ((-30.0, 30.0), (20.0, 80.0), (-30.0, 30.0))
+    height, width = H, W
+
+    def __init__(self):
+        self.parts, start = {}, 0
+        for name, n in TAXELS.items():
+            self.parts[name] = slice(start, start + n)
+            start += n
+        self.n_taxels, self.tool_length = start, None
+        self.set_pose(torch.tensor([0.0, 45.0, 0.0]))
+
+    def random_pose(self, generator):
+        low = torch.tensor([r[0] for r in self.joint_ranges_deg])
+        high = torch.tensor([r[1] for r in self.joint_ranges_deg])
+        return low + torch.rand(3, generator=generator) * (high - low)
+
+    def set_pose(self, angles):
+        self.angles = torch.as_tensor(angles, dtype=torch.float64)
+        points, direction, heading = [torch.tensor([8.0, 20.0], dtype=torch.float64)], [], 0.0
+        for length, a in zip(LINKS, self.angles.tolist()):
+            heading += math.radians(a)
+            d = torch.tensor([math.cos(heading), math.sin(heading)], dtype=torch.float64)
+            points.append(points[-1] + length * d)
+            direction.append(d)
+        self.joints, self.directions = points, direction
+        self.taxel_px = torch.cat([torch.stack([points[k] + (i + 0.5) / n * (points[k + 1] - points[k]) for i in range(n)])
+                                   for k, n in enumerate(TAXELS.values())])
+
+    def hide_target(self):
+        pass
+
+    def touch_event(self, part, generator):
+        sl = self.parts[part]
+        taxel = sl.start + int(torch.randint(sl.stop - sl.start, (), generator=generator))
+        touch = torch.zeros(self.n_taxels)
+        touch[taxel] = 1.0
+        return SimpleNamespace(touch=touch, target_px=self.taxel_px[taxel].float(), seen=True)
+
+    def attach_tool(self, length_m):
+        self.tool_length = length_m * PX_PER_M
+
+    def detach_tool(self):
+        self.tool_length = None
+
+    def tool_axis_px(self):
+        return self.joints[-1].clone(), self.joints[-1] + self.tool_length * self.directions[-1]
+
+    def tool_touch_event(self, generator):
+        grip, tip = self.tool_axis_px()
+        along = float(torch.rand((), generator=generator))
+        touch = torch.zeros(self.n_taxels)
+        touch[self.parts["hand"].stop - 1] = 1.0  # the grip taxel
+        return SimpleNamespace(touch=touch, target_px=(grip + along * (tip - grip)).float(), seen=True)
+
+
+def learned_model(world, n_events=500):
+    parts = {name: (sl.stop - sl.start, tuple(range(k + 1))) for k, (name, sl) in enumerate(world.parts.items())}
+    model = MultiJointBodySchema(parts, H, W, joint_ranges_deg=world.joint_ranges_deg, units_by_depth=(12, 6, 4),
+                                 teaching_sigma_px=1.5, mask_sigma_px=3.0, large_filter=3)
+    U.learn_from(U.teacher(model), U.touch_events(world, n_events, torch.Generator().manual_seed(0)), 32, "cpu")
+    return model
+
+
+@pytest.fixture(scope="module")
+def world_and_model():
+    world = PlanarWorld()
+    return world, learned_model(world)
+
+
+class HeldStill(PlanarWorld):
+    """The same world with the arm at one pose for every event after the body schema is learned."""
+
+    def __init__(self, pose):
+        super().__init__()
+        self.pose = pose
+
+    def random_pose(self, generator):
+        torch.rand((), generator=generator)  # the stream draws on as in PlanarWorld
+        return self.pose.clone()
+
+
+def test_the_separate_tool_map_extends_the_field_to_the_tip_and_leaves_the_bare_arm_as_it_was(world_and_model):
+    _, model = world_and_model
+    before = [p.clone() for p in model.parameters()]
+    pose = torch.tensor([-20.0, 40.0, -20.0])  # the stick horizontal, its tip inside the image
+    world = HeldStill(pose)
+    # at one pose every tool touch reads the same joint code: the tool map learns the mean of the
+    # teaching fields along the stick, a line from the grip to the tip
+    r = U.run_variant(world, model, "separate", pose[None], length_m=0.16, n_tool_touches=60, n_bare_touches=8, eval_every=30,
+                      batch_size=4, level=0.5, seed=1)
+    m = U.variant_metrics(r, 0.9)
+    assert m["pps_far_over_length_before"] < 0.6
+    assert m["pps_far_over_length_holding"] >= 0.9
+    assert m["tool_touches_to_reach"] in (30, 60)
+    assert m["iou_with_pre_tool_at_removal"] == 1.0  # the body schema was not written
+    assert all(torch.equal(a, b) for a, b in zip(before, model.parameters()))  # the caller's model untouched
+    assert [c["touches"] for c in m["tool_curve"]] == [0, 30, 60]
+    assert [c["touches"] for c in m["bare_curve"]] == [0, 8]
+
+
+def test_the_shared_map_writes_the_tool_into_the_body_schema(world_and_model):
+    world, model = world_and_model
+    poses = torch.stack([world.random_pose(torch.Generator().manual_seed(k + 10)) for k in range(2)])
+    study = U.ToolUse(model, "shared")
+    angles = poses.float()
+    pre = study.denoised(angles, holding=False).clone()
+    shared = U.ToolUse(__import__("copy").deepcopy(model), "shared")
+    world.attach_tool(0.3)
+    rows = U.touch_events(world, 60, torch.Generator().manual_seed(3), tool=True)
+    U.learn_from(shared.learn_tool_touch, rows, 4, "cpu")
+    world.detach_tool()
+    hand = model.fields["hand"]
+    grip = world.parts["hand"].stop - 1 - world.parts["hand"].start
+    rows_of = slice(grip * hand.n_code, (grip + 1) * hand.n_code)
+    assert not torch.equal(shared.model.fields["hand"].weight[rows_of], hand.weight[rows_of])  # the grip taxel learned
+    assert torch.equal(shared.model.fields["hand"].weight[: grip * hand.n_code], hand.weight[: grip * hand.n_code])
+    assert torch.equal(shared.model.fields["upper_arm"].weight, model.fields["upper_arm"].weight)
+    assert torch.equal(study.denoised(angles, holding=False), pre)
+
+
+def test_an_unknown_variant_is_refused(world_and_model):
+    with pytest.raises(ValueError, match="tool_map must be one of"):
+        U.ToolUse(world_and_model[1], "borrowed")

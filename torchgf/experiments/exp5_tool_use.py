@@ -1,0 +1,151 @@
+"""``experiment=exp5_tool_use``: a held tool and the peripersonal space (beyond Pugach et al. 2019,
+after their discussion of Iriki et al. 1996).
+
+The three-joint body schema (:class:`~torchgf.models.MultiJointBodySchema`) is learned from
+touches of every skin part at random poses (or loaded: ``experiment.body_schema=<file>``, or
+reused from ``experiment.cache_dir``). Then the hand holds a stick of ``tool_length_m``; a target
+touching the stick drives the hand's grip taxel while vision sees it on the stick. At held-out
+poses the peripersonal field's reach along the stick (the distance from the grip to its far
+edge, and its extent, in units of the stick's length in the image) is measured before the tool,
+along the tool touches, and after the tool is put down, along further touches of the bare hand,
+with the IoU of the bare arm's body schema against the pre-tool one. ``tool_maps`` lists the
+variants (:mod:`torchgf.experiments.tool_use`): ``shared`` (the tool teaches the body schema)
+and ``separate`` (a tool map of its own).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import torch
+from hydra_zen import builds, instantiate
+from omegaconf import OmegaConf
+
+from torchgf.experiments import tool_use as U
+from torchgf.experiments.io import atomic_savefig, atomic_torch_save
+from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
+from torchgf.sim.multi_joint_world import MultiJointWorld
+
+log = logging.getLogger("torchgf")
+
+WorldConfig = builds(MultiJointWorld, populate_full_signature=True, zen_exclude=("seed", "gui"))
+ModelConfig = builds(MultiJointBodySchema, populate_full_signature=True, zen_partial=True,
+                     zen_exclude=("parts", "height", "width", "joint_ranges_deg", "device", "dtype"))
+
+
+@dataclass
+class Config:
+    name: str = "exp5_tool_use"
+    world: Any = field(default_factory=WorldConfig)
+    model: Any = field(default_factory=ModelConfig)
+    n_events: int = 30000  # touch events of the body schema's learning stream (every part, random poses): exp4's budget
+    batch_size: int = 16  # events per SGD step
+    body_schema: Optional[str] = None  # a saved MultiJointBodySchema state (body_schema.pt of an earlier run) instead of learning
+    cache_dir: Optional[str] = "~/.cache/torchgf/multi_joint_body_schema"  # learned body schemas by config; null: always learn
+    tool_length_m: float = 0.2  # L, the stick's length
+    tool_maps: list = field(default_factory=lambda: list(U.TOOL_MAPS))  # the variants run, each from the same learned schema
+    n_tool_touches: int = 200  # tool touches while the stick is held
+    n_bare_touches: int = 400  # bare-hand touches after it is put down
+    eval_every: int = 20  # touches between two measurements
+    n_eval_poses: int = 8  # held-out random poses where the fields are measured
+    level: float = 0.5  # the peripersonal field's edge (its half-maximum: its peak is 1 on the arm)
+    reach_fraction: float = 0.9  # the target: the field reaches within 0.1 L of the tip
+
+
+def _plain(node) -> dict:
+    return OmegaConf.to_container(node if OmegaConf.is_config(node) else OmegaConf.structured(node), resolve=True)
+
+
+def _key(cfg, seed: int) -> str:
+    """A hex digest of what the learned body schema depends on."""
+    from torchgf import __version__
+
+    record = {"world": _plain(cfg.world), "model": _plain(cfg.model), "n_events": cfg.n_events, "batch_size": cfg.batch_size,
+              "seed": int(seed), "torchgf": __version__}
+    return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:20]
+
+
+def make_model(cfg, world, device) -> MultiJointBodySchema:
+    parts = {name: (sl.stop - sl.start, tuple(range(k + 1))) for k, (name, sl) in enumerate(world.parts.items())}
+    return instantiate(cfg.model)(parts, world.height, world.width, joint_ranges_deg=world.joint_ranges_deg, device=device)
+
+
+def body_schema(cfg, world, seed: int, device, run_dir: Path) -> tuple[MultiJointBodySchema, str]:
+    """The learned body schema: from ``cfg.body_schema``, from the cache, or learned here."""
+    model = make_model(cfg, world, device)
+    key = _key(cfg, seed)
+    cached = Path(cfg.cache_dir).expanduser() / f"{key}.pt" if cfg.cache_dir else None
+    source = Path(cfg.body_schema).expanduser() if cfg.body_schema else (cached if cached is not None and cached.is_file() else None)
+    if source is not None:
+        try:
+            state = torch.load(source, map_location=device, weights_only=True)
+            model.load_state_dict(state["state_dict"] if "state_dict" in state else state)
+        except FileNotFoundError:
+            raise FileNotFoundError(f"body_schema={str(source)!r}: no such file") from None
+        origin = f"loaded from {source}"
+    else:
+        generator = torch.Generator().manual_seed(seed)
+        rows = U.touch_events(world, cfg.n_events, generator)
+        U.learn_from(U.teacher(model), rows, cfg.batch_size, device)
+        origin = f"learned from {cfg.n_events} touch events"
+        if cached is not None:
+            atomic_torch_save({"state_dict": model.state_dict(), "key": key}, cached)
+    atomic_torch_save({"state_dict": model.state_dict(), "key": key}, Path(run_dir) / "body_schema.pt")
+    log.info("body schema %s", origin)
+    return model, origin
+
+
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
+    from torchgf.plotting import tool_use as plots
+
+    started = time.monotonic()
+    unknown = [v for v in cfg.tool_maps if v not in U.TOOL_MAPS]
+    if unknown or not cfg.tool_maps:
+        raise ValueError(f"tool_maps must be a non-empty list of {U.TOOL_MAPS}, got {list(cfg.tool_maps)}")
+    for name in ("n_tool_touches", "n_bare_touches", "eval_every", "n_eval_poses", "batch_size"):
+        if int(getattr(cfg, name)) < 1:
+            raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
+    world = instantiate(cfg.world, seed=seed)
+    try:
+        model, origin = body_schema(cfg, world, seed, device, run_dir)
+        generator = torch.Generator().manual_seed(seed + 1)  # held-out poses: another stream than the learning's
+        poses = torch.stack([world.random_pose(generator) for _ in range(cfg.n_eval_poses)])
+        truths = []
+        for pose in poses:
+            world.set_pose(pose)
+            truths.append(world.true_silhouette())
+        with torch.no_grad():
+            denoised = model.denoise(model.body_schema(poses.float().to(device))).cpu()
+        schema_iou = U.schema_iou(denoised, torch.stack(truths).float())
+        results = {v: U.run_variant(world, model, v, poses, length_m=cfg.tool_length_m, n_tool_touches=cfg.n_tool_touches,
+                                    n_bare_touches=cfg.n_bare_touches, eval_every=cfg.eval_every, batch_size=cfg.batch_size,
+                                    level=cfg.level, seed=seed + 2) for v in cfg.tool_maps}
+    finally:
+        world.close()
+    metrics_by_variant = {v: U.variant_metrics(r, cfg.reach_fraction) for v, r in results.items()}
+    atomic_savefig(plots.reach_curves(metrics_by_variant, cfg.reach_fraction), run_dir / "tool_reach_curves.png", dpi=110)
+    atomic_savefig(plots.tool_fields(results, torch.stack(truths), cfg.level), run_dir / "tool_fields.png", dpi=110)
+    metrics = {
+        "body_schema": origin,
+        "weight_mb": model.weight_bytes() / 2**20,
+        "schema_iou_median": U.median_over_poses(schema_iou), "schema_iou_min": min(schema_iou),
+        "tool_length_px_median": U.median_over_poses((results[cfg.tool_maps[0]]["tip_px"] - results[cfg.tool_maps[0]]["grip_px"]).norm(dim=1).tolist()),
+        "variants": metrics_by_variant,
+    }
+    log.info("%s done in %.0f s", cfg.name, time.monotonic() - started)
+    return metrics
+
+
+def summary(metrics: dict) -> dict:
+    out = {"schema_iou_median": metrics["schema_iou_median"]}
+    for v, m in metrics["variants"].items():
+        for k in ("tool_touches_to_reach", "pps_far_over_length_before", "pps_far_over_length_holding",
+                  "iou_with_pre_tool_at_removal", "iou_with_pre_tool_after_bare_touches"):
+            out[f"{v}.{k}"] = m[k]
+    return out

@@ -1,0 +1,261 @@
+"""Tool use and the peripersonal space (Iriki et al. 1996; Pugach et al. 2019's discussion): the
+measurement of a field's reach along a held tool, and the two ways a body schema can learn the
+tool, as config choices.
+
+- ``shared``: the tool's touches, felt at the hand's grip taxel and seen on the stick, teach the
+  body schema itself (the paper's first proposal: "'tool' neurons may modify rapidly the third
+  circuit").
+- ``separate``: a tool map, a gain field of the hand's taxels over the hand's joints as in the
+  body schema, learns the tool's touches alone (the paper's "other maps ... each one specialized
+  to a particular tool"); with the tool held the arm's field is the union of the body schema and
+  the tool map, each denoised on its own scale, and without it the body schema alone.
+
+The world's interface used here (``torchgf.sim.MultiJointWorld``): ``parts``, ``set_pose``,
+``random_pose``, ``touch_event``, ``attach_tool``, ``detach_tool``, ``tool_touch_event``,
+``tool_axis_px``.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from torchgf.experiments.metrics import iou
+from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
+
+TOOL_MAPS = ("shared", "separate")
+
+
+def extent_along_axis(field: Tensor, grip_px: Tensor, tip_px: Tensor, level: float = 0.5,
+                      step_px: float = 0.25) -> tuple[Tensor, Tensor]:
+    """How far a field reaches along a tool's axis, from the grip.
+
+    The field is sampled (bilinearly, 0 outside the image) along the line through ``grip_px``
+    and ``tip_px``; starting at the grip, the first crossing below ``level`` on each side is
+    found and placed by linear interpolation between the samples.
+
+    Args:
+        field: ``(B, H, W)``.
+        grip_px, tip_px: ``(B, 2)`` px as (x, y), the tool's two ends.
+        level: the field's edge (0.5: the half-maximum of the peripersonal field, whose peak is 1).
+        step_px: the sampling step along the axis, px.
+    Returns:
+        ``far`` ``(B,)`` px, the distance from the grip to the field's far edge toward the tip,
+        and ``extent`` ``(B,)`` px, the field's length along the axis (the far side plus the
+        near side, behind the grip); NaN where the field is below ``level`` at the grip.
+    """
+    b, h, w = field.shape
+    axis = tip_px.to(field.dtype) - grip_px.to(field.dtype)
+    unit = axis / axis.norm(dim=1, keepdim=True).clamp_min(torch.finfo(field.dtype).tiny)
+    reach = float(h * h + w * w) ** 0.5 + 1.0
+    s = torch.arange(0.0, reach + step_px, step_px, dtype=field.dtype, device=field.device)
+    sides = []
+    for sign in (1.0, -1.0):
+        points = grip_px.to(field.dtype)[:, None, :] + sign * s[None, :, None] * unit[:, None, :]  # (B, N, 2)
+        grid = torch.stack([points[..., 0] / (w - 1) * 2 - 1, points[..., 1] / (h - 1) * 2 - 1], -1)[:, None]
+        v = F.grid_sample(field[:, None], grid, mode="bilinear", padding_mode="zeros", align_corners=True)[:, 0, 0]
+        below = v < level
+        first = below.to(torch.int8).argmax(1).clamp_min(1)  # the first sample under the level (never the grip's)
+        v0 = v.gather(1, (first - 1)[:, None])[:, 0]
+        v1 = v.gather(1, first[:, None])[:, 0]
+        frac = ((v0 - level) / (v0 - v1).clamp_min(torch.finfo(field.dtype).tiny)).clamp(0, 1)
+        sides.append((first - 1).to(field.dtype) * step_px + frac * step_px)
+        if sign > 0:
+            at_grip = v[:, 0] >= level
+    far, near = sides
+    zero = torch.zeros_like(far)
+    return torch.where(at_grip, far, zero), torch.where(at_grip, far + near, zero)
+
+
+def tool_map_for(model: MultiJointBodySchema, hand: str = "hand") -> MultiJointBodySchema:
+    """A new, empty tool map shaped as ``model``'s hand part: the hand's taxels over the hand's
+    joints, with the model's codes and readout (a copy with the other parts removed and the
+    hand's weights at zero)."""
+    tool = copy.deepcopy(model)
+    for name in list(tool.fields):
+        if name != hand:
+            del tool.fields[name]
+    tool.fields[hand].weight.zero_()
+    tool.slices = {hand: slice(0, tool.fields[hand].n_taxels)}
+    tool.n_taxels = tool.fields[hand].n_taxels
+    return tool
+
+
+class ToolUse:
+    """The arm's field with and without a tool, for one variant (``shared`` or ``separate``).
+
+    Args:
+        model: the learned body schema (``shared`` writes into it: pass a copy to keep one).
+        variant: one of :data:`TOOL_MAPS`.
+        hand: the skin part that holds the tool.
+    """
+
+    def __init__(self, model: MultiJointBodySchema, variant: str, hand: str = "hand") -> None:
+        if variant not in TOOL_MAPS:
+            raise ValueError(f"tool_map must be one of {TOOL_MAPS}, got {variant!r}")
+        if hand not in model.fields:
+            raise ValueError(f"hand={hand!r} is not a part of the model ({list(model.fields)})")
+        self.model, self.variant, self.hand = model, variant, hand
+        self.tool = tool_map_for(model, hand) if variant == "separate" else None
+
+    def learn_tool_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
+        """A batch of tool touches ``(B, J)``, ``(B, T)``, ``(B, 2)``: felt at the grip, seen on the stick."""
+        if self.tool is None:
+            return self.model.learn(angles, touch, self.model.teaching_field(target_px))
+        hand = touch[:, self.model.slices[self.hand]]
+        return self.tool.learn(angles, hand, self.tool.teaching_field(target_px))
+
+    def learn_bare_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
+        """A batch of touches of the bare arm: they teach the body schema in either variant."""
+        return teacher(self.model)(angles, touch, target_px)
+
+    @torch.no_grad()
+    def denoised(self, angles: Tensor, holding: bool) -> Tensor:
+        """The denoised body schema ``(B, H, W)``; with the tool held, united with the tool map's."""
+        arm = self.model.denoise(self.model.body_schema(angles))
+        if holding and self.tool is not None:
+            arm = torch.maximum(arm, self.tool.denoise(self.tool.body_schema(angles)))
+        return arm
+
+    @torch.no_grad()
+    def peripersonal_field(self, angles: Tensor, holding: bool) -> Tensor:
+        """The Gaussian mask over :meth:`denoised`: the peripersonal space ``(B, H, W)``."""
+        return self.model.readout.peripersonal(self.denoised(angles, holding))
+
+
+def schema_iou(a: Tensor, b: Tensor) -> list[float]:
+    """IoU of two binary ``(B, H, W)`` fields, per sample."""
+    return [iou(x.cpu() > 0.5, y.cpu() > 0.5) for x, y in zip(a, b)]
+
+
+# -- the study, in any world with the interface above ------------------------------------------
+def _stack(rows: list, device) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    angles = torch.stack([r[0] for r in rows]).float().to(device)
+    touch = torch.stack([r[1].touch for r in rows]).float().to(device)
+    seen = torch.tensor([bool(r[1].seen) for r in rows], device=device)
+    px = torch.stack([r[1].target_px for r in rows]).float().to(device)
+    return angles, touch, torch.nan_to_num(px), seen
+
+
+def touch_events(world, n: int, generator: torch.Generator, parts=None, tool: bool = False) -> list:
+    """``n`` events at random poses: touches of random ``parts`` (None: all), or of the tool."""
+    names = list(world.parts) if parts is None else list(parts)
+    rows = []
+    for _ in range(n):
+        pose = world.random_pose(generator)
+        world.set_pose(pose)
+        if tool:
+            rows.append((pose, world.tool_touch_event(generator)))
+        else:
+            part = names[int(torch.randint(len(names), (), generator=generator))]
+            rows.append((pose, world.touch_event(part, generator)))
+    world.hide_target()
+    return rows
+
+
+def teacher(model: MultiJointBodySchema):
+    """``learn(angles, touch, target_px)`` for ``model``: HE learns the teaching field of where the target was seen."""
+    return lambda angles, touch, px: model.learn(angles, touch, model.teaching_field(px))
+
+
+def learn_from(learn, rows: list, batch_size: int, device) -> None:
+    """Feed ``rows`` to ``learn(angles, touch, target_px)`` in batches; unseen targets do not teach."""
+    for start in range(0, len(rows), batch_size):
+        angles, touch, px, seen = _stack(rows[start:start + batch_size], device)
+        touch = touch * seen[:, None].to(touch.dtype)  # the teaching field needs the target seen
+        learn(angles, touch, px)
+
+
+def tool_axes(world, poses: Tensor, length_m: float) -> tuple[Tensor, Tensor]:
+    """The stick's grip and tip in the image at each pose ``(P, J)``: ``(P, 2)`` px each."""
+    world.attach_tool(length_m)
+    grips, tips = [], []
+    for pose in poses:
+        world.set_pose(pose)
+        grip, tip = world.tool_axis_px()
+        grips.append(grip.float())
+        tips.append(tip.float())
+    world.detach_tool()
+    return torch.stack(grips), torch.stack(tips)
+
+
+def reach(study: ToolUse, angles: Tensor, holding: bool, grip: Tensor, tip: Tensor, level: float) -> dict:
+    """The field's reach along the tool axis at each pose: ``far`` and ``extent`` in units of the
+    tool's length in the image, on the peripersonal field and on the denoised body schema."""
+    length = (tip - grip).norm(dim=1)
+    denoised = study.denoised(angles, holding)
+    pps = study.model.readout.peripersonal(denoised)
+    out = {}
+    for name, field in (("pps", pps), ("schema", denoised)):
+        far, extent = extent_along_axis(field.float().cpu(), grip, tip, level)
+        out[f"{name}_far_over_length"] = (far / length).tolist()
+        out[f"{name}_extent_over_length"] = (extent / length).tolist()
+    return out
+
+
+def median_over_poses(values: list) -> float | None:
+    """The median of the finite values (None when there are none)."""
+    t = torch.tensor([v for v in values if v == v], dtype=torch.float64)
+    return float(t.median()) if t.numel() else None
+
+
+def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor, *, length_m: float, n_tool_touches: int,
+                n_bare_touches: int, eval_every: int, batch_size: int, level: float, seed: int, hand: str = "hand") -> dict:
+    """One variant of the study: the arm's field before the tool, along ``n_tool_touches``
+    tool touches, and after the tool is put down along ``n_bare_touches`` bare-hand touches.
+    ``model`` is copied (the learned body schema stays as it was).
+
+    Returns ``{"tool_curve": [{touches, pps_far_over_length, ...}], "bare_curve": [{touches,
+    iou_with_pre_tool, ...}], "fields": {"before", "holding", "after"} (P, H, W) peripersonal fields}``.
+    """
+    generator = torch.Generator().manual_seed(seed)
+    device = next(model.parameters()).device
+    study = ToolUse(copy.deepcopy(model), variant, hand)
+    angles = poses.float().to(device)
+    grip, tip = tool_axes(world, poses, length_m)
+    pre = study.denoised(angles, holding=False)
+    fields = {"before": study.model.readout.peripersonal(pre).cpu()}
+    tool_curve = [{"touches": 0, **reach(study, angles, False, grip, tip, level)}]
+    world.attach_tool(length_m)
+    done = 0
+    while done < n_tool_touches:
+        n = min(eval_every, n_tool_touches - done)
+        learn_from(study.learn_tool_touch, touch_events(world, n, generator, tool=True), batch_size, device)
+        done += n
+        tool_curve.append({"touches": done, **reach(study, angles, True, grip, tip, level)})
+    fields["holding"] = study.peripersonal_field(angles, holding=True).cpu()
+    world.detach_tool()
+    bare_curve, done = [], 0
+    while True:
+        after = study.denoised(angles, holding=False)
+        bare_curve.append({"touches": done, "iou_with_pre_tool": schema_iou(after, pre),
+                           **reach(study, angles, False, grip, tip, level)})
+        if done >= n_bare_touches:
+            break
+        n = min(eval_every, n_bare_touches - done)
+        learn_from(study.learn_bare_touch, touch_events(world, n, generator, parts=[hand]), batch_size, device)
+        done += n
+    fields["after"] = study.model.readout.peripersonal(study.denoised(angles, holding=False)).cpu()
+    return {"tool_curve": tool_curve, "bare_curve": bare_curve, "fields": fields, "grip_px": grip, "tip_px": tip}
+
+
+def variant_metrics(result: dict, reach_fraction: float) -> dict:
+    """The medians over the poses of one variant's curves, and the tool touches after which the
+    peripersonal field first reaches ``reach_fraction`` of the tool's length."""
+    tool = [{"touches": r["touches"], "pps_far_over_length": median_over_poses(r["pps_far_over_length"]),
+             "pps_extent_over_length": median_over_poses(r["pps_extent_over_length"]),
+             "schema_far_over_length": median_over_poses(r["schema_far_over_length"])} for r in result["tool_curve"]]
+    bare = [{"touches": r["touches"], "iou_with_pre_tool": median_over_poses(r["iou_with_pre_tool"]),
+             "iou_with_pre_tool_min": min(r["iou_with_pre_tool"]),
+             "pps_far_over_length": median_over_poses(r["pps_far_over_length"])} for r in result["bare_curve"]]
+    reached = next((r["touches"] for r in tool if (r["pps_far_over_length"] or 0.0) >= reach_fraction), None)
+    return {"tool_curve": tool, "bare_curve": bare, "tool_touches_to_reach": reached,
+            "pps_far_over_length_before": tool[0]["pps_far_over_length"],
+            "pps_far_over_length_holding": tool[-1]["pps_far_over_length"],
+            "iou_with_pre_tool_at_removal": bare[0]["iou_with_pre_tool"],
+            "iou_with_pre_tool_at_removal_min": bare[0]["iou_with_pre_tool_min"],
+            "iou_with_pre_tool_after_bare_touches": bare[-1]["iou_with_pre_tool"],
+            "pps_far_over_length_after_bare_touches": bare[-1]["pps_far_over_length"]}
