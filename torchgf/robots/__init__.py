@@ -7,6 +7,7 @@ _EXPORTS = {
     "load_urdf": "torchgf.robots.urdf",
     "URDFError": "torchgf.robots.urdf",
     "Khepera": "torchgf.robots.khepera",
+    "PlanarJacoArm": "torchgf.robots.jaco_planar",
 }
 
 

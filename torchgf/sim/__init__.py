@@ -11,6 +11,7 @@ _EXPORTS = {
     "Skin": "torchgf.sim.skin",
     "JacoSkinWorld": "torchgf.sim.jaco_world",
     "KheperaWorld": "torchgf.sim.khepera_world",
+    "MultiJointWorld": "torchgf.sim.multi_joint_world",
 }
 
 

@@ -1,0 +1,431 @@
+"""The three-joint JACO world: the arm of :mod:`torchgf.robots.jaco_planar` moving its shoulder,
+elbow and wrist in the camera's plane, with skin on the upper arm, the forearm and the hand, a
+coloured spherical target, a fixed camera that sees the whole arm at every allowed pose, and a
+stick the hand can hold (the paper's proposal for tool use, section 4).
+
+Kinematic, like :class:`~torchgf.sim.jaco_world.JacoSkinWorld`: joints and the target are set,
+contacts come from PyBullet's collision detection between the target and each skin link (or the
+stick). Frames and units: world = the arm's base frame (z up), metres, degrees for the planar
+angles ``(shoulder, elbow, wrist)``, pixels (x = column, y = row) in images.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+
+import torch
+from torch import Tensor
+
+from torchgf.robots.jaco_planar import PART_NAMES, PlanarJacoArm
+from torchgf.robots.sleeve import sleeve_nearest_points
+from torchgf.sim.camera import PinholeCamera
+from torchgf.sim.jaco_ground_truth import LIGHT
+from torchgf.sim.jaco_readings import check_display
+from torchgf.sim.multi_joint_readings import TouchEvent, check_multi_joint_settings, vector
+from torchgf.sim.skin import Skin
+from torchgf.vision.color import colour_band, locate_target
+
+__all__ = ["MultiJointWorld", "TouchEvent"]
+
+_GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
+
+
+def _quaternion(rotation: Tensor) -> tuple[float, float, float, float]:
+    """A rotation matrix ``(3, 3)`` -> its unit quaternion ``(x, y, z, w)`` (PyBullet's order),
+    from the largest of the four diagonal combinations (numerically stable)."""
+    r = rotation.tolist()
+    trace = r[0][0] + r[1][1] + r[2][2]
+    if trace > 0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        return ((r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s, 0.25 * s)
+    i = max(range(3), key=lambda k: r[k][k])
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * math.sqrt(max(1e-12, 1.0 + r[i][i] - r[j][j] - r[k][k]))
+    q = [0.0, 0.0, 0.0]
+    q[i], q[j], q[k] = 0.25 * s, (r[j][i] + r[i][j]) / s, (r[k][i] + r[i][k]) / s
+    return (q[0], q[1], q[2], (r[k][j] - r[j][k]) / s)
+
+
+class MultiJointWorld:
+    """The JACO with three planar joints and three skin parts, a target, a camera and a stick.
+
+    Use it as a context manager or call :meth:`close`. Every setting is a keyword argument with
+    its one default, checked here, where it enters.
+
+    Args:
+        gui: PyBullet's GUI instead of DIRECT mode (refused without a display).
+        seed: seeds the skins' noise (part k: ``seed + k``).
+        upper_arm_taxels, forearm_taxels, hand_taxels: each part's ``(rows, columns)`` taxel grid
+            (the upper arm's is the one-joint world's 8 x 12; the forearm's has the same 40 mm
+            rows and 12 columns; the hand band 2 x 4, a few taxels).
+        hand_roll_deg: joint_6, fixed (0: the hand band's +-45-degree columns face the camera).
+        skin_spread_taxels, skin_noise_std, contact_tolerance, full_pressure_depth: every part's
+            :class:`~torchgf.sim.skin.Skin` (spread in taxel pitches, noise std, contact model m).
+        touch_max_angle_deg: a touch goes only to taxels whose normal is within this of the
+            direction to the camera (50: a ball touching there is seen inside the part's silhouette).
+        touch_depth: m by which a touching target presses the skin (or the stick).
+        target_colour, target_radius: the target's colour name and radius (m).
+        image_width, image_height: the camera's resolution (the paper's 160 x 120).
+        camera_fov_deg: its vertical field of view, degrees.
+        camera_distance: m from the arm's plane to the camera, along joint_2's axis (1.4: the
+            whole arm at every allowed pose is inside the view with a margin, see the tests).
+        camera_look_at: (horizontal offset from the shoulder, height) m, where the optical axis
+            meets the plane: the middle of the reachable region.
+        tool_radius, tool_colour: the stick's radius (m) and colour (a name unlike the target's).
+
+    Attributes:
+        joint_names (3), joint_ranges_deg ``((low, high),) * 3``, parts ``{name: slice}``,
+        n_taxels, height, width, camera (:class:`PinholeCamera`), arm (:class:`PlanarJacoArm`),
+        skins ``{name: Skin}``, angles_deg ``(3,)`` the current pose.
+    """
+
+    def __init__(
+        self, *, gui: bool = False, seed: int = 0, upper_arm_taxels: tuple[int, int] = (8, 12),
+        forearm_taxels: tuple[int, int] = (4, 12), hand_taxels: tuple[int, int] = (2, 4), hand_roll_deg: float = 0.0,
+        skin_spread_taxels: float = 0.5, skin_noise_std: float = 0.0, contact_tolerance: float = 1e-3,
+        full_pressure_depth: float = 1e-3, touch_max_angle_deg: float = 50.0, touch_depth: float = 2e-3,
+        target_colour: str = "red", target_radius: float = 0.015, image_width: int = 160, image_height: int = 120,
+        camera_fov_deg: float = 40.0, camera_distance: float = 1.4, camera_look_at: tuple[float, float] = (0.105, 0.675),
+        tool_radius: float = 0.01, tool_colour: str = "blue",
+    ) -> None:
+        settings = {k: v for k, v in locals().items() if k != "self"}
+        settings["camera_look_at"] = tuple(camera_look_at)
+        check_multi_joint_settings(settings)
+        check_display(bool(gui))
+        import pybullet
+        from pybullet_utils import bullet_client
+
+        self.config = settings
+        self._client = None
+        self._urdf_file = None
+        self.arm = PlanarJacoArm(upper_arm_taxels=tuple(upper_arm_taxels), forearm_taxels=tuple(forearm_taxels),
+                                 hand_taxels=tuple(hand_taxels), hand_roll_deg=hand_roll_deg)
+        self.joint_names = self.arm.joint_names
+        self.joint_ranges_deg = self.arm.joint_ranges_deg
+        self.parts = dict(self.arm.parts)
+        self.n_taxels = self.arm.num_taxels
+        self.skins = {name: Skin(p.rows, p.columns, p.radius, p.length, spread_taxels=skin_spread_taxels, noise_std=skin_noise_std,
+                                 tolerance=contact_tolerance, full_depth=full_pressure_depth, seed=int(seed) + k)
+                      for k, (name, p) in enumerate(self.arm.part_specs.items())}
+        self.target_radius, self.target_colour = float(target_radius), str(target_colour)
+        self.tool_radius, self.tool_colour = float(tool_radius), str(tool_colour)
+        self._pb = pybullet
+        self._client = pb = bullet_client.BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        ground = pb.createVisualShape(pybullet.GEOM_BOX, halfExtents=(4.0, 4.0, 0.001), rgbaColor=_GROUND_RGBA, specularColor=(0, 0, 0))
+        self.ground_id = pb.createMultiBody(0, pb.createCollisionShape(pybullet.GEOM_PLANE), ground)
+        handle = tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False)
+        handle.write(self.arm.urdf_text)
+        handle.close()
+        self._urdf_file = handle.name
+        self.arm_id = pb.loadURDF(handle.name, useFixedBase=True, flags=pybullet.URDF_USE_IMPLICIT_CYLINDER)
+        joints, links = {}, {}
+        for index in range(pb.getNumJoints(self.arm_id)):
+            info = pb.getJointInfo(self.arm_id, index)
+            joints[info[1].decode()], links[info[12].decode()] = index, index
+        self._arm_joints = [joints[name] for name in self.arm.arm.joint_names]
+        self.part_links = {name: links[p.link] for name, p in self.arm.part_specs.items()}
+        for link in range(-1, pb.getNumJoints(self.arm_id)):
+            pb.changeVisualShape(self.arm_id, link, specularColor=(0, 0, 0))
+        band = colour_band(target_colour)
+        self.target_id = pb.createMultiBody(0, pb.createCollisionShape(pybullet.GEOM_SPHERE, radius=target_radius),
+                                            pb.createVisualShape(pybullet.GEOM_SPHERE, radius=target_radius, rgbaColor=(*band.rgb, 1.0),
+                                                                 specularColor=(0, 0, 0)))
+        self.tool_id, self.tool_length = None, None
+
+        # the plane of motion: through the shoulder, normal along joint_2's axis toward the camera
+        reference = self.arm.part_poses(torch.tensor([[60.0, 60.0, 0.0]], dtype=torch.float64))["upper_arm"][0]
+        self.plane_normal = reference[:3, 1].clone()
+        self.plane_point = self.arm.arm.link_pose(self.arm.joint_positions(torch.tensor([[60.0, 60.0, 0.0]], dtype=torch.float64)), "link_2")[0, :3, 3]
+        up = torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)
+        horizontal = torch.linalg.cross(-self.plane_normal, up)
+        self.plane_horizontal = horizontal / horizontal.norm()
+        look_at = self.plane_point + camera_look_at[0] * self.plane_horizontal
+        look_at[2] = camera_look_at[1]
+        position = look_at + camera_distance * self.plane_normal
+        self.camera = PinholeCamera(image_width, image_height, camera_fov_deg, position.tolist(), look_at.tolist(), (0.0, 0.0, 1.0),
+                                    dtype=torch.float64)
+        self.height, self.width = int(image_height), int(image_width)
+        self._view, self._projection = self.camera.view_matrix(), self.camera.projection_matrix()
+        self._parking = (position + 2.0 * self.plane_normal).tolist()  # behind the camera: out of view and reach
+        self._version, self._segmentation_cache = 0, None
+        self.hide_target()
+        self.set_pose(torch.tensor([60.0, 60.0, 0.0], dtype=torch.float64))
+
+    # -- life cycle -------------------------------------------------------------------------
+    def close(self) -> None:
+        """Disconnect from PyBullet (idempotent)."""
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            except Exception:  # already disconnected
+                pass
+            self._client = None
+        if self._urdf_file is not None:
+            try:
+                os.unlink(self._urdf_file)
+            except OSError:
+                pass
+            self._urdf_file = None
+
+    def __enter__(self) -> "MultiJointWorld":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    @property
+    def client(self):
+        if self._client is None:
+            raise RuntimeError("the world is closed")
+        return self._client
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return self.height, self.width
+
+    def reseed(self, seed: int) -> None:
+        """Restart the skins' noise from ``seed`` (as at construction)."""
+        for k, skin in enumerate(self.skins.values()):
+            skin.generator.manual_seed(int(seed) + k)
+
+    # -- the arm ------------------------------------------------------------------------------
+    def set_pose(self, angles_deg: Tensor) -> None:
+        """Move the arm to ``angles_deg (3,)`` (shoulder, elbow, wrist) degrees, each within
+        :attr:`joint_ranges_deg` (ValueError naming the joint otherwise)."""
+        angles = vector(angles_deg, "angles_deg", 3)
+        for k, (low, high) in enumerate(self.joint_ranges_deg):
+            if not low <= float(angles[k]) <= high:
+                raise ValueError(f"angles_deg[{k}] ({self.joint_names[k]}) must lie in [{low:g}, {high:g}] degrees, got {float(angles[k]):g}")
+        q = self.arm.joint_positions(angles[None])
+        for index, value in zip(self._arm_joints, q[0].tolist()):
+            self.client.resetJointState(self.arm_id, index, value)
+        self.angles_deg = angles
+        frames = self.arm.frames(angles[None])
+        self._poses = {name: frames[name][0] for name in self.parts}
+        self._grip = frames["end_effector"][0]
+        self._taxels = tuple(t[0] for t in self.arm.taxels_at({name: frames[name] for name in self.parts}))
+        if self.tool_id is not None:
+            self._place_tool()
+        self._version += 1
+
+    def random_pose(self, generator: torch.Generator) -> Tensor:
+        """A pose drawn uniformly within :attr:`joint_ranges_deg`: ``(3,)`` float64 degrees."""
+        low = torch.tensor([r[0] for r in self.joint_ranges_deg], dtype=torch.float64)
+        high = torch.tensor([r[1] for r in self.joint_ranges_deg], dtype=torch.float64)
+        return low + torch.rand(3, generator=generator, dtype=torch.float64) * (high - low)
+
+    def taxels(self) -> tuple[Tensor, Tensor]:
+        """Every taxel's centre ``(T, 3)`` m and outward normal ``(T, 3)`` now (world frame)."""
+        return self._taxels[0].clone(), self._taxels[1].clone()
+
+    def part_pose(self, part: str) -> Tensor:
+        """A skin part's frame now, ``(4, 4)`` float64 (world frame)."""
+        return self._poses[self._part(part)].clone()
+
+    def _part(self, part: str) -> str:
+        if part not in self.parts:
+            raise ValueError(f"part must be one of {list(self.parts)}, got {part!r}")
+        return part
+
+    def _parts(self, parts) -> list[str]:
+        if parts is None:
+            return list(self.parts)
+        if isinstance(parts, str):
+            parts = [parts]
+        return [self._part(p) for p in parts]
+
+    # -- the target ---------------------------------------------------------------------------
+    def place_target(self, xyz) -> None:
+        """Put the target's centre at ``xyz`` (3,) m, world frame (no collision check)."""
+        position = vector(xyz, "xyz", 3)
+        self.client.resetBasePositionAndOrientation(self.target_id, position.tolist(), (0.0, 0.0, 0.0, 1.0))
+        self.target_position = position
+        self._version += 1
+
+    def hide_target(self) -> None:
+        """Move the target out of the camera's view and out of reach."""
+        self.place_target(self._parking)
+
+    def target_pixel(self) -> Tensor:
+        """The projection of the target's centre, ``(2,)`` (x, y) px."""
+        return self.camera.project(self.target_position)
+
+    def touchable_taxels(self, part: str) -> Tensor:
+        """The indices (into the tactile vector) of ``part``'s taxels whose normal is within
+        ``touch_max_angle_deg`` of the direction to the camera now."""
+        sl = self.parts[self._part(part)]
+        positions, normals = self._taxels[0][sl], self._taxels[1][sl]
+        to_camera = torch.tensor(self.camera.position, dtype=positions.dtype) - positions
+        cosine = (normals * to_camera).sum(1) / to_camera.norm(dim=1)
+        index = torch.nonzero(cosine >= math.cos(math.radians(self.config["touch_max_angle_deg"]))).flatten()
+        return index + sl.start if index.numel() else cosine.argmax().reshape(1) + sl.start
+
+    def touch_event(self, part: str, generator: torch.Generator) -> TouchEvent:
+        """Place the target pressing a random camera-facing taxel of ``part`` (by ``touch_depth``,
+        along its normal) and read the skin and vision."""
+        candidates = self.touchable_taxels(part)
+        taxel = int(candidates[torch.randint(candidates.numel(), (), generator=generator)])
+        contact, normal = self._taxels[0][taxel], self._taxels[1][taxel]
+        self.place_target(contact + (self.target_radius - self.config["touch_depth"]) * normal)
+        return self._event(self.read_skin(), part, taxel, contact)
+
+    def _event(self, touch: Tensor, part: str, taxel: int, contact: Tensor) -> TouchEvent:
+        where = locate_target(self.render(), self.target_colour)
+        seen = bool(where.found[0])
+        px = where.coords[0].float() if seen else torch.full((2,), float("nan"))
+        return TouchEvent(touch, px, seen, part, taxel, self.target_position.clone(), contact, self.target_pixel().float())
+
+    # -- sensors ------------------------------------------------------------------------------
+    def render(self) -> Tensor:
+        """A camera frame now: ``(H, W, 3)`` uint8."""
+        _, _, rgba, _, _ = self.client.getCameraImage(self.width, self.height, self._view, self._projection,
+                                                      renderer=self._pb.ER_TINY_RENDERER, flags=self._pb.ER_NO_SEGMENTATION_MASK, **LIGHT)
+        rgba = torch.as_tensor(rgba) if not isinstance(rgba, Tensor) else rgba
+        return rgba.reshape(self.height, self.width, 4)[..., :3]
+
+    def read_skin(self) -> Tensor:
+        """Every part's taxels now, from the target's contacts with its skin link: ``(T,)`` float32."""
+        readings = []
+        for name, skin in self.skins.items():
+            found = self.client.getClosestPoints(self.target_id, self.arm_id, skin.tolerance, -1, self.part_links[name])
+            pose = self._poses[name]
+            contacts = []
+            for c in found:
+                local = (torch.tensor(c[6], dtype=torch.float64) - pose[:3, 3]) @ pose[:3, :3]
+                contacts.append((float(local[2]), math.atan2(float(local[0]), float(local[1])), skin.pressure(c[8])))
+            readings.append(skin.read_contacts(contacts).float())
+        return torch.cat(readings)
+
+    # -- ground truth -------------------------------------------------------------------------
+    def _segmentation(self) -> Tensor:
+        if self._segmentation_cache is not None and self._segmentation_cache[0] == self._version:
+            return self._segmentation_cache[1]
+        _, _, _, _, mask = self.client.getCameraImage(self.width, self.height, self._view, self._projection, renderer=self._pb.ER_TINY_RENDERER,
+                                                      flags=self._pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, **LIGHT)
+        mask = torch.as_tensor(mask, dtype=torch.int64).reshape(self.height, self.width)
+        self._segmentation_cache = (self._version, mask)
+        return mask
+
+    def arm_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: where the camera sees the arm (every link, skin included)."""
+        mask = self._segmentation()
+        return (mask >= 0) & ((mask & ((1 << 24) - 1)) == self.arm_id)
+
+    def true_silhouette(self, parts=None) -> Tensor:
+        """``(H, W)`` bool: where the camera sees the skin of ``parts`` (a name, names, None: all)."""
+        mask = self._segmentation()
+        body, link = mask & ((1 << 24) - 1), (mask >> 24) - 1
+        out = torch.zeros(self.height, self.width, dtype=torch.bool)
+        for name in self._parts(parts):
+            out |= (mask >= 0) & (body == self.arm_id) & (link == self.part_links[name])
+        return out
+
+    def nearest_skin_point(self, xyz: Tensor, parts=None) -> tuple[Tensor, Tensor]:
+        """The nearest point of the skin of ``parts`` to points ``xyz (N, 3)`` m: ``(distance (N,) m,
+        negative inside a sleeve; point (N, 3) m)``, world frame."""
+        points = torch.as_tensor(xyz, dtype=torch.float64).reshape(-1, 3)
+        best_d, best_p = None, None
+        for name in self._parts(parts):
+            pose, skin = self._poses[name], self.skins[name]
+            d, local, _, _, _ = sleeve_nearest_points((points - pose[:3, 3]) @ pose[:3, :3], skin.radius, skin.length)
+            p = local @ pose[:3, :3].T + pose[:3, 3]
+            if best_d is None:
+                best_d, best_p = d, p
+            else:
+                closer = d < best_d
+                best_d, best_p = torch.where(closer, d, best_d), torch.where(closer[:, None], p, best_p)
+        return best_d, best_p
+
+    def target_distance_to_skin(self, parts=None) -> float:
+        """m from the target's centre to the nearest skin of ``parts`` (None: all)."""
+        return float(self.nearest_skin_point(self.target_position[None], parts)[0][0])
+
+    # -- the tool ------------------------------------------------------------------------------
+    def attach_tool(self, length_m: float = 0.2) -> None:
+        """The hand holds a stick of ``length_m`` m: it starts at the grip (the end-effector frame
+        between the fingertips) and runs along the hand's axis; it is drawn in the camera image."""
+        if isinstance(length_m, bool) or not isinstance(length_m, (int, float)) or not 0 < length_m <= 1.0:
+            raise ValueError(f"length_m must be a number in (0, 1] m, got {length_m!r}")
+        self.detach_tool()
+        pb, band = self.client, colour_band(self.tool_colour)
+        cylinder = dict(radius=self.tool_radius, length=float(length_m))
+        self.tool_id = pb.createMultiBody(0, pb.createCollisionShape(self._pb.GEOM_CYLINDER, height=length_m, radius=self.tool_radius),
+                                          pb.createVisualShape(self._pb.GEOM_CYLINDER, length=cylinder["length"], radius=cylinder["radius"],
+                                                               rgbaColor=(*band.rgb, 1.0), specularColor=(0, 0, 0)))
+        self.tool_length = float(length_m)
+        self._place_tool()
+        self._version += 1
+
+    def detach_tool(self) -> None:
+        """Remove the stick (nothing happens without one)."""
+        if self.tool_id is not None:
+            self.client.removeBody(self.tool_id)
+            self.tool_id, self.tool_length = None, None
+            self._version += 1
+
+    def _place_tool(self) -> None:
+        """The stick's body at the grip frame now: its cylinder's z along the grip's z."""
+        grip, axis = self._grip[:3, 3], self._grip[:3, 2]
+        centre = grip + 0.5 * self.tool_length * axis
+        self.client.resetBasePositionAndOrientation(self.tool_id, centre.tolist(), _quaternion(self._grip[:3, :3]))
+
+    def tool_axis(self) -> tuple[Tensor, Tensor]:
+        """The stick's grip and tip ``(3,)`` m each, world frame (RuntimeError without a tool)."""
+        if self.tool_id is None:
+            raise RuntimeError("no tool is attached; call attach_tool() first")
+        grip, axis = self._grip[:3, 3], self._grip[:3, 2]
+        return grip.clone(), grip + self.tool_length * axis
+
+    def tool_axis_px(self) -> tuple[Tensor, Tensor]:
+        """Where the camera sees the stick's grip and tip: ``(grip_px (2,), tip_px (2,))``."""
+        grip, tip = self.tool_axis()
+        return self.camera.project(grip), self.camera.project(tip)
+
+    def tool_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: where the camera sees the stick (all False without one)."""
+        mask = self._segmentation()
+        if self.tool_id is None:
+            return torch.zeros(self.height, self.width, dtype=torch.bool)
+        return (mask >= 0) & ((mask & ((1 << 24) - 1)) == self.tool_id)
+
+    @property
+    def grip_taxel(self) -> int:
+        """The hand band's taxel at the grip (its row nearest the fingers, its column nearest the
+        front), the tactile position the stick is connected to: an index into the tactile vector."""
+        sl, skin = self.parts["hand"], self.skins["hand"]
+        rows = torch.arange(skin.num_taxels) // skin.columns
+        score = (rows == skin.rows - 1).double() * 10 - skin.taxel_phi.double().abs()
+        return sl.start + int(score.argmax())
+
+    def tool_touch_event(self, generator: torch.Generator) -> TouchEvent:
+        """The target touches the stick at a random point along it, on the camera's side: the
+        touch drives the grip taxel (with the contact's pressure), vision sees the target where it is."""
+        grip, tip = self.tool_axis()
+        along = float(torch.rand((), generator=generator, dtype=torch.float64))
+        point = grip + along * (tip - grip)
+        axis = (tip - grip) / (tip - grip).norm()
+        to_camera = torch.tensor(self.camera.position, dtype=point.dtype) - point
+        front = to_camera - (to_camera @ axis) * axis
+        front = front / front.norm()
+        contact = point + self.tool_radius * front
+        self.place_target(contact + (self.target_radius - self.config["touch_depth"]) * front)
+        found = self.client.getClosestPoints(self.target_id, self.tool_id, self.config["contact_tolerance"])
+        pressure = max([self.skins["hand"].pressure(c[8]) for c in found], default=0.0)
+        hand = self.skins["hand"]
+        k = self.grip_taxel - self.parts["hand"].start
+        reading = hand.add_noise(hand.from_contacts([(float(hand.taxel_s[k]), float(hand.taxel_phi[k]), pressure)]))
+        others = [self.skins[n].add_noise(torch.zeros(self.skins[n].num_taxels)) for n in self.parts if n != "hand"]
+        touch = torch.cat(others[:2] + [reading]).float()  # the order of self.parts: upper arm, forearm, hand
+        return self._event(touch, "tool", self.grip_taxel, contact)
+
+    def __repr__(self) -> str:
+        state = "closed" if self._client is None else f"pose={self.angles_deg.tolist()} deg"
+        return f"MultiJointWorld({state}, taxels={self.n_taxels} {list(PART_NAMES)}, camera={self.width}x{self.height})"
