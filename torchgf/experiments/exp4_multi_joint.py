@@ -1,0 +1,221 @@
+"""``experiment=exp4_multi_joint``: a body schema over three joints (beyond Pugach et al. 2019,
+issue 13), learned from touch, measured against the simulator's ground truth.
+
+The arm moves its shoulder, elbow and wrist in the camera's plane
+(:class:`~torchgf.sim.multi_joint_world.MultiJointWorld`), with skin on the upper arm, the forearm
+and the hand. The learning stream: at each event the arm takes a random pose and the target
+touches a random camera-facing taxel of a part drawn uniformly; HE
+(:class:`~torchgf.models.MultiJointBodySchema`, each part over the joints before it) learns from
+the touches seen by vision (the skin is the go-signal). Then, at ``n_eval_poses`` held-out random
+poses:
+
+- the body schema of every part, denoised, against the part's true silhouette (IoU), during
+  learning (the learning curve, events to IoU ``iou_level``) and at the end;
+- Figs. 6-8 for the first ``n_figure_poses`` of them: the body schema over the camera frame, the
+  denoised schema against the true silhouettes, and TH's receptive-field map (orientation and
+  proximity) for targets on a grid over the view, with Spearman(proximity, true distance to the
+  nearest skin) and the orientation's error against the direction to the nearest skin point.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from hydra_zen import builds, instantiate
+from tqdm import tqdm
+
+from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments.io import atomic_savefig, atomic_torch_save
+from torchgf.experiments.metrics import iou
+from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
+from torchgf.sim.multi_joint_world import MultiJointWorld
+
+# which joints each part's place in the image depends on: the joints before it
+PART_JOINTS = {"upper_arm": (0,), "forearm": (0, 1), "hand": (0, 1, 2)}
+
+WorldConfig = builds(MultiJointWorld, populate_full_signature=True, zen_exclude=("seed",))
+ModelConfig = builds(MultiJointBodySchema, populate_full_signature=True, zen_partial=True,
+                     zen_exclude=("parts", "height", "width", "joint_ranges_deg", "touch_threshold", "device", "dtype"))
+
+
+@dataclass
+class Config:
+    name: str = "exp4_multi_joint"
+    world: Any = field(default_factory=WorldConfig)
+    model: Any = field(default_factory=ModelConfig)
+    n_events: int = 30000  # touch events of the learning stream (the issue's budget)
+    batch_size: int = 16  # events per learning step
+    false_touch_rate: float = 0.01  # sets the touch threshold from the skin's noise (Skin.touch_threshold)
+    eval_every: int = 1000  # events between two measurements of the IoU at the held-out poses
+    n_eval_poses: int = 20  # held-out random poses (not in the stream's draws)
+    n_figure_poses: int = 4  # of them, shown in Figs. 6-8 and read by targets on a grid
+    map_step_px: int = 8  # the target grid of Fig. 8
+    iou_level: float = 0.7
+
+
+def make_model(cfg: Config, world: MultiJointWorld, device) -> MultiJointBodySchema:
+    parts = {name: (sl.stop - sl.start, PART_JOINTS[name]) for name, sl in world.parts.items()}
+    threshold = max(skin.touch_threshold(cfg.false_touch_rate) for skin in world.skins.values())
+    return instantiate(cfg.model)(parts, world.height, world.width, joint_ranges_deg=world.joint_ranges_deg,
+                                  touch_threshold=threshold, device=device)
+
+
+def _check(cfg: Config) -> None:
+    for name in ("n_events", "batch_size", "eval_every", "n_eval_poses", "n_figure_poses", "map_step_px"):
+        v = getattr(cfg, name)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"experiment.{name} must be a positive integer, got {v!r}")
+    if cfg.n_figure_poses > cfg.n_eval_poses:
+        raise ValueError(f"experiment.n_figure_poses must be <= n_eval_poses={cfg.n_eval_poses}, got {cfg.n_figure_poses}")
+    if not 0 < cfg.iou_level <= 1:
+        raise ValueError(f"experiment.iou_level must lie in (0, 1], got {cfg.iou_level}")
+
+
+def part_ious(model: MultiJointBodySchema, poses: torch.Tensor, truths: dict[str, torch.Tensor]) -> dict[str, list[float]]:
+    """IoU of each part's denoised body schema with its true silhouette at each pose."""
+    out = {}
+    with torch.no_grad():
+        for part, truth in truths.items():
+            schema = (model.denoise(model.body_schema(poses, parts=[part])) > 0.5).cpu()
+            out[part] = [iou(schema[k], truth[k]) for k in range(poses.shape[0])]
+    return out
+
+
+def record_event(world: MultiJointWorld, generator: torch.Generator):
+    """One event of the stream: a random pose, a touch on a part drawn uniformly."""
+    pose = world.random_pose(generator)
+    world.set_pose(pose)
+    part = list(world.parts)[int(torch.randint(len(world.parts), (), generator=generator))]
+    return pose, world.touch_event(part, generator)
+
+
+def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, truths, device) -> dict:
+    """The learning stream, HE's steps and the learning curve ``{part: [(events, min IoU)]}``."""
+    curves = {part: [(0, 0.0)] for part in world.parts}
+    angles, touches, pixels, go = [], [], [], []
+    touch_events = 0
+    for done in tqdm(range(1, cfg.n_events + 1), desc="exp4 learning stream", leave=False, disable=None):
+        pose, event = record_event(world, generator)
+        felt = bool(event.touch.max() > model.touch_threshold)
+        angles.append(pose.float())
+        touches.append(event.touch)
+        pixels.append(torch.nan_to_num(event.target_px))
+        go.append(float(event.seen and felt))
+        touch_events += int(event.seen and felt)
+        if len(angles) == cfg.batch_size or done == cfg.n_events:
+            px = torch.stack(pixels).to(device)
+            model.learn(torch.stack(angles).to(device), torch.stack(touches).to(device), model.teaching_field(px),
+                        torch.tensor(go, device=device))
+            angles, touches, pixels, go = [], [], [], []
+        if done % cfg.eval_every == 0 or done == cfg.n_events:
+            for part, values in part_ious(model, eval_poses, truths).items():
+                curves[part].append((done, min(values)))
+    world.hide_target()
+    return {"curves": curves, "touch_events": touch_events}
+
+
+def read_targets(world: MultiJointWorld, model, pose: torch.Tensor, positions: torch.Tensor, arm_field: torch.Tensor):
+    """Targets at ``positions (N, 3)`` m with the arm at ``pose``: vision, skin and TH against the
+    ground truth (the distance and direction to the nearest skin of any part)."""
+    from torchgf.vision.color import locate_target
+
+    device = arm_field.device
+    world.set_pose(pose)
+    px, seen, touch = [], [], []
+    for p in positions:
+        world.place_target(p)
+        where = locate_target(world.render(), world.target_colour)
+        seen.append(bool(where.found[0]))
+        px.append(where.coords[0].float() if seen[-1] else torch.full((2,), float("nan")))
+        touch.append(world.read_skin())
+    world.hide_target()
+    px, seen, touch = torch.stack(px), torch.tensor(seen), torch.stack(touch)
+    with torch.no_grad():
+        r = model.relate(arm_field.expand(len(positions), -1, -1), px.to(device), touch.to(device), seen=seen.to(device))
+        r = type(r)(*(t.cpu() for t in r))
+    touched = touch.amax(1) > model.touch_threshold
+    distance, nearest = world.nearest_skin_point(positions)
+    true_px = world.camera.project(positions).float()
+    proximity = torch.where(seen | touched, r.proximity, torch.full_like(r.proximity, math.nan))
+    return P.TargetReading(proximity, r.orientation_rad, r.orientation, r.mutual_centre, px, true_px, distance.float(),
+                           world.camera.project(nearest).float() - true_px, touched)
+
+
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
+    from torchgf.plotting import body_schema as plots
+    from torchgf.plotting import multi_joint as mj_plots
+
+    _check(cfg)
+    started = time.monotonic()
+    generator = torch.Generator().manual_seed(int(seed))
+    with instantiate(cfg.world, seed=seed) as world:
+        model = make_model(cfg, world, device)
+        held_out = torch.Generator().manual_seed(int(seed) + 1_000_003)  # poses apart from the stream's draws
+        eval_poses = torch.stack([world.random_pose(held_out) for _ in range(cfg.n_eval_poses)])
+        truths = {part: [] for part in world.parts}
+        frames = []
+        world.hide_target()
+        for k, pose in enumerate(eval_poses):
+            world.set_pose(pose)
+            for part in world.parts:
+                truths[part].append(world.true_silhouette(part))
+            if k < cfg.n_figure_poses:
+                frames.append(world.render().clone())
+        truths = {part: torch.stack(masks) for part, masks in truths.items()}
+        poses = eval_poses.float().to(device)
+
+        learned = learn(cfg, world, model, generator, poses, truths, device)
+        atomic_torch_save({"state_dict": model.state_dict(), "parts": {n: [sl.start, sl.stop] for n, sl in world.parts.items()},
+                           "height": model.height, "width": model.width, "touch_events": learned["touch_events"]},
+                          Path(run_dir) / "body_schema.pt")
+        final = part_ious(model, poses, truths)
+
+        shown = poses[:cfg.n_figure_poses]
+        with torch.no_grad():
+            schema = model.body_schema(shown).cpu()
+            denoised = {part: model.denoise(model.body_schema(shown, parts=[part])).cpu() for part in world.parts}
+            fields = model.peripersonal_field(shown)
+        xs = torch.arange(cfg.map_step_px / 2, world.width, cfg.map_step_px, dtype=torch.float64)
+        ys = torch.arange(cfg.map_step_px / 2, world.height, cfg.map_step_px, dtype=torch.float64)
+        grid = torch.stack(torch.meshgrid(xs, ys, indexing="xy"), -1).reshape(-1, 2)
+        offset = max(s.radius for s in world.skins.values()) + world.target_radius + 0.01  # in front of every part
+        positions = world.camera.unproject_to_plane(grid, world.plane_point + offset * world.plane_normal, world.plane_normal)
+        readings = [read_targets(world, model, eval_poses[k], positions, fields[k:k + 1])
+                    for k in tqdm(range(cfg.n_figure_poses), desc="receptive-field map", leave=False, disable=None)]
+
+    labels = [", ".join(f"{v:.0f}" for v in pose.tolist()) + "°" for pose in eval_poses[:cfg.n_figure_poses]]
+    whole = {k: [truths[p][k] for p in truths] for k in range(cfg.n_figure_poses)}
+    union = [torch.stack(whole[k]).any(0) for k in range(cfg.n_figure_poses)]
+    atomic_savefig(mj_plots.relabel(plots.body_schema_fields(list(range(len(labels))), schema, frames), labels,
+                                    "Fig. 6 (three joints) - body schema: HE with every taxel of every part active"),
+                   run_dir / "fig6_body_schema.png", dpi=110)
+    atomic_savefig(mj_plots.denoised_parts(labels, denoised, {p: t[:cfg.n_figure_poses] for p, t in truths.items()},
+                                           {p: v[:cfg.n_figure_poses] for p, v in final.items()}),
+                   run_dir / "fig7_denoised_body_schema.png", dpi=110)
+    atomic_savefig(mj_plots.relabel(plots.receptive_field_map(list(range(len(labels))), readings, fields.cpu(), union), labels),
+                   run_dir / "fig8_receptive_fields.png", dpi=110)
+    atomic_savefig(mj_plots.part_learning_curves(learned["curves"], cfg.iou_level), run_dir / "learning_curves.png", dpi=110)
+
+    all_readings = P.concat_readings(readings)
+    events_to = {part: next((e for e, v in curve if v >= cfg.iou_level), None) for part, curve in learned["curves"].items()}
+    metrics = {
+        "iou_min_by_part": {p: min(v) for p, v in final.items()},
+        "iou_median_by_part": {p: float(torch.tensor(v).median()) for p, v in final.items()},
+        "iou_by_part_and_pose": final,
+        f"events_to_iou_{cfg.iou_level:g}": events_to,
+        "touch_events": learned["touch_events"],
+        "touch_threshold": model.touch_threshold,
+        **P.reading_metrics(all_readings),
+        "reading_by_pose": {label: P.reading_metrics(r) for label, r in zip(labels, readings)},
+        "iou_curves": {p: [[e, v] for e, v in c] for p, c in learned["curves"].items()},
+        "eval_poses_deg": eval_poses.tolist(),
+        "weight_bytes": model.weight_bytes(),
+        "sample_budget": cfg.n_events,
+    }
+    metrics["summary"] = P.summarize(cfg.name, metrics, started, iou_min_by_part=metrics["iou_min_by_part"])
+    return metrics
