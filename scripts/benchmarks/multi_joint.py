@@ -28,8 +28,8 @@ from ._timing import median_ms
 columns = ["design", "n_joints", "units", "n_taxels", "weight_mb", "learn_step_ms", "events_per_s", "body_schema_ms"]
 
 H, W = 120, 160
-TAXELS = {"upper_arm": 48, "forearm": 48, "hand": 8}  # the three-joint world's skin parts
-RANGES = ((0.0, 100.0), (0.0, 100.0), (-60.0, 60.0))
+TAXELS = {"upper_arm": 96, "forearm": 48, "hand": 8}  # MultiJointWorld's skin parts (8 x 12, 4 x 12, 2 x 4)
+RANGES = ((20.0, 100.0), (30.0, 120.0), (-45.0, 45.0))  # MultiJointWorld.joint_ranges_deg
 BATCH = 16
 ALLOCATE_MB = 3000.0
 DESIGNS = {"separable": ((100, 50, 25), H + W), "separable_100": ((100, 100, 100), H + W),

@@ -24,29 +24,26 @@ from pathlib import Path
 from typing import Any, Optional
 
 import torch
-from hydra_zen import builds, instantiate
+from hydra_zen import instantiate
 from omegaconf import OmegaConf
 
+from torchgf.experiments import exp4_multi_joint as exp4
 from torchgf.experiments import tool_use as U
 from torchgf.experiments.io import atomic_savefig, atomic_torch_save
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
-from torchgf.sim.multi_joint_world import MultiJointWorld
 
 log = logging.getLogger("torchgf")
-
-WorldConfig = builds(MultiJointWorld, populate_full_signature=True, zen_exclude=("seed", "gui"))
-ModelConfig = builds(MultiJointBodySchema, populate_full_signature=True, zen_partial=True,
-                     zen_exclude=("parts", "height", "width", "joint_ranges_deg", "device", "dtype"))
 
 
 @dataclass
 class Config:
     name: str = "exp5_tool_use"
-    world: Any = field(default_factory=WorldConfig)
-    model: Any = field(default_factory=ModelConfig)
+    world: Any = field(default_factory=exp4.WorldConfig)  # exp4's world and model: its body_schema.pt loads here
+    model: Any = field(default_factory=exp4.ModelConfig)
     n_events: int = 30000  # touch events of the body schema's learning stream (every part, random poses): exp4's budget
     batch_size: int = 16  # events per SGD step
-    body_schema: Optional[str] = None  # a saved MultiJointBodySchema state (body_schema.pt of an earlier run) instead of learning
+    false_touch_rate: float = 0.01  # sets the touch threshold from the skin's noise, as exp4
+    body_schema: Optional[str] = None  # a saved body schema (body_schema.pt of an exp4 or exp5 run) instead of learning
     cache_dir: Optional[str] = "~/.cache/torchgf/multi_joint_body_schema"  # learned body schemas by config; null: always learn
     tool_length_m: float = 0.2  # L, the stick's length
     tool_maps: list = field(default_factory=lambda: list(U.TOOL_MAPS))  # the variants run, each from the same learned schema
@@ -67,18 +64,13 @@ def _key(cfg, seed: int) -> str:
     from torchgf import __version__
 
     record = {"world": _plain(cfg.world), "model": _plain(cfg.model), "n_events": cfg.n_events, "batch_size": cfg.batch_size,
-              "seed": int(seed), "torchgf": __version__}
+              "false_touch_rate": cfg.false_touch_rate, "seed": int(seed), "torchgf": __version__}
     return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:20]
-
-
-def make_model(cfg, world, device) -> MultiJointBodySchema:
-    parts = {name: (sl.stop - sl.start, tuple(range(k + 1))) for k, (name, sl) in enumerate(world.parts.items())}
-    return instantiate(cfg.model)(parts, world.height, world.width, joint_ranges_deg=world.joint_ranges_deg, device=device)
 
 
 def body_schema(cfg, world, seed: int, device, run_dir: Path) -> tuple[MultiJointBodySchema, str]:
     """The learned body schema: from ``cfg.body_schema``, from the cache, or learned here."""
-    model = make_model(cfg, world, device)
+    model = exp4.make_model(cfg, world, device)
     key = _key(cfg, seed)
     cached = Path(cfg.cache_dir).expanduser() / f"{key}.pt" if cfg.cache_dir else None
     source = Path(cfg.body_schema).expanduser() if cfg.body_schema else (cached if cached is not None and cached.is_file() else None)
@@ -146,6 +138,6 @@ def summary(metrics: dict) -> dict:
     out = {"schema_iou_median": metrics["schema_iou_median"]}
     for v, m in metrics["variants"].items():
         for k in ("tool_touches_to_reach", "pps_far_over_length_before", "pps_far_over_length_holding",
-                  "iou_with_pre_tool_at_removal", "iou_with_pre_tool_after_bare_touches"):
+                  "iou_with_pre_tool_at_removal", "iou_with_pre_tool_after_bare_touches", "stick_to_peak_ratio_holding"):
             out[f"{v}.{k}"] = m[k]
     return out

@@ -70,6 +70,18 @@ def extent_along_axis(field: Tensor, grip_px: Tensor, tip_px: Tensor, level: flo
     return torch.where(at_grip, far, zero), torch.where(at_grip, far + near, zero)
 
 
+def stick_to_peak_ratio(field: Tensor, grip_px: Tensor, tip_px: Tensor, start: float = 0.25) -> Tensor:
+    """The field's mean along the stick (from ``start`` of its length to the tip), over the
+    field's maximum, ``(B,)``: the denoising keeps the stick only where this exceeds its
+    threshold (a fraction of the maximum)."""
+    b, h, w = field.shape
+    t = torch.linspace(start, 1.0, 32, dtype=field.dtype, device=field.device)
+    points = grip_px.to(field.dtype)[:, None, :] + t[None, :, None] * (tip_px - grip_px).to(field.dtype)[:, None, :]
+    grid = torch.stack([points[..., 0] / (w - 1) * 2 - 1, points[..., 1] / (h - 1) * 2 - 1], -1)[:, None]
+    v = F.grid_sample(field[:, None], grid, mode="bilinear", padding_mode="zeros", align_corners=True)[:, 0, 0]
+    return v.mean(1) / field.flatten(1).amax(1).clamp_min(torch.finfo(field.dtype).tiny)
+
+
 def tool_map_for(model: MultiJointBodySchema, hand: str = "hand") -> MultiJointBodySchema:
     """A new, empty tool map shaped as ``model``'s hand part: the hand's taxels over the hand's
     joints, with the model's codes and readout (a copy with the other parts removed and the
@@ -111,6 +123,12 @@ class ToolUse:
     def learn_bare_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
         """A batch of touches of the bare arm: they teach the body schema in either variant."""
         return teacher(self.model)(angles, touch, target_px)
+
+    @torch.no_grad()
+    def tool_field(self, angles: Tensor) -> Tensor:
+        """The raw field ``(B, H, W)`` that is denoised to show the tool: the body schema's
+        (``shared``) or the tool map's own (``separate``)."""
+        return (self.model if self.tool is None else self.tool).body_schema(angles)
 
     @torch.no_grad()
     def denoised(self, angles: Tensor, holding: bool) -> Tensor:
@@ -209,7 +227,8 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
     ``model`` is copied (the learned body schema stays as it was).
 
     Returns ``{"tool_curve": [{touches, pps_far_over_length, ...}], "bare_curve": [{touches,
-    iou_with_pre_tool, ...}], "fields": {"before", "holding", "after"} (P, H, W) peripersonal fields}``.
+    iou_with_pre_tool, ...}], "fields": {"before", "holding", "after"} (P, H, W) peripersonal fields,
+    "grip_px", "tip_px" (P, 2), "stick_to_peak_ratio" (P values, at the end of the tool touches)}``.
     """
     generator = torch.Generator().manual_seed(seed)
     device = next(model.parameters()).device
@@ -227,6 +246,7 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
         done += n
         tool_curve.append({"touches": done, **reach(study, angles, True, grip, tip, level)})
     fields["holding"] = study.peripersonal_field(angles, holding=True).cpu()
+    ratio = stick_to_peak_ratio(study.tool_field(angles).float().cpu(), grip, tip).tolist()
     world.detach_tool()
     bare_curve, done = [], 0
     while True:
@@ -239,7 +259,8 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
         learn_from(study.learn_bare_touch, touch_events(world, n, generator, parts=[hand]), batch_size, device)
         done += n
     fields["after"] = study.model.readout.peripersonal(study.denoised(angles, holding=False)).cpu()
-    return {"tool_curve": tool_curve, "bare_curve": bare_curve, "fields": fields, "grip_px": grip, "tip_px": tip}
+    return {"tool_curve": tool_curve, "bare_curve": bare_curve, "fields": fields, "grip_px": grip, "tip_px": tip,
+            "stick_to_peak_ratio": ratio}
 
 
 def variant_metrics(result: dict, reach_fraction: float) -> dict:
@@ -258,4 +279,5 @@ def variant_metrics(result: dict, reach_fraction: float) -> dict:
             "iou_with_pre_tool_at_removal": bare[0]["iou_with_pre_tool"],
             "iou_with_pre_tool_at_removal_min": bare[0]["iou_with_pre_tool_min"],
             "iou_with_pre_tool_after_bare_touches": bare[-1]["iou_with_pre_tool"],
-            "pps_far_over_length_after_bare_touches": bare[-1]["pps_far_over_length"]}
+            "pps_far_over_length_after_bare_touches": bare[-1]["pps_far_over_length"],
+            "stick_to_peak_ratio_holding": median_over_poses(result["stick_to_peak_ratio"])}

@@ -258,7 +258,11 @@ class MultiJointBodySchema(nn.Module):
 
         ``go`` ``(B,)`` >= 0 defaults to 1 where any taxel exceeds ``touch_threshold``, else 0
         (no touch, no learning). Returns the go-weighted error ``sum_b g_b |Z_b - D_b|^2 / 2`` of
-        the separable outputs before the step (the quantity the rule descends)."""
+        the separable outputs before the step (the quantity the rule descends). A batch applies
+        the sum of its samples' steps, so samples whose codes overlap add up: ``lr`` times the
+        number of samples at one code must stay below 2 (the codes are unit length), which
+        fine codes and random poses keep (measured: two random poses of the default hand code,
+        25 units per joint over the world's ranges, overlap by 1.7 % on average)."""
         angles = self._angles(angles_deg)
         check_finite(touch, "touch")  # sensor data about to write weights: checked once, here
         touch = self._touch(touch, angles.shape[0])
