@@ -147,7 +147,7 @@ def test_separable_marginals_reconstruct_a_gaussian_bump(dtype):
     angles = torch.tensor([[40.0, 10.0, -20.0]], dtype=dtype)
     touch = torch.zeros(1, model.n_taxels, dtype=dtype)
     touch[0, model.slices["hand"].start + 1] = 1.0
-    for _ in range(80):
+    for _ in range(30):  # the error shrinks by (1 - lr) = 0.65 a step: 3e-6 after 30
         model.learn(angles, touch, bump)
     torch.testing.assert_close(model.arm_field(angles, touch), bump, rtol=1e-3, atol=1e-3)
 
@@ -208,3 +208,15 @@ def test_bad_settings_are_refused_by_name(kwargs, match):
     args = {"parts": PARTS, "joint_ranges_deg": RANGES, **kwargs}
     with pytest.raises(ValueError, match=match):
         MultiJointBodySchema(args.pop("parts"), H, W, **args)
+
+
+def test_part_copy_is_the_named_parts_alone():
+    model = small_model()
+    random_weights(model, torch.Generator().manual_seed(5))
+    hand = model.part_copy(["hand"], keep_weights=True)
+    angles = torch.tensor([[33.0, -12.0, 70.0]])
+    assert hand.n_taxels == PARTS["hand"][0] and list(hand.fields) == ["hand"]
+    torch.testing.assert_close(hand.body_schema(angles), model.body_schema(angles, parts="hand"))
+    empty = model.part_copy("hand")
+    assert not empty.body_schema(angles).any()
+    assert not torch.equal(model.fields["hand"].weight, empty.fields["hand"].weight)  # the model kept its own

@@ -101,7 +101,7 @@ class PlanarWorld:
         return SimpleNamespace(touch=touch, target_px=(grip + along * (tip - grip)).float(), seen=True)
 
 
-def learned_model(world, n_events=500):
+def learned_model(world, n_events=300):
     parts = {name: (sl.stop - sl.start, tuple(range(k + 1))) for k, (name, sl) in enumerate(world.parts.items())}
     model = MultiJointBodySchema(parts, H, W, joint_ranges_deg=world.joint_ranges_deg, units_by_depth=(12, 6, 4),
                                  teaching_sigma_px=1.5, mask_sigma_px=3.0, large_filter=3)

@@ -84,16 +84,8 @@ def stick_to_peak_ratio(field: Tensor, grip_px: Tensor, tip_px: Tensor, start: f
 
 def tool_map_for(model: MultiJointBodySchema, hand: str = "hand") -> MultiJointBodySchema:
     """A new, empty tool map shaped as ``model``'s hand part: the hand's taxels over the hand's
-    joints, with the model's codes and readout (a copy with the other parts removed and the
-    hand's weights at zero)."""
-    tool = copy.deepcopy(model)
-    for name in list(tool.fields):
-        if name != hand:
-            del tool.fields[name]
-    tool.fields[hand].weight.zero_()
-    tool.slices = {hand: slice(0, tool.fields[hand].n_taxels)}
-    tool.n_taxels = tool.fields[hand].n_taxels
-    return tool
+    joints, with the model's codes and readout."""
+    return model.part_copy([hand])
 
 
 class ToolUse:

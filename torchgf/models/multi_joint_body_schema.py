@@ -26,6 +26,7 @@ Shapes: angles ``(B, J)`` degrees; touch ``(B, T)`` (the parts' taxels in the or
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Sequence
 
@@ -340,6 +341,25 @@ class MultiJointBodySchema(nn.Module):
     def forward(self, angles_deg: Tensor, target_px: Tensor, touch: Tensor | None = None) -> PeripersonalReading:
         """HE (whole arm, masked) x TE -> TH, for the joint angles and a target seen at ``target_px``."""
         return self.relate(self.peripersonal_field(angles_deg), target_px, touch)
+
+    def part_copy(self, parts, *, keep_weights: bool = False) -> "MultiJointBodySchema":
+        """A copy holding only the named ``parts`` (in this model's order; their taxels make its
+        touch vector), with the same codes and readout, its weights zero (a new map of the same
+        shape, e.g. a tool map over the hand's joints) unless ``keep_weights``."""
+        names = [name for name in self.fields if name in self._parts(parts)]
+        new = copy.deepcopy(self)
+        for name in list(new.fields):
+            if name not in names:
+                del new.fields[name]
+        new.slices, start = {}, 0
+        for name in names:
+            n = new.fields[name].n_taxels
+            new.slices[name] = slice(start, start + n)
+            start += n
+            if not keep_weights:
+                new.fields[name].weight.zero_()
+        new.n_taxels = start
+        return new
 
     def weight_bytes(self) -> int:
         """HE's weight memory, bytes."""
