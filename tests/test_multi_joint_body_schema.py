@@ -220,3 +220,21 @@ def test_part_copy_is_the_named_parts_alone():
     empty = model.part_copy("hand")
     assert not empty.body_schema(angles).any()
     assert not torch.equal(model.fields["hand"].weight, empty.fields["hand"].weight)  # the model kept its own
+
+
+def test_denoise_by_part_keeps_a_part_that_peaks_low():
+    model = small_model(large_filter=1, small_filter=1)  # no smoothing on the 6 x 8 field
+    angles = torch.tensor([[50.0, 0.0, 0.0]])
+    bump = model.teaching_field(torch.tensor([[1.5, 1.5]]))
+    weak = 0.2 * model.teaching_field(torch.tensor([[6.0, 4.0]]))
+    for part, target in (("upper_arm", bump), ("hand", weak)):
+        touch = torch.zeros(1, model.n_taxels)
+        touch[0, model.slices[part].start] = 1.0
+        for _ in range(40):
+            model.learn(angles, touch, target)
+    whole = model.denoise(model.body_schema(angles))
+    by_part = model.denoise_by_part(angles)
+    hand = model.denoise(model.body_schema(angles, "hand"))
+    assert hand.any() and not (whole * hand).any()  # the whole field's threshold erases the weak hand
+    upper = model.denoise(model.body_schema(angles, "upper_arm"))  # the forearm learned nothing: empty
+    assert torch.equal(by_part, torch.maximum(upper, hand))

@@ -51,6 +51,7 @@ class Config:
     n_bare_touches: int = 400  # bare-hand touches after it is put down
     eval_every: int = 20  # touches between two measurements
     n_eval_poses: int = 8  # held-out random poses where the fields are measured
+    denoise_per_part: bool = True  # each skin part's schema denoised on its own scale (the hand's peak is a third of the arm's)
     level: float = 0.5  # the peripersonal field's edge (its half-maximum: its peak is 1 on the arm)
     reach_fraction: float = 0.9  # the target: the field reaches within 0.1 L of the tip
 
@@ -113,11 +114,14 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
             world.set_pose(pose)
             truths.append(world.true_silhouette())
         with torch.no_grad():
-            denoised = model.denoise(model.body_schema(poses.float().to(device))).cpu()
+            angles = poses.float().to(device)
+            whole = model.body_schema(angles)
+            denoised = (model.denoise_by_part(angles) if cfg.denoise_per_part else model.denoise(whole)).cpu()
+            hand_share = (model.body_schema(angles, "hand").flatten(1).amax(1) / whole.flatten(1).amax(1)).cpu().tolist()
         schema_iou = U.schema_iou(denoised, torch.stack(truths).float())
         results = {v: U.run_variant(world, model, v, poses, length_m=cfg.tool_length_m, n_tool_touches=cfg.n_tool_touches,
                                     n_bare_touches=cfg.n_bare_touches, eval_every=cfg.eval_every, batch_size=cfg.batch_size,
-                                    level=cfg.level, seed=seed + 2) for v in cfg.tool_maps}
+                                    level=cfg.level, seed=seed + 2, per_part=cfg.denoise_per_part) for v in cfg.tool_maps}
     finally:
         world.close()
     metrics_by_variant = {v: U.variant_metrics(r, cfg.reach_fraction) for v, r in results.items()}
@@ -127,6 +131,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         "body_schema": origin,
         "weight_mb": model.weight_bytes() / 2**20,
         "schema_iou_median": U.median_over_poses(schema_iou), "schema_iou_min": min(schema_iou),
+        "hand_peak_over_schema_peak_median": U.median_over_poses(hand_share),
         "tool_length_px_median": U.median_over_poses((results[cfg.tool_maps[0]]["tip_px"] - results[cfg.tool_maps[0]]["grip_px"]).norm(dim=1).tolist()),
         "variants": metrics_by_variant,
     }

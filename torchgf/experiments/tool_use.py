@@ -95,14 +95,16 @@ class ToolUse:
         model: the learned body schema (``shared`` writes into it: pass a copy to keep one).
         variant: one of :data:`TOOL_MAPS`.
         hand: the skin part that holds the tool.
+        per_part: denoise each skin part on its own scale
+            (:meth:`MultiJointBodySchema.denoise_by_part`) instead of the whole body schema at once.
     """
 
-    def __init__(self, model: MultiJointBodySchema, variant: str, hand: str = "hand") -> None:
+    def __init__(self, model: MultiJointBodySchema, variant: str, hand: str = "hand", per_part: bool = False) -> None:
         if variant not in TOOL_MAPS:
             raise ValueError(f"tool_map must be one of {TOOL_MAPS}, got {variant!r}")
         if hand not in model.fields:
             raise ValueError(f"hand={hand!r} is not a part of the model ({list(model.fields)})")
-        self.model, self.variant, self.hand = model, variant, hand
+        self.model, self.variant, self.hand, self.per_part = model, variant, hand, bool(per_part)
         self.tool = tool_map_for(model, hand) if variant == "separate" else None
 
     def learn_tool_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
@@ -125,7 +127,7 @@ class ToolUse:
     @torch.no_grad()
     def denoised(self, angles: Tensor, holding: bool) -> Tensor:
         """The denoised body schema ``(B, H, W)``; with the tool held, united with the tool map's."""
-        arm = self.model.denoise(self.model.body_schema(angles))
+        arm = self.model.denoise_by_part(angles) if self.per_part else self.model.denoise(self.model.body_schema(angles))
         if holding and self.tool is not None:
             arm = torch.maximum(arm, self.tool.denoise(self.tool.body_schema(angles)))
         return arm
@@ -213,7 +215,8 @@ def median_over_poses(values: list) -> float | None:
 
 
 def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor, *, length_m: float, n_tool_touches: int,
-                n_bare_touches: int, eval_every: int, batch_size: int, level: float, seed: int, hand: str = "hand") -> dict:
+                n_bare_touches: int, eval_every: int, batch_size: int, level: float, seed: int, hand: str = "hand",
+                per_part: bool = False) -> dict:
     """One variant of the study: the arm's field before the tool, along ``n_tool_touches``
     tool touches, and after the tool is put down along ``n_bare_touches`` bare-hand touches.
     ``model`` is copied (the learned body schema stays as it was).
@@ -224,7 +227,7 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
     """
     generator = torch.Generator().manual_seed(seed)
     device = next(model.parameters()).device
-    study = ToolUse(copy.deepcopy(model), variant, hand)
+    study = ToolUse(copy.deepcopy(model), variant, hand, per_part)
     angles = poses.float().to(device)
     grip, tip = tool_axes(world, poses, length_m)
     pre = study.denoised(angles, holding=False)

@@ -318,6 +318,14 @@ class MultiJointBodySchema(nn.Module):
         """Fig. 7's denoising, a binary ``(B, H, W)`` (:meth:`PeripersonalReadout.denoise`)."""
         return self.readout.denoise(field)
 
+    def denoise_by_part(self, angles_deg: Tensor, parts=None) -> Tensor:
+        """The union of each part's body schema denoised on its own scale, binary ``(B, H, W)``:
+        the denoising's threshold is a fraction of the field's maximum, and a part learned from
+        fewer touches over a finer product code (the hand) peaks lower than the arm's many
+        overlapping taxels, so that denoising the whole field can erase it."""
+        fields = [self.denoise(self.body_schema(angles_deg, name)) for name in self._parts(parts)]
+        return torch.stack(fields).amax(0)
+
     def peripersonal_field(self, angles_deg: Tensor, parts=None) -> Tensor:
         """The Gaussian 2-D mask over the denoised body schema: peak 1 on the arm ``(B, H, W)``."""
         return self.readout.peripersonal(self.denoise(self.body_schema(angles_deg, parts)))
