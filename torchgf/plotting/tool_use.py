@@ -56,6 +56,8 @@ def tool_fields(results: dict, truths, level: float, pose: int = 0):
             ax.set_title(f"{variant}: {name}", fontsize=9)
             ax.set_xticks([])
             ax.set_yticks([])
+    fig.suptitle(f"peripersonal field at a held-out pose; white: its {level:g} contour, red: true skin, cyan: the stick (grip dot)",
+                 fontsize=9)
     fig.tight_layout()
     return fig
 
