@@ -12,6 +12,7 @@ _EXPORTS = {
     "EITSkin": "torchgf.sim.eit_skin",
     "JacoSkinWorld": "torchgf.sim.jaco_world",
     "KheperaWorld": "torchgf.sim.khepera_world",
+    "MultiJointWorld": "torchgf.sim.multi_joint_world",
 }
 
 
