@@ -167,7 +167,7 @@ def test_state_dict_round_trip():
 def test_readout_defaults_are_body_schemas():
     ours, theirs = inspect.signature(MultiJointBodySchema).parameters, inspect.signature(BodySchema).parameters
     shared = ("motor_sigma_units", "motor_truncate", "teaching_sigma_px", "target_sigma_px", "mask_sigma_px", "large_filter",
-              "large_threshold", "small_filter", "small_threshold", "touch_threshold", "orientation_floor", "height", "width")
+              "large_threshold", "small_filter", "small_threshold", "touch_threshold", "orientation_floor", "winner_subpixel", "height", "width")
     assert {k: ours[k].default for k in shared} == {k: theirs[k].default for k in shared}
 
 

@@ -64,6 +64,11 @@ class BodySchema(nn.Module):
             :meth:`torchgf.sim.skin.Skin.touch_threshold`; 0.05 is the noise-free skin's.
         orientation_floor: below this proximity no orientation is reported (NaN): 0.01, 1 % of
             a touch, where the arm's and the target's fields barely overlap.
+        winner_subpixel: TH's mutual centre read to a sub-pixel position (``"gaussian"``, the
+            vertex of the parabola through the log values of the winner and its neighbours; see
+            :class:`~torchgf.nn.WinnerTakeAll`), or ``"none"`` (the whole pixel): a whole-pixel
+            centre 1-2 px from the target gives its direction only in 27-45 degree steps (Exp. 3,
+            path B: median error 15 deg whole-pixel, 3-4 deg sub-pixel).
 
     Attributes:
         motor: the :class:`PopulationCode` of the angle.
@@ -77,7 +82,8 @@ class BodySchema(nn.Module):
                  motor_truncate: float = 3.0, mode: str = "sparse", rank: int = 64, lr: float = 0.1,
                  teaching_sigma_px: float = 2.0, target_sigma_px: float = 4.0, mask_sigma_px: float = 10.0, large_filter: int = 7,
                  large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
-                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, device=None, dtype=None) -> None:
+                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, winner_subpixel: str = "gaussian",
+                 device=None, dtype=None) -> None:
         super().__init__()
         if n_taxels < 1:
             raise ValueError(f"n_taxels must be >= 1, got {n_taxels}")
@@ -100,7 +106,7 @@ class BodySchema(nn.Module):
         self.readout = PeripersonalReadout(height, width, target_sigma_px=target_sigma_px, mask_sigma_px=mask_sigma_px,
                                            large_filter=large_filter, large_threshold=large_threshold,
                                            small_filter=small_filter, small_threshold=small_threshold,
-                                           orientation_floor=orientation_floor)
+                                           orientation_floor=orientation_floor, winner_subpixel=winner_subpixel)
         self.touch_threshold = float(touch_threshold)
 
     @property

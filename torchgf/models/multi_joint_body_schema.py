@@ -142,7 +142,7 @@ class MultiJointBodySchema(nn.Module):
             of BodySchema's (lr 0.1 on a one-joint code of squared norm 3.5).
         teaching_sigma_px: the width of the touched target's Gaussian field HE learns (D), px.
         target_sigma_px, mask_sigma_px, large_filter, large_threshold, small_filter,
-            small_threshold, orientation_floor: the readout's, as :class:`~torchgf.models.BodySchema`'s
+            small_threshold, orientation_floor, winner_subpixel: the readout's, as :class:`~torchgf.models.BodySchema`'s
             (the same values, for the same reasons: see there).
         touch_threshold: a taxel activation above this is a touch (the go-signal); activations at
             or below it read as 0. Set it from the skin's noise; 0.05 is the noise-free skin's.
@@ -157,7 +157,8 @@ class MultiJointBodySchema(nn.Module):
                  units_by_depth: Sequence[int] = (100, 50, 25), motor_sigma_units: float = 2.0, motor_truncate: float = 3.0,
                  lr: float = 0.35, teaching_sigma_px: float = 2.0, target_sigma_px: float = 4.0, mask_sigma_px: float = 10.0,
                  large_filter: int = 7, large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
-                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, device=None, dtype=None) -> None:
+                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, winner_subpixel: str = "gaussian",
+                 device=None, dtype=None) -> None:
         super().__init__()
         if not isinstance(parts, dict) or not parts:
             raise ValueError(f"parts must be a non-empty dict {{name: (n_taxels, joint_indices)}}, got {parts!r}")
@@ -195,7 +196,7 @@ class MultiJointBodySchema(nn.Module):
         self.readout = PeripersonalReadout(height, width, target_sigma_px=target_sigma_px, mask_sigma_px=mask_sigma_px,
                                            large_filter=large_filter, large_threshold=large_threshold,
                                            small_filter=small_filter, small_threshold=small_threshold,
-                                           orientation_floor=orientation_floor)
+                                           orientation_floor=orientation_floor, winner_subpixel=winner_subpixel)
 
     # -- inputs ---------------------------------------------------------------------------------
     @property

@@ -57,10 +57,12 @@ class PeripersonalReadout(nn.Module):
             filtered field's maximum, then a mean filter of ``small_filter`` px thresholded at
             ``small_threshold``).
         orientation_floor: below this proximity no orientation is reported (NaN).
+        winner_subpixel: TH's winner refinement (:class:`~torchgf.nn.WinnerTakeAll`'s ``subpixel``).
     """
 
     def __init__(self, height: int, width: int, *, target_sigma_px: float, mask_sigma_px: float, large_filter: int,
-                 large_threshold: float, small_filter: int, small_threshold: float, orientation_floor: float) -> None:
+                 large_threshold: float, small_filter: int, small_threshold: float, orientation_floor: float,
+                 winner_subpixel: str) -> None:
         super().__init__()
         for name, v in (("large_threshold", large_threshold), ("small_threshold", small_threshold),
                         ("orientation_floor", orientation_floor)):
@@ -72,7 +74,7 @@ class PeripersonalReadout(nn.Module):
         self.large = MeanFieldFilter(large_filter, threshold=None)
         self.large_threshold = float(large_threshold)
         self.small = MeanFieldFilter(small_filter, threshold=small_threshold)
-        self.winner = WinnerTakeAll("hard")
+        self.winner = WinnerTakeAll("hard", subpixel=winner_subpixel)
         self.orientation_floor = float(orientation_floor)
 
     def denoise(self, field: Tensor) -> Tensor:
