@@ -1,8 +1,10 @@
 # @package _global_
 # A tiny run for tests: `torchgf experiment=exp4_multi_joint debug=exp4_multi_joint`
 experiment:
-  n_events: 300
-  eval_every: 100
-  n_eval_poses: 3
-  n_figure_poses: 2
-  map_step_px: 24
+  model:
+    units_by_depth: [30, 15, 8]
+  n_events: 160
+  eval_every: 80
+  n_eval_poses: 2
+  n_figure_poses: 1
+  map_step_px: 40

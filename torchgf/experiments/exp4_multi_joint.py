@@ -86,6 +86,26 @@ def part_ious(model: MultiJointBodySchema, poses: torch.Tensor, truths: dict[str
     return out
 
 
+def oracle_ious(world: MultiJointWorld, model, poses: torch.Tensor, truths: dict[str, torch.Tensor], device) -> dict[str, list[float]]:
+    """The ceiling of learning from touches: at each pose, each part's denoised sum of the
+    teaching fields of a target touching every one of its touchable taxels (where vision would see
+    it), against the part's true silhouette: what HE's body schema is if it learned every touch
+    exactly, so that what is left below 1 is the touch sampling's and the denoising's, not HE's."""
+    out = {part: [] for part in truths}
+    lift = world.target_radius - world.config["touch_depth"]
+    for k, pose in enumerate(poses):
+        world.set_pose(pose)
+        positions, normals = world.taxels()
+        for part in truths:
+            index = world.touchable_taxels(part)
+            px = world.camera.project(positions[index] + lift * normals[index]).float().to(device)
+            with torch.no_grad():
+                field = model.teaching_field(px).sum(0, keepdim=True)
+                denoised = (model.denoise(field) > 0.5)[0].cpu()
+            out[part].append(iou(denoised, truths[part][k]))
+    return out
+
+
 def record_event(world: MultiJointWorld, generator: torch.Generator):
     """One event of the stream: a random pose, a touch on a part drawn uniformly."""
     pose = world.random_pose(generator)
@@ -96,7 +116,7 @@ def record_event(world: MultiJointWorld, generator: torch.Generator):
 
 def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, truths, device) -> dict:
     """The learning stream, HE's steps and the learning curve ``{part: [(events, min IoU)]}``."""
-    curves = {part: [(0, 0.0)] for part in world.parts}
+    curves = {part: [(0, min(values))] for part, values in part_ious(model, eval_poses, truths).items()}
     angles, touches, pixels, go = [], [], [], []
     touch_events = 0
     for done in tqdm(range(1, cfg.n_events + 1), desc="exp4 learning stream", leave=False, disable=None):
@@ -168,6 +188,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
                 frames.append(world.render().clone())
         truths = {part: torch.stack(masks) for part, masks in truths.items()}
         poses = eval_poses.float().to(device)
+        oracle = oracle_ious(world, model, eval_poses, truths, device)
 
         learned = learn(cfg, world, model, generator, poses, truths, device)
         atomic_torch_save({"state_dict": model.state_dict(), "parts": {n: [sl.start, sl.stop] for n, sl in world.parts.items()},
@@ -207,6 +228,8 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         "iou_min_by_part": {p: min(v) for p, v in final.items()},
         "iou_median_by_part": {p: float(torch.tensor(v).median()) for p, v in final.items()},
         "iou_by_part_and_pose": final,
+        "oracle_iou_median_by_part": {p: float(torch.tensor(v).median()) for p, v in oracle.items()},
+        "oracle_iou_min_by_part": {p: min(v) for p, v in oracle.items()},
         f"events_to_iou_{cfg.iou_level:g}": events_to,
         "touch_events": learned["touch_events"],
         "touch_threshold": model.touch_threshold,

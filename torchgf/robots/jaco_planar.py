@@ -22,7 +22,10 @@ at the reference pose):
 - ``upper_arm``: the paper's sleeve, the URDF's ``skin`` link (link_2), 320 mm, r 39.8 mm;
 - ``forearm``: a sleeve on link_3 (``forearm_skin``), 160 mm long, r 34 mm over the 30 mm tube;
 - ``hand``: a short band on the hand (``hand_skin``), 60 mm long, r 43 mm over the 40 mm palm,
-  next to the fingers, with a few taxels (default 2 x 4).
+  next to the fingers, 2 rows of 12 around it (default), of which the 8 at +-15 and +-45 degrees face
+  the camera and can be touched: with 4 columns only the two +-45-degree edges could, and even the
+  exact sum of their four teaching fields, denoised, covers a third of the band (IoU 0.34 median
+  at 20 poses, against 0.73 with 12 columns).
 
 The extra two skin links are added to the shipped URDF's text by :func:`skin_parts_urdf` (the
 shipped file, and so the one-joint world, stays as it is). Units: m, rad (``*_deg``: degrees).
@@ -81,7 +84,7 @@ class SkinPart:
 
 
 def default_parts(upper_arm: tuple[int, int] = (8, 12), forearm: tuple[int, int] = (4, 12),
-                  hand: tuple[int, int] = (2, 4)) -> tuple[SkinPart, SkinPart, SkinPart]:
+                  hand: tuple[int, int] = (2, 12)) -> tuple[SkinPart, SkinPart, SkinPart]:
     """The three parts with ``(rows, columns)`` taxel grids. The forearm sleeve's frame: link_3's
     forearm tube runs along +y, rpy (-pi/2, 0, 0) makes its z the tube's and its y joint_3's -z,
     which is joint_2's axis (toward the camera). The hand band sits on the palm next to the
@@ -146,7 +149,7 @@ class PlanarJacoArm(nn.Module):
     Args:
         upper_arm_taxels, forearm_taxels, hand_taxels: each part's ``(rows, columns)`` grid.
         hand_roll_deg: joint_6 (the hand about its axis): 0 puts the hand band's +y on the
-            camera's side at the reference pose (the band's columns at +-45 degrees face it).
+            camera's side at the reference pose (the band's columns at +-15 and +-45 degrees face it).
         dtype, device: of the chain and the buffers.
 
     Attributes:
@@ -159,7 +162,7 @@ class PlanarJacoArm(nn.Module):
     """
 
     def __init__(self, *, upper_arm_taxels: tuple[int, int] = (8, 12), forearm_taxels: tuple[int, int] = (4, 12),
-                 hand_taxels: tuple[int, int] = (2, 4), hand_roll_deg: float = 0.0, dtype: torch.dtype = torch.float64,
+                 hand_taxels: tuple[int, int] = (2, 12), hand_roll_deg: float = 0.0, dtype: torch.dtype = torch.float64,
                  device=None) -> None:
         super().__init__()
         from torchgf.resources import urdf_path

@@ -23,6 +23,7 @@ from torchgf.robots.sleeve import sleeve_nearest_points
 from torchgf.sim.camera import PinholeCamera
 from torchgf.sim.jaco_ground_truth import LIGHT
 from torchgf.sim.jaco_readings import check_display
+from torchgf.sim.held_tool import HeldTool
 from torchgf.sim.multi_joint_readings import TouchEvent, check_multi_joint_settings, vector
 from torchgf.sim.skin import Skin
 from torchgf.vision.color import colour_band, locate_target
@@ -32,23 +33,7 @@ __all__ = ["MultiJointWorld", "TouchEvent"]
 _GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
 
 
-def _quaternion(rotation: Tensor) -> tuple[float, float, float, float]:
-    """A rotation matrix ``(3, 3)`` -> its unit quaternion ``(x, y, z, w)`` (PyBullet's order),
-    from the largest of the four diagonal combinations (numerically stable)."""
-    r = rotation.tolist()
-    trace = r[0][0] + r[1][1] + r[2][2]
-    if trace > 0:
-        s = 2.0 * math.sqrt(1.0 + trace)
-        return ((r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s, 0.25 * s)
-    i = max(range(3), key=lambda k: r[k][k])
-    j, k = (i + 1) % 3, (i + 2) % 3
-    s = 2.0 * math.sqrt(max(1e-12, 1.0 + r[i][i] - r[j][j] - r[k][k]))
-    q = [0.0, 0.0, 0.0]
-    q[i], q[j], q[k] = 0.25 * s, (r[j][i] + r[i][j]) / s, (r[k][i] + r[i][k]) / s
-    return (q[0], q[1], q[2], (r[k][j] - r[j][k]) / s)
-
-
-class MultiJointWorld:
+class MultiJointWorld(HeldTool):
     """The JACO with three planar joints and three skin parts, a target, a camera and a stick.
 
     Use it as a context manager or call :meth:`close`. Every setting is a keyword argument with
@@ -59,8 +44,9 @@ class MultiJointWorld:
         seed: seeds the skins' noise (part k: ``seed + k``).
         upper_arm_taxels, forearm_taxels, hand_taxels: each part's ``(rows, columns)`` taxel grid
             (the upper arm's is the one-joint world's 8 x 12; the forearm's has the same 40 mm
-            rows and 12 columns; the hand band 2 x 4, a few taxels).
-        hand_roll_deg: joint_6, fixed (0: the hand band's +-45-degree columns face the camera).
+            rows and 12 columns; the hand band 2 x 12, 8 of them facing the camera: see
+            :mod:`torchgf.robots.jaco_planar` for why 12 columns).
+        hand_roll_deg: joint_6, fixed (0: the hand band's +-15 and +-45-degree columns face the camera).
         skin_spread_taxels, skin_noise_std, contact_tolerance, full_pressure_depth: every part's
             :class:`~torchgf.sim.skin.Skin` (spread in taxel pitches, noise std, contact model m).
         touch_max_angle_deg: a touch goes only to taxels whose normal is within this of the
@@ -83,7 +69,7 @@ class MultiJointWorld:
 
     def __init__(
         self, *, gui: bool = False, seed: int = 0, upper_arm_taxels: tuple[int, int] = (8, 12),
-        forearm_taxels: tuple[int, int] = (4, 12), hand_taxels: tuple[int, int] = (2, 4), hand_roll_deg: float = 0.0,
+        forearm_taxels: tuple[int, int] = (4, 12), hand_taxels: tuple[int, int] = (2, 12), hand_roll_deg: float = 0.0,
         skin_spread_taxels: float = 0.5, skin_noise_std: float = 0.0, contact_tolerance: float = 1e-3,
         full_pressure_depth: float = 1e-3, touch_max_angle_deg: float = 50.0, touch_depth: float = 2e-3,
         target_colour: str = "red", target_radius: float = 0.015, image_width: int = 160, image_height: int = 120,
@@ -213,7 +199,7 @@ class MultiJointWorld:
         self._grip = frames["end_effector"][0]
         self._taxels = tuple(t[0] for t in self.arm.taxels_at({name: frames[name] for name in self.parts}))
         if self.tool_id is not None:
-            self._place_tool()
+            self.place_tool()
         self._version += 1
 
     def random_pose(self, generator: torch.Generator) -> Tensor:
@@ -260,7 +246,8 @@ class MultiJointWorld:
 
     def touchable_taxels(self, part: str) -> Tensor:
         """The indices (into the tactile vector) of ``part``'s taxels whose normal is within
-        ``touch_max_angle_deg`` of the direction to the camera now."""
+        ``touch_max_angle_deg`` of the direction to the camera now (the one facing it most when
+        none is within)."""
         sl = self.parts[self._part(part)]
         positions, normals = self._taxels[0][sl], self._taxels[1][sl]
         to_camera = torch.tensor(self.camera.position, dtype=positions.dtype) - positions
@@ -275,9 +262,10 @@ class MultiJointWorld:
         taxel = int(candidates[torch.randint(candidates.numel(), (), generator=generator)])
         contact, normal = self._taxels[0][taxel], self._taxels[1][taxel]
         self.place_target(contact + (self.target_radius - self.config["touch_depth"]) * normal)
-        return self._event(self.read_skin(), part, taxel, contact)
+        return self.sensed_event(self.read_skin(), part, taxel, contact)
 
-    def _event(self, touch: Tensor, part: str, taxel: int, contact: Tensor) -> TouchEvent:
+    def sensed_event(self, touch: Tensor, part: str, taxel: int, contact: Tensor) -> TouchEvent:
+        """The :class:`TouchEvent` of a touch just placed: ``touch (T,)`` as read, vision now."""
         where = locate_target(self.render(), self.target_colour)
         seen = bool(where.found[0])
         px = where.coords[0].float() if seen else torch.full((2,), float("nan"))
@@ -305,6 +293,21 @@ class MultiJointWorld:
         return torch.cat(readings)
 
     # -- ground truth -------------------------------------------------------------------------
+    @property
+    def grip_pose(self) -> Tensor:
+        """The grip frame now (the URDF's end-effector frame between the fingertips, z along the
+        hand's axis away from the palm): ``(4, 4)`` float64, world frame."""
+        return self._grip.clone()
+
+    def segmentation(self) -> Tensor:
+        """The renderer's segmentation mask now, ``(H, W)`` int64 (PyBullet's object and link
+        encoding; -1 the background); cached until the scene changes."""
+        return self._segmentation()
+
+    def scene_changed(self) -> None:
+        """Mark the scene changed (a body moved): the next silhouette renders afresh."""
+        self._version += 1
+
     def _segmentation(self) -> Tensor:
         if self._segmentation_cache is not None and self._segmentation_cache[0] == self._version:
             return self._segmentation_cache[1]
@@ -347,84 +350,6 @@ class MultiJointWorld:
     def target_distance_to_skin(self, parts=None) -> float:
         """m from the target's centre to the nearest skin of ``parts`` (None: all)."""
         return float(self.nearest_skin_point(self.target_position[None], parts)[0][0])
-
-    # -- the tool ------------------------------------------------------------------------------
-    def attach_tool(self, length_m: float = 0.2) -> None:
-        """The hand holds a stick of ``length_m`` m: it starts at the grip (the end-effector frame
-        between the fingertips) and runs along the hand's axis; it is drawn in the camera image."""
-        if isinstance(length_m, bool) or not isinstance(length_m, (int, float)) or not 0 < length_m <= 1.0:
-            raise ValueError(f"length_m must be a number in (0, 1] m, got {length_m!r}")
-        self.detach_tool()
-        pb, band = self.client, colour_band(self.tool_colour)
-        cylinder = dict(radius=self.tool_radius, length=float(length_m))
-        self.tool_id = pb.createMultiBody(0, pb.createCollisionShape(self._pb.GEOM_CYLINDER, height=length_m, radius=self.tool_radius),
-                                          pb.createVisualShape(self._pb.GEOM_CYLINDER, length=cylinder["length"], radius=cylinder["radius"],
-                                                               rgbaColor=(*band.rgb, 1.0), specularColor=(0, 0, 0)))
-        self.tool_length = float(length_m)
-        self._place_tool()
-        self._version += 1
-
-    def detach_tool(self) -> None:
-        """Remove the stick (nothing happens without one)."""
-        if self.tool_id is not None:
-            self.client.removeBody(self.tool_id)
-            self.tool_id, self.tool_length = None, None
-            self._version += 1
-
-    def _place_tool(self) -> None:
-        """The stick's body at the grip frame now: its cylinder's z along the grip's z."""
-        grip, axis = self._grip[:3, 3], self._grip[:3, 2]
-        centre = grip + 0.5 * self.tool_length * axis
-        self.client.resetBasePositionAndOrientation(self.tool_id, centre.tolist(), _quaternion(self._grip[:3, :3]))
-
-    def tool_axis(self) -> tuple[Tensor, Tensor]:
-        """The stick's grip and tip ``(3,)`` m each, world frame (RuntimeError without a tool)."""
-        if self.tool_id is None:
-            raise RuntimeError("no tool is attached; call attach_tool() first")
-        grip, axis = self._grip[:3, 3], self._grip[:3, 2]
-        return grip.clone(), grip + self.tool_length * axis
-
-    def tool_axis_px(self) -> tuple[Tensor, Tensor]:
-        """Where the camera sees the stick's grip and tip: ``(grip_px (2,), tip_px (2,))``."""
-        grip, tip = self.tool_axis()
-        return self.camera.project(grip), self.camera.project(tip)
-
-    def tool_silhouette(self) -> Tensor:
-        """``(H, W)`` bool: where the camera sees the stick (all False without one)."""
-        mask = self._segmentation()
-        if self.tool_id is None:
-            return torch.zeros(self.height, self.width, dtype=torch.bool)
-        return (mask >= 0) & ((mask & ((1 << 24) - 1)) == self.tool_id)
-
-    @property
-    def grip_taxel(self) -> int:
-        """The hand band's taxel at the grip (its row nearest the fingers, its column nearest the
-        front), the tactile position the stick is connected to: an index into the tactile vector."""
-        sl, skin = self.parts["hand"], self.skins["hand"]
-        rows = torch.arange(skin.num_taxels) // skin.columns
-        score = (rows == skin.rows - 1).double() * 10 - skin.taxel_phi.double().abs()
-        return sl.start + int(score.argmax())
-
-    def tool_touch_event(self, generator: torch.Generator) -> TouchEvent:
-        """The target touches the stick at a random point along it, on the camera's side: the
-        touch drives the grip taxel (with the contact's pressure), vision sees the target where it is."""
-        grip, tip = self.tool_axis()
-        along = float(torch.rand((), generator=generator, dtype=torch.float64))
-        point = grip + along * (tip - grip)
-        axis = (tip - grip) / (tip - grip).norm()
-        to_camera = torch.tensor(self.camera.position, dtype=point.dtype) - point
-        front = to_camera - (to_camera @ axis) * axis
-        front = front / front.norm()
-        contact = point + self.tool_radius * front
-        self.place_target(contact + (self.target_radius - self.config["touch_depth"]) * front)
-        found = self.client.getClosestPoints(self.target_id, self.tool_id, self.config["contact_tolerance"])
-        pressure = max([self.skins["hand"].pressure(c[8]) for c in found], default=0.0)
-        hand = self.skins["hand"]
-        k = self.grip_taxel - self.parts["hand"].start
-        reading = hand.add_noise(hand.from_contacts([(float(hand.taxel_s[k]), float(hand.taxel_phi[k]), pressure)]))
-        others = [self.skins[n].add_noise(torch.zeros(self.skins[n].num_taxels)) for n in self.parts if n != "hand"]
-        touch = torch.cat(others[:2] + [reading]).float()  # the order of self.parts: upper arm, forearm, hand
-        return self._event(touch, "tool", self.grip_taxel, contact)
 
     def __repr__(self) -> str:
         state = "closed" if self._client is None else f"pose={self.angles_deg.tolist()} deg"
