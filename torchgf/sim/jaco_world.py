@@ -15,7 +15,6 @@ degrees for the protocol angle, radians for joint vectors, pixels (x = column, y
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 from types import SimpleNamespace
 from typing import Sequence
@@ -25,6 +24,7 @@ from torch import Tensor
 
 from torchgf.robots.jaco import SKIN_LINK, JacoArm, OneJointProtocol
 from torchgf.robots.sleeve import TAXEL_COLUMNS, TAXEL_ROWS
+from torchgf.sim.bullet_world import BulletWorld
 from torchgf.sim.camera import PinholeCamera
 from torchgf.sim.jaco_ground_truth import LIGHT as _LIGHT, JacoGroundTruth
 from torchgf.sim.jaco_readings import Observation, SkinDistance, Touch, check_display, check_world_settings, make_skin, vector3
@@ -36,7 +36,7 @@ __all__ = ["JacoSkinWorld", "Observation", "SkinDistance", "Touch"]
 _GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
 
 
-class JacoSkinWorld(JacoGroundTruth):
+class JacoSkinWorld(JacoGroundTruth, BulletWorld):
     """The JACO arm with its skin, a coloured target and a fixed camera, in PyBullet.
 
     Use it as a context manager or call :meth:`close`. Every setting is a keyword argument
@@ -191,41 +191,6 @@ class JacoSkinWorld(JacoGroundTruth):
         """Restart the skin's and the proprioception's noise from ``seed`` (as at construction)."""
         self.skin.generator.manual_seed(int(seed))
         self._joint_generator.manual_seed(int(seed) + 1)
-
-    # -- life cycle -------------------------------------------------------------------------
-    def close(self) -> None:
-        """Disconnect from PyBullet (idempotent)."""
-        if self._client is not None:
-            try:
-                self._client.disconnect()
-            except Exception:  # already disconnected
-                pass
-            self._client = None
-        if self._temporary_urdf is not None:
-            try:
-                os.unlink(self._temporary_urdf)
-            except OSError:
-                pass
-            self._temporary_urdf = None
-
-    def __enter__(self) -> "JacoSkinWorld":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass
-
-    @property
-    def client(self):
-        """The PyBullet client (a ``BulletClient``: call ``pybullet`` functions as its methods)."""
-        if self._client is None:
-            raise RuntimeError("the world is closed")
-        return self._client
 
     @property
     def num_taxels(self) -> int:

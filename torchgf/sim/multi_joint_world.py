@@ -12,7 +12,6 @@ angles ``(shoulder, elbow, wrist)``, pixels (x = column, y = row) in images.
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 
 import torch
@@ -20,6 +19,7 @@ from torch import Tensor
 
 from torchgf.robots.jaco_planar import PART_NAMES, PlanarJacoArm
 from torchgf.robots.sleeve import sleeve_nearest_points
+from torchgf.sim.bullet_world import BulletWorld
 from torchgf.sim.camera import PinholeCamera
 from torchgf.sim.jaco_ground_truth import LIGHT
 from torchgf.sim.jaco_readings import check_display
@@ -33,7 +33,7 @@ __all__ = ["MultiJointWorld", "TouchEvent"]
 _GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
 
 
-class MultiJointWorld(HeldTool):
+class MultiJointWorld(HeldTool, BulletWorld):
     """The JACO with three planar joints and three skin parts, a target, a camera and a stick.
 
     Use it as a context manager or call :meth:`close`. Every setting is a keyword argument with
@@ -85,7 +85,7 @@ class MultiJointWorld(HeldTool):
 
         self.config = settings
         self._client = None
-        self._urdf_file = None
+        self._temporary_urdf = None
         self.arm = PlanarJacoArm(upper_arm_taxels=tuple(upper_arm_taxels), forearm_taxels=tuple(forearm_taxels),
                                  hand_taxels=tuple(hand_taxels), hand_roll_deg=hand_roll_deg)
         self.joint_names = self.arm.joint_names
@@ -104,7 +104,7 @@ class MultiJointWorld(HeldTool):
         handle = tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False)
         handle.write(self.arm.urdf_text)
         handle.close()
-        self._urdf_file = handle.name
+        self._temporary_urdf = handle.name
         self.arm_id = pb.loadURDF(handle.name, useFixedBase=True, flags=pybullet.URDF_USE_IMPLICIT_CYLINDER)
         joints, links = {}, {}
         for index in range(pb.getNumJoints(self.arm_id)):
@@ -138,40 +138,6 @@ class MultiJointWorld(HeldTool):
         self._version, self._segmentation_cache = 0, None
         self.hide_target()
         self.set_pose(torch.tensor([60.0, 60.0, 0.0], dtype=torch.float64))
-
-    # -- life cycle -------------------------------------------------------------------------
-    def close(self) -> None:
-        """Disconnect from PyBullet (idempotent)."""
-        if self._client is not None:
-            try:
-                self._client.disconnect()
-            except Exception:  # already disconnected
-                pass
-            self._client = None
-        if self._urdf_file is not None:
-            try:
-                os.unlink(self._urdf_file)
-            except OSError:
-                pass
-            self._urdf_file = None
-
-    def __enter__(self) -> "MultiJointWorld":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass
-
-    @property
-    def client(self):
-        if self._client is None:
-            raise RuntimeError("the world is closed")
-        return self._client
 
     @property
     def image_size(self) -> tuple[int, int]:
