@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -185,9 +186,30 @@ class Khepera(nn.Module):
         new_theta = torch.atan2(torch.sin(theta + dtheta), torch.cos(theta + dtheta))
         return torch.stack([x + chord * torch.cos(mid), y + chord * torch.sin(mid), new_theta], dim=-1)
 
-    def encoder_pulses(self, wheel_rotations: Tensor) -> Tensor:
-        """Wheel rotations (rad) -> encoder pulse counts (floor toward zero, as integers in a float tensor)."""
-        return torch.trunc(wheel_rotations / (2 * math.pi) * self.encoder_pulses_per_turn)
+    def move(self, pose: tuple[float, float, float], wheel_distances: tuple[float, float]) -> tuple[float, float, float]:
+        """:meth:`integrate` for one pose, in Python floats: ``(x, y, theta)`` moved by the wheel
+        travels ``(left, right)`` (m), returned as a tuple.
+
+        The same operations in the same order, with the sines and cosines from torch (its float64
+        kernels differ from libm's in the last bit for about 0.2 % of angles), so the result
+        equals :meth:`integrate`'s bit for bit; it costs 3 small torch calls instead of about 20,
+        what one simulated robot needs at each step."""
+        x, y, theta = pose
+        left, right = wheel_distances
+        ds = (left + right) / 2
+        dtheta = (right - left) / self.wheel_base
+        half = dtheta / 2
+        sin_half, sin_mid, sin_new = torch.sin(torch.tensor((half, theta + half, theta + dtheta),
+                                                            dtype=torch.float64)).tolist()
+        cos_mid, cos_new = torch.cos(torch.tensor((theta + half, theta + dtheta), dtype=torch.float64)).tolist()
+        chord = ds * (1 - half * half / 6 if abs(half) < 1e-6 else sin_half / half)
+        return x + chord * cos_mid, y + chord * sin_mid, math.atan2(sin_new, cos_new)
+
+    def encoder_pulses(self, wheel_rotations: Tensor | np.ndarray) -> Tensor | np.ndarray:
+        """Wheel rotations (rad) -> encoder pulse counts (truncated toward zero, as integers in a float
+        tensor or, for a numpy array, a float array)."""
+        turns = wheel_rotations / (2 * math.pi) * self.encoder_pulses_per_turn
+        return torch.trunc(turns) if isinstance(turns, Tensor) else np.trunc(turns)
 
     def odometry(self, pose_estimate: Tensor, pulse_increments: Tensor) -> Tensor:
         """Dead reckoning: ``(B, 3)`` pose estimate moved by ``(B, 2)`` new encoder pulses (left, right)."""
@@ -200,28 +222,39 @@ class Khepera(nn.Module):
         """The noise-free IR reading (0 .. 1023) at ``distance`` (m) from the sensor, any shape.
 
         Linear interpolation of the response curve; 1023 closer than its first point, 0 beyond
-        ``ir_range`` (and for ``inf``, no obstacle).
+        ``ir_range`` (and for ``inf``, no obstacle). Computed in numpy on the CPU in the curve's
+        dtype (a world's 8 readings per step: one numpy pass costs a tenth of the 25 small torch
+        calls it replaces), returned on ``distance``'s device.
         """
         check_tensor(distance, "distance")
-        if bool(torch.isnan(distance).any()):
+        xs = self.ir_curve_distances.detach().cpu().numpy()
+        ys = self.ir_curve_readings.detach().cpu().numpy()
+        d = distance.detach().cpu().numpy().astype(xs.dtype, copy=False)
+        if np.isnan(d).any():
             raise ValueError("distance holds NaN")
-        d = distance.to(self.ir_curve_distances.dtype)
-        xs, ys = self.ir_curve_distances, self.ir_curve_readings
-        dc = d.clamp(float(xs[0]), float(xs[-1]))
-        i = torch.searchsorted(xs, dc.reshape(-1).contiguous(), right=True).reshape(dc.shape).clamp(1, len(xs) - 1)
+        dc = np.clip(d, xs[0], xs[-1])
+        i = np.clip(np.searchsorted(xs, dc, side="right"), 1, len(xs) - 1)
         x0, x1, y0, y1 = xs[i - 1], xs[i], ys[i - 1], ys[i]
         reading = y0 + (y1 - y0) * (dc - x0) / (x1 - x0)
-        reading = torch.where(d > self.ir_range, torch.zeros_like(reading), reading)
-        reading = torch.where(d <= xs[0], torch.full_like(reading, self.max_reading), reading)
-        return reading.to(distance.dtype) if distance.is_floating_point() else reading
+        reading = np.where(d > self.ir_range, ys.dtype.type(0), reading)
+        reading = np.where(d <= xs[0], ys.dtype.type(self.max_reading), reading)
+        out = torch.from_numpy(np.ascontiguousarray(reading, dtype=ys.dtype)).to(distance.device)
+        return out.to(distance.dtype) if distance.is_floating_point() else out
 
     def ir_noise(self, readings: Tensor, generator: torch.Generator | None = None, scale: float = 1.0) -> Tensor:
         """KiKS's relative noise (+-25 % at reading 1 to +-10 % at 1000) times ``scale``, rounded and
-        clipped to 10 bits."""
+        clipped to 10 bits.
+
+        The logarithm and the uniform draw are torch's (on ``readings``' device, from
+        ``generator``); the arithmetic around them runs in numpy on the CPU (8 readings per step:
+        cheaper than 8 more small torch calls, with the same IEEE operations)."""
         check_tensor(readings, "readings")
-        amplitude = (0.25 - 0.05 * torch.log10(readings.clamp_min(1.0))) * float(scale)
-        u = torch.rand(readings.shape, generator=generator, device=readings.device, dtype=readings.dtype) * 2 - 1
-        return (readings * (1 + amplitude * u)).round().clamp(0.0, self.max_reading)
+        log_level = torch.log10(readings.clamp_min(1.0))
+        u = torch.rand(readings.shape, generator=generator, device=readings.device, dtype=readings.dtype)
+        r, log_level, u = (t.detach().cpu().numpy() for t in (readings, log_level, u))
+        amplitude = (0.25 - 0.05 * log_level) * float(scale)
+        noisy = np.clip(np.round(r * (1 + amplitude * (u * 2 - 1))), 0.0, self.max_reading)
+        return torch.from_numpy(np.ascontiguousarray(noisy, dtype=r.dtype)).to(readings.device)
 
     def extra_repr(self) -> str:
         return (f"urdf={self.urdf_path.name!r}, body_radius={self.body_radius}, wheel_radius={self.wheel_radius}, "

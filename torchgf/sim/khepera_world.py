@@ -150,10 +150,12 @@ class KheperaWorld:
         self._camera_xyz = self.robot.camera_position.detach().cpu().double().tolist()
 
         self.light_on = True
-        self._pose = torch.zeros(3, dtype=torch.float64)
-        self._odometry = torch.zeros(3, dtype=torch.float64)
-        self._wheel_rotation = torch.zeros(2, dtype=torch.float64)  # total wheel rotations (rad) counted
-        self._pulses = torch.zeros(2, dtype=torch.float64)
+        # the state in numpy float64: a step's few numbers cost less as numpy and Python floats
+        # than as torch tensors (about 5 us per small torch call)
+        self._pose = np.zeros(3)
+        self._odometry = np.zeros(3)
+        self._wheel_rotation = np.zeros(2)  # total wheel rotations (rad) counted
+        self._pulses = np.zeros(2)
         self.step_count = 0
         self.n_collisions = 0
         self.last_irradiance: Tensor | None = None
@@ -250,23 +252,24 @@ class KheperaWorld:
         if self._replay is not None:
             a, i = self._replay.arrays, self._replay.check_event(self._cursor, kind, heading_offset)
             self._cursor += 1
-            pose = torch.from_numpy(a["pose"][i].copy())
-            odo = torch.from_numpy(a["odometry"][i].copy())
+            pose = a["pose"][i].copy()
+            odo = a["odometry"][i].copy()
             if kind != OBSERVE:
-                self._pose, self._odometry = pose.clone(), odo.clone()
+                self._pose, self._odometry = pose.copy(), odo.copy()
                 self.light_on = bool(a["light_on"][i])
             collided = bool(a["collided"][i])
             irradiance_u16 = a["irradiance"][i] if self.render else None
             distances = torch.from_numpy(a["ir_distance"][i].astype(np.float32))
         else:
-            pose, odo = self._pose.clone(), self._odometry.clone()
+            pose, odo = self._pose.copy(), self._odometry.copy()
             pose[2] += heading_offset
             odo[2] += heading_offset
-            irradiance_u16 = self.render_grey(pose.tolist()) if self.render else None
-            distances = torch.from_numpy(self.ir_distances(pose.tolist()).astype(np.float32))
+            pose_list = pose.tolist()
+            irradiance_u16 = self.render_grey(pose_list) if self.render else None
+            distances = torch.from_numpy(self.ir_distances(pose_list).astype(np.float32))
             if self._events is not None:
                 self._events.append((kind, heading_offset, collided, irradiance_u16, distances.numpy(),
-                                     odo.numpy(), pose.numpy(), self.light_on))
+                                     odo, pose, self.light_on))
         image = None
         if irradiance_u16 is not None:
             self.last_irradiance = torch.from_numpy(irradiance_u16.astype(np.float32)) / IRRADIANCE_SCALE
@@ -276,7 +279,8 @@ class KheperaWorld:
         if self.ir_noise_scale > 0:
             ir = self.robot.ir_noise(ir, self._ir_gen, scale=self.ir_noise_scale)
         return KheperaObservation(image=image, brightness=float(image.mean()) if image is not None else 0.0,
-                                  ir=ir, odometry=odo.float(), pose=pose.float(), light_on=self.light_on,
+                                  ir=ir, odometry=torch.from_numpy(odo.astype(np.float32)),
+                                  pose=torch.from_numpy(pose.astype(np.float32)), light_on=self.light_on,
                                   obstacle_distance=self.obstacle_distance(pose[:2].tolist()), collided=collided)
 
     def observe(self, heading_offset: float = 0.0) -> KheperaObservation:
@@ -291,20 +295,20 @@ class KheperaWorld:
     def reset(self, pose=None) -> KheperaObservation:
         """Put the robot at ``pose`` ``(x, y, theta)`` (default: a random free pose) and calibrate the
         odometry there (a replay starts where the recording did)."""
-        self._wheel_rotation.zero_()
-        self._pulses.zero_()
+        self._wheel_rotation = np.zeros(2)
+        self._pulses = np.zeros(2)
         self.step_count = 0
         if self._replay is not None:
             return self._sense(RESET, 0.0, False)
         if pose is None:
             pose = self.random_free_pose()
-        pose = torch.as_tensor(np.asarray(pose, dtype=np.float64)).reshape(-1)
-        if pose.shape != (3,) or not bool(torch.isfinite(pose).all()):
+        pose = np.array(pose, dtype=np.float64).reshape(-1)
+        if pose.shape != (3,) or not np.isfinite(pose).all():
             raise ValueError(f"pose must be a finite (x, y, theta), got {pose.tolist()}")
         if self.obstacle_distance(pose[:2].tolist()) < 0:
             raise ValueError(f"pose {pose[:2].tolist()} puts the robot inside a wall or the object")
-        self._pose = pose.clone()
-        self._odometry = pose.clone()
+        self._pose = pose.copy()
+        self._odometry = pose.copy()
         self._place_robot()
         return self._sense(RESET, 0.0, False)
 
@@ -318,7 +322,9 @@ class KheperaWorld:
 
         The light first switches with probability ``light_switch_probability``.
         """
-        speeds = torch.as_tensor(wheel_speeds, dtype=torch.float64).reshape(-1)
+        if isinstance(wheel_speeds, torch.Tensor):
+            wheel_speeds = wheel_speeds.detach().cpu()
+        speeds = np.asarray(wheel_speeds, dtype=np.float64).reshape(-1)
         if speeds.shape != (2,) or not math.isfinite(float(speeds.sum())):
             raise ValueError(f"wheel_speeds must be two finite speeds (left, right) in m/s, got {wheel_speeds}")
         self.step_count += 1
@@ -332,30 +338,31 @@ class KheperaWorld:
             return obs
         if self.light_switch_probability > 0 and self._light_rng.random() < self.light_switch_probability:
             self.light_on = not self.light_on
-        commanded = speeds.clamp(-self.robot.max_speed, self.robot.max_speed) * self.dt
-        slip = torch.randn(2, generator=self._slip_gen, dtype=torch.float64)
+        commanded = np.clip(speeds, -self.robot.max_speed, self.robot.max_speed) * self.dt
+        slip = torch.randn(2, generator=self._slip_gen, dtype=torch.float64).numpy()
         ground = commanded * (1.0 + self.wheel_slip_std * slip)
-        new_pose = self.robot.integrate(self._pose[None], ground[None])[0]
-        collided = self.obstacle_distance(new_pose[:2].tolist()) < 0
+        new_pose = self.robot.move(tuple(self._pose.tolist()), tuple(ground.tolist()))
+        collided = self.obstacle_distance(new_pose[:2]) < 0
         if collided:  # blocked: the motors stall, nothing moves, the encoders count nothing
             self.n_collisions += 1
         else:
-            self._pose = new_pose
+            self._pose = np.array(new_pose)
             self._wheel_rotation += commanded / self.robot.wheel_radius
             pulses = self.robot.encoder_pulses(self._wheel_rotation)
             increments = pulses - self._pulses
             self._pulses = pulses
-            self._odometry = self.robot.integrate(self._odometry[None], (increments * self.robot.metres_per_pulse)[None])[0]
+            self._odometry = np.array(self.robot.move(tuple(self._odometry.tolist()),
+                                                      tuple((increments * self.robot.metres_per_pulse).tolist())))
             self._place_robot()
         return self._sense(STEP, 0.0, collided)
 
     @property
     def pose(self) -> np.ndarray:
-        return self._pose.numpy().copy()
+        return self._pose.copy()
 
     @property
     def odometry(self) -> np.ndarray:
-        return self._odometry.numpy().copy()
+        return self._odometry.copy()
 
     # -- recording ---------------------------------------------------------------------------------
     def save_recording(self, path: str | Path) -> Path:
