@@ -71,6 +71,21 @@ class TestKhepera:
         with pytest.raises(ValueError, match=r"\(B, 2\)"):
             robot(torch.zeros(1, 3), torch.zeros(1, 3), 0.1)
 
+    def test_move_is_integrate_of_one_pose_bit_for_bit(self, robot):
+        rng = np.random.default_rng(0)
+        poses = rng.uniform(-1, 1, (300, 3)) * [0.4, 0.4, math.pi]
+        travels = rng.uniform(-0.03, 0.03, (300, 2))
+        travels[::3, 1] = travels[::3, 0] + rng.uniform(-1e-7, 1e-7, 100)  # turns below the sinc's series cut
+        travels[1::7] = 0.0
+        # integrate of one pose (a batch of 1): torch's vectorised atan2 of a long batch may differ in the last bit
+        reference = [robot.integrate(torch.tensor([q], dtype=torch.float64), torch.tensor([t], dtype=torch.float64))[0].tolist()
+                     for q, t in zip(poses.tolist(), travels.tolist())]
+        assert [list(robot.move(tuple(q), tuple(t))) for q, t in zip(poses.tolist(), travels.tolist())] == reference
+
+    def test_encoder_pulses_numpy_and_torch_agree(self, robot):
+        rotations = np.random.default_rng(1).uniform(-50, 50, 200)
+        assert robot.encoder_pulses(rotations).tolist() == robot.encoder_pulses(torch.from_numpy(rotations)).tolist()
+
     def test_encoders_count_600_pulses_per_turn(self, robot):
         pulses = robot.encoder_pulses(torch.tensor([2 * math.pi, 4 * math.pi - 1e-6, -2 * math.pi]))
         assert pulses.tolist() == [600.0, 1199.0, -600.0]
@@ -84,6 +99,33 @@ class TestKhepera:
         assert mid.tolist() == [pytest.approx((1000 + 450) / 2), 1023.0, 0.0, 0.0]
         with pytest.raises(ValueError, match="NaN"):
             robot.ir_response(torch.tensor([float("nan")]))
+
+    def test_ir_response_against_a_naive_interpolation(self, robot, device, dtype):
+        distances = np.concatenate([np.random.default_rng(2).uniform(0.0, 0.06, 200), [0.004, 0.05, np.inf]])
+        xs, ys = IR_CURVE_DISTANCES_M, IR_CURVE_READINGS
+
+        def naive(d):
+            if d > robot.ir_range:
+                return 0.0
+            if d <= xs[0]:
+                return 1023.0
+            k = next(k for k in range(1, len(xs)) if d < xs[k] or k == len(xs) - 1)
+            return ys[k - 1] + (ys[k] - ys[k - 1]) * (min(d, xs[-1]) - xs[k - 1]) / (xs[k] - xs[k - 1])
+
+        got = robot.ir_response(torch.tensor(distances, dtype=dtype, device=device))
+        assert got.device.type == torch.device(device).type and got.dtype == dtype
+        np.testing.assert_allclose(got.cpu().double().numpy(), [naive(d) for d in distances], rtol=1e-5, atol=1e-3)
+
+    def test_ir_noise_matches_its_torch_form(self, robot, dtype):
+        # the arithmetic runs in numpy: the same numbers as the formula written in torch ops
+        readings = torch.tensor(np.random.default_rng(3).uniform(0, 1023, 500), dtype=dtype)
+        readings[::10] = 0.0
+        got = robot.ir_noise(readings, torch.Generator().manual_seed(5), scale=0.7)
+        gen = torch.Generator().manual_seed(5)
+        amplitude = (0.25 - 0.05 * torch.log10(readings.clamp_min(1.0))) * 0.7
+        u = torch.rand(readings.shape, generator=gen, dtype=dtype) * 2 - 1
+        expected = (readings * (1 + amplitude * u)).round().clamp(0.0, 1023.0)
+        assert got.dtype == dtype and torch.equal(got, expected)
 
     def test_ir_noise_is_kiks_relative_noise(self, robot):
         gen = torch.Generator().manual_seed(0)
@@ -106,6 +148,33 @@ class TestWorld:
         assert obs.ir[3].item() == pytest.approx(expected, abs=1e-3)
         assert obs.ir[6].item() == 0 and obs.ir[7].item() == 0  # nothing behind
         assert obs.obstacle_distance == pytest.approx(world.half - x - robot.body_radius)
+
+    def test_batched_ir_rays_match_one_ray_at_a_time(self, world, robot):
+        import pybullet
+
+        rays = world.ir_rays
+        offsets = np.linspace(-robot.ir_opening / 2, robot.ir_opening / 2, rays) if rays > 1 else [0.0]
+        sensors = robot.sensor_positions.double().tolist()
+        directions = robot.sensor_directions.double().tolist()
+        hits = 0
+        for pose in ([0.35, 0.0, 0.1], [-0.3, 0.33, 2.0], [0.17 - 0.08 - 0.04, -0.12, 0.0], [0.0, 0.0, 1.0]):
+            x, y, th = pose
+            expected = []
+            for (px, py), facing in zip(sensors, directions):
+                start = [x + math.cos(th) * px - math.sin(th) * py, y + math.sin(th) * px + math.cos(th) * py,
+                         robot.sensor_height]
+                nearest = math.inf
+                for offset in offsets:
+                    angle = th + facing + offset
+                    end = [start[0] + robot.ir_range * math.cos(angle), start[1] + robot.ir_range * math.sin(angle),
+                           start[2]]
+                    hit = pybullet.rayTest(start, end, physicsClientId=world.client)[0]
+                    if hit[0] >= 0:
+                        nearest = min(nearest, hit[2] * robot.ir_range)
+                expected.append(nearest)
+            hits += sum(math.isfinite(e) for e in expected)
+            np.testing.assert_allclose(world.ir_distances(pose), expected, rtol=0, atol=1e-9)
+        assert hits >= 4  # the poses put walls and the object within reach
 
     def test_ir_sees_the_object(self, world, robot):
         ox, oy = world.object_center

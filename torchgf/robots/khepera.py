@@ -192,8 +192,9 @@ class Khepera(nn.Module):
 
         The same operations in the same order, with the sines and cosines from torch (its float64
         kernels differ from libm's in the last bit for about 0.2 % of angles), so the result
-        equals :meth:`integrate`'s bit for bit; it costs 3 small torch calls instead of about 20,
-        what one simulated robot needs at each step."""
+        equals :meth:`integrate`'s of a batch of one pose bit for bit (a long batch takes torch's
+        vectorised atan2, which may differ in the last bit); it costs 3 small torch calls instead
+        of about 20, what one simulated robot needs at each step."""
         x, y, theta = pose
         left, right = wheel_distances
         ds = (left + right) / 2
@@ -218,6 +219,15 @@ class Khepera(nn.Module):
         return self.integrate(pose_estimate, pulse_increments * self.metres_per_pulse)
 
     # -- infrared proximity sensors ----------------------------------------------------------------
+    def _ir_curve(self) -> tuple[np.ndarray, np.ndarray]:
+        """The response curve's buffers as numpy arrays (cached while the buffers stay the same)."""
+        key = (self.ir_curve_distances.data_ptr(), self.ir_curve_readings.data_ptr(), self.ir_curve_distances._version,
+               self.ir_curve_readings._version)
+        if getattr(self, "_ir_curve_cache", (None,))[0] != key:
+            self._ir_curve_cache = (key, self.ir_curve_distances.detach().cpu().numpy().copy(),
+                                    self.ir_curve_readings.detach().cpu().numpy().copy())
+        return self._ir_curve_cache[1], self._ir_curve_cache[2]
+
     def ir_response(self, distance: Tensor) -> Tensor:
         """The noise-free IR reading (0 .. 1023) at ``distance`` (m) from the sensor, any shape.
 
@@ -227,13 +237,12 @@ class Khepera(nn.Module):
         calls it replaces), returned on ``distance``'s device.
         """
         check_tensor(distance, "distance")
-        xs = self.ir_curve_distances.detach().cpu().numpy()
-        ys = self.ir_curve_readings.detach().cpu().numpy()
+        xs, ys = self._ir_curve()
         d = distance.detach().cpu().numpy().astype(xs.dtype, copy=False)
         if np.isnan(d).any():
             raise ValueError("distance holds NaN")
-        dc = np.clip(d, xs[0], xs[-1])
-        i = np.clip(np.searchsorted(xs, dc, side="right"), 1, len(xs) - 1)
+        dc = np.minimum(np.maximum(d, xs[0]), xs[-1])
+        i = np.minimum(np.maximum(np.searchsorted(xs, dc, side="right"), 1), len(xs) - 1)
         x0, x1, y0, y1 = xs[i - 1], xs[i], ys[i - 1], ys[i]
         reading = y0 + (y1 - y0) * (dc - x0) / (x1 - x0)
         reading = np.where(d > self.ir_range, ys.dtype.type(0), reading)
@@ -253,7 +262,7 @@ class Khepera(nn.Module):
         u = torch.rand(readings.shape, generator=generator, device=readings.device, dtype=readings.dtype)
         r, log_level, u = (t.detach().cpu().numpy() for t in (readings, log_level, u))
         amplitude = (0.25 - 0.05 * log_level) * float(scale)
-        noisy = np.clip(np.round(r * (1 + amplitude * (u * 2 - 1))), 0.0, self.max_reading)
+        noisy = np.minimum(np.maximum(np.round(r * (1 + amplitude * (u * 2 - 1))), 0.0), self.max_reading)
         return torch.from_numpy(np.ascontiguousarray(noisy, dtype=r.dtype)).to(readings.device)
 
     def extra_repr(self) -> str:

@@ -72,15 +72,16 @@ def sensor_response(irradiance: Tensor, illumination: float = 1.0, generator: to
     electrons = torch.poisson(mean_electrons, generator=generator).clamp_max_(full_well_electrons)
     if read_noise_electrons > 0:
         noise = torch.randn(electrons.shape, generator=generator, dtype=electrons.dtype, device=electrons.device)
-        electrons = electrons + read_noise_electrons * noise
-    signal = electrons / full_well_electrons
+        electrons = noise.mul_(read_noise_electrons).add_(electrons)  # in place: one image is a few small calls
+    signal = electrons.div_(full_well_electrons)
     if max_auto_gain is None:
-        signal = signal * gain
+        if gain != 1.0:  # (x * 1.0 is x)
+            signal = signal.mul_(gain)
     else:
         mean = signal.flatten(-2).mean(-1).clamp_min(1e-12)[..., None, None]
         signal = signal * (auto_gain_target / mean).clamp(max=max_auto_gain)
     levels = float(2 ** int(bits) - 1)
-    return (signal * levels).round_().clamp_(0.0, levels).div_(levels).to(irradiance.dtype)
+    return signal.mul_(levels).round_().clamp_(0.0, levels).div_(levels).to(irradiance.dtype)
 
 
 class ImageSensor(nn.Module):

@@ -148,6 +148,8 @@ class KheperaWorld:
         self._sensor_xy = self.robot.sensor_positions.detach().cpu().double().numpy()
         self._sensor_dir = self.robot.sensor_directions.detach().cpu().double().numpy()
         self._camera_xyz = self.robot.camera_position.detach().cpu().double().tolist()
+        self._rays = (np.repeat(self._sensor_xy[:, 0], self.ir_rays), np.repeat(self._sensor_xy[:, 1], self.ir_rays),
+                      np.repeat(self._sensor_dir, self.ir_rays), np.tile(self._ray_offsets, 8))
 
         self.light_on = True
         # the state in numpy float64: a step's few numbers cost less as numpy and Python floats
@@ -216,15 +218,13 @@ class KheperaWorld:
         """Ray-cast distances (m, ``inf`` for no hit within range) from each IR sensor: ``(8,)``."""
         x, y, th = (float(v) for v in pose)
         c, s = math.cos(th), math.sin(th)
-        sx = x + c * self._sensor_xy[:, 0] - s * self._sensor_xy[:, 1]
-        sy = y + s * self._sensor_xy[:, 0] + c * self._sensor_xy[:, 1]
-        angles = th + self._sensor_dir[:, None] + self._ray_offsets[None, :]  # (8, R)
+        sensor_x, sensor_y, sensor_dir, offset = self._rays  # per ray, sensor by sensor
+        sx = x + c * sensor_x - s * sensor_y
+        sy = y + s * sensor_x + c * sensor_y
+        angles = th + sensor_dir + offset
         rng = self.robot.ir_range
-        starts = np.stack([np.repeat(sx, self.ir_rays), np.repeat(sy, self.ir_rays),
-                           np.full(angles.size, self.robot.sensor_height)], 1)
-        ends = starts.copy()
-        ends[:, 0] += rng * np.cos(angles).ravel()
-        ends[:, 1] += rng * np.sin(angles).ravel()
+        starts = np.stack([sx, sy, np.full(sx.size, self.robot.sensor_height)], 1)
+        ends = np.stack([sx + rng * np.cos(angles), sy + rng * np.sin(angles), starts[:, 2]], 1)
         hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self.client)
         frac = np.array([h[2] if h[0] >= 0 else np.inf for h in hits]).reshape(8, self.ir_rays)
         return frac.min(axis=1) * rng
