@@ -16,8 +16,8 @@ Records: ``{"env", "case", "num_envs", "env_steps_per_s", "ms_per_step", "cpu_ms
 (``num_envs`` per vector step); ``ms_per_step`` is the median wall time of one (vector) step;
 ``cpu_ms_per_step`` this process's CPU time per step (for ``async`` the workers' time is not in
 it); the loads are the machine's 1-minute load average before and after the case (these machines
-are shared: a load above the core count slows every case). The summary checks the targets:
-JacoSkin >= 90 steps/s, KheperaArena >= 200 steps/s (one environment).
+are shared: a load above the core count slows every case). The summary checks the targets,
+JacoSkin >= 90 steps/s and KheperaArena >= 200 steps/s (one environment), on CPU time per step.
 """
 
 from __future__ import annotations
@@ -105,16 +105,20 @@ def run(quick: bool = False) -> list[dict]:
 
 
 def summary(records: list[dict]) -> str:
+    """The targets judged by CPU time per step (``1000 / cpu_ms_per_step``: the steps/s of one free
+    core), the figure of merit on a shared machine; the wall rate beside it depends on the load."""
     lines = [f"cores: {os.cpu_count()}"]
     for name, target in TARGETS.items():
         single = [r for r in records if r["env"] == name and r["case"] == "env"]
         if single:
-            rate = single[0]["env_steps_per_s"]
-            lines.append(f"{name} steps/s, one environment: {rate:.0f} (target >= {target:.0f}: "
-                         f"{'met' if rate >= target else 'NOT met'}; load {single[0]['load_before']:.1f})")
+            r = single[0]
+            free_core = 1e3 / r["cpu_ms_per_step"]
+            lines.append(f"{name}, one environment: {r['cpu_ms_per_step']:.2f} ms CPU per step = {free_core:.0f} "
+                         f"steps/s on a free core (target >= {target:.0f}: {'met' if free_core >= target else 'NOT met'}); "
+                         f"wall {r['env_steps_per_s']:.0f} steps/s at load {r['load_before']:.1f} on {os.cpu_count()} cores")
         camera = [r for r in records if r["env"] == name and r["case"] == "camera"]
         if single and camera:
-            share = camera[0]["ms_per_step"] / single[0]["ms_per_step"]
-            lines.append(f"  the camera render is {share:.0%} of a step ({camera[0]['ms_per_step']:.1f} of "
-                         f"{single[0]['ms_per_step']:.1f} ms)")
+            share = camera[0]["cpu_ms_per_step"] / single[0]["cpu_ms_per_step"]
+            lines.append(f"  the camera render is {share:.0%} of a step's CPU time ({camera[0]['cpu_ms_per_step']:.2f} of "
+                         f"{single[0]['cpu_ms_per_step']:.2f} ms)")
     return "\n".join(lines)
