@@ -478,4 +478,6 @@ def test_the_benchmark_records(scripts_on_path, monkeypatch):
     for r in records:
         assert set(bench.columns) <= r.keys()
         assert r["env_steps_per_s"] > 0 and math.isfinite(r["ms_per_step"])
-    assert "KheperaArena steps/s, one environment" in bench.summary(records)
+    text = bench.summary(records)
+    cpu_ms = next(r["cpu_ms_per_step"] for r in records if r["case"] == "env")
+    assert f"KheperaArena, one environment: {cpu_ms:.2f} ms CPU per step = {1e3 / cpu_ms:.0f} steps/s on a free core" in text
