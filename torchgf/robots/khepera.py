@@ -194,7 +194,7 @@ class Khepera(nn.Module):
         kernels differ from libm's in the last bit for about 0.2 % of angles), so the result
         equals :meth:`integrate`'s of a batch of one pose bit for bit (a long batch takes torch's
         vectorised atan2, which may differ in the last bit); it costs 3 small torch calls instead
-        of about 20, what one simulated robot needs at each step."""
+        of about 20 (a seventh of the CPU time), what one simulated robot needs at each step."""
         x, y, theta = pose
         left, right = wheel_distances
         ds = (left + right) / 2
@@ -219,25 +219,17 @@ class Khepera(nn.Module):
         return self.integrate(pose_estimate, pulse_increments * self.metres_per_pulse)
 
     # -- infrared proximity sensors ----------------------------------------------------------------
-    def _ir_curve(self) -> tuple[np.ndarray, np.ndarray]:
-        """The response curve's buffers as numpy arrays (cached while the buffers stay the same)."""
-        key = (self.ir_curve_distances.data_ptr(), self.ir_curve_readings.data_ptr(), self.ir_curve_distances._version,
-               self.ir_curve_readings._version)
-        if getattr(self, "_ir_curve_cache", (None,))[0] != key:
-            self._ir_curve_cache = (key, self.ir_curve_distances.detach().cpu().numpy().copy(),
-                                    self.ir_curve_readings.detach().cpu().numpy().copy())
-        return self._ir_curve_cache[1], self._ir_curve_cache[2]
-
     def ir_response(self, distance: Tensor) -> Tensor:
         """The noise-free IR reading (0 .. 1023) at ``distance`` (m) from the sensor, any shape.
 
         Linear interpolation of the response curve; 1023 closer than its first point, 0 beyond
         ``ir_range`` (and for ``inf``, no obstacle). Computed in numpy on the CPU in the curve's
-        dtype (a world's 8 readings per step: one numpy pass costs a tenth of the 25 small torch
-        calls it replaces), returned on ``distance``'s device.
+        dtype (a world's 8 readings per step: the numpy pass took less than half the CPU time of
+        the 25 small torch calls it replaces), returned on ``distance``'s device.
         """
         check_tensor(distance, "distance")
-        xs, ys = self._ir_curve()
+        xs = self.ir_curve_distances.detach().cpu().numpy()  # views of the CPU buffers
+        ys = self.ir_curve_readings.detach().cpu().numpy()
         d = distance.detach().cpu().numpy().astype(xs.dtype, copy=False)
         if np.isnan(d).any():
             raise ValueError("distance holds NaN")
@@ -256,7 +248,7 @@ class Khepera(nn.Module):
 
         The logarithm and the uniform draw are torch's (on ``readings``' device, from
         ``generator``); the arithmetic around them runs in numpy on the CPU (8 readings per step:
-        cheaper than 8 more small torch calls, with the same IEEE operations)."""
+        half the CPU time of 8 more small torch calls, with the same IEEE operations)."""
         check_tensor(readings, "readings")
         log_level = torch.log10(readings.clamp_min(1.0))
         u = torch.rand(readings.shape, generator=generator, device=readings.device, dtype=readings.dtype)
