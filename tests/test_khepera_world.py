@@ -322,6 +322,12 @@ class TestScenes:
             x = world.half - world.robot.body_radius - 0.03
             near = world.render_grey([x, 0.1, 0.0]).astype(np.float64) / 65280
             assert near.std() < 0.01  # one plain grey
+            # the body touching the board (0.2 mm, a pose the world allows): still the board, not
+            # the office through it (a camera within the near plane of the board would clip it away)
+            touching = world.half - world.robot.body_radius - 2e-4
+            assert world.obstacle_distance([touching, 0.1]) >= 0
+            close = world.render_grey([touching, 0.1, 0.0]).astype(np.float64) / 65280
+            assert close.std() < 0.01 and abs(close.mean() - near.mean()) < 0.05
             views = [world.render_grey([0.0, 0.0, k * math.pi / 2]).astype(np.float64) / 65280 for k in range(4)]
         for view in views:
             assert view[:8].std() > 0.05

@@ -6,7 +6,9 @@
      Eight infrared proximity sensors ir_0 .. ir_7 at 14.5 mm above the floor, each link's x axis
      along the sensor's facing (0 left +85 deg, 1 +45, 2 and 3 forward, 4 -45, 5 right -85,
      6 rear right and 7 rear left facing 180 deg). A small camera turret on top; the camera link's
-     x axis is the optical axis. -->
+     x axis is the optical axis, its origin on the turret's front face (x = 20 mm), inside the
+     body's 27.5 mm outline, so that a board the body touches stays beyond the renderer's 5 mm near
+     plane (a lens ahead of the body would see through the board it touches). -->
 <robot name="khepera">
   <material name="body_grey"><color rgba="0.55 0.6 0.55 1"/></material>
   <material name="turret_grey"><color rgba="0.35 0.35 0.35 1"/></material>
@@ -107,6 +109,6 @@
   </link>
   <joint name="camera_joint" type="fixed">
     <parent link="base_link"/><child link="camera"/>
-    <origin xyz="0.0290 0 0.0420" rpy="0 0 0"/>
+    <origin xyz="0.0200 0 0.0420" rpy="0 0 0"/>
   </joint>
 </robot>

@@ -42,7 +42,7 @@ __all__ = ["WORLD_VERSION", "KheperaObservation", "KheperaWorld", "RandomExplora
 
 #: Bumped whenever the simulated stream changes (scene, physics, rendering): a recording of another
 #: version is refused.
-WORLD_VERSION = 2
+WORLD_VERSION = 3  # 3: the camera on the turret's front face, inside the body (2 saw through a touched board)
 #: Settings that act at the sensors (applied at replay): they may differ from a recording's.
 SENSOR_SETTINGS = ("camera_sensor", "dark_illumination", "ir_noise_scale")
 
