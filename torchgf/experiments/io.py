@@ -1,55 +1,25 @@
-"""Atomic result files: a crashed or interrupted run leaves no half-written file that looks complete.
-
-Every writer here writes to a temporary file in the destination's folder, flushes and fsyncs it,
-then renames it over the destination (``os.replace`` is atomic on POSIX). A reader therefore sees
-either the old complete file, or the new complete file, never a prefix.
+"""Atomic result files for runs: JSON metrics (finite numbers only, key-sorted) on top of the
+library's atomic writers (:mod:`torchgf._io`, re-exported here), so that a crashed or interrupted
+run leaves no half-written file that looks complete.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
+from torchgf._io import atomic_path, atomic_save, atomic_savefig, atomic_torch_save, atomic_write_text
 
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; on success rename it onto ``path``.
-
-    On an exception the temporary file is removed and ``path`` is left as it was.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are ordinary files
-    tmp_path = Path(tmp)
-    try:
-        yield tmp_path
-        with open(tmp_path, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp_path, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
+__all__ = ["atomic_path", "atomic_save", "atomic_savefig", "atomic_torch_save", "atomic_write_json",
+           "atomic_write_text", "to_jsonable"]
 
 def _json_default(obj: Any) -> Any:
     if hasattr(obj, "tolist"):  # torch tensors and numpy arrays/scalars
         return obj.tolist()
     raise TypeError(f"cannot write an object of type {type(obj).__name__} to JSON")
-
 
 def _check_finite(obj: Any, where: str = "metrics") -> None:
     if isinstance(obj, float) and not math.isfinite(obj):
@@ -61,11 +31,9 @@ def _check_finite(obj: Any, where: str = "metrics") -> None:
         for i, v in enumerate(obj):
             _check_finite(v, f"{where}[{i}]")
 
-
 def to_jsonable(obj: Any) -> Any:
     """Tensors and numpy values to plain Python lists and numbers (a round trip through JSON)."""
     return json.loads(json.dumps(obj, default=_json_default))
-
 
 def atomic_write_json(path: str | os.PathLike, obj: Any, *, allow_nan: bool = False) -> Path:
     """Write ``obj`` as indented, key-sorted JSON, atomically. NaN/inf are refused unless allowed."""
@@ -74,28 +42,3 @@ def atomic_write_json(path: str | os.PathLike, obj: Any, *, allow_nan: bool = Fa
         _check_finite(obj)
     text = json.dumps(obj, indent=2, sort_keys=True, allow_nan=allow_nan) + "\n"
     return atomic_write_text(path, text)
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-    return Path(path)
-
-
-def atomic_save(path: str | os.PathLike, writer: Callable[[Path], None]) -> Path:
-    """Call ``writer(tmp_path)`` and move the result onto ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        writer(tmp)
-    return Path(path)
-
-
-def atomic_savefig(fig: Any, path: str | os.PathLike, **kwargs: Any) -> Path:
-    """``fig.savefig`` through a temporary file (the format comes from ``path``'s suffix)."""
-    fmt = kwargs.pop("format", Path(path).suffix.lstrip(".") or "png")
-    return atomic_save(path, lambda tmp: fig.savefig(tmp, format=fmt, **kwargs))
-
-
-def atomic_torch_save(obj: Any, path: str | os.PathLike) -> Path:
-    import torch
-
-    return atomic_save(path, lambda tmp: torch.save(obj, tmp))
