@@ -8,15 +8,9 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from torchgf.nn.place_cells import (
-    AllotheticPlaceCells,
-    IdiotheticPlaceCells,
-    allothetic_place_rate,
-    idiothetic_place_rate,
-    place_code_spread,
-    population_activity,
-    population_vector,
-)
+from torchgf.functional.place_cells import (allothetic_place_rate, idiothetic_place_rate, place_code_spread,
+                                           population_activity, population_vector)
+from torchgf.nn.place_cells import AllotheticPlaceCells, IdiotheticPlaceCells
 
 
 class TestEquation5:

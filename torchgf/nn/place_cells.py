@@ -11,9 +11,10 @@ calibrated against (Arleo & Gerstner 2000).
   ``r_i = exp(-|p - c_i|^2 / (2 sigma^2))``, with ``c_i`` the position estimate at the cell's creation.
   They are the reference: they say when a location is new, teach the allothetic synapses, and
   give every place cell its field centre.
-- Reading the code: the population vector (:func:`population_vector`), the spread of the
-  activity around its centre of mass (:func:`place_code_spread`, ``sigma_pc`` of eq. 6) and the
-  population activity (:func:`population_activity`, ``act_pc`` of eq. 6).
+- Reading the code (the functions of :mod:`torchgf.functional.place_cells`): the population
+  vector (``population_vector``), the spread of the activity around its centre of mass
+  (``place_code_spread``, ``sigma_pc`` of eq. 6) and the population activity
+  (``population_activity``, ``act_pc`` of eq. 6).
 """
 
 from __future__ import annotations
@@ -23,26 +24,10 @@ from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
 from torchgf.functional._numbers import check_number
-from torchgf.functional.place_cells import (
-    allothetic_place_rate,
-    idiothetic_place_rate,
-    place_code_moments,
-    place_code_readout,
-    place_code_spread,
-    population_activity,
-    population_vector,
-)
+from torchgf.functional import place_cells as F
 from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
 
-__all__ = [  # the functions are re-exported from torchgf.functional.place_cells
-    "AllotheticPlaceCells",
-    "IdiotheticPlaceCells",
-    "allothetic_place_rate",
-    "idiothetic_place_rate",
-    "place_code_spread",
-    "population_activity",
-    "population_vector",
-]
+__all__ = ["AllotheticPlaceCells", "IdiotheticPlaceCells"]  # the functions: torchgf.functional.place_cells
 
 
 class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
@@ -87,7 +72,7 @@ class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         self._n = 0
 
     def forward(self, position: Tensor) -> Tensor:
-        return idiothetic_place_rate(position, self.centres[: self._n], self.sigma)
+        return F.idiothetic_place_rate(position, self.centres[: self._n], self.sigma)
 
     def is_new(self, position: Tensor) -> bool:
         """Whether ``position`` ``(2,)`` is a new location (no cell active above the threshold)."""
@@ -178,9 +163,9 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         c = self.centres
         key = (self.n_cells, c.data_ptr(), c._version, c.dtype, c.device)
         if getattr(self, "_moments_key", None) != key:
-            self._moments_cache = place_code_moments(c[: self.n_cells])
+            self._moments_cache = F.place_code_moments(c[: self.n_cells])
             self._moments_key = key
-        return place_code_readout(rates, self._moments_cache, threshold=threshold)
+        return F.place_code_readout(rates, self._moments_cache, threshold=threshold)
 
     def decode(self, rates: Tensor, threshold: float = 0.0) -> Tensor:
         """The population vector alone (:meth:`readout`'s first output), ``(B, 2)`` (m)."""
@@ -195,7 +180,7 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         if gates.device != visual.device:
             raise ValueError(f"gates is on {gates.device} but the place cells are on {visual.device}")
         check_floating(gates, "gates")
-        return allothetic_place_rate(visual, tactile, gates.to(visual.dtype))
+        return F.allothetic_place_rate(visual, tactile, gates.to(visual.dtype))
 
     @torch.no_grad()
     def create(self, vc_rates: Tensor, tc_rates: Tensor, centre: Tensor) -> int:
