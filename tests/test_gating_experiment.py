@@ -4,14 +4,17 @@ paper's gate ordering in a simplified scene), reproducibility of the exploration
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
 
 from torchgf.experiments import EXPERIMENTS, register_configs, run_experiment
 from torchgf.experiments.gating_light_dark import Config, explore, make_model, make_world, run
+from torchgf.experiments.sensed_stream import collect
 from torchgf.resources import config_dir
 
 
@@ -32,10 +35,41 @@ def debug_run(tmp_path_factory):
 
 
 def test_replay_gives_the_live_runs_metrics_bytes(debug_run, tmp_path):
-    """The recording replayed through the model (no simulator) writes the same metrics.json bytes."""
+    """The recording replayed through the model (no simulator, the sensor models and the Gabor bank
+    run anew) writes the same metrics.json bytes; so does a replay from the sensed stream that the
+    recording run cached beside the recording (the model only)."""
     _, live = debug_run
-    run_experiment(_compose("debug=gating_light_dark", f"experiment.replay={live / 'stream.tgfrec'}"), run_dir=tmp_path)
-    assert (tmp_path / "metrics.json").read_bytes() == (live / "metrics.json").read_bytes()
+    stream = live / "stream.tgfrec"
+    assert len(list(Path(f"{stream}.sensed").glob("*.pt"))) == 1
+    for run, cache in (("sensed anew", "false"), ("cached", "true")):
+        run_experiment(_compose("debug=gating_light_dark", f"experiment.replay={stream}",
+                                f"experiment.sensed_cache={cache}"), run_dir=tmp_path / run)
+        assert (tmp_path / run / "metrics.json").read_bytes() == (live / "metrics.json").read_bytes(), run
+    assert len(list(Path(f"{stream}.sensed").glob("*.pt"))) == 1
+
+
+def test_the_sensed_stream_cache_key_and_a_damaged_cache(debug_run, tmp_path):
+    """The cache key follows what the sensed stream depends on (the seed, a sensor setting, the
+    Gabor bank) and not the gate settings; a damaged cache file reads as no cache."""
+    from torchgf.experiments import sensed_stream
+    from torchgf.experiments.gating_light_dark import _settings
+
+    _, live = debug_run
+    stream = live / "stream.tgfrec"
+
+    def key(seed=0, **changes):
+        overrides = (f"experiment.{k}={v}" for k, v in changes.items())
+        cfg = OmegaConf.to_object(_compose("debug=gating_light_dark", *overrides).experiment)
+        return sensed_stream.cache_path(stream, seed=seed, settings=_settings(cfg), model=make_model(cfg))
+
+    base = key()
+    assert key(**{"model.gate_lr": 0.5, "model.quality": "path_integration"}) == base
+    for other in (key(seed=1), key(**{"world.camera_sensor.read_noise_electrons": 10.0}),
+                  key(**{"world.dark_illumination": 0.5}), key(**{"model.gabor_stride": 3})):
+        assert other != base
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a cache")
+    assert sensed_stream.load_cache(bad) is None and sensed_stream.load_cache(tmp_path / "missing.pt") is None
 
 
 def test_replay_of_another_seed_is_refused(debug_run, tmp_path):
@@ -134,13 +168,13 @@ def test_config_errors_are_one_line():
 def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
     from torchgf.sim.khepera_world import RandomExploration
 
-    cfg = Config(explore_steps=80, views_per_place=4, progress=False)
+    cfg = Config(explore_steps=80, learn_steps=1, eval_steps=1, views_per_place=4, progress=False)
     states = []
     for _ in range(2):
         with torch.no_grad(), make_world(cfg, seed=5) as world:
             model = make_model(cfg)
             policy = RandomExploration(world.robot, seed=world.exploration_seed)
-            _, stats = explore(cfg, world, model, policy, world.reset(), progress=False)
+            explore(cfg, model, collect(cfg, world, model, policy, seed=5)["explore"])
             states.append(model.state_dict())
     assert states[0].keys() == states[1].keys()
     for k in states[0]:

@@ -1,6 +1,7 @@
 """Recorded sensor streams: a replay gives the live run's observations, and a recording that does
 not belong to this world (version, settings, truncation, corruption, another run) is refused."""
 
+import json
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ import pytest
 import torch
 
 from torchgf.sim.khepera_world import WORLD_VERSION
-from torchgf.sim.recording import Recording, RecordingError, read_recording, write_recording
+from torchgf.sim.recording import MAGIC, Recording, RecordingError, read_recording, recording_header, write_recording
 
 
 def _drive(world, steps=40):
@@ -102,6 +103,11 @@ def test_truncated_and_corrupted_files_are_refused(recorded, tmp_path):
         short.write_bytes(data[:cut])
         with pytest.raises(RecordingError, match="truncated"):
             read_recording(short, world_version=WORLD_VERSION)
+        if cut < 40:  # within the header: the header alone is refused too
+            with pytest.raises(RecordingError, match="truncated"):
+                recording_header(short)
+    assert recording_header(path) == json.loads(data[len(MAGIC) + 8:len(MAGIC) + 8 + int.from_bytes(
+        data[len(MAGIC):len(MAGIC) + 8], "little")])
     flipped = bytearray(data)
     flipped[-5] ^= 0xFF
     bad = tmp_path / "flipped.tgfrec"

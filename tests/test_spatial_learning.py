@@ -176,7 +176,7 @@ def test_quality_signals():
     position = torch.tensor([[0.1, 0.0], [0.3, -0.15]])
     model.quality = "path_integration"
     q = model.code_quality(code, position)
-    from torchgf.nn.place_cells import population_vector
+    from torchgf.functional.place_cells import population_vector
 
     centres = model.path_integration.active_centres
     pi = population_vector(model.path_integration(position), centres, threshold=model.code_threshold)
@@ -232,3 +232,26 @@ def test_the_model_on_the_device(device):
     for g, w in zip(got, want):
         assert g.device.type == device.type
         torch.testing.assert_close(g.cpu(), w.cpu(), rtol=1e-4, atol=1e-5)
+
+
+def test_learning_from_one_batched_step_equals_learning_step_by_step():
+    """While the gates learn nothing else does, so the experiment runs :meth:`step` once over a
+    whole stream and learns from its rows: the same gates, rewards and weights as learning_step
+    on each sample in turn (in float64: the update is a difference of two close rewards times the
+    gate fluctuation, which lifts float32 rounding of the batched product to about 1e-4)."""
+    import copy
+
+    model = _synthetic_model().double()
+    model.calibrate_reward(torch.tensor([[0.0, 0.0], [0.2, -0.1]], dtype=torch.float64))  # a float64 model calibrates
+    batched = copy.deepcopy(model)
+    torch.manual_seed(3)
+    feats, prox, bright = model.sense(torch.rand(6, 48, 64, dtype=torch.float64), torch.rand(6, 8) * 300)
+    gen_a, gen_b = torch.Generator().manual_seed(4), torch.Generator().manual_seed(4)
+    steps = [model.learning_step(feats[t:t + 1], prox[t:t + 1], bright[t:t + 1], gen_a) for t in range(6)]
+    out = batched.step(feats, prox, bright)
+    rows = [batched.learn_from(type(out)(*(x[t:t + 1] for x in out)), gen_b) for t in range(6)]
+    for (g, e, q), (g2, e2, q2) in zip(steps, rows):
+        for x, y in ((g, g2), (e, e2), (q, q2)):
+            torch.testing.assert_close(x, y, rtol=1e-9, atol=1e-12)
+    torch.testing.assert_close(model.gating.weight, batched.gating.weight, rtol=1e-9, atol=1e-12)
+    assert not torch.equal(model.gating.weight, torch.full_like(model.gating.weight, model.gating.initial_weight))

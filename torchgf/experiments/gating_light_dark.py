@@ -22,8 +22,19 @@ the constants of eq. (6) are calibrated against the idiothetic code after explor
 The camera has a fixed gain, the faithful sensor; ``world.camera_sensor.max_auto_gain=inf`` is an
 uncapped automatic gain (the earlier gain-control hack, now a camera setting).
 
+The world's stream does not depend on the model's learning, so a run first drives the world
+through all three phases and senses every observation in batches
+(:func:`~torchgf.experiments.sensed_stream.collect`), then runs the model on that sensed stream:
+exploration one step at a time (cells grow), gate learning with one batched
+:meth:`~torchgf.models.SpatialLearningModel.step` over the phase and the gates learning row by row
+(:meth:`~torchgf.models.SpatialLearningModel.learn_from`), evaluation batched.
+
 Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
 instead of simulating, with this run's sensor models (same seed: the same metrics.json bytes).
+``sensed_cache`` (default on) keeps the sensed stream of a recording (written by the recording run
+or by the first replay) beside it, keyed by what it depends on
+(:func:`~torchgf.experiments.sensed_stream.cache_path`), so that a replay with other model or gate
+settings runs the model only.
 
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates);
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
@@ -38,19 +49,21 @@ and after learning, the calibrated reward constants.
 from __future__ import annotations
 
 import contextlib
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
 import torch
-from hydra_zen import builds, instantiate
+import yaml
+from hydra_zen import builds, instantiate, to_yaml
 from torch import Tensor
 from tqdm import tqdm
 
+from torchgf.experiments import sensed_stream as sensed
 from torchgf.experiments.io import atomic_savefig
-from torchgf.models.spatial_learning import SpatialLearningModel
-from torchgf.nn.place_cells import population_vector
+from torchgf.experiments.sensed_stream import CHUNK
+from torchgf.functional.place_cells import population_vector
+from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 from torchgf.sim.exploration import RandomExploration
 from torchgf.sim.image_sensor import ImageSensor
 from torchgf.sim.khepera_world import KheperaWorld
@@ -86,6 +99,7 @@ class Config:
     # -- recorded sensor streams (torchgf.sim.recording) --
     record: Optional[str] = None  # write the world's noise-free stream to this file
     replay: Optional[str] = None  # replay this recording instead of simulating (sensor models applied anew)
+    sensed_cache: bool = True  # keep the sensed stream beside the recording (torchgf.experiments.sensed_stream)
 
 
 def _check_config(cfg: Config) -> None:
@@ -116,76 +130,95 @@ def _torch_threads(n: int):
         torch.set_num_threads(old)
 
 
-def _sense(model: SpatialLearningModel, obs) -> tuple[Tensor, Tensor, Tensor]:
-    return model.sense(obs.image[None], obs.ir[None])
-
-
-def explore(cfg: Config, world, model: SpatialLearningModel, policy, obs, progress: bool) -> tuple[object, dict]:
-    """Phase 1: build the place code. Returns the last observation and exploration statistics."""
+def _batched_step(model: SpatialLearningModel, phase: dict) -> StepOutput:
+    """:meth:`SpatialLearningModel.step` over a whole phase, in chunks (nothing learns meanwhile)."""
     dev = model.gabor.kernels.device
-    positions, true_centres, centres = [], [], []
-    for _ in tqdm(range(cfg.explore_steps), desc="exploration", leave=False, disable=not progress):
-        obs = world.step(policy(obs.ir))
-        position = obs.odometry[:2].to(dev)
-        positions.append(position)
-        if model.path_integration.is_new(position):
-            snaps = [world.observe(heading_offset=2 * math.pi * s / cfg.views_per_place)
-                     for s in range(cfg.views_per_place)]
-            feats, prox, _ = model.sense(torch.stack([s.image for s in snaps]), torch.stack([s.ir for s in snaps]))
-            model.create_place(feats, prox, position)
-            true_centres.append(obs.pose[:2])
-            centres.append(obs.odometry[:2])
-        feats, prox, bright = _sense(model, obs)
-        model.explore_step(feats, prox, float(bright), position)
-    err = (torch.stack(true_centres) - torch.stack(centres)).norm(dim=-1)
-    stats = {"odometry_positions": torch.stack(positions), "place_centre_error_m": float(err.mean()),
-             "place_centre_error_max_m": float(err.max())}
-    return obs, stats
-
-
-def learn_gates(cfg: Config, world, model: SpatialLearningModel, policy, obs, gen: torch.Generator,
-                progress: bool) -> tuple[object, dict]:
-    """Phase 2: the lights switch with probability P_L; the gating network learns."""
-    world.light_switch_probability = cfg.light_switch_probability
-    rewards, gates, light = [], [], []
-    for _ in tqdm(range(cfg.learn_steps), desc="gate learning", leave=False, disable=not progress):
-        obs = world.step(policy(obs.ir))
-        g, _, q = model.learning_step(*_sense(model, obs), gen, position=obs.odometry[None, :2])
-        rewards.append(float(q[0]))
-        gates.append(g[0].cpu())
-        light.append(obs.light_on)
-    world.light_switch_probability = 0.0
-    return obs, {"reward": torch.tensor(rewards), "gates": torch.stack(gates), "light": torch.tensor(light)}
+    parts = [model.step(*(phase[k][i:i + CHUNK].to(dev) for k in ("features", "proximity", "brightness")))
+             for i in range(0, phase["features"].shape[0], CHUNK)]
+    return StepOutput(*(torch.cat(x) for x in zip(*parts)))
 
 
 @torch.no_grad()
-def evaluate(cfg: Config, world, model: SpatialLearningModel, policy, obs, light_on: bool, progress: bool) -> tuple[object, dict]:
-    """Phase 3: one illumination, no learning: gates, border flags, decoded positions."""
-    world.set_light(light_on)
+def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: bool = False) -> dict:
+    """Phase 1 on the sensed exploration ``phase``: build the place code (one step at a time: cells
+    grow). Returns exploration statistics."""
     dev = model.gabor.kernels.device
-    rec = {k: [] for k in ("gates", "border", "true", "odometry", "learned", *FIXED_WEIGHTINGS)}
-    rewards = {k: [] for k in ("learned", *FIXED_WEIGHTINGS)}  # eq. (6) of each weighting's code
-    fixed = {k: torch.tensor(v, device=dev) for k, v in FIXED_WEIGHTINGS.items()}
-    for _ in tqdm(range(cfg.eval_steps), desc=f"evaluation, light {'on' if light_on else 'off'}", leave=False,
-                  disable=not progress):
-        obs = world.step(policy(obs.ir))
-        out = model.step(*_sense(model, obs))
-        rec["gates"].append(out.gates[0].cpu())
-        rec["border"].append(bool(obs.ir.max() > 0))
-        rec["true"].append(obs.pose[:2])
-        rec["odometry"].append(obs.odometry[:2])
-        for name, g in (("learned", out.gates), *fixed.items()):
-            code = model.place_code(out, g)
-            rec[name].append(model.decode(code)[0].cpu())
-            rewards[name].append(model.code_quality(code, obs.odometry[None, :2])[0].cpu())
-    res = {k: torch.stack(v) if k != "border" else torch.tensor(v) for k, v in rec.items()}
-    res["reward"] = {k: torch.stack(v) for k, v in rewards.items()}
-    pi_rates = model.path_integration(res["odometry"].to(dev))
+    positions = phase["odometry"][:, :2].to(dev)
+    features, proximity, brightness = (phase[k].to(dev) for k in ("features", "proximity", "brightness"))
+    snap, n = 0, cfg.views_per_place
+    new = phase["new_location"].tolist()
+    for t in tqdm(range(len(new)), desc="exploration", leave=False, disable=not progress):
+        if new[t]:
+            model.create_place(phase["snapshot_features"][snap:snap + n].to(dev),
+                               phase["snapshot_proximity"][snap:snap + n].to(dev), positions[t])
+            snap += n
+        model.explore_step(features[t:t + 1], proximity[t:t + 1], float(brightness[t]), positions[t])
+    mask = phase["new_location"]
+    err = (phase["pose"][mask, :2] - phase["odometry"][mask, :2]).norm(dim=-1)
+    return {"odometry_positions": positions, "place_centre_error_m": float(err.mean()),
+            "place_centre_error_max_m": float(err.max())}
+
+
+@torch.no_grad()
+def learn_gates(cfg: Config, model: SpatialLearningModel, phase: dict, gen: torch.Generator,
+                progress: bool = False) -> dict:
+    """Phase 2 on the sensed gate-learning ``phase`` (the lights switched with probability P_L):
+    the model's step for the whole phase at once, then the gating network learns step by step."""
+    out = _batched_step(model, phase)
+    positions = phase["odometry"][:, None, :2].to(out.gates.device)
+    rewards, gates = [], []
+    for t in tqdm(range(out.gates.shape[0]), desc="gate learning", leave=False, disable=not progress):
+        g, _, q = model.learn_from(StepOutput(*(x[t:t + 1] for x in out)), gen, position=positions[t])
+        rewards.append(q)
+        gates.append(g)
+    return {"reward": torch.cat(rewards).cpu(), "gates": torch.cat(gates).cpu(), "light": phase["light_on"]}
+
+
+@torch.no_grad()
+def evaluate(cfg: Config, model: SpatialLearningModel, phase: dict) -> dict:
+    """Phase 3 on one illumination's sensed ``phase`` (no learning): gates, border flags, decoded
+    positions and the quality signal of the learned and the fixed weightings' codes."""
+    out = _batched_step(model, phase)
+    dev = out.gates.device
+    odometry = phase["odometry"][:, :2]
+    res = {"gates": out.gates.cpu(), "border": phase["ir"].amax(-1) > 0, "true": phase["pose"][:, :2],
+           "odometry": odometry, "reward": {}}
+    weightings = {"learned": out.gates, **{k: torch.tensor(v, device=dev) for k, v in FIXED_WEIGHTINGS.items()}}
+    for name, g in weightings.items():
+        code = model.place_code(out, g)
+        res[name] = model.decode(code).cpu()
+        res["reward"][name] = model.code_quality(code, odometry.to(dev)).cpu()
+    pi_rates = model.path_integration(odometry.to(dev))
     res["idiothetic"] = population_vector(pi_rates, model.path_integration.active_centres,
                                           threshold=model.code_threshold).cpu()
     # chance level: always answer the centre of the place fields
     res["centre_guess"] = model.path_integration.active_centres.mean(0).cpu().expand_as(res["true"])
-    return obs, res
+    return res
+
+
+def _settings(cfg: Config) -> dict:
+    """What shapes the sensed stream, besides the recording, the seed and the model's first stage."""
+    return {"world": yaml.safe_load(to_yaml(cfg.world)), "exploration": yaml.safe_load(to_yaml(cfg.exploration)),
+            **{k: getattr(cfg, k) for k in ("explore_steps", "learn_steps", "eval_steps", "views_per_place",
+                                             "light_switch_probability")}}
+
+
+def sensed_stream(cfg: Config, world, model: SpatialLearningModel, seed: int) -> dict:
+    """The run's sensed stream: from the replay's cache when it holds one, else collected from
+    ``world``. With ``sensed_cache`` a collected stream is cached beside its recording: a replay's,
+    and a live run's that records (its stream is the one a replay of the recording senses)."""
+    source = cfg.replay if cfg.replay is not None else cfg.record
+    key = dict(seed=seed, settings=_settings(cfg), model=model)
+    cache = sensed.cache_path(cfg.replay, **key) if cfg.replay is not None and cfg.sensed_cache else None
+    stream = sensed.load_cache(cache) if cache is not None else None
+    if stream is None:
+        policy = instantiate(cfg.exploration)(world.robot, seed=world.exploration_seed)
+        stream = sensed.collect(cfg, world, model, policy, seed, cfg.progress)
+        if cfg.record is not None:
+            world.save_recording(cfg.record)
+        if source is not None and cfg.sensed_cache:
+            sensed.save_cache(sensed.cache_path(source, **key), stream)
+    return stream
 
 
 def _mean_or_none(x: Tensor) -> float | None:
@@ -236,19 +269,12 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
         gen = torch.Generator(device=device).manual_seed(seed)
         model = make_model(cfg, device)
-        policy = instantiate(cfg.exploration)(world.robot, seed=world.exploration_seed)
-        obs = world.reset()
-        obs, explored = explore(cfg, world, model, policy, obs, cfg.progress)
+        stream = sensed_stream(cfg, world, model, seed)
+        explored = explore(cfg, model, stream["explore"], cfg.progress)
         reward_constants = model.calibrate_reward(explored["odometry_positions"])
-        obs, learned = learn_gates(cfg, world, model, policy, obs, gen, cfg.progress)
-        evals = {}
-        for cond, light_on in (("light", True), ("dark", False)):
-            obs, evals[cond] = evaluate(cfg, world, model, policy, obs, light_on, cfg.progress)
-        if cfg.record is not None:
-            world.save_recording(cfg.record)
-        snr_gen = torch.Generator().manual_seed(seed)  # its own stream: the run's streams stay untouched
-        pixel_snr = {cond: world.camera_sensor.pixel_snr(world.last_irradiance, illumination, snr_gen)
-                     for cond, illumination in (("light", 1.0), ("dark", world.dark_illumination))}
+        learned = learn_gates(cfg, model, stream["learn"], gen, cfg.progress)
+        evals = {cond: evaluate(cfg, model, stream[cond]) for cond in ("light", "dark")}
+        pixel_snr = stream["pixel_snr"]
 
     metrics = summarise(cfg, evals)
     q = learned["reward"]

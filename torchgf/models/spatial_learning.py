@@ -19,15 +19,8 @@ from torch import Tensor, nn
 from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
 from torchgf.nn.hebbian import FusedWeightedMean
-from torchgf.nn.place_cells import (
-    AllotheticPlaceCells,
-    IdiotheticPlaceCells,
-    allothetic_place_rate,
-    idiothetic_place_rate,
-    place_code_spread,
-    population_activity,
-    population_vector,
-)
+from torchgf.functional import place_cells as F
+from torchgf.nn.place_cells import AllotheticPlaceCells, IdiotheticPlaceCells
 from torchgf.nn.sensory_cells import TactileCells, ViewCells, scale_proximity
 from torchgf.nn.superior_colliculus import SuperiorColliculus, multimodal_rate
 from torchgf.vision.gabor import GaborFilterBank
@@ -209,7 +202,7 @@ class SpatialLearningModel(nn.Module):
         creates cells and learns."""
         vc = self.view_cells(features)
         tc = self.tactile_cells(proximity)
-        post = idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
+        post = F.idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
         self.place_cells.learn_(vc, tc, post)
         self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
 
@@ -241,7 +234,7 @@ class SpatialLearningModel(nn.Module):
 
     def place_code(self, out: StepOutput, gates: Tensor) -> Tensor:
         """Eq. (5) with the given gates ``(B, 2)`` or ``(2,)``: ``(B, N)``."""
-        return allothetic_place_rate(out.visual_term, out.tactile_term, gates)
+        return F.allothetic_place_rate(out.visual_term, out.tactile_term, gates)
 
     def decode(self, rates: Tensor) -> Tensor:
         """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
@@ -266,7 +259,7 @@ class SpatialLearningModel(nn.Module):
             raise ValueError("quality='path_integration' needs the odometry position (B, 2) of each sample")
         check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
         centres = self.path_integration.active_centres
-        idiothetic = population_vector(self.path_integration(position.to(centres.device)), centres,
+        idiothetic = F.population_vector(self.path_integration(position.to(centres.device)), centres,
                                        threshold=self.code_threshold)
         return path_integration_agreement(self.decode(rates), idiothetic.to(rates.dtype), self.path_integration.sigma)
 
@@ -283,7 +276,18 @@ class SpatialLearningModel(nn.Module):
         Returns:
             the noise-free gates ``(B, 2)``, the emitted gates and the quality signals ``(B,)``.
         """
-        out = self.step(features, proximity, brightness)
+        return self.learn_from(self.step(features, proximity, brightness), generator, position)
+
+    @torch.no_grad()
+    def learn_from(self, out: StepOutput, generator: torch.Generator | None = None,
+                   position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """The gate-learning half of :meth:`learning_step` for a :meth:`step` output ``out``.
+
+        While the gates learn nothing else does, so ``out`` may come from one batched :meth:`step`
+        over a whole stream, sliced per time step: its gates are recomputed here from its inputs with
+        the current weights (the gates must learn one step at a time).
+        """
+        out = out._replace(gates=self.gating(out.inputs))
         emitted = self.gating.explore(out.gates, generator)
         if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's, then the noise-free one
             b = emitted.shape[0]
@@ -310,11 +314,11 @@ class SpatialLearningModel(nn.Module):
         given = self.reward_overrides
         centres = self.path_integration.active_centres
         rates = self.path_integration(positions.to(centres.device))
-        spread, _ = place_code_spread(rates, centres, threshold=self.code_threshold)
+        spread, _ = F.place_code_spread(rates, centres, threshold=self.code_threshold)
         sigma_opt = float(spread.mean()) if given["sigma_opt"] is None else given["sigma_opt"]
-        act_opt = float(population_activity(rates).mean()) if given["act_opt"] is None else given["act_opt"]
+        act_opt = float(F.population_activity(rates).mean()) if given["act_opt"] is None else given["act_opt"]
         allo = self.place_cells.active_centres
-        uniform, _ = place_code_spread(torch.ones(1, allo.shape[0], device=allo.device), allo)
+        uniform, _ = F.place_code_spread(allo.new_ones(1, allo.shape[0]), allo)
         uniform = float(uniform[0])
         sigma_size = max((uniform - sigma_opt) / 2, 1e-3) if given["sigma_size"] is None else given["sigma_size"]
         d_size = (math.exp(-((uniform - sigma_opt) ** 2) / (2 * sigma_size**2)) if given["d_size"] is None

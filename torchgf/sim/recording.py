@@ -23,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from torchgf.experiments.io import atomic_save
+from torchgf._io import atomic_save
 
-__all__ = ["FORMAT_VERSION", "Recording", "RecordingError", "read_recording", "recording_from_events", "write_recording"]
+__all__ = ["FORMAT_VERSION", "Recording", "RecordingError", "read_recording", "recording_from_events",
+           "recording_header", "write_recording"]
 
 MAGIC = b"TORCHGF-RECORDING\n"
 #: Bumped when the file layout changes.
@@ -109,12 +110,9 @@ def write_recording(path: str | Path, recording: Recording) -> Path:
     return atomic_save(path, writer)
 
 
-def read_recording(path: str | Path, *, world_version: int) -> Recording:
-    """Read and verify a recording written by :func:`write_recording` for ``world_version``."""
-    path = Path(path)
-    if not path.is_file():
-        raise RecordingError(f"no recording at {path}")
-    data = path.read_bytes()
+def _parse_header(path: Path, data: bytes) -> tuple[dict, int]:
+    """The header of a recording's bytes ``data`` (at least the magic, the length and the header)
+    and the payload's offset."""
     if not data.startswith(MAGIC):
         raise RecordingError(f"{path} is not a torchgf recording (its first bytes are {data[:len(MAGIC)]!r})")
     start = len(MAGIC) + 8
@@ -127,13 +125,35 @@ def read_recording(path: str | Path, *, world_version: int) -> Recording:
         header = json.loads(data[start:start + size])
     except ValueError as err:
         raise RecordingError(f"{path}: unreadable header ({err})") from None
+    return header, start + size
+
+
+def recording_header(path: str | Path) -> dict:
+    """The header of the recording at ``path`` (format and world version, settings, arrays, the
+    payload's SHA-256), read without the payload (the payload is not verified here)."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"no recording at {path}")
+    with open(path, "rb") as f:
+        start = f.read(len(MAGIC) + 8)
+        complete = start.startswith(MAGIC) and len(start) == len(MAGIC) + 8
+        return _parse_header(path, start + f.read(int.from_bytes(start[len(MAGIC):], "little") if complete else 0))[0]
+
+
+def read_recording(path: str | Path, *, world_version: int) -> Recording:
+    """Read and verify a recording written by :func:`write_recording` for ``world_version``."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"no recording at {path}")
+    data = path.read_bytes()
+    header, offset = _parse_header(path, data)
     if header.get("format_version") != FORMAT_VERSION:
         raise RecordingError(f"{path} has format version {header.get('format_version')}, this torchgf reads "
                              f"version {FORMAT_VERSION}")
     if header.get("world_version") != world_version:
         raise RecordingError(f"{path} was recorded by world version {header.get('world_version')}, this world is "
                              f"version {world_version}: record it again")
-    offset, arrays = start + size, {}
+    arrays = {}
     expected = offset + sum(int(np.prod(spec["shape"])) * np.dtype(spec["dtype"]).itemsize
                             for spec in header["arrays"].values())
     if len(data) != expected:
