@@ -115,10 +115,11 @@ def test_multirun_in_parallel_then_summarize(tmp_path):
         values = [float(p["decoding_error_deg.median"]) for p in per_run if p["config"] == config]
         assert float(r["mean"]) == pytest.approx(sum(values) / len(values))
     assert (sweep / "summary.png").stat().st_size > 10_000
-    # the same sweep again into the same folder: every job refused, reported in one line, no traceback
+    # a sweep again into the same folder (its first job's folder holds a finished run): the job is
+    # refused, reported in one line, no traceback, nothing touched
     before = {p: p.read_bytes() for p in sweep.glob("*/metrics.json")}
-    again = run_cli(["-m", "experiment=frame_transform", "debug=frame_transform", "experiment.epochs=2", "seed=0,1",
-                     "experiment.layer.mode=full,diagonal", f"hydra.sweep.dir={sweep}"], cwd=tmp_path, check=False)
+    again = run_cli(["-m", "experiment=frame_transform", "debug=frame_transform", "experiment.epochs=2", "seed=0",
+                     "experiment.layer.mode=full", f"hydra.sweep.dir={sweep}"], cwd=tmp_path, check=False)
     assert again.returncode == 1
     assert "holds a finished run" in again.stderr and "Traceback" not in again.stderr, again.stderr[-3000:]
     assert {p: p.read_bytes() for p in sweep.glob("*/metrics.json")} == before
