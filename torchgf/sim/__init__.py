@@ -1,5 +1,6 @@
 """The PyBullet worlds (imports pybullet on first use): the JACO arm with its skin before a fixed
-camera, and the Khepera in its arena."""
+camera (one joint, the paper's protocol; or three, with skin on the upper arm, forearm and hand and
+an optional held tool), and the Khepera in its arena."""
 
 from torchgf._lazy import lazy_exports
 
