@@ -15,21 +15,28 @@ METHODS = {"torchgf_full", "torchgf_factored", "torchgf_diagonal", "torchgf_spar
            "torchgf_full_learn", "torchgf_sparse_learn", "dense_floor", "torchgf_full_kept_grad", "torchgf_full_in_place"}
 
 
-@pytest.fixture
-def gain_field_bench(monkeypatch):
+@pytest.fixture(scope="module")
+def gain_field_bench():
     if not SCRIPTS.is_dir():
         pytest.skip("scripts/ is not shipped with an installed wheel")
-    monkeypatch.syspath_prepend(str(SCRIPTS))
-    from benchmarks import gain_field
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(SCRIPTS))
+        from benchmarks import gain_field
 
-    monkeypatch.setattr(gain_field, "CASES", [(6, 4, 5), (6, 6, 3)])
-    monkeypatch.setattr(gain_field, "BATCHES", [1, 4])
-    monkeypatch.setattr(gain_field, "RANK", 2)
-    return gain_field
+        mp.setattr(gain_field, "CASES", [(6, 4, 5), (6, 6, 3)])
+        mp.setattr(gain_field, "BATCHES", [1, 4])
+        mp.setattr(gain_field, "RANK", 2)
+        yield gain_field
 
 
-def test_records_cover_every_case_batch_and_method(gain_field_bench):
-    records = gain_field_bench.run(quick=True)
+@pytest.fixture(scope="module")
+def quick_records(gain_field_bench):
+    """One quick run of the tiny cases, shared by the tests that read its records."""
+    return gain_field_bench.run(quick=True)
+
+
+def test_records_cover_every_case_batch_and_method(quick_records):
+    records = quick_records
     keys = {(r["case"], r["batch"], r["method"]) for r in records}
     assert keys == {(c, b, m) for c in ("6x4->5", "6x6->3") for b in (1, 4) for m in METHODS}
     for r in records:
@@ -37,8 +44,8 @@ def test_records_cover_every_case_batch_and_method(gain_field_bench):
             assert math.isfinite(r[field]) and r[field] >= 0, (r["method"], field, r[field])
 
 
-def test_weight_sizes_are_those_of_the_modes(gain_field_bench):
-    records = {(r["case"], r["batch"], r["method"]): r for r in gain_field_bench.run(quick=True)}
+def test_weight_sizes_are_those_of_the_modes(gain_field_bench, quick_records):
+    records = {(r["case"], r["batch"], r["method"]): r for r in quick_records}
     mb = 4 / 2**20  # float32
     assert records[("6x4->5", 1, "torchgf_full")]["weight_mb"] == pytest.approx((5 * 6 * 4 + 5) * mb)
     assert records[("6x4->5", 1, "torchgf_factored")]["weight_mb"] == pytest.approx(((6 + 4 + 5) * 2 + 5) * mb)

@@ -169,3 +169,34 @@ def test_the_shared_map_writes_the_tool_into_the_body_schema(world_and_model):
 def test_an_unknown_variant_is_refused(world_and_model):
     with pytest.raises(ValueError, match="tool_map must be one of"):
         U.ToolUse(world_and_model[1], "borrowed")
+
+
+def test_exp5_debug_end_to_end(tmp_path):
+    """``experiment=exp5_tool_use`` in its debug size through the Hydra config tree: both variants
+    measured, and the separate tool map, which never writes the body schema, leaves the bare arm's
+    field exactly as it was and can only add reach while the tool is held."""
+    import json
+
+    pytest.importorskip("pybullet")
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from torchgf.experiments import register_configs, run_experiment
+    from torchgf.resources import config_dir
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["experiment=exp5_tool_use", "debug=exp5_tool_use", "threads=1"])
+    run_experiment(cfg, run_dir=tmp_path)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["experiment"] == "exp5_tool_use" and set(metrics["variants"]) == {"shared", "separate"}
+    for name, variant in metrics["variants"].items():
+        curve = variant["tool_curve"]
+        assert [c["touches"] for c in curve] == list(range(0, cfg.experiment.n_tool_touches + 1, cfg.experiment.eval_every))
+        assert curve[0]["pps_far_over_length"] == variant["pps_far_over_length_before"], name
+    separate = metrics["variants"]["separate"]
+    assert separate["iou_with_pre_tool_at_removal"] == 1.0 and separate["iou_with_pre_tool_at_removal_min"] == 1.0
+    assert all(c["pps_far_over_length"] >= separate["pps_far_over_length_before"] for c in separate["tool_curve"])
+    for fig in ("tool_fields", "tool_reach_curves"):
+        assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
