@@ -37,6 +37,7 @@ from torch import Tensor, nn
 from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading
 from torchgf.nn import GaussianField2d, PopulationCode
+from torchgf.nn.learning import go_signal_delta
 
 __all__ = ["MultiJointBodySchema", "product_code", "separable_marginals"]
 
@@ -291,12 +292,7 @@ class MultiJointBodySchema(nn.Module):
         z = torch.zeros_like(d)
         for name, part in self.fields.items():
             z = z + part(*codes[name], touch[:, self.slices[name]])
-        err = z - d
-        loss = 0.5 * (go * err.pow(2).sum(1)).sum()
-        if not bool(torch.isfinite(loss)):
-            raise FloatingPointError(f"the go-weighted error is {loss.item()}: learning diverged or the inputs overflow; "
-                                     f"the weights were left unchanged (lower lr={self.lr})")
-        delta = go[:, None] * err  # dE/dZ
+        loss, delta = go_signal_delta(z, d, go, self.lr)  # the go-signal delta rule's dE/dZ, as GoSignalSGD's
         for name, part in self.fields.items():
             rows, weights, _, sample = part.bags(*codes[name], touch[:, self.slices[name]])
             if rows.numel():

@@ -101,14 +101,22 @@ def go_signal_sgd_step(layer: nn.Module, input1: Tensor, input2: Tensor, target:
     return _autograd_step(layer, x, y, d, g, lr)
 
 
+def go_signal_delta(z: Tensor, d: Tensor, g: Tensor, lr: float) -> tuple[Tensor, Tensor]:
+    """The go-weighted error of outputs ``z`` against targets ``d`` ``(B, out)`` with go-signals
+    ``g`` ``(B,)``: ``(E, dE/dZ)`` with ``E = sum_b g_b |Z_b - D_b|^2 / 2`` and ``dE/dZ = g_b (Z_b - D_b)``,
+    the factor every delta-rule update multiplies by its inputs; a non-finite ``E`` is refused
+    before any weight moves (``lr`` names the learning rate in that message)."""
+    err = z - d
+    loss = 0.5 * (g * err.pow(2).sum(1)).sum()
+    _check_loss(loss, lr)
+    return loss, g[:, None] * err
+
+
 @torch.no_grad()
 def _delta_rule_step(layer: GainField, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float, *, sparse: bool) -> Tensor:
     z = layer(x, y)
     _check_target(z, d)
-    err = z - d
-    loss = 0.5 * (g * err.pow(2).sum(1)).sum()
-    _check_loss(loss, lr)
-    delta = g[:, None] * err  # dE/dZ, (B', out)
+    loss, delta = go_signal_delta(z, d, g, lr)  # dE/dZ, (B', out)
     if layer.weight_ijk.requires_grad:
         _apply_rows(layer.weight_rows(), x, y, delta, lr, sparse)
     if layer.bias is not None and layer.bias.requires_grad:
