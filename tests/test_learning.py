@@ -185,3 +185,20 @@ def test_fuzz_go_signal_sgd(data):
     except ALLOWED:
         assert torch.equal(weight(), before)  # a refused step changes nothing
     assert bool(torch.isfinite(weight()).all())
+
+
+def test_functional_go_signal_delta_is_the_error_and_its_autograd_gradient(dtype):
+    """torchgf.functional.go_signal_delta against a per-sample loop for E and autograd for dE/dZ."""
+    from conftest import tolerance
+
+    from torchgf.functional import go_signal_delta
+
+    g0 = torch.Generator().manual_seed(1)
+    z = torch.randn(4, 7, generator=g0, dtype=dtype, requires_grad=True)
+    d = torch.randn(4, 7, generator=g0, dtype=dtype)
+    go = torch.tensor([1.0, 0.0, 0.25, 2.0], dtype=dtype)
+    loss, delta = go_signal_delta(z, d, go)
+    expected = sum(float(go[b]) * 0.5 * float(((z[b] - d[b]) ** 2).sum()) for b in range(4))
+    assert loss.item() == pytest.approx(expected, rel=tolerance(dtype)["rtol"])
+    (grad,) = torch.autograd.grad(loss, z)
+    torch.testing.assert_close(delta, grad, **tolerance(dtype))

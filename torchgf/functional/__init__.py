@@ -15,6 +15,7 @@ from torchgf.functional.gain_field import (
     gain_field_sparse,
     weight_rows,
 )
+from torchgf.functional.learning import go_signal_delta
 from torchgf.functional.population import population_decode, population_encode
 
 # Strösslin et al. 2002: eqs. (1)-(6) and the read-outs of a place code
@@ -41,6 +42,7 @@ __all__ = [
     "gain_field_sparse",
     "gaussian_field2d",
     "gaussian_mask2d",
+    "go_signal_delta",
     "mean_field_filter",
     "population_decode",
     "population_encode",

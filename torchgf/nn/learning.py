@@ -24,6 +24,7 @@ import math
 import torch
 from torch import Tensor, nn
 
+import torchgf.functional.learning as F
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
 from torchgf.functional.gain_field import outer_product
 from torchgf.nn.gain_field import GainField
@@ -102,14 +103,12 @@ def go_signal_sgd_step(layer: nn.Module, input1: Tensor, input2: Tensor, target:
 
 
 def go_signal_delta(z: Tensor, d: Tensor, g: Tensor, lr: float) -> tuple[Tensor, Tensor]:
-    """The go-weighted error of outputs ``z`` against targets ``d`` ``(B, out)`` with go-signals
-    ``g`` ``(B,)``: ``(E, dE/dZ)`` with ``E = sum_b g_b |Z_b - D_b|^2 / 2`` and ``dE/dZ = g_b (Z_b - D_b)``,
-    the factor every delta-rule update multiplies by its inputs; a non-finite ``E`` is refused
-    before any weight moves (``lr`` names the learning rate in that message)."""
-    err = z - d
-    loss = 0.5 * (g * err.pow(2).sum(1)).sum()
+    """:func:`torchgf.functional.go_signal_delta` ``(E, dE/dZ)``, refused when ``E`` is not finite,
+    before any weight moves (``lr`` names the learning rate in that message): what a rule that
+    writes weights with the go-signal delta calls."""
+    loss, delta = F.go_signal_delta(z, d, g)
     _check_loss(loss, lr)
-    return loss, g[:, None] * err
+    return loss, delta
 
 
 @torch.no_grad()
@@ -140,8 +139,7 @@ def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor,
     with torch.set_grad_enabled(bool(params)):
         z = layer(x, y)
         _check_target(z, d)
-        loss = 0.5 * (g * (z - d).pow(2).sum(1)).sum()
-        _check_loss(loss, lr)
+        loss, _ = go_signal_delta(z, d, g, lr)
         if not params:  # every parameter frozen: nothing to learn
             return loss
         grads = torch.autograd.grad(loss, params, allow_unused=True)
