@@ -7,12 +7,14 @@ import importlib
 from typing import Callable
 
 
-def lazy_exports(package: str, exports: dict[str, str]) -> Callable[[str], object]:
-    """A module ``__getattr__`` that imports ``exports[name]`` (a module path) on first use."""
+def lazy_exports(package: str, modules: dict[str, str]) -> tuple[Callable[[str], object], list[str]]:
+    """``(__getattr__, __all__)`` for ``package``, whose ``modules`` maps each submodule's name to the
+    space-separated names it exports; ``__getattr__`` imports that submodule on first use."""
+    home = {name: f"{package}.{module}" for module, names in modules.items() for name in names.split()}
 
     def __getattr__(name: str):
-        if name in exports:
-            return getattr(importlib.import_module(exports[name]), name)
+        if name in home:
+            return getattr(importlib.import_module(home[name]), name)
         raise AttributeError(f"module {package!r} has no attribute {name!r}")
 
-    return __getattr__
+    return __getattr__, list(home)

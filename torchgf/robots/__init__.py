@@ -2,16 +2,6 @@
 
 from torchgf._lazy import lazy_exports
 
-_EXPORTS = {
-    "JacoArm": "torchgf.robots.jaco",
-    "load_urdf": "torchgf.robots.urdf",
-    "URDFError": "torchgf.robots.urdf",
-    "Khepera": "torchgf.robots.khepera",
-    "PlanarJacoArm": "torchgf.robots.jaco_planar",
-}
-
-
-__getattr__ = lazy_exports("torchgf.robots", _EXPORTS)
-
-
-__all__ = list(_EXPORTS)
+__getattr__, __all__ = lazy_exports(__name__, {
+    "jaco": "JacoArm", "jaco_planar": "PlanarJacoArm", "khepera": "Khepera", "urdf": "load_urdf URDFError",
+})

@@ -4,20 +4,8 @@ an optional held tool), and the Khepera in its arena."""
 
 from torchgf._lazy import lazy_exports
 
-_EXPORTS = {
-    "PinholeCamera": "torchgf.sim.camera",
-    "ImageSensor": "torchgf.sim.image_sensor",
-    "RandomExploration": "torchgf.sim.exploration",
-    "RecordingError": "torchgf.sim.recording",
-    "Skin": "torchgf.sim.skin",
-    "EITSkin": "torchgf.sim.eit_skin",
-    "JacoSkinWorld": "torchgf.sim.jaco_world",
-    "KheperaWorld": "torchgf.sim.khepera_world",
-    "MultiJointWorld": "torchgf.sim.multi_joint_world",
-}
-
-
-__getattr__ = lazy_exports("torchgf.sim", _EXPORTS)
-
-
-__all__ = list(_EXPORTS)
+__getattr__, __all__ = lazy_exports(__name__, {
+    "camera": "PinholeCamera", "image_sensor": "ImageSensor", "exploration": "RandomExploration",
+    "recording": "RecordingError", "skin": "Skin", "eit_skin": "EITSkin",
+    "jaco_world": "JacoSkinWorld", "khepera_world": "KheperaWorld", "multi_joint_world": "MultiJointWorld",
+})
