@@ -25,11 +25,12 @@ from conftest import tolerance
 pytest.importorskip("pyeit")
 
 from torchgf.robots.jaco import SKIN_RADIUS  # noqa: E402
+from torchgf.robots.sleeve import Sleeve  # noqa: E402
 from torchgf.sim.eit import sheet  # noqa: E402
 from torchgf.sim.eit_skin import EITSkin  # noqa: E402
 
 MESH = 0.03  # m: the tests' coarse mesh
-GRID = {"rows": 8, "columns": 2}  # 40 x 125 mm cells, which the coarse mesh resolves (the default 21 mm columns it does not)
+GRID = Sleeve(rows=8, columns=2)  # 40 x 125 mm cells, which the coarse mesh resolves (the default 21 mm columns it does not)
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +40,7 @@ def cache_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def skin(cache_dir):
-    return EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir).double()
+    return EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir).double()
 
 
 def pyeit_forward(skin):
@@ -172,12 +173,12 @@ class TestLocalisation:
         torch.testing.assert_close(skin.cell_weights(centres), torch.eye(skin.num_taxels, dtype=torch.float64))
 
     def test_cells_readout_is_the_cell_readings(self, cache_dir, skin):
-        cells = EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir, readout="cells").double()
+        cells = EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir, readout="cells").double()
         s, phi = skin.taxel_s[:3, None], skin.taxel_phi[:3, None]
         reading = cells.sense(s, phi, torch.ones_like(s), noise=False)
         torch.testing.assert_close(reading.tactile, skin.cells(reading.image))
         with pytest.raises(ValueError, match="readout must be one of"):
-            EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir, readout="peak")
+            EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir, readout="peak")
 
     def test_no_contact_is_silent_and_unlocated(self, skin):
         empty = torch.zeros(3, 0, dtype=torch.float64)
@@ -220,13 +221,13 @@ class TestNoContactStatistics:
 
     def test_threshold_follows_the_noise_level(self, cache_dir, skin):
         for noise in (0.0, 0.002, 0.01):
-            other = EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir, noise_std=noise)
+            other = EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir, noise_std=noise)
             assert other.touch_threshold == pytest.approx(skin.touch_threshold * noise / skin.noise_std, rel=1e-4, abs=1e-12)
-        assert EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir, touch_threshold=0.2).touch_threshold == 0.2
+        assert EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir, touch_threshold=0.2).touch_threshold == 0.2
 
     def test_seeded_noise(self, cache_dir):
         s, phi, p = (torch.tensor([0.01]), torch.tensor([0.3]), torch.tensor([1.0]))
-        a, b = (EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir, seed=3) for _ in range(2))
+        a, b = (EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir, seed=3) for _ in range(2))
         torch.testing.assert_close(a.read_surface(s, phi, p), b.read_surface(s, phi, p))
         assert not torch.equal(a.sense(s, phi, p).voltages, a.sense(s, phi, p, noise=False).voltages)
 
@@ -261,7 +262,7 @@ class TestInterface:
     def test_layout_is_the_taxel_skins(self, skin):
         from torchgf.sim.skin import Skin
 
-        taxels = Skin(**GRID)
+        taxels = Skin(GRID)
         torch.testing.assert_close(skin.taxel_s, taxels.taxel_s.double())
         torch.testing.assert_close(skin.taxel_phi, taxels.taxel_phi.double())
         assert torch.equal(skin.visible_from_front(), taxels.visible_from_front())
@@ -270,12 +271,14 @@ class TestInterface:
         from torchgf.robots.jaco import JacoArm
         from torchgf.robots.sleeve import TAXEL_COLUMNS, TAXEL_ROWS
 
-        for cls, rows, columns in ((EITSkin, "rows", "columns"), (Skin, "rows", "columns"), (JacoArm, "taxel_rows", "taxel_columns")):
-            parameters = inspect.signature(cls).parameters
-            assert (parameters[rows].default, parameters[columns].default) == (TAXEL_ROWS, TAXEL_COLUMNS)
+        for cls in (EITSkin, Skin):
+            sleeve = inspect.signature(cls).parameters["sleeve"].default
+            assert (sleeve.rows, sleeve.columns) == (TAXEL_ROWS, TAXEL_COLUMNS)
+        parameters = inspect.signature(JacoArm).parameters
+        assert (parameters["taxel_rows"].default, parameters["taxel_columns"].default) == (TAXEL_ROWS, TAXEL_COLUMNS)
 
     def test_on_device_and_dtype(self, cache_dir, skin, device, dtype):
-        moved = EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir).to(device=device, dtype=dtype)
+        moved = EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir).to(device=device, dtype=dtype)
         s, phi, p = (x.to(device, dtype) for x in one_contact(skin, [0.03, -0.08], [0.1, -0.05]))
         reading = moved.sense(s, phi, p, noise=False)
         assert reading.tactile.device.type == device.type and reading.tactile.dtype == dtype
@@ -291,7 +294,7 @@ class TestCache:
             raise AssertionError("the cached sheet model was rebuilt")
 
         monkeypatch.setattr(sheet, "build_sheet_model", no_build)
-        again = EITSkin(**GRID, mesh_size=MESH, cache_dir=cache_dir).double()
+        again = EITSkin(GRID, mesh_size=MESH, cache_dir=cache_dir).double()
         for name, value in skin.state_dict().items():
             assert torch.equal(again.state_dict()[name], value), name
         assert not [p for p in cache_dir.iterdir() if p.name.endswith(".tmp")]  # written atomically
@@ -319,12 +322,12 @@ class TestCache:
         builds = []
         monkeypatch.setattr(sheet, "build_sheet_model", lambda *a: builds.append(a) or {n: good[n] for n in sheet.FIELDS})
         with pytest.warns(RuntimeWarning, match="unusable"):
-            EITSkin(**GRID, mesh_size=MESH, cache_dir=tmp_path)
+            EITSkin(GRID, mesh_size=MESH, cache_dir=tmp_path)
         assert len(builds) == 1
         assert sheet.validate_sheet_model(torch.load(path, weights_only=True), key, 16) is None  # rewritten whole
         with warnings.catch_warnings():
             warnings.simplefilter("error")
-            EITSkin(**GRID, mesh_size=MESH, cache_dir=tmp_path)
+            EITSkin(GRID, mesh_size=MESH, cache_dir=tmp_path)
         assert len(builds) == 1
 
     def test_unwritable_cache_warns_and_still_builds(self, tmp_path, cache_dir, monkeypatch):
@@ -334,7 +337,7 @@ class TestCache:
         blocker = tmp_path / "a_file"
         blocker.write_text("not a folder")
         with pytest.warns(RuntimeWarning, match="could not write"):
-            built = EITSkin(**GRID, mesh_size=MESH, cache_dir=blocker / "cache")
+            built = EITSkin(GRID, mesh_size=MESH, cache_dir=blocker / "cache")
         assert built.num_elements == good["elements"].shape[0]
 
     def test_without_pyeit_the_error_names_the_extra(self, tmp_path, monkeypatch):
@@ -350,7 +353,7 @@ class TestCache:
 
         monkeypatch.setattr("importlib.metadata.version", not_installed)
         with pytest.raises(ImportError, match=r'pip install "torchgf\[eit\]"'):
-            EITSkin(**GRID, mesh_size=MESH, cache_dir=tmp_path)
+            EITSkin(GRID, mesh_size=MESH, cache_dir=tmp_path)
 
 
 class TestChecks:
@@ -365,7 +368,7 @@ class TestChecks:
     ])
     def test_bad_settings_refused_by_name(self, kwargs, match, cache_dir):
         with pytest.raises(ValueError, match=match):
-            EITSkin(**{**GRID, "mesh_size": MESH, "cache_dir": cache_dir, **kwargs})
+            EITSkin(GRID, **{"mesh_size": MESH, "cache_dir": cache_dir, **kwargs})
 
     def test_bad_contacts_refused_by_name(self, skin):
         ok = torch.zeros(2, 1)

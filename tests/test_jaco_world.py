@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 
+from torchgf.robots.sleeve import Sleeve
 from torchgf.robots.urdf import URDFError
 from torchgf.sim.jaco_world import JacoSkinWorld, Observation
 
@@ -155,10 +156,21 @@ class TestSkin:
 
 
 class TestSkinModel:
+    @pytest.mark.parametrize("kwargs, match", [({"rows": 0}, "rows must be an int >= 1"), ({"columns": 2.5}, "columns"),
+                                               ({"radius": -0.1}, "radius must be a finite number > 0"),
+                                               ({"length": float("nan")}, "length")])
+    def test_a_bad_sleeve_is_refused_by_name(self, kwargs, match):
+        from torchgf.sim.skin import Skin
+
+        with pytest.raises(ValueError, match=f"Sleeve {match}"):
+            Sleeve(**kwargs)
+        with pytest.raises(TypeError, match="sleeve must be a torchgf.robots.sleeve.Sleeve"):
+            Skin(8, 12)  # the grid alone is not a sleeve
+
     def test_fast_reading_equals_the_tensor_formula(self):
         from torchgf.sim.skin import Skin, taxel_activations
 
-        skin = Skin(rows=6, columns=4, spread_taxels=0.7)
+        skin = Skin(Sleeve(rows=6, columns=4), spread_taxels=0.7)
         g = torch.Generator().manual_seed(0)
         for n in (0, 1, 3):
             s = (torch.rand(n, generator=g) - 0.5) * skin.length
@@ -406,8 +418,8 @@ class TestTouchThreshold:
         the bound is 5 sd."""
         from torchgf.sim.skin import Skin
 
-        skin = Skin(8, 12, noise_std=0.05, seed=3)
-        assert torch.equal(skin.read_contacts([]), Skin(8, 12, noise_std=0.05, seed=3).add_noise(torch.zeros(96)))
+        skin = Skin(Sleeve(8, 12), noise_std=0.05, seed=3)
+        assert torch.equal(skin.read_contacts([]), Skin(Sleeve(8, 12), noise_std=0.05, seed=3).add_noise(torch.zeros(96)))
         readings = skin.add_noise(torch.zeros(40_000, 96))
         count = int((readings.amax(1) > skin.touch_threshold()).sum())
         assert abs(count - 400) <= 100

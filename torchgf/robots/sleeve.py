@@ -9,11 +9,12 @@ same radius and length (checked in the tests)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
 
-__all__ = ["SKIN_LENGTH", "SKIN_RADIUS", "TAXEL_COLUMNS", "TAXEL_ROWS", "sleeve_nearest_points", "taxel_grid",
+__all__ = ["SKIN_LENGTH", "SKIN_RADIUS", "TAXEL_COLUMNS", "TAXEL_ROWS", "Sleeve", "sleeve_nearest_points", "taxel_grid",
            "taxel_surface_coordinates"]
 
 SKIN_RADIUS = 0.25 / (2 * math.pi)  # m: the 250 mm sheet wraps once around the upper arm
@@ -23,6 +24,33 @@ SKIN_LENGTH = 0.32  # m along the upper arm
 # the camera: 32 touchable taxels where 2 columns gave the sleeve's two edges only).
 TAXEL_ROWS = 8
 TAXEL_COLUMNS = 12
+
+
+@dataclass(frozen=True)
+class Sleeve:
+    """A skin sleeve: a cylinder of ``radius`` and ``length`` m around a link, carrying a ``rows x
+    columns`` grid of cells (rows along the link, columns around it). The default is the paper's
+    sheet on the JACO's upper arm with the grid above; every skin takes one."""
+
+    rows: int = TAXEL_ROWS
+    columns: int = TAXEL_COLUMNS
+    radius: float = SKIN_RADIUS
+    length: float = SKIN_LENGTH
+
+    def __post_init__(self) -> None:
+        for name in ("rows", "columns"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"Sleeve {name} must be an int >= 1, got {value!r}")
+        for name in ("radius", "length"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
+                raise ValueError(f"Sleeve {name} must be a finite number > 0 m, got {value!r}")
+
+    @property
+    def num_cells(self) -> int:
+        """``rows * columns``."""
+        return self.rows * self.columns
 
 
 def taxel_surface_coordinates(rows: int, columns: int, length: float = SKIN_LENGTH) -> tuple[Tensor, Tensor]:

@@ -54,7 +54,7 @@ import torch
 from torch import Tensor
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, TAXEL_COLUMNS, TAXEL_ROWS
+from torchgf.robots.sleeve import Sleeve
 from torchgf.sim.eit import sheet
 from torchgf.sim.skin import SleeveSkin
 
@@ -80,10 +80,9 @@ class EITSkin(SleeveSkin):
     """The skin sleeve as one EIT sheet: contacts on the sleeve -> a tactile vector ``(B, T)``.
 
     Args:
-        rows, columns: the tactile grid (rows along the arm, columns around it; default the
-            sleeve's 8 x 12, the taxel skin's layout, so the body schema keeps its size).
-        radius, length: the sleeve's, m (default the JACO's: a 250 mm sheet wrapped once, 320 mm long);
-            the sheet is ``2 pi radius`` x ``length``.
+        sleeve: the :class:`~torchgf.robots.sleeve.Sleeve`: the tactile grid (default 8 x 12, the
+            taxel skin's layout, so the body schema keeps its size) and the sheet, ``2 pi radius``
+            x ``length`` (default the JACO's: a 250 mm sheet wrapped once, 320 mm long).
         electrodes: on the sheet's perimeter, equally spaced (the paper's sheet: 16).
         mesh_size: the triangles' target edge length, m (12 mm: about 660 nodes and 1200 triangles;
             the localisation error is the same with 8 or 16 mm triangles, so it is the
@@ -126,10 +125,7 @@ class EITSkin(SleeveSkin):
 
     def __init__(
         self,
-        rows: int = TAXEL_ROWS,
-        columns: int = TAXEL_COLUMNS,
-        radius: float = SKIN_RADIUS,
-        length: float = SKIN_LENGTH,
+        sleeve: Sleeve = Sleeve(),
         electrodes: int = 16,
         mesh_size: float = 0.012,
         contact_radius: float = 0.008,
@@ -146,7 +142,7 @@ class EITSkin(SleeveSkin):
         readout: str = "localised",
         cache_dir: str | os.PathLike | None = None,
     ) -> None:
-        super().__init__(rows, columns, radius, length, tolerance, full_depth, rate_hz, seed)
+        super().__init__(sleeve, tolerance, full_depth, rate_hz, seed)
         width = 2 * math.pi * self.radius
         positive = {"contact_radius": contact_radius, "contrast": contrast, "regularisation": regularisation}
         for name, value in positive.items():
@@ -156,8 +152,8 @@ class EITSkin(SleeveSkin):
             raise ValueError(f"noise_std must be a finite number >= 0 (relative to the rms voltage), got {noise_std!r}")
         if int(electrodes) != electrodes or electrodes < 4:
             raise ValueError(f"electrodes must be an integer >= 4, got {electrodes!r}")
-        if not (isinstance(mesh_size, (int, float)) and 0 < mesh_size <= min(width, length) / 4):
-            raise ValueError(f"mesh_size must be in (0, {min(width, length) / 4:.4f}] m (a quarter of the sheet's short side), got {mesh_size!r}")
+        if not (isinstance(mesh_size, (int, float)) and 0 < mesh_size <= min(width, self.length) / 4):
+            raise ValueError(f"mesh_size must be in (0, {min(width, self.length) / 4:.4f}] m (a quarter of the sheet's short side), got {mesh_size!r}")
         if not 0 <= prior_exponent <= 1:
             raise ValueError(f"prior_exponent must be in [0, 1], got {prior_exponent!r}")
         if not 0 < false_touch_rate < 1:

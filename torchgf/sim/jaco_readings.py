@@ -13,6 +13,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
+from torchgf.robots.sleeve import Sleeve
 from torchgf.vision.color import colour_band
 
 __all__ = ["Observation", "SkinDistance", "Touch", "check_display", "check_world_settings", "make_skin"]
@@ -125,12 +126,12 @@ def make_skin(s: SimpleNamespace, radius: float, length: float):
     """The world's skin for its settings ``s`` on a sleeve of ``radius`` and ``length`` m: the taxel
     skin, or the EIT sheet (its own noise model and threshold: ``skin_noise_std`` and
     ``skin_spread_taxels`` are the taxel skin's)."""
-    common = dict(radius=radius, length=length, tolerance=s.contact_tolerance, full_depth=s.full_pressure_depth,
-                  rate_hz=s.skin_rate_hz, seed=s.seed)
+    sleeve = Sleeve(s.taxel_rows, s.taxel_columns, radius, length)
+    common = dict(tolerance=s.contact_tolerance, full_depth=s.full_pressure_depth, rate_hz=s.skin_rate_hz, seed=s.seed)
     if s.skin == "eit":
         from torchgf.sim.eit_skin import EITSkin
 
-        return EITSkin(s.taxel_rows, s.taxel_columns, **common)
+        return EITSkin(sleeve, **common)
     from torchgf.sim.skin import Skin
 
-    return Skin(s.taxel_rows, s.taxel_columns, spread_taxels=s.skin_spread_taxels, noise_std=s.skin_noise_std, **common)
+    return Skin(sleeve, spread_taxels=s.skin_spread_taxels, noise_std=s.skin_noise_std, **common)

@@ -18,7 +18,7 @@ import torch
 from torch import Tensor
 
 from torchgf.robots.jaco_planar import PART_NAMES, PlanarJacoArm
-from torchgf.robots.sleeve import sleeve_nearest_points
+from torchgf.robots.sleeve import Sleeve, sleeve_nearest_points
 from torchgf.sim.bullet_world import BulletWorld
 from torchgf.sim.camera import PinholeCamera
 from torchgf.sim.jaco_ground_truth import LIGHT
@@ -92,7 +92,7 @@ class MultiJointWorld(HeldTool, BulletWorld):
         self.joint_ranges_deg = self.arm.joint_ranges_deg
         self.parts = dict(self.arm.parts)
         self.n_taxels = self.arm.num_taxels
-        self.skins = {name: Skin(p.rows, p.columns, p.radius, p.length, spread_taxels=skin_spread_taxels, noise_std=skin_noise_std,
+        self.skins = {name: Skin(Sleeve(p.rows, p.columns, p.radius, p.length), spread_taxels=skin_spread_taxels, noise_std=skin_noise_std,
                                  tolerance=contact_tolerance, full_depth=full_pressure_depth, seed=int(seed) + k)
                       for k, (name, p) in enumerate(self.arm.part_specs.items())}
         self.target_radius, self.target_colour = float(target_radius), str(target_colour)

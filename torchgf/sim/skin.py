@@ -21,7 +21,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, TAXEL_COLUMNS, TAXEL_ROWS, taxel_surface_coordinates
+from torchgf.robots.sleeve import Sleeve, taxel_surface_coordinates
 
 
 def surface_coordinates(points: Tensor) -> tuple[Tensor, Tensor]:
@@ -110,24 +110,25 @@ class SleeveSkin(nn.Module):
     tactile vector ``(T,)`` (``read_contacts``).
 
     Args:
-        rows, columns: the grid; radius, length: the sleeve's, m; tolerance, full_depth: the
-        contact model of :func:`contact_pressure`, m; rate_hz: the read-out rate; seed: the
-        noise generator's seed (None: unseeded).
+        sleeve: the :class:`~torchgf.robots.sleeve.Sleeve` (its grid, radius and length);
+        tolerance, full_depth: the contact model of :func:`contact_pressure`, m; rate_hz: the
+        read-out rate; seed: the noise generator's seed (None: unseeded).
 
     Attributes:
         taxel_s, taxel_phi: ``(T,)`` buffers, the cells' centres on the sleeve (m, rad).
     """
 
-    def __init__(self, rows: int, columns: int, radius: float, length: float, tolerance: float, full_depth: float,
-                 rate_hz: float, seed: int | None) -> None:
+    def __init__(self, sleeve: Sleeve, tolerance: float, full_depth: float, rate_hz: float, seed: int | None) -> None:
         super().__init__()
-        for name, value, unit in (("radius", radius, " m"), ("length", length, " m"), ("rate_hz", rate_hz, " Hz")):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
-                raise ValueError(f"{name} must be a finite number > 0{unit}, got {value!r}")
+        if not isinstance(sleeve, Sleeve):
+            raise TypeError(f"sleeve must be a torchgf.robots.sleeve.Sleeve (e.g. Sleeve(rows=8, columns=12)), got {sleeve!r}")
+        if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not math.isfinite(rate_hz) or not rate_hz > 0:
+            raise ValueError(f"rate_hz must be a finite number > 0 Hz, got {rate_hz!r}")
         contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
-        s, phi = taxel_surface_coordinates(rows, columns, length)
-        self.rows, self.columns = int(rows), int(columns)
-        self.radius, self.length = float(radius), float(length)
+        s, phi = taxel_surface_coordinates(sleeve.rows, sleeve.columns, sleeve.length)
+        self.sleeve = sleeve
+        self.rows, self.columns = sleeve.rows, sleeve.columns
+        self.radius, self.length = float(sleeve.radius), float(sleeve.length)
         self.tolerance, self.full_depth, self.rate_hz = float(tolerance), float(full_depth), float(rate_hz)
         self.register_buffer("taxel_s", s)
         self.register_buffer("taxel_phi", phi)
@@ -161,8 +162,8 @@ class Skin(SleeveSkin):
     """The skin sleeve's taxels, read at ``rate_hz``: contacts -> ``(T,)`` activations.
 
     Args:
-        rows, columns: the taxel grid along x around the arm (default the sleeve's, 8 x 12).
-        radius, length: the sleeve's, metres (default the JACO's: 250 mm around, 320 mm long).
+        sleeve: the :class:`~torchgf.robots.sleeve.Sleeve` (default the JACO's upper arm: 250 mm
+            around, 320 mm long, 8 x 12 taxels).
         spread_taxels: the pressure's Gaussian spread, in taxel pitches along each grid direction
             (0.5: a press on a taxel gives its neighbours along the arm exp(-2) = 0.14).
         noise_std: the sensor noise, the standard deviation of Gaussian noise added to each
@@ -181,10 +182,7 @@ class Skin(SleeveSkin):
 
     def __init__(
         self,
-        rows: int = TAXEL_ROWS,
-        columns: int = TAXEL_COLUMNS,
-        radius: float = SKIN_RADIUS,
-        length: float = SKIN_LENGTH,
+        sleeve: Sleeve = Sleeve(),
         spread_taxels: float = 0.5,
         noise_std: float = 0.0,
         tolerance: float = 1e-3,
@@ -192,7 +190,7 @@ class Skin(SleeveSkin):
         rate_hz: float = 40.0,
         seed: int | None = 0,
     ) -> None:
-        super().__init__(rows, columns, radius, length, tolerance, full_depth, rate_hz, seed)
+        super().__init__(sleeve, tolerance, full_depth, rate_hz, seed)
         if not spread_taxels > 0:
             raise ValueError(f"spread_taxels must be > 0 taxel pitches, got {spread_taxels}")
         if not noise_std >= 0:
