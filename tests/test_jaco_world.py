@@ -157,7 +157,7 @@ class TestSkin:
 
 class TestSkinModel:
     @pytest.mark.parametrize("kwargs, match", [({"rows": 0}, "rows must be an int >= 1"), ({"columns": 2.5}, "columns"),
-                                               ({"radius": -0.1}, "radius must be a finite number > 0"),
+                                               ({"radius": -0.1}, r"radius \(m\) must lie in \(0, inf\)"),
                                                ({"length": float("nan")}, "length")])
     def test_a_bad_sleeve_is_refused_by_name(self, kwargs, match):
         from torchgf.sim.skin import Skin

@@ -88,7 +88,7 @@ def test_errors():
         go_signal_sgd_step(layer, x, y, d, torch.ones(3), lr=0.1)
     with pytest.raises(ValueError, match="go must be >= 0"):
         go_signal_sgd_step(layer, x, y, d, torch.tensor([1.0, -1.0]), lr=0.1)
-    with pytest.raises(ValueError, match="lr must be a finite number > 0"):
+    with pytest.raises(ValueError, match=r"lr must (be a finite number|lie in \(0, inf\))"):
         GoSignalSGD(lr=0)
     with pytest.raises(ValueError, match="target holds non-finite"):
         go_signal_sgd_step(layer, x, y, torch.full((2, 3), float("nan")), torch.ones(2), lr=0.1)
@@ -110,11 +110,11 @@ def test_divergence_is_refused_before_the_update():
 
 @pytest.mark.parametrize("lr", [float("inf"), float("nan"), -0.1, 0.0, True, "0.1"])
 def test_learning_rate_must_be_finite_and_positive(lr):
-    with pytest.raises(ValueError, match=r"lr must be a finite number > 0, got"):
+    with pytest.raises(ValueError, match=r"lr must (be a finite number|lie in \(0, inf\)), got"):
         GoSignalSGD(lr=lr)
     layer = GainField(4, 2, 3)
     before = layer.weight.detach().clone()
-    with pytest.raises(ValueError, match=r"lr must be a finite number > 0, got"):
+    with pytest.raises(ValueError, match=r"lr must (be a finite number|lie in \(0, inf\)), got"):
         go_signal_sgd_step(layer, torch.rand(2, 4), torch.rand(2, 2), torch.rand(2, 3), torch.ones(2), lr=lr)
     assert torch.equal(layer.weight, before)
 

@@ -19,21 +19,19 @@ only); other modes and other modules go through autograd. Both give the same upd
 
 from __future__ import annotations
 
-import math
 
 import torch
 from torch import Tensor, nn
 
 import torchgf.functional.learning as F
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._numbers import check_number
 from torchgf.functional.gain_field import outer_product
 from torchgf.nn.gain_field import GainField
 
 
 def _check_lr(lr: float) -> float:
-    if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not math.isfinite(lr) or not lr > 0:
-        raise ValueError(f"lr must be a finite number > 0, got {lr!r}")
-    return float(lr)
+    return check_number(lr, "lr", low=0.0, low_open=True)
 
 
 def _check_loss(loss: Tensor, lr: float) -> None:

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from torchgf.functional._numbers import check_number
+
 __all__ = ["SKIN_LENGTH", "SKIN_RADIUS", "TAXEL_COLUMNS", "TAXEL_ROWS", "Sleeve", "sleeve_nearest_points", "taxel_grid",
            "taxel_surface_coordinates"]
 
@@ -43,9 +45,7 @@ class Sleeve:
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"Sleeve {name} must be an int >= 1, got {value!r}")
         for name in ("radius", "length"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
-                raise ValueError(f"Sleeve {name} must be a finite number > 0 m, got {value!r}")
+            check_number(getattr(self, name), f"Sleeve {name} (m)", low=0.0, low_open=True)
 
     @property
     def num_cells(self) -> int:

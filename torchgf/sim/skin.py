@@ -21,6 +21,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._numbers import check_number
 from torchgf.robots.sleeve import Sleeve, taxel_surface_coordinates
 
 
@@ -122,8 +123,7 @@ class SleeveSkin(nn.Module):
         super().__init__()
         if not isinstance(sleeve, Sleeve):
             raise TypeError(f"sleeve must be a torchgf.robots.sleeve.Sleeve (e.g. Sleeve(rows=8, columns=12)), got {sleeve!r}")
-        if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not math.isfinite(rate_hz) or not rate_hz > 0:
-            raise ValueError(f"rate_hz must be a finite number > 0 Hz, got {rate_hz!r}")
+        check_number(rate_hz, "rate_hz (Hz)", low=0.0, low_open=True)
         contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
         s, phi = taxel_surface_coordinates(sleeve.rows, sleeve.columns, sleeve.length)
         self.sleeve = sleeve
