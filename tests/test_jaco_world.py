@@ -336,7 +336,7 @@ class TestErrors:
     def test_options(self):
         with pytest.raises(TypeError, match="unexpected keyword argument 'colour'"):
             JacoSkinWorld(colour="red")
-        with pytest.raises(ValueError, match=r"target_radius must lie in \(0, inf\], got 0.0"):
+        with pytest.raises(ValueError, match=r"target_radius must lie in \(0, inf\), got 0.0"):
             JacoSkinWorld(target_radius=0.0)
         with pytest.raises(ValueError, match="dt must be a positive, finite number of seconds"):
             JacoSkinWorld().step(0.0)
@@ -372,7 +372,7 @@ class TestNoHangs:
         ("skin_rate_hz", 1e12, r"skin_rate_hz must lie in \(0, 10000\], got 1000000000000.0"),
         ("camera_rate_hz", 0.0, r"camera_rate_hz must lie in \(0, 10000\], got 0.0"),
         ("skin_noise_std", float("nan"), r"skin_noise_std must be a finite number, got nan"),
-        ("joint_noise_deg", -1.0, r"joint_noise_deg must lie in \[0, inf\], got -1.0"),
+        ("joint_noise_deg", -1.0, r"joint_noise_deg must lie in \[0, inf\), got -1.0"),
         ("taxel_columns", 0, r"taxel_columns must be a positive integer, got 0"),
         ("skin", "felt", r"skin must be 'taxels' or 'eit', got 'felt'"),
     ])

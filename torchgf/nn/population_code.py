@@ -7,15 +7,10 @@ import math
 import torch
 from torch import Tensor, nn
 
+from torchgf.functional._numbers import check_number
 from torchgf.functional.population import population_decode, population_encode
 
 _REAL_INTEGERS = (torch.int8, torch.int16, torch.int32, torch.int64, torch.uint8)
-
-
-def _finite(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
 
 
 class PopulationCode(nn.Module):
@@ -57,7 +52,7 @@ class PopulationCode(nn.Module):
         super().__init__()
         if isinstance(n_units, bool) or not isinstance(n_units, int) or n_units < 3:
             raise ValueError(f"n_units must be an int >= 3 (the peak decoding reads three units), got {n_units!r}")
-        low, high = _finite("low", low), _finite("high", high)
+        low, high = check_number(low, "low"), check_number(high, "high")
         if not high > low:
             raise ValueError(f"high must be > low, got low={low}, high={high}")
         if out_of_range not in ("clamp", "error"):
@@ -66,11 +61,11 @@ class PopulationCode(nn.Module):
         self.low = low
         self.high = high
         self.spacing = (self.high - self.low) / (self.n_units - 1)
-        self.sigma = _finite("sigma", sigma) if sigma is not None else self.spacing
+        self.sigma = check_number(sigma, "sigma") if sigma is not None else self.spacing
         if not self.sigma > 0:
             raise ValueError(f"sigma must be > 0, got {sigma}")
         self.out_of_range = out_of_range
-        if truncate is not None and not _finite("truncate", truncate) > 0:
+        if truncate is not None and not check_number(truncate, "truncate") > 0:
             raise ValueError(f"truncate must be > 0 sigmas or None, got {truncate}")
         self.truncate = None if truncate is None else float(truncate)
         self.register_buffer("centers", torch.linspace(self.low, self.high, self.n_units, device=device, dtype=dtype))

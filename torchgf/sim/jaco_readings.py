@@ -13,6 +13,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
+from torchgf.functional._numbers import check_number
 from torchgf.robots.sleeve import Sleeve
 from torchgf.vision.color import colour_band
 
@@ -89,13 +90,8 @@ def vector3(value, name: str) -> Tensor:
 def check_world_settings(s: SimpleNamespace) -> None:
     """Every world setting finite and in range, checked where it enters (a rate of inf or 1e12
     would make :meth:`JacoSkinWorld.step` meaningless; a NaN noise would poison every reading)."""
-    def number(name, low, high=math.inf, *, low_open=False):
-        v = getattr(s, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ValueError(f"{name} must be a finite number, got {v!r}")
-        if v < low or (low_open and v == low) or v > high:
-            bracket = "(" if low_open else "["
-            raise ValueError(f"{name} must lie in {bracket}{low:g}, {high:g}], got {v!r}")
+    def number(name, low, high=None, *, low_open=False):
+        check_number(getattr(s, name), name, low=low, high=high, low_open=low_open)
 
     for name in ("camera_rate_hz", "skin_rate_hz"):
         number(name, 0.0, MAX_RATE_HZ, low_open=True)
