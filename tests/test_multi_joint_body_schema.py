@@ -11,11 +11,12 @@ import torch
 
 from conftest import tolerance
 from torchgf.models import BodySchema, MultiJointBodySchema
-from torchgf.models.multi_joint_body_schema import separable_marginals
+from torchgf.models.multi_joint_body_schema import allot_units, separable_marginals
 
 H, W = 6, 8
 RANGES = ((0.0, 100.0), (-50.0, 50.0), (-90.0, 90.0))
-PARTS = {"upper_arm": (3, (0,)), "forearm": (2, (0, 1)), "hand": (2, (0, 1, 2))}
+# the forearm's and the hand's image speeds (px per degree of each joint) allot them unequal units per joint
+PARTS = {"upper_arm": (3, (0,)), "forearm": (2, (0, 1), (1.0, 0.5)), "hand": (2, (0, 1, 2), (1.0, 0.6, 0.3))}
 
 
 def small_model(device="cpu", dtype=torch.float32, **kw):
@@ -37,12 +38,12 @@ def naive_code(value: float, low: float, high: float, n: int, sigma_units: float
 def naive_outputs(model, angles, part_name, weight_table):
     """Every taxel's separable output of one part, (T_part, H + W), by looping over the full
     product of the joints' codes: sum over (i_0, i_1, ...) of prod_m c_m[i_m] * W[t, i_0, i_1, ...]."""
-    n_taxels, joints = PARTS[part_name]
-    n = model.fields[part_name].n_units
-    codes = [naive_code(float(angles[j]), *RANGES[j], n, 0.6, 2.0) for j in joints]
+    n_taxels, joints = PARTS[part_name][:2]
+    ns = model.fields[part_name].n_units
+    codes = [naive_code(float(angles[j]), *RANGES[j], n, 0.6, 2.0) for j, n in zip(joints, ns)]
     out = torch.zeros(n_taxels, H + W, dtype=torch.float64)
     for t in range(n_taxels):
-        for units in itertools.product(range(n), repeat=len(joints)):
+        for units in itertools.product(*(range(n) for n in ns)):
             c = math.prod(codes[m][u] for m, u in enumerate(units))
             if c:
                 out[t] += c * weight_table[(t,) + units].double()
@@ -52,8 +53,8 @@ def naive_outputs(model, angles, part_name, weight_table):
 def random_weights(model, generator):
     tables = {}
     for name, part in model.fields.items():
-        n_taxels, joints = PARTS[name]
-        table = torch.randn((n_taxels,) + (part.n_units,) * len(joints) + (H + W,), generator=generator, dtype=torch.float64)
+        n_taxels = PARTS[name][0]
+        table = torch.randn((n_taxels,) + part.n_units + (H + W,), generator=generator, dtype=torch.float64)
         part.weight.copy_(table.reshape(part.weight.shape))
         tables[name] = table
     return tables
@@ -105,21 +106,21 @@ def test_learning_is_the_go_signal_delta_rule_and_writes_only_where_go_is_on(dty
     d = separable_marginals(target).double()
     expected_loss = 0.0
     for name, part in model.fields.items():
-        n_taxels, joints = PARTS[name]
-        table = before[name].double().reshape((n_taxels,) + (part.n_units,) * len(joints) + (H + W,)).clone()
+        n_taxels, joints = PARTS[name][:2]
+        table = before[name].double().reshape((n_taxels,) + part.n_units + (H + W,)).clone()
         start = model.slices[name].start
         for b in range(2):  # the samples whose go-signal is on
             z = torch.zeros(H + W, dtype=torch.float64)
             for other, o_part in model.fields.items():  # the whole model's output for sample b
-                o_table = before[other].double().reshape((PARTS[other][0],) + (o_part.n_units,) * len(PARTS[other][1]) + (H + W,))
+                o_table = before[other].double().reshape((PARTS[other][0],) + o_part.n_units + (H + W,))
                 y = touch[b, model.slices[other]].double()
                 z += (y[:, None] * naive_outputs(model, angles[b], other, o_table)).sum(0)
             if name == "upper_arm":
                 expected_loss += 0.5 * float(go[b]) * float((z - d[b]).pow(2).sum())
-            codes = [naive_code(float(angles[b, j]), *RANGES[j], part.n_units, 0.6, 2.0) for j in joints]
+            codes = [naive_code(float(angles[b, j]), *RANGES[j], n, 0.6, 2.0) for j, n in zip(joints, part.n_units)]
             for t in range(n_taxels):
                 y = float(touch[b, start + t])
-                for units in itertools.product(range(part.n_units), repeat=len(joints)):
+                for units in itertools.product(*(range(n) for n in part.n_units)):
                     c = math.prod(codes[m][u] for m, u in enumerate(units))
                     table[(t,) + units] -= model.lr * float(go[b]) * y * c * (z - d[b])
         torch.testing.assert_close(part.weight.double(), table.reshape(part.weight.shape), **tolerance(dtype))
@@ -150,6 +151,21 @@ def test_separable_marginals_reconstruct_a_gaussian_bump(dtype):
     for _ in range(30):  # the error shrinks by (1 - lr) = 0.65 a step: 3e-6 after 30
         model.learn(angles, touch, bump)
     torch.testing.assert_close(model.arm_field(angles, touch), bump, rtol=1e-3, atol=1e-3)
+
+
+def test_units_are_allotted_by_image_speed():
+    model = small_model()
+    assert model.fields["upper_arm"].n_units == (7,)  # one joint: its depth's units
+    assert model.fields["forearm"].n_units == (8, 4) and model.fields["hand"].n_units == (9, 5, 5)
+    # the allotment keeps about the depth's budget and equalises the image distance of a unit spacing
+    ranges = ((20.0, 100.0), (30.0, 120.0), (-45.0, 45.0))
+    speed = (1.27, 0.82, 0.23)
+    units = allot_units(25, ranges, speed)
+    assert 0.9 < math.prod(units) / 25**3 < 1.1
+    spacing_px = [(r[1] - r[0]) / (n - 1) * v for r, n, v in zip(ranges, units, speed)]
+    assert max(spacing_px) / min(spacing_px) < 1.15
+    assert allot_units(25, ranges) == (25, 25, 25)
+    assert allot_units(4, ranges, (1.0, 1.0, 1e-3)) [2] == 3  # never under three units
 
 
 def test_state_dict_round_trip():
@@ -203,6 +219,8 @@ def test_bad_input_is_refused_by_name(call, match):
     ({"joint_ranges_deg": ((0.0, 100.0), (10.0, 10.0), (0.0, 1.0))}, "high > low"),
     ({"units_by_depth": (7, 2, 6)}, "units_by_depth must be ints >= 3"),
     ({"units_by_depth": (7, 6)}, "depends on 3 joints"),
+    ({"parts": {"hand": (2, (0, 1), (1.0,))}}, "image_px_per_deg must be 2 finite numbers > 0"),
+    ({"parts": {"hand": (2, (0, 1), (1.0, float("nan")))}}, "image_px_per_deg must be 2 finite numbers > 0"),
 ])
 def test_bad_settings_are_refused_by_name(kwargs, match):
     args = {"parts": PARTS, "joint_ranges_deg": RANGES, **kwargs}

@@ -156,6 +156,24 @@ class TestMultiJointWorld:
         torch.testing.assert_close((points - nearest).norm(dim=1), distance.abs(), rtol=0, atol=1e-7)
 
 
+    def test_image_speed_of_each_part_against_the_rotation_about_joint_2(self, world):
+        """Under joint_2 alone every taxel turns about joint_2's axis, which is the camera's optical
+        direction (the arm's plane faces the camera), so its image speed is its distance from the
+        axis in rad per degree times focal / depth: the pinhole's small-motion formula."""
+        speed = world.image_px_per_deg(n_poses=40, seed=3)
+        g = torch.Generator().manual_seed(3)
+        poses = torch.stack([world.random_pose(g) for _ in range(40)])
+        positions = world.arm.taxels(poses)[0]
+        shoulder = world.arm.arm.link_pose(world.arm.joint_positions(poses), "link_2")[:, None, :3, 3]
+        axis = world.plane_normal
+        radial = positions - shoulder - ((positions - shoulder) @ axis)[..., None] * axis
+        reference = radial.norm(dim=-1) * math.pi / 180 * world.camera.focal_px / world.camera.depth(positions)
+        for name, sl in world.parts.items():
+            assert float(speed[name][0]) == pytest.approx(float(reference[:, sl].median()), rel=0.03)
+        assert float(speed["upper_arm"][1]) == 0.0 and float(speed["upper_arm"][2]) == 0.0 and float(speed["forearm"][2]) == 0.0
+        assert float(speed["forearm"][1]) > 0.0 and float(speed["hand"][1]) > float(speed["hand"][2]) > 0.0
+
+
 class TestTool:
     def test_tool_touch_drives_the_grip_taxel_and_is_seen_on_the_stick(self, world):
         g = torch.Generator().manual_seed(11)

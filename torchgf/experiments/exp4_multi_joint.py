@@ -56,10 +56,15 @@ class Config:
     n_figure_poses: int = 4  # of them, shown in Figs. 6-8 and read by targets on a grid
     map_step_px: int = 8  # the target grid of Fig. 8
     iou_level: float = 0.7
+    # each part's product code allotted to its joints by how far each moves it in the image
+    # (MultiJointWorld.image_px_per_deg; see allot_units); false: units_by_depth units for every joint
+    units_by_image_speed: bool = True
 
 
 def make_model(cfg: Config, world: MultiJointWorld, device) -> MultiJointBodySchema:
-    parts = {name: (sl.stop - sl.start, PART_JOINTS[name]) for name, sl in world.parts.items()}
+    speed = world.image_px_per_deg() if cfg.units_by_image_speed else None
+    parts = {name: (sl.stop - sl.start, PART_JOINTS[name], None if speed is None else speed[name][list(PART_JOINTS[name])].tolist())
+             for name, sl in world.parts.items()}
     threshold = max(skin.touch_threshold(cfg.false_touch_rate) for skin in world.skins.values())
     return instantiate(cfg.model)(parts, world.height, world.width, joint_ranges_deg=world.joint_ranges_deg,
                                   touch_threshold=threshold, device=device)

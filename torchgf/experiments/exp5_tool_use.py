@@ -43,6 +43,7 @@ class Config:
     n_events: int = 30000  # touch events of the body schema's learning stream (every part, random poses): exp4's budget
     batch_size: int = 16  # events per SGD step
     false_touch_rate: float = 0.01  # sets the touch threshold from the skin's noise, as exp4
+    units_by_image_speed: bool = True  # as exp4's (a loaded body schema must have been learned with the same)
     body_schema: Optional[str] = None  # a saved body schema (body_schema.pt of an exp4 or exp5 run) instead of learning
     cache_dir: Optional[str] = "~/.cache/torchgf/multi_joint_body_schema"  # learned body schemas by config; null: always learn
     tool_length_m: float = 0.2  # L, the stick's length
@@ -65,7 +66,8 @@ def _key(cfg, seed: int) -> str:
     from torchgf import __version__
 
     record = {"world": _plain(cfg.world), "model": _plain(cfg.model), "n_events": cfg.n_events, "batch_size": cfg.batch_size,
-              "false_touch_rate": cfg.false_touch_rate, "seed": int(seed), "torchgf": __version__}
+              "false_touch_rate": cfg.false_touch_rate,
+              "units_by_image_speed": cfg.units_by_image_speed, "seed": int(seed), "torchgf": __version__}
     return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:20]
 
 

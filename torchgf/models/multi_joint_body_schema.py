@@ -39,7 +39,7 @@ from torchgf.models.peripersonal_readout import PeripersonalReadout, Peripersona
 from torchgf.nn import GaussianField2d, PopulationCode
 from torchgf.nn.learning import go_signal_delta
 
-__all__ = ["MultiJointBodySchema", "product_code", "separable_marginals"]
+__all__ = ["MultiJointBodySchema", "allot_units", "product_code", "separable_marginals"]
 
 
 def product_code(codes: Sequence[Tensor], keep: int) -> tuple[Tensor, Tensor]:
@@ -68,21 +68,34 @@ def separable_marginals(field: Tensor) -> Tensor:
     return torch.cat([field.sum(2), field.sum(1)], 1) / total
 
 
-class _PartField(nn.Module):
-    """One skin part's gain field: codes of its joints, and rows ``(T * n_code, H + W)``."""
+def allot_units(n: int, ranges_deg: Sequence[Sequence[float]], px_per_deg: Sequence[float] | None = None) -> tuple[int, ...]:
+    """Units per joint of a part over k joints: ``n`` each (``px_per_deg`` None), or the same
+    budget ``n**k`` allotted in proportion to how far each joint moves the part in the image over
+    its range (``(high - low) * px_per_deg``), so that one unit spacing of any joint moves the part
+    by the same number of pixels; each at least 3 (a code's peak decoding reads three units)."""
+    if px_per_deg is None:
+        return (int(n),) * len(ranges_deg)
+    extent = [(float(r[1]) - float(r[0])) * float(v) for r, v in zip(ranges_deg, px_per_deg)]
+    mean = math.prod(extent) ** (1.0 / len(extent))
+    return tuple(max(3, round(n * e / mean)) for e in extent)
 
-    def __init__(self, n_taxels: int, joints: tuple[int, ...], ranges: Sequence[Sequence[float]], n_units: int,
+
+class _PartField(nn.Module):
+    """One skin part's gain field: codes of its joints (``n_units[m]`` units for its m-th joint),
+    and rows ``(T * prod(n_units), H + W)``."""
+
+    def __init__(self, n_taxels: int, joints: tuple[int, ...], ranges: Sequence[Sequence[float]], n_units: tuple[int, ...],
                  sigma_units: float, truncate: float, out: int, device, dtype) -> None:
         super().__init__()
-        self.n_taxels, self.joints, self.n_units = n_taxels, joints, n_units
+        self.n_taxels, self.joints, self.n_units = n_taxels, joints, tuple(n_units)
         self.codes = nn.ModuleList()
-        for j in joints:
+        for j, n in zip(joints, self.n_units):
             low, high = (float(v) for v in ranges[j])
-            spacing = (high - low) / (n_units - 1)
-            self.codes.append(PopulationCode(n_units, low=low, high=high, sigma=sigma_units * spacing, out_of_range="error",
+            spacing = (high - low) / (n - 1)
+            self.codes.append(PopulationCode(n, low=low, high=high, sigma=sigma_units * spacing, out_of_range="error",
                                              truncate=truncate, device=device, dtype=dtype))
-        self.keep = min(n_units, 2 * math.floor(truncate * sigma_units) + 1)  # the units within the truncation
-        self.n_code = n_units ** len(joints)
+        self.keep = 2 * math.floor(truncate * sigma_units) + 1  # the units within the truncation (product_code caps it at n)
+        self.n_code = math.prod(self.n_units)
         # learned by the delta rule in place, not by autograd: reading the schema builds no graph
         self.weight = nn.Parameter(torch.zeros(n_taxels * self.n_code, out, device=device, dtype=dtype), requires_grad=False)
 
@@ -126,16 +139,22 @@ class MultiJointBodySchema(nn.Module):
     """HE over several joints, with BodySchema's readout (denoising, mask, TE, TH).
 
     Args:
-        parts: ``{name: (n_taxels, joint_indices)}``, the skin parts in the touch vector's order
-            and the joints each part's place depends on (e.g. ``{"upper_arm": (T_u, (0,)),
-            "forearm": (T_f, (0, 1)), "hand": (T_h, (0, 1, 2))}``).
+        parts: ``{name: (n_taxels, joint_indices[, image_px_per_deg])}``, the skin parts in the
+            touch vector's order, the joints each part's place depends on (e.g. ``{"upper_arm":
+            (T_u, (0,)), "forearm": (T_f, (0, 1)), "hand": (T_h, (0, 1, 2))}``) and, optionally,
+            how many pixels one degree of each of those joints moves the part in the image
+            (e.g. :meth:`MultiJointWorld.image_px_per_deg`), which sets the part's units per
+            joint (:func:`allot_units`).
         height, width: the visual field, H x W (the camera's pixels, 120 x 160).
         joint_ranges_deg: ``((low, high), ...)`` the coded range of each joint, degrees (the
             world's; an angle outside it is refused by name).
-        units_by_depth: a part over k joints codes each joint with ``units_by_depth[k-1]`` units:
-            100 for one joint (the paper's code), 50 and 25 deeper, which keeps the forearm's and
-            the hand's product codes at 2 500 and 15 625 units (each visited by the learning
-            stream) and the three-joint HE under the 2 GB budget.
+        units_by_depth: a part over k joints has ``units_by_depth[k-1] ** k`` product units: 100
+            for one joint (the paper's code), 50**2 and 25**3 deeper (each visited by the
+            learning stream; the three-joint HE stays under the 2 GB budget). Without
+            ``image_px_per_deg`` each joint gets ``units_by_depth[k-1]`` units; with it the same
+            budget is allotted so that a unit spacing of any joint moves the part equally far in
+            the image (measured on the world's hand: with 25 units per joint a shoulder spacing
+            moved it 4.2 px and a wrist spacing 0.9 px; allotted, 47 x 34 x 10 units, each 2.2 px).
         motor_sigma_units: each joint code's tuning width in unit spacings (2, as BodySchema's:
             neighbouring poses share units, so HE generalises between the poses it is taught at).
         motor_truncate: each code is exactly zero beyond this many sigmas (3: 13 units per joint).
@@ -150,7 +169,8 @@ class MultiJointBodySchema(nn.Module):
 
     Attributes:
         fields: ``{part: _PartField}``, each with ``codes`` (one PopulationCode per joint) and
-            ``weight`` ``(T_part * n_units**k, H + W)``, starting at zero.
+            ``weight`` ``(T_part * prod(n_units), H + W)``, starting at zero (``n_units``: the
+            part's units per joint).
         readout: the :class:`PeripersonalReadout`.
     """
 
@@ -180,13 +200,17 @@ class MultiJointBodySchema(nn.Module):
         for name, spec in parts.items():
             try:
                 n_taxels, joints = int(spec[0]), tuple(int(j) for j in spec[1])
+                px_per_deg = None if len(spec) < 3 or spec[2] is None else tuple(float(v) for v in spec[2])
             except (TypeError, ValueError, IndexError):
-                raise ValueError(f"parts[{name!r}] must be (n_taxels, joint_indices), got {spec!r}") from None
+                raise ValueError(f"parts[{name!r}] must be (n_taxels, joint_indices[, image_px_per_deg]), got {spec!r}") from None
             if n_taxels < 1 or not joints or len(set(joints)) != len(joints) or not all(0 <= j < len(ranges) for j in joints):
                 raise ValueError(f"parts[{name!r}] must have n_taxels >= 1 and distinct joint indices in [0, {len(ranges)}), got {spec!r}")
             if len(joints) > len(units):
                 raise ValueError(f"parts[{name!r}] depends on {len(joints)} joints but units_by_depth={units_by_depth!r} has {len(units)}")
-            self.fields[name] = _PartField(n_taxels, joints, ranges, units[len(joints) - 1], motor_sigma_units, motor_truncate,
+            if px_per_deg is not None and (len(px_per_deg) != len(joints) or not all(math.isfinite(v) and v > 0 for v in px_per_deg)):
+                raise ValueError(f"parts[{name!r}]'s image_px_per_deg must be {len(joints)} finite numbers > 0 (one per joint), got {spec[2]!r}")
+            n_units = allot_units(units[len(joints) - 1], [ranges[j] for j in joints], px_per_deg)
+            self.fields[name] = _PartField(n_taxels, joints, ranges, n_units, motor_sigma_units, motor_truncate,
                                            self.height + self.width, device, dtype)
             self.slices[name] = slice(start, start + n_taxels)
             start += n_taxels

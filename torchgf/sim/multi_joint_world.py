@@ -174,6 +174,21 @@ class MultiJointWorld(HeldTool, BulletWorld):
         high = torch.tensor([r[1] for r in self.joint_ranges_deg], dtype=torch.float64)
         return low + torch.rand(3, generator=generator, dtype=torch.float64) * (high - low)
 
+    def image_px_per_deg(self, n_poses: int = 200, seed: int = 0) -> dict[str, Tensor]:
+        """How far each joint moves each part in the image: ``{part: (3,)}`` px per degree, the
+        median over ``n_poses`` random poses (their own generator, ``seed``: the run's draws are
+        untouched) and the part's taxels of the image speed of a taxel under that joint alone
+        (central differences of +-0.5 degrees; 0 for a joint before which the part lies)."""
+        generator = torch.Generator().manual_seed(int(seed))
+        poses = torch.stack([self.random_pose(generator) for _ in range(int(n_poses))])
+        speeds = []
+        for j in range(3):
+            step = torch.zeros(3, dtype=torch.float64)
+            step[j] = 0.5
+            ahead, behind = (self.camera.project(self.arm.taxels(poses + s)[0]) for s in (step, -step))
+            speeds.append((ahead - behind).norm(dim=-1))  # (N, T) px per degree
+        return {name: torch.stack([s[:, sl].median() for s in speeds]) for name, sl in self.parts.items()}
+
     def taxels(self) -> tuple[Tensor, Tensor]:
         """Every taxel's centre ``(T, 3)`` m and outward normal ``(T, 3)`` now (world frame)."""
         return self._taxels[0].clone(), self._taxels[1].clone()
