@@ -103,6 +103,30 @@ class TestMultiJointWorld:
         with pytest.raises(ValueError, match="angles_deg must be finite"):
             world.set_pose(torch.tensor([50.0, math.nan, 0.0]))
 
+    def test_vision_in_a_window_is_the_full_frames(self, world):
+        """see_target renders a window around the target: the same pixel as locate_target on the
+        whole frame (touches of every part, targets off the arm and at the view's edge), and no
+        frame without the target holds its colour (so nothing outside the window could win)."""
+        from torchgf.vision.color import locate_target
+
+        g = torch.Generator().manual_seed(11)
+        for k in range(12):
+            world.set_pose(world.random_pose(g))
+            if k % 3 == 2:  # the target off the arm: 5 cm in front of the plane, anywhere near the view
+                pixel = torch.rand(1, 2, generator=g, dtype=torch.float64) * torch.tensor([world.width + 8.0, world.height + 8.0]) - 4.0
+                world.place_target(world.camera.unproject_to_plane(pixel, world.plane_point + 0.05 * world.plane_normal, world.plane_normal)[0])
+            else:
+                world.touch_event(["upper_arm", "forearm", "hand"][k % 3], g)
+            full = locate_target(world.render(), world.target_colour)
+            px, seen = world.see_target()
+            assert seen == bool(full.found[0])
+            if seen:
+                assert torch.equal(px, full.coords[0].float())
+        world.hide_target()
+        for _ in range(3):
+            world.set_pose(world.random_pose(g))
+            assert not bool(locate_target(world.render(), world.target_colour).found[0])
+
     @pytest.mark.parametrize("part", ["upper_arm", "forearm", "hand"])
     def test_touch_event_lands_on_the_asked_part(self, world, part):
         g = torch.Generator().manual_seed(7)

@@ -33,6 +33,18 @@ __all__ = ["MultiJointWorld", "TouchEvent"]
 _GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
 
 
+def _window_projection(projection: list[float], width: int, height: int, x0: int, y0: int, size: int) -> list[float]:
+    """The OpenGL projection (16 floats, column-major) that renders the ``size`` x ``size``
+    window at column ``x0``, row ``y0`` of a ``width`` x ``height`` frame: the clip-space x and
+    y scaled by width / size and height / size and shifted by the window's offset."""
+    m = [[projection[4 * c + r] for c in range(4)] for r in range(4)]  # row-major
+    sx, sy = width / size, height / size
+    cx, cy = (width - 2 * x0 - size) / size, -(height - 2 * y0 - size) / size  # image rows grow downward
+    m[0] = [sx * a + cx * w for a, w in zip(m[0], m[3])]
+    m[1] = [sy * a + cy * w for a, w in zip(m[1], m[3])]
+    return [m[r][c] for c in range(4) for r in range(4)]
+
+
 class MultiJointWorld(HeldTool, BulletWorld):
     """The JACO with three planar joints and three skin parts, a target, a camera and a stick.
 
@@ -247,10 +259,34 @@ class MultiJointWorld(HeldTool, BulletWorld):
 
     def sensed_event(self, touch: Tensor, part: str, taxel: int, contact: Tensor) -> TouchEvent:
         """The :class:`TouchEvent` of a touch just placed: ``touch (T,)`` as read, vision now."""
-        where = locate_target(self.render(), self.target_colour)
-        seen = bool(where.found[0])
-        px = where.coords[0].float() if seen else torch.full((2,), float("nan"))
+        px, seen = self.see_target()
         return TouchEvent(touch, px, seen, part, taxel, self.target_position.clone(), contact, self.target_pixel().float())
+
+    def see_target(self) -> tuple[Tensor, bool]:
+        """Vision now: ``(px (2,) float32, seen)``, :func:`~torchgf.vision.color.locate_target` on
+        the camera frame (NaN where not seen). Only a window around the target's projection is
+        rendered, twice its image radius plus 2 px on each side: nothing else in the scene has the
+        target's colour (tested), the smoothing's zero padding outside the window is the colour
+        field's zero, so the winner is the full frame's; the renderer's cost is per pixel (a 32 x 32
+        window about a quarter of the 160 x 120 frame's, measured)."""
+        depth = float(self.camera.depth(self.target_position))
+        if not depth > 0:
+            return torch.full((2,), float("nan")), False
+        centre = self.target_pixel()
+        half = math.ceil(2.0 * self.camera.focal_px * self.target_radius / depth) + 2
+        size = min(2 * half + 1, self.width, self.height)
+        x0 = min(max(int(math.floor(centre[0])) - half, 0), self.width - size)
+        y0 = min(max(int(math.floor(centre[1])) - half, 0), self.height - size)
+        if not (-half <= float(centre[0]) < self.width + half and -half <= float(centre[1]) < self.height + half):
+            return torch.full((2,), float("nan")), False  # the whole target outside the view
+        projection = _window_projection(self._projection, self.width, self.height, x0, y0, size)
+        _, _, rgba, _, _ = self.client.getCameraImage(size, size, self._view, projection, renderer=self._pb.ER_TINY_RENDERER,
+                                                      flags=self._pb.ER_NO_SEGMENTATION_MASK, **LIGHT)
+        rgba = torch.as_tensor(rgba) if not isinstance(rgba, Tensor) else rgba
+        where = locate_target(rgba.reshape(size, size, 4)[..., :3], self.target_colour)
+        if not bool(where.found[0]):
+            return torch.full((2,), float("nan")), False
+        return (where.coords[0] + torch.tensor([x0, y0], dtype=where.coords.dtype)).float(), True
 
     # -- sensors ------------------------------------------------------------------------------
     def render(self) -> Tensor:
