@@ -267,8 +267,8 @@ class MultiJointWorld(HeldTool, BulletWorld):
         the camera frame (NaN where not seen). Only a window around the target's projection is
         rendered, twice its image radius plus 2 px on each side: nothing else in the scene has the
         target's colour (tested), the smoothing's zero padding outside the window is the colour
-        field's zero, so the winner is the full frame's; the renderer's cost is per pixel (a 32 x 32
-        window about a quarter of the 160 x 120 frame's, measured)."""
+        field's zero, so the winner is the full frame's; the renderer's cost grows with the pixels it
+        draws (vision through the 13 x 13 window of a touch cost a third of the full frame's, measured)."""
         depth = float(self.camera.depth(self.target_position))
         if not depth > 0:
             return torch.full((2,), float("nan")), False
