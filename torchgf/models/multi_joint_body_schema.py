@@ -35,6 +35,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._numbers import check_number
 from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading
 from torchgf.nn import GaussianField2d, PopulationCode
 from torchgf.nn.learning import go_signal_delta
@@ -191,8 +192,7 @@ class MultiJointBodySchema(nn.Module):
             raise ValueError(f"units_by_depth must be ints >= 3 (a code's peak decoding reads three units), got {units_by_depth!r}")
         if not 0 <= touch_threshold < 1:
             raise ValueError(f"touch_threshold must lie in [0, 1), got {touch_threshold}")
-        if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not math.isfinite(lr) or not lr > 0:
-            raise ValueError(f"lr must be a finite number > 0, got {lr!r}")
+        check_number(lr, "lr", low=0.0, low_open=True)
         self.height, self.width, self.n_joints = int(height), int(width), len(ranges)
         self.fields = nn.ModuleDict()
         self.slices: dict[str, slice] = {}

@@ -9,6 +9,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
+from torchgf.functional._numbers import check_number
 from torchgf.vision.color import colour_band
 
 __all__ = ["TouchEvent", "check_multi_joint_settings"]
@@ -39,12 +40,8 @@ class TouchEvent(NamedTuple):
     true_px: Tensor
 
 
-def _number(settings: dict, name: str, low: float, high: float = math.inf, *, low_open: bool = False) -> None:
-    v = settings[name]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {v!r}")
-    if v < low or (low_open and v == low) or v > high:
-        raise ValueError(f"{name} must lie in {'(' if low_open else '['}{low:g}, {high:g}], got {v!r}")
+def _number(settings: dict, name: str, low: float, high: float | None = None, *, low_open: bool = False) -> None:
+    check_number(settings[name], name, low=low, high=high, low_open=low_open)
 
 
 def check_multi_joint_settings(settings: dict) -> None:
