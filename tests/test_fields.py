@@ -114,7 +114,7 @@ class TestGaussianMask2d:
     def test_spreads_and_normalises(self):
         field = torch.zeros(1, 30, 30)
         field[0, 15, 15] = 1.0
-        out = GaussianMask2d(sigma=3.0)(field)
+        out = GaussianMask2d(sigma=3.0, boundary="pixels")(field)
         assert out.max() == pytest.approx(1.0)
         assert out[0, 15, 18] == pytest.approx(float(torch.exp(torch.tensor(-0.5))), rel=2e-2)
         assert out[0, 15, 15] > out[0, 15, 20] > out[0, 15, 23] > 0

@@ -136,7 +136,7 @@ class TestLocateTarget:
                 size = int(torch.randint(1, 5, (1,), generator=g))
                 image[b, :, y:y + size, x:x + size] = torch.tensor([1.0, 0.0, 0.0])[:, None, None]
         for sigma in (1.0, 2.0, 3.5):
-            location = locate_target(image, "red", smoothing_sigma=sigma)
+            location = locate_target(image, "red", smoothing_sigma=sigma, subpixel="none")
             k = 2 * int(math.ceil(3 * sigma)) + 1
             whole = kornia.filters.gaussian_blur2d(location.field[:, None], (k, k), (sigma, sigma), border_type="constant")[:, 0]
             expected = winner_take_all(whole)
@@ -145,6 +145,26 @@ class TestLocateTarget:
             torch.testing.assert_close(whole[torch.arange(3), y, x], expected.value, atol=1e-6, rtol=0)
             assert float((location.coords - expected.coords).abs().max()) <= 1.0
             torch.testing.assert_close(_smooth(location.field, sigma), whole, atol=1e-6, rtol=0)
+
+    @pytest.mark.parametrize("radius", [2.0, 3.0, 4.0])
+    def test_centroid_is_the_disc_centre_to_a_third_of_a_pixel(self, radius):
+        """Discs at random sub-pixel centres (the analytic reference): the centroid of their pixels
+        is within 0.3 px of the centre (a digital disc gains or loses whole pixels along its rim;
+        measured: at most 0.26-0.28 px at radius 2-3), the whole-pixel winner up to about 0.8 px off."""
+        g = torch.Generator().manual_seed(int(radius * 10))
+        centres = torch.rand(24, 2, generator=g, dtype=torch.float64) * torch.tensor([140.0, 100.0], dtype=torch.float64) + 10
+        image = _disc_image(centres.tolist(), radius=radius)
+        error = (locate_target(image, "red").coords.double() - centres).norm(dim=1)
+        whole = (locate_target(image, "red", subpixel="none").coords.double() - centres).norm(dim=1)
+        assert float(error.max()) <= 0.3
+        assert float(whole.max()) > 0.5 and float(error.mean()) < 0.5 * float(whole.mean())
+
+    def test_centroid_is_not_pulled_by_another_blob(self):
+        """Only the colour's pixels within the smoothing kernel's reach (3 sigma) of the winner count."""
+        image = _disc_image([(60.3, 40.6)], radius=4.0)
+        image[0, :, 40:42, 75:77] = torch.tensor([0.9, 0.05, 0.05])[:, None, None]  # a speck 15 px away
+        coords = locate_target(image, "red").coords[0].double()
+        assert float((coords - torch.tensor([60.3, 40.6], dtype=torch.float64)).norm()) <= 0.3
 
     def test_not_found(self):
         location = locate_target(_disc_image([None, (50.0, 50.0)]), "red")
@@ -155,6 +175,8 @@ class TestLocateTarget:
     def test_smoothing_argument(self):
         with pytest.raises(ValueError, match="smoothing_sigma must be >= 0 pixels, got -1"):
             locate_target(_disc_image([(5.0, 5.0)]), smoothing_sigma=-1)
+        with pytest.raises(ValueError, match="subpixel must be one of"):
+            locate_target(_disc_image([(5.0, 5.0)]), subpixel="mean")
 
 
 def test_locate_target_on_device_gives_the_cpu_numbers(device):

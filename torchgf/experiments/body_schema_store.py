@@ -23,6 +23,10 @@ log = logging.getLogger("torchgf")
 FILE_NAME = "body_schema.pt"
 # the learning settings that change the learned (gated) HE; the comparisons and evaluations do not
 _LEARNING_KEYS = ("n_events", "p_touch", "batch_size", "touch_max_phi_deg", "touch_threshold", "false_touch_rate")
+# the model's settings that only read the learned HE (denoising, mask, TE, TH) and leave it as it was learned:
+# every other model setting (and any new one) is part of the key
+_READOUT_KEYS = ("target_sigma_px", "mask_sigma_px", "large_filter", "large_threshold", "small_filter",
+                 "small_threshold", "orientation_floor", "winner_subpixel")
 
 
 def _plain(node) -> dict:
@@ -30,12 +34,16 @@ def _plain(node) -> dict:
 
 
 def learning_key(cfg, seed: int) -> str:
-    """A hex digest of what the learned HE depends on (``cfg`` holds world, model, learning)."""
+    """A hex digest of what the learned HE depends on (``cfg`` holds world, model, vision and
+    learning): the readout's settings are left out (changing them reads the same HE), the
+    target locator's are in (it places the teaching field of every touch)."""
     from torchgf import __version__
 
     learning = _plain(cfg.learning)
-    record = {"world": _plain(cfg.world), "model": _plain(cfg.model), "seed": int(seed), "torchgf": __version__,
-              "learning": {k: learning[k] for k in _LEARNING_KEYS}}
+    model = {k: v for k, v in _plain(cfg.model).items() if k not in _READOUT_KEYS}
+    vision = getattr(cfg, "vision", None)  # the locator finds the touched target HE learns to predict
+    record = {"world": _plain(cfg.world), "model": model, "seed": int(seed), "torchgf": __version__,
+              "learning": {k: learning[k] for k in _LEARNING_KEYS}, "vision": None if vision is None else _plain(vision)}
     text = json.dumps(record, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 

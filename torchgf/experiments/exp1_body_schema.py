@@ -36,6 +36,7 @@ class Config:
     name: str = "exp1_body_schema"
     world: Any = field(default_factory=P.WorldConfig)
     model: Any = field(default_factory=P.ModelConfig)
+    vision: Any = field(default_factory=P.VisionConfig)
     learning: P.LearningSettings = field(default_factory=P.LearningSettings)
     cache_dir: Optional[str] = "~/.cache/torchgf/body_schema"  # where the learned body schema is also kept for Exps. 2, 3
     angles_deg: list = field(default_factory=lambda: list(P.EVAL_ANGLES_DEG))  # Figs. 6-8
@@ -52,7 +53,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         height, width = world.image_size
         learned, truths = store.learned_body_schema(world, cfg, seed, device, run_dir, cfg.angles_deg,
                                                     cache_dir=cfg.cache_dir, always_learn=True)
-        model = learned["model"]
+        model, locate = learned["model"], P.make_locator(cfg.vision)
 
         angles = torch.tensor(cfg.angles_deg, dtype=torch.float32, device=device)
         with torch.no_grad():
@@ -73,7 +74,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         positions = world.pixel_to_plane(grid, offset=P.front_offset(world))
         readings = []
         for k, a in enumerate(tqdm(cfg.angles_deg, desc="receptive-field map", leave=False, disable=None)):
-            readings.append(P.read_targets(world, model, float(a), positions, world.target_colour, fields[k:k + 1]))
+            readings.append(P.read_targets(world, model, float(a), positions, world.target_colour, fields[k:k + 1], locate=locate))
 
     iou_final = {a: P.iou(denoised[k] > 0.5, truths[float(a)]) for k, a in enumerate(cfg.angles_deg)}
     atomic_savefig(plots.body_schema_fields(cfg.angles_deg, schema, frames), run_dir / "fig6_body_schema.png", dpi=110)

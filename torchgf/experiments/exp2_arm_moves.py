@@ -79,11 +79,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
     with P.make_world(cfg.world, seed) as world:
         learned, _ = store.learned_body_schema(world, cfg, seed, device, run_dir, body_schema=cfg.body_schema,
                                                cache_dir=cfg.cache_dir)
-        model = learned["model"]
+        model, locate = learned["model"], P.make_locator(cfg.vision)
         positions = torch.stack([P.polar_position(world, t.radius_m, t.angle_deg, t.offset_m) for t in targets])
         per_angle = []
         for a in tqdm(angles, desc="arm sweep", leave=False, disable=None):
-            per_angle.append(P.read_targets(world, model, a, positions, world.target_colour))
+            per_angle.append(P.read_targets(world, model, a, positions, world.target_colour, locate=locate))
         world.set_arm_angle(50.0)
         world.hide_target()
         frame = world.render()

@@ -73,11 +73,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
     with P.make_world(cfg.world, seed) as world:
         learned, _ = store.learned_body_schema(world, cfg, seed, device, run_dir, body_schema=cfg.body_schema,
                                                cache_dir=cfg.cache_dir)
-        model = learned["model"]
+        model, locate = learned["model"], P.make_locator(cfg.vision)
         readings, fields = [], []
         for path in tqdm(paths, desc="target paths", leave=False, disable=None):
             points = path_points(world, path, cfg.arm_angle_deg, cfg.steps)
-            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, keep_fields=True)
+            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, keep_fields=True, locate=locate)
             readings.append(r)
             fields.append(f)
         world.set_arm_angle(cfg.arm_angle_deg)

@@ -28,6 +28,7 @@ from torchgf.experiments.metrics import angle_between_deg, finite_or_none, iou, 
 from torchgf.models.body_schema import BodySchema
 from torchgf.nn import GainField, GoSignalSGD
 from torchgf.sim.jaco_world import JacoSkinWorld
+from torchgf.vision.color import locate_target
 
 log = logging.getLogger("torchgf")
 
@@ -38,6 +39,8 @@ EVAL_ANGLES_DEG = [20.0, 50.0, 70.0, 100.0]
 WorldConfig = builds(JacoSkinWorld, populate_full_signature=True, zen_exclude=("seed",))
 ModelConfig = builds(BodySchema, populate_full_signature=True, zen_partial=True,
                      zen_exclude=("n_taxels", "height", "width", "touch_threshold", "device", "dtype"))
+# vision (TE's target locator): part of the config, so that the learned HE's cache key follows its settings
+VisionConfig = builds(locate_target, populate_full_signature=True, zen_partial=True, zen_exclude=("rgb", "colour"))
 
 
 @dataclass
@@ -64,6 +67,7 @@ class SweepExperiment:
 
     world: Any = field(default_factory=WorldConfig)
     model: Any = field(default_factory=ModelConfig)
+    vision: Any = field(default_factory=VisionConfig)
     learning: LearningSettings = field(default_factory=lambda: LearningSettings(compare_ungated=False, compare_factored=False))
     body_schema: Optional[str] = None  # a saved body schema (body_schema.pt of an earlier run) to use instead of learning
     cache_dir: Optional[str] = "~/.cache/torchgf/body_schema"  # learned body schemas by config; null: always learn
@@ -71,6 +75,11 @@ class SweepExperiment:
 
 def make_world(world_cfg, seed: int) -> JacoSkinWorld:
     return instantiate(world_cfg, seed=seed)
+
+
+def make_locator(vision_cfg):
+    """The target locator ``(rgb, colour) -> TargetLocation`` of a ``vision`` config (None: the defaults)."""
+    return locate_target if vision_cfg is None else instantiate(vision_cfg)
 
 
 def touch_threshold(world, settings: LearningSettings) -> float:
@@ -114,9 +123,7 @@ class Stream(NamedTuple):
     touched: Tensor
 
 
-def record_stream(world, settings: LearningSettings, generator: torch.Generator) -> Stream:
-    from torchgf.vision.color import locate_target
-
+def record_stream(world, settings: LearningSettings, generator: torch.Generator, locate=locate_target) -> Stream:
     n = settings.n_events
     if not 0 <= settings.p_touch <= 1:
         raise ValueError(f"p_touch must lie in [0, 1], got {settings.p_touch}")
@@ -135,7 +142,7 @@ def record_stream(world, settings: LearningSettings, generator: torch.Generator)
             pixel = torch.rand(2, generator=generator, dtype=torch.float64) * torch.tensor([width - 1.0, height - 1.0], dtype=torch.float64)
             world.place_target(world.pixel_to_plane(pixel, offset=offset))
         obs = world.observe()
-        where = locate_target(obs.rgb, world.target_colour)
+        where = locate(obs.rgb, world.target_colour)
         angles.append(min(max(obs.joint_angle_deg, 0.0), 100.0))
         skins.append(obs.skin)
         coords.append(where.coords[0].to(torch.float32))
@@ -252,7 +259,7 @@ def learn_in_world(world, cfg, seed: int, device, extra_angles_deg=()) -> tuple[
     angles = sorted({float(a) for a in cfg.learning.eval_angles_deg} | {float(a) for a in extra_angles_deg})
     truths = true_skin_silhouettes(world, angles)
     eval_truths = {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg}
-    stream = record_stream(world, cfg.learning, generator)
+    stream = record_stream(world, cfg.learning, generator, make_locator(getattr(cfg, "vision", None)))
     learned = learn_body_schema(stream, cfg, world, eval_truths, device)
     return learned, truths
 
@@ -283,12 +290,11 @@ class TargetReading(NamedTuple):
 
 
 def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, colour: str, arm_field: Tensor | None = None,
-                 keep_fields: bool = False):
+                 keep_fields: bool = False, locate=locate_target):
     """Place the target at each of ``positions`` ``(N, 3)`` m with the arm at ``angle_deg``;
-    read vision and skin, compute TH; compare with the ground truth. Returns a TargetReading
-    (and the TH fields ``(N, H, W)`` when ``keep_fields``)."""
-    from torchgf.vision.color import locate_target
-
+    read vision (``locate``, e.g. :func:`make_locator` of the experiment's ``vision``) and skin,
+    compute TH; compare with the ground truth. Returns a TargetReading (and the TH fields
+    ``(N, H, W)`` when ``keep_fields``)."""
     device = model.motor.centers.device
     world.set_arm_angle(angle_deg)
     if arm_field is None:
@@ -299,7 +305,7 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
     for p in positions:
         world.place_target(p)
         obs = world.observe()
-        where = locate_target(obs.rgb, colour)
+        where = locate(obs.rgb, colour)
         truth = world.distance_to_skin(p)
         true_px = world.target_pixel().float()
         px = where.coords.float()

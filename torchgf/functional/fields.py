@@ -9,6 +9,7 @@ field or in coordinates gives NaN out (a hard winner-take-all picks a NaN unit a
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import torch
@@ -122,16 +123,118 @@ def mean_field_filter(field: Tensor, kernel_size: int, threshold: float | None =
     return (smoothed >= threshold).to(field.dtype)
 
 
-def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True) -> Tensor:
+def contour_segments(field: Tensor, level: float | Tensor) -> tuple[Tensor, Tensor]:
+    """The ``level`` contour of each ``(H, W)`` field as line segments (marching squares).
+
+    Along every edge between two neighbouring pixel centres whose values lie on both sides of
+    ``level`` (``>= level`` is inside), the crossing point is the linear interpolation between
+    them; each cell of four pixel centres joins its crossing points by a segment (a saddle cell,
+    four crossings, by two, paired as the cell's mean value says: the bilinear surface's topology).
+
+    Args:
+        field: ``(B, H, W)``.
+        level: a number, or ``(B,)`` one per sample.
+
+    Returns:
+        ``(segments (S, 2, 2), sample (S,))``: each segment's two end points (x, y) px and the
+        sample it belongs to (long).
+    """
+    check_tensor(field, "field", ndim=3, dims="(B, H, W)")
+    check_floating(field, "field")
+    b, h, w = field.shape
+    level_t = torch.as_tensor(level, dtype=field.dtype, device=field.device)
+    level_t = level_t.view(-1, 1, 1) if level_t.ndim else level_t
+    inside = field >= level_t
+
+    def crossings(lo: Tensor, hi: Tensor, lo_in: Tensor, hi_in: Tensor) -> tuple[Tensor, Tensor]:
+        crossed = lo_in != hi_in
+        step = torch.where(crossed, hi - lo, torch.ones_like(lo))
+        return crossed, ((level_t - lo) / step).clamp(0.0, 1.0)
+
+    across, t_across = crossings(field[:, :, :-1], field[:, :, 1:], inside[:, :, :-1], inside[:, :, 1:])  # (B, H, W-1)
+    down, t_down = crossings(field[:, :-1], field[:, 1:], inside[:, :-1], inside[:, 1:])  # (B, H-1, W)
+    rows = torch.arange(h - 1, dtype=field.dtype, device=field.device).view(1, -1, 1).expand(b, h - 1, w - 1)
+    cols = torch.arange(w - 1, dtype=field.dtype, device=field.device).view(1, 1, -1).expand(b, h - 1, w - 1)
+    # a cell's four edges in the order top, right, bottom, left: crossed (B, H-1, W-1, 4), points (..., 4, 2)
+    crossed = torch.stack([across[:, :-1], down[:, :, 1:], across[:, 1:], down[:, :, :-1]], dim=-1)
+    xs = torch.stack([cols + t_across[:, :-1], cols + 1, cols + t_across[:, 1:], cols], dim=-1)
+    ys = torch.stack([rows, rows + t_down[:, :, 1:], rows + 1, rows + t_down[:, :, :-1]], dim=-1)
+    points = torch.stack([xs, ys], dim=-1)
+    count = crossed.sum(-1)
+    # two crossings: one segment between them; four (a saddle): (top, right) + (bottom, left) when the
+    # cell's mean is on the side of its top-left corner, else (top, left) + (right, bottom)
+    order = torch.argsort((~crossed).to(torch.int8), dim=-1, stable=True)  # the crossed edges first, in order
+    first = torch.gather(points, -2, order[..., :2, None].expand(*order.shape[:-1], 2, 2))  # (..., 2, 2)
+    centre_in = (field[:, :-1, :-1] + field[:, :-1, 1:] + field[:, 1:, :-1] + field[:, 1:, 1:]) / 4 >= level_t
+    paired_top_right = centre_in == inside[:, :-1, :-1]
+    saddle_a = torch.where(paired_top_right[..., None, None], points[..., [0, 1], :], points[..., [0, 3], :])
+    saddle_b = torch.where(paired_top_right[..., None, None], points[..., [2, 3], :], points[..., [1, 2], :])
+    one = torch.where((count == 4)[..., None, None], saddle_a, first)
+    sample = torch.arange(b, device=field.device).view(-1, 1, 1).expand(b, h - 1, w - 1)
+    keep_one, keep_two = count >= 2, count == 4
+    segments = torch.cat([one[keep_one], saddle_b[keep_two]])
+    return segments, torch.cat([sample[keep_one], sample[keep_two]])
+
+
+def distance_to_contour(field: Tensor, level: float | Tensor, *, chunk: int = 4096) -> Tensor:
+    """The Euclidean distance, px, from every pixel centre to the ``level`` contour of its field
+    (:func:`contour_segments`, linear interpolation between pixel centres): ``(B, H, W)`` -> ``(B, H, W)``,
+    inf for a sample without a contour. The contour of a smooth field is a sub-pixel curve, so
+    the direction from a point to its nearest contour point varies continuously (a binary
+    field's nearest pixel gives it only in the steps of integer pixel offsets).
+
+    Args:
+        field: ``(B, H, W)``.
+        level: a number, or ``(B,)``.
+        chunk: pixels per block of the pixel-to-segment distances (memory: ``chunk x S`` floats).
+    """
+    b, h, w = field.shape
+    segments, sample = contour_segments(field, level)
+    out = torch.full((b, h * w), float("inf"), dtype=field.dtype, device=field.device)
+    if segments.shape[0] == 0:
+        return out.view(b, h, w)
+    xs, ys = _field_grid(h, w, device=field.device, dtype=field.dtype)
+    pixels = torch.stack([xs.repeat(h), ys.repeat_interleave(w)], dim=1)  # (P, 2)
+    start, along = segments[:, 0], segments[:, 1] - segments[:, 0]  # (S, 2)
+    length2 = (along * along).sum(-1).clamp_min(torch.finfo(field.dtype).tiny)
+    other = sample[None, :] != torch.arange(b, device=field.device)[:, None]  # (B, S): not this sample's
+    for lo in range(0, h * w, chunk):
+        offset = pixels[lo:lo + chunk, None, :] - start[None]  # (p, S, 2)
+        t = ((offset * along[None]).sum(-1) / length2).clamp(0.0, 1.0)
+        d = (offset - t[..., None] * along[None]).norm(dim=-1)  # (p, S)
+        d = d[None].expand(b, -1, -1).masked_fill(other[:, None, :], float("inf"))
+        out[:, lo:lo + chunk] = d.amin(-1)
+    return out.view(b, h, w)
+
+
+MASK_BOUNDARIES = ("contour", "pixels")
+
+
+def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True, boundary: str = "contour",
+                    contour_blur: float = 2.0) -> Tensor:
     """The paper's Gaussian 2-D mask on the output field (2.2.4.1): a 2-D Gaussian around the
     field's active units, a soft and smooth outline around the arm (the peripersonal space).
 
-    ``out(p) = max_q field(q) exp(-|p - q|^2 / (2 sigma^2))``: every unit is the Gaussian of its
-    distance to the nearest (most active) unit of the field, so a binary arm reads 1 along its
-    whole length and falls off around it (a convolution, the blur this replaced, read 0.48 at the
-    sleeve's ends: the Gaussian's mass there is half outside the arm). The Gaussian is cut at
-    3 sigma along each axis (beyond, 0) and is separable, so the max runs as two 1-D passes. With ``normalize``
-    each sample is divided by its maximum (a binary field's is already 1).
+    Every unit is the Gaussian of its distance to the arm, so the arm reads 1 along its whole
+    length and the mask falls off around it (a convolution, the blur this replaced, read 0.48 at
+    the sleeve's ends: the Gaussian's mass there is half outside the arm). Two readings of
+    "the distance to the arm":
+
+    - ``boundary="contour"`` (the default): the arm is the region where the field reaches half
+      its maximum, its outline read to sub-pixel precision: that region blurred by a Gaussian of
+      ``contour_blur`` px and its 0.5 contour (:func:`distance_to_contour`); 1 inside it,
+      ``exp(-d^2 / (2 sigma^2))`` outside, 0 beyond ``3 sigma``. The direction from a target to
+      the arm then varies continuously: to the nearest arm pixel it comes in the steps of
+      integer pixel offsets (about 15 degrees at 3-6 px), the error Exp. 3 measured near the arm.
+      ``contour_blur`` is 2 px: on digitised straight edges at every angle, the direction to the
+      nearest contour point from 2-6 px errs by a median of 1.3 degrees (at most 7) against 3.9
+      (18) at 1 px and 8.8 (35) unblurred, while an arm about 15 px wide keeps its outline (its
+      corners rounded by about 2 px).
+    - ``boundary="pixels"``: ``out(p) = max_q field(q) exp(-|p - q|^2 / (2 sigma^2))``, the
+      distance to the nearest (most active) pixel, cut at 3 sigma along each axis; separable, so
+      the max runs as two 1-D passes. A weighted field keeps its weights.
+
+    With ``normalize`` each sample is divided by its maximum (a binary field's is already 1).
 
     Args:
         field: ``(B, H, W)`` non-negative activities.
@@ -143,10 +246,14 @@ def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True) -> T
     check_floating(field, "field")
     if not sigma > 0:
         raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
+    if boundary not in MASK_BOUNDARIES:
+        raise ValueError(f"boundary must be one of {MASK_BOUNDARIES}, got {boundary!r}")
     if min(field.shape[1:]) < 1:
         raise ValueError(f"field must have at least one unit, got shape {tuple(field.shape)}")
     if field.shape[0] == 0:  # an empty batch
         return field.clone()
+    if boundary == "contour":
+        return _contour_mask(field, float(sigma), float(contour_blur))
     radius = int(3 * sigma)
     offsets = torch.arange(-radius, radius + 1, device=field.device, dtype=field.dtype)
     kernel = torch.exp(-0.5 * (offsets / sigma) ** 2)
@@ -161,3 +268,16 @@ def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True) -> T
         peak = spread.flatten(1).amax(dim=1).clamp_min(torch.finfo(spread.dtype).tiny)
         spread = spread / peak.view(-1, 1, 1)
     return spread
+
+
+def _contour_mask(field: Tensor, sigma: float, blur: float) -> Tensor:
+    import kornia
+
+    peak = field.flatten(1).amax(1).view(-1, 1, 1)
+    region = ((field >= 0.5 * peak) & (peak > 0)).to(field.dtype)
+    if blur > 0:
+        size = 2 * int(math.ceil(3 * blur)) + 1
+        region = kornia.filters.gaussian_blur2d(region[:, None], (size, size), (blur, blur), border_type="replicate")[:, 0]
+    distance = distance_to_contour(region, 0.5)
+    mask = torch.exp(-0.5 * (distance / sigma) ** 2).masked_fill(distance > 3 * sigma, 0.0)
+    return torch.where(region >= 0.5, torch.ones_like(mask), mask)

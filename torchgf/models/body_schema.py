@@ -64,11 +64,13 @@ class BodySchema(nn.Module):
             :meth:`torchgf.sim.skin.Skin.touch_threshold`; 0.05 is the noise-free skin's.
         orientation_floor: below this proximity no orientation is reported (NaN): 0.01, 1 % of
             a touch, where the arm's and the target's fields barely overlap.
-        winner_subpixel: TH's mutual centre read to a sub-pixel position (``"gaussian"``, the
-            vertex of the parabola through the log values of the winner and its neighbours; see
-            :class:`~torchgf.nn.WinnerTakeAll`), or ``"none"`` (the whole pixel): a whole-pixel
-            centre 1-2 px from the target gives its direction only in 27-45 degree steps (Exp. 3,
-            path B: median error 15 deg whole-pixel, 3-4 deg sub-pixel).
+        winner_subpixel: TH's mutual centre read to a sub-pixel position (``"gaussian2d"``, the
+            vertex of the 2-D quadratic fitted to the log values of the winner's 3 x 3
+            neighbourhood; ``"gaussian"``, two 1-D fits; see :class:`~torchgf.nn.WinnerTakeAll`),
+            or ``"none"`` (the whole pixel): a whole-pixel centre 1-2 px from the target gives its
+            direction only in 27-45 degree steps, and near an edge of the arm that is not along a
+            pixel axis the product's peak is tilted, which the two 1-D fits miss by up to 0.03 px,
+            a large angle for a mutual centre 0.3 px from the target.
 
     Attributes:
         motor: the :class:`PopulationCode` of the angle.
@@ -82,7 +84,7 @@ class BodySchema(nn.Module):
                  motor_truncate: float = 3.0, mode: str = "sparse", rank: int = 64, lr: float = 0.1,
                  teaching_sigma_px: float = 2.0, target_sigma_px: float = 4.0, mask_sigma_px: float = 10.0, large_filter: int = 7,
                  large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
-                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, winner_subpixel: str = "gaussian",
+                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, winner_subpixel: str = "gaussian2d",
                  device=None, dtype=None) -> None:
         super().__init__()
         if n_taxels < 1:

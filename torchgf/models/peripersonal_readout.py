@@ -30,9 +30,14 @@ class PeripersonalReading(NamedTuple):
         proximity: ``(B,)`` in [0, 1]: ``field``'s amplitude at the mutual centre, 1 on a touch.
         orientation: ``(B, 2)`` px, mutual centre minus target position (toward the arm).
         orientation_rad: ``(B,)`` the angle of ``orientation`` in the image (atan2(dy, dx), y down);
-            NaN where there is no direction: the mutual centre within half a pixel of the target,
-            the proximity below ``orientation_floor`` (the product field is then only the
-            Gaussians' far tails, and its winner no place), or the target not seen.
+            NaN where there is no direction: the target seen on the arm (the arm field at its
+            nearest pixel at its maximum: the paper's "no orientation for maximal activity"; the
+            product then peaks on the target), the mutual centre on the target, the proximity
+            below ``orientation_floor`` (the product field is then only the Gaussians' far tails,
+            and its winner no place), or the target not seen. With sub-pixel positions the
+            mutual centre lies ``sigma_TE^2 / (sigma_TE^2 + sigma_mask^2)`` (0.14) of the way
+            from the target to the arm, under half a pixel within 3.6 px of it: a half-pixel
+            cut (the whole-pixel read-out's) would drop every step near the arm.
     """
 
     field: Tensor
@@ -125,9 +130,18 @@ class PeripersonalReadout(nn.Module):
             proximity = torch.where(touched, torch.ones_like(proximity), proximity)
         orientation = win.coords - target_px.to(win.coords.dtype)
         angle = torch.atan2(orientation[:, 1], orientation[:, 0])
-        directed = (orientation.norm(dim=1) >= 0.5) & (win.value >= self.orientation_floor)
+        directed = (orientation.norm(dim=1) > 0) & ~self._on_the_arm(arm_field, target_px) & (win.value >= self.orientation_floor)
         angle = torch.where(directed, angle, torch.full_like(angle, math.nan))
         return PeripersonalReading(product, win.coords, proximity, orientation, angle)
+
+    def _on_the_arm(self, arm_field: Tensor, target_px: Tensor) -> Tensor:
+        """``(B,)`` bool: the arm field at the target's nearest pixel is at its maximum (the target
+        seen on the arm: the product then peaks on the target itself, and has no direction)."""
+        b = arm_field.shape[0]
+        x = torch.nan_to_num(target_px[:, 0]).round().long().clamp(0, self.width - 1)
+        y = torch.nan_to_num(target_px[:, 1]).round().long().clamp(0, self.height - 1)
+        at = arm_field[torch.arange(b, device=arm_field.device), y, x]
+        return at >= arm_field.flatten(1).amax(1)
 
     def extra_repr(self) -> str:
         return f"field={self.height}x{self.width}, large_threshold={self.large_threshold}, orientation_floor={self.orientation_floor}"

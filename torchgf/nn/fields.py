@@ -9,6 +9,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional.fields import (
+    MASK_BOUNDARIES,
     WinnerTakeAllResult,
     gaussian_field2d,
     gaussian_mask2d,
@@ -52,7 +53,7 @@ class GaussianField2d(nn.Module):
         return f"height={self.height}, width={self.width}, sigma={self.sigma}"
 
 
-SUBPIXEL_METHODS = ("none", "parabolic", "gaussian")
+SUBPIXEL_METHODS = ("none", "parabolic", "gaussian", "gaussian2d")
 
 
 def subpixel_peak(field: Tensor, coords: Tensor, method: str = "gaussian") -> Tensor:
@@ -62,11 +63,21 @@ def subpixel_peak(field: Tensor, coords: Tensor, method: str = "gaussian") -> Te
     clamped to ``[-1/2, 1/2]`` px. ``method="parabolic"`` fits the values (exact for a paraboloid),
     ``"gaussian"`` their logarithms (exact for a Gaussian bump, the shape of TH's product of two
     Gaussian fields near its peak). An axis keeps the whole pixel where the winner lies on the
-    border, the three values are flat, or (gaussian) any of them is not > 0. ``-> (B, 2)`` px."""
+    border, the three values are flat, or (gaussian) any of them is not > 0.
+
+    ``method="gaussian2d"`` fits ``a + b x + c y + d x^2 + e x y + f y^2`` to the logarithms of
+    the 3 x 3 neighbourhood by least squares and takes its vertex (clamped to ``[-1, 1]`` px per
+    axis): exact for any Gaussian bump, also a tilted, elongated one, where the two 1-D fits
+    along a row and a column miss the peak by the tilt (TH's product near an edge of the arm at
+    30 degrees: 0.03 px, a large angle for a mutual centre 0.3 px from the target). It keeps the
+    whole pixel where the neighbourhood crosses the border, holds a value not > 0, or is not
+    peaked (the fit's Hessian not negative definite). ``-> (B, 2)`` px."""
     if method not in SUBPIXEL_METHODS:
         raise ValueError(f"method must be one of {SUBPIXEL_METHODS}, got {method!r}")
     if method == "none":
         return coords
+    if method == "gaussian2d":
+        return _gaussian_peak_2d(field, coords)
     b, h, w = field.shape
     x, y = coords[:, 0].long(), coords[:, 1].long()
     rows = torch.arange(b, device=field.device)
@@ -85,6 +96,31 @@ def subpixel_peak(field: Tensor, coords: Tensor, method: str = "gaussian") -> Te
         offset = torch.where(ok, offset.clamp(-0.5, 0.5), torch.zeros_like(offset))
         refined.append(coords[:, axis] + offset.to(coords.dtype))
     return torch.stack(refined, dim=1)
+
+
+def _gaussian_peak_2d(field: Tensor, coords: Tensor) -> Tensor:
+    b, h, w = field.shape
+    x, y = coords[:, 0].long(), coords[:, 1].long()
+    inside = (x > 0) & (x < w - 1) & (y > 0) & (y < h - 1)
+    steps = torch.tensor([-1, 0, 1], device=field.device)
+    rows = (y[:, None] + steps).clamp(0, h - 1)  # (B, 3)
+    cols = (x[:, None] + steps).clamp(0, w - 1)
+    patch = field[torch.arange(b, device=field.device)[:, None, None], rows[:, :, None], cols[:, None, :]]  # (B, 3, 3) [dy, dx]
+    inside = inside & (patch > 0).flatten(1).all(1)
+    v = torch.log(patch.clamp_min(torch.finfo(patch.dtype).tiny))
+    d = steps.to(v.dtype)
+    dy, dx = d.view(1, 3, 1), d.view(1, 1, 3)
+    # least squares on the 3 x 3 grid: the monomials are orthogonal once x^2, y^2 lose their mean 2/3
+    bx, cy = (dx * v).sum((1, 2)) / 6, (dy * v).sum((1, 2)) / 6
+    exy = (dx * dy * v).sum((1, 2)) / 4
+    dxx, fyy = ((dx**2 - 2 / 3) * v).sum((1, 2)) / 2, ((dy**2 - 2 / 3) * v).sum((1, 2)) / 2
+    det = 4 * dxx * fyy - exy**2
+    ok = inside & (dxx < 0) & (det > 0)
+    safe = torch.where(ok, det, torch.ones_like(det))
+    off_x = (-bx * 2 * fyy + cy * exy) / safe  # [2d e; e 2f] [x; y] = -[b; c]
+    off_y = (-cy * 2 * dxx + bx * exy) / safe
+    offset = torch.stack([off_x, off_y], dim=1).clamp(-1.0, 1.0)
+    return coords + torch.where(ok[:, None], offset, torch.zeros_like(offset)).to(coords.dtype)
 
 
 class WinnerTakeAll(nn.Module):
@@ -159,16 +195,32 @@ class GaussianMask2d(nn.Module):
     """The Gaussian 2-D mask on the output field (2.2.4.1): a 2-D Gaussian of ``sigma`` px around
     the field's active units (each unit: the Gaussian of its distance to the arm, peak 1 along the
     whole arm), the smooth receptive field of the peripersonal space (:func:`gaussian_mask2d`).
+
+    Args:
+        sigma: px.
+        normalize: divide each sample by its maximum.
+        boundary: ``"contour"``: the distance to the sub-pixel outline of the field's half-maximum
+            region; ``"pixels"``: to its nearest pixel (see :func:`gaussian_mask2d`).
+        contour_blur: ``"contour"`` only: the Gaussian blur of the region before its outline is
+            read, px.
+
     Shape: ``(B, H, W)`` -> ``(B, H, W)``."""
 
-    def __init__(self, sigma: float, normalize: bool = True) -> None:
+    def __init__(self, sigma: float, normalize: bool = True, boundary: str = "contour", contour_blur: float = 2.0) -> None:
         super().__init__()
         if not sigma > 0:
             raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
+        if boundary not in MASK_BOUNDARIES:
+            raise ValueError(f"boundary must be one of {MASK_BOUNDARIES}, got {boundary!r}")
+        if isinstance(contour_blur, bool) or not isinstance(contour_blur, (int, float)) or not 0 <= contour_blur < math.inf:
+            raise ValueError(f"contour_blur must be a finite number >= 0 pixels, got {contour_blur!r}")
         self.sigma, self.normalize = float(sigma), bool(normalize)
+        self.boundary, self.contour_blur = boundary, float(contour_blur)
 
     def forward(self, field: Tensor) -> Tensor:
-        return gaussian_mask2d(field, self.sigma, normalize=self.normalize)
+        return gaussian_mask2d(field, self.sigma, normalize=self.normalize, boundary=self.boundary,
+                               contour_blur=self.contour_blur)
 
     def extra_repr(self) -> str:
-        return f"sigma={self.sigma}, normalize={self.normalize}"
+        extra = f", contour_blur={self.contour_blur}" if self.boundary == "contour" else ""
+        return f"sigma={self.sigma}, normalize={self.normalize}, boundary={self.boundary!r}" + extra

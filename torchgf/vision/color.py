@@ -7,8 +7,10 @@ field TE (a :class:`torchgf.nn.GaussianField2d`).
 
 Winner-take-all over a binary field would pick the blob's first pixel (row-major), not its
 centre; the field is therefore smoothed first by a Gaussian of ``smoothing_sigma`` pixels (about
-the blob's radius), whose unique maximum over a compact blob is its centre. The binary field
-returned is the unsmoothed one.
+the blob's radius), whose unique maximum over a compact blob is its centre. That winner is a
+whole pixel; the object's centre (the paper's "x and y coordinates of the object's center") is
+then read to a sub-pixel position as the centroid of the colour's pixels around it
+(``subpixel="centroid"``, the default). The binary field returned is the unsmoothed one.
 
 Images are batch-first ``(B, 3, H, W)`` float RGB in [0, 1]; :func:`image_to_tensor` converts the
 simulator's ``(H, W, 3)`` / ``(B, H, W, 3)`` uint8 frames. Coordinates are (x, y) = (column, row) px.
@@ -260,8 +262,8 @@ def _field_from_pixels(pixels: Tensor, rgb: Tensor) -> Tensor:
 
 
 class TargetLocation(NamedTuple):
-    """``coords`` ``(B, 2)``: the target's (x, y) px (the winner of the smoothed field; NaN where
-    not found); ``field`` ``(B, H, W)``: the binary colour field; ``found`` ``(B,)`` bool: at
+    """``coords`` ``(B, 2)``: the target's (x, y) px (the centroid of the colour's pixels around
+    the winner of the smoothed field, or that winner; NaN where not found); ``field`` ``(B, H, W)``: the binary colour field; ``found`` ``(B,)`` bool: at
     least one pixel of the colour; ``area`` ``(B,)``: the number of such pixels."""
 
     coords: Tensor
@@ -298,8 +300,15 @@ def _smooth(field: Tensor, sigma: float) -> Tensor:
     return _gaussian_matrix(h, float(sigma), field.dtype, field.device) @ field @ _gaussian_matrix(w, float(sigma), field.dtype, field.device)
 
 
-def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: float = 2.0) -> TargetLocation:
-    """Find the target of ``colour``: binary colour field, Gaussian smoothing, hard winner-take-all.
+SUBPIXEL_LOCATORS = ("centroid", "none")
+
+
+def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: float = 2.0,
+                  subpixel: str = "centroid") -> TargetLocation:
+    """Find the target of ``colour``: binary colour field, Gaussian smoothing, hard winner-take-all,
+    then (``subpixel="centroid"``) the centroid of the colour's pixels within the smoothing
+    kernel's reach of the winner (``ceil(3 smoothing_sigma)`` px along each axis: the pixels
+    that made the winner, so another blob further away does not pull it).
 
     The smoothing (zero padding) and the winner-take-all run on the part of the field that can hold
     the maximum: the box around the colour's pixels widened by the kernel's radius, clipped to the
@@ -310,12 +319,18 @@ def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: flo
         colour: a name in :data:`NAMED_COLOURS` or a :class:`ColourBand`.
         smoothing_sigma: the Gaussian smoothing before winner-take-all, pixels (about the
             target's radius in the image; 0 disables it and the winner is the blob's first pixel).
+        subpixel: ``"centroid"`` or ``"none"`` (the winner's whole pixel). The whole pixel is
+            up to 0.7 px off the target's centre, and the direction from the target to the arm
+            3-6 px away then errs by up to about 10 degrees; the centroid of a disc's pixels is
+            within 0.3 px of its centre at radii of 2 px and more (a median of 0.1 px; tested).
 
     Returns:
         :class:`TargetLocation` ``(coords (B, 2) px, field (B, H, W), found (B,), area (B,))``.
     """
     if not smoothing_sigma >= 0:
         raise ValueError(f"smoothing_sigma must be >= 0 pixels, got {smoothing_sigma}")
+    if subpixel not in SUBPIXEL_LOCATORS:
+        raise ValueError(f"subpixel must be one of {SUBPIXEL_LOCATORS}, got {subpixel!r}")
     band = colour_band(colour)
     frames = _uint8_frames(rgb)
     if frames is not None:  # 8-bit frames: the colour table
@@ -344,5 +359,18 @@ def locate_target(rgb, colour: str | ColourBand = "red", *, smoothing_sigma: flo
         # the window's zero padding stands for the field's zeros around it (or the image's border)
         window = _smooth(window, smoothing_sigma)
     winner = winner_take_all(window, mode="hard").coords + torch.tensor([c0, r0], dtype=field.dtype, device=field.device)
+    if subpixel == "centroid":
+        winner = _centroid_near(pixels, winner, max(margin, 1))
     coords = winner if batch == 1 else torch.where(found[:, None], winner, torch.full_like(winner, float("nan")))
     return TargetLocation(coords, field, found, area)
+
+
+def _centroid_near(pixels: Tensor, winner: Tensor, reach: int) -> Tensor:
+    """The centroid (x, y) px of the ``pixels`` ``(K, 3)`` (b, row, column) of each sample within
+    ``reach`` px of its ``winner`` ``(B, 2)`` along each axis; ``(B, 2)`` (the winner where none)."""
+    b = pixels[:, 0]
+    xy = pixels[:, [2, 1]].to(winner.dtype)
+    near = ((xy - winner[b]).abs() <= reach).all(1).to(winner.dtype)
+    count = torch.zeros(winner.shape[0], dtype=winner.dtype, device=winner.device).index_add_(0, b, near)
+    total = torch.zeros_like(winner).index_add_(0, b, xy * near[:, None])
+    return torch.where(count[:, None] > 0, total / count.clamp_min(1)[:, None], winner)
