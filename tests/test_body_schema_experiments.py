@@ -104,6 +104,27 @@ def test_the_learned_body_schema_is_an_artifact_reused_across_experiments(exp1, 
     assert own["state_dict"]["arm_in_eye.weight"].abs().sum() > 0
 
 
+def test_the_cache_key_follows_what_he_learns_from_and_not_the_readout():
+    """A changed vision setting (it places every touch's teaching field) or learning setting
+    re-learns HE; a changed readout setting (mask, TE, TH, the denoising) reads the same HE."""
+    import dataclasses
+
+    from torchgf.experiments.body_schema_store import _READOUT_KEYS, learning_key
+    from torchgf.experiments.exp3_target_moves import Config
+
+    cfg = Config()
+    base = learning_key(cfg, 0)
+
+    def changed(node: str, **values):
+        return learning_key(dataclasses.replace(cfg, **{node: dataclasses.replace(getattr(cfg, node), **values)}), 0)
+
+    assert changed("vision", subpixel="none") != base and changed("vision", smoothing_sigma=1.5) != base
+    assert changed("model", lr=0.05) != base and changed("model", teaching_sigma_px=3.0) != base
+    assert changed("learning", n_events=10) != base and changed("world", skin_noise_std=0.01) != base
+    assert changed("model", mask_sigma_px=8.0, winner_subpixel="none", orientation_floor=0.02) == base
+    assert set(_READOUT_KEYS) <= {f.name for f in dataclasses.fields(cfg.model)}  # no stale name
+
+
 def test_a_saved_body_schema_of_another_world_is_refused(exp1, tmp_path):
     _, exp1_dir = exp1
     with pytest.raises(ValueError, match=r"body_schema=.* was learned for \(taxels, height, width\) = \(96, 120, 160\), this world has \(16, 120, 160\)"):

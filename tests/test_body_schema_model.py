@@ -139,3 +139,27 @@ def test_not_seen_is_a_mask_and_no_orientation_below_the_floor(model):
     assert torch.isnan(r.orientation_rad).all()
     near = model.relate(arm[:1], taxel_pixels(torch.tensor([30.0]))[:, 6] + torch.tensor([[0.0, -6.0]]))
     assert near.proximity[0] >= model.orientation_floor and torch.isfinite(near.orientation_rad).all()
+
+
+def test_orientation_near_a_straight_arm_is_its_normal_and_none_on_it():
+    """TH over the mask of a digitised bar tilted by 30 degrees (the analytic reference: the bar's
+    normal): targets at sub-pixel positions 2-8 px off its edge are oriented along the normal
+    within 3 degrees (the whole-pixel chain of earlier rounds: 15 degree steps), targets on
+    the bar get no orientation (the paper: none for maximal activity)."""
+    model = BodySchema(T, H, W)
+    ys, xs = torch.meshgrid(torch.arange(H, dtype=torch.float64), torch.arange(W, dtype=torch.float64), indexing="ij")
+    t = math.radians(30.0)
+    normal = torch.tensor([-math.sin(t), math.cos(t)], dtype=torch.float64)  # image y down
+    along = (xs - 40.2) * math.cos(t) + (ys - 30.4) * math.sin(t)
+    across = (xs - 40.2) * normal[0] + (ys - 30.4) * normal[1]
+    bar = ((across.abs() <= 5) & (along.abs() <= 25)).double()[None]
+    arm = model.readout.peripersonal(bar.float())
+    offsets = torch.tensor([2.3, 3.1, 4.6, 6.2, 7.9], dtype=torch.float64)
+    targets = torch.tensor([40.2, 30.4], dtype=torch.float64) + 3.3 * torch.tensor([math.cos(t), math.sin(t)], dtype=torch.float64) \
+        + (5 + offsets[:, None]) * normal  # off the bar's +normal edge
+    r = model.relate(arm.expand(len(offsets), H, W), targets.float())
+    cos = torch.nn.functional.cosine_similarity(r.orientation.double(), -normal[None], dim=1)
+    assert torch.isfinite(r.orientation_rad).all()
+    assert float(torch.rad2deg(torch.arccos(cos.clamp(max=1))).max()) < 3.0
+    on = model.relate(arm.expand(2, H, W), torch.tensor([[40.2, 30.4], [45.0, 31.0]]))
+    assert torch.isnan(on.orientation_rad).all() and (on.proximity > 0.99).all()

@@ -1,6 +1,7 @@
 """Neural-field helpers: Gaussian bump, winner-take-all, mean-field filter, Gaussian mask."""
 
 import copy
+import math
 
 import pytest
 import torch
@@ -194,18 +195,41 @@ class TestSubpixelWinner:
         coords = WinnerTakeAll(subpixel="parabolic")(field).coords
         torch.testing.assert_close(coords, torch.tensor([[x, y]], dtype=torch.float64), rtol=0, atol=1e-9)
 
+    @settings(max_examples=15, deadline=None)
+    @given(x=st.floats(3.0, 36.0), y=st.floats(3.0, 26.0), s1=st.floats(1.2, 6.0), s2=st.floats(1.2, 6.0),
+           tilt=st.floats(0.0, math.pi))
+    def test_gaussian2d_refinement_finds_a_tilted_gaussian_peak(self, x, y, s1, s2, tilt):
+        """Exact for any 2-D Gaussian (the 3 x 3 least-squares quadratic of its logarithm)."""
+        ys, xs = torch.meshgrid(torch.arange(30.0, dtype=torch.float64), torch.arange(40.0, dtype=torch.float64), indexing="ij")
+        u = (xs - x) * math.cos(tilt) + (ys - y) * math.sin(tilt)
+        v = -(xs - x) * math.sin(tilt) + (ys - y) * math.cos(tilt)
+        field = torch.exp(-u**2 / (2 * s1**2) - v**2 / (2 * s2**2))[None]
+        coords = WinnerTakeAll(subpixel="gaussian2d")(field).coords
+        torch.testing.assert_close(coords, torch.tensor([[x, y]], dtype=torch.float64), rtol=0, atol=1e-8)
+
+    def test_two_1d_fits_miss_a_tilted_peak(self):
+        """The reason for the 2-D fit: along a row and a column the peak of a tilted, elongated
+        Gaussian is not its centre (here 0.2 px off)."""
+        ys, xs = torch.meshgrid(torch.arange(20.0, dtype=torch.float64), torch.arange(30.0, dtype=torch.float64), indexing="ij")
+        u, v = (xs - 12.37) * math.cos(0.5) + (ys - 8.81) * math.sin(0.5), -(xs - 12.37) * math.sin(0.5) + (ys - 8.81) * math.cos(0.5)
+        field = torch.exp(-u**2 / 18 - v**2 / 3)[None]
+        want = torch.tensor([[12.37, 8.81]], dtype=torch.float64)
+        assert float((WinnerTakeAll(subpixel="gaussian")(field).coords - want).norm()) > 0.2
+        assert float((WinnerTakeAll(subpixel="gaussian2d")(field).coords - want).norm()) < 1e-9
+
     def test_whole_pixel_kept_where_no_neighbours_or_flat(self, dtype):
         field = torch.zeros(3, 5, 6, dtype=dtype)
         field[0, 0, 0] = 1.0  # corner: no neighbour on either side
         field[0, 0, 1] = 0.5
         field[1, 2, 3] = 1.0  # isolated peak on zeros: no logarithm, and a parabola through 0, 1, 0
         field[2] = 1.0  # flat: the first unit wins, and stays
-        for method in ("parabolic", "gaussian"):
+        for method in ("parabolic", "gaussian", "gaussian2d"):
             out = WinnerTakeAll(subpixel=method)(field)
             whole = WinnerTakeAll()(field)
             assert torch.equal(out.winners, whole.winners) and torch.equal(out.value, whole.value)
             assert out.coords[0].tolist() == [0.0, 0.0] and out.coords[2].tolist() == [0.0, 0.0]
         assert WinnerTakeAll(subpixel="gaussian")(field).coords[1].tolist() == [3.0, 2.0]
+        assert WinnerTakeAll(subpixel="gaussian2d")(field).coords[1].tolist() == [3.0, 2.0]
         assert WinnerTakeAll(subpixel="parabolic")(field).coords[1].tolist() == [3.0, 2.0]  # symmetric: offset 0
 
     def test_offsets_stay_within_half_a_pixel(self):
@@ -213,6 +237,8 @@ class TestSubpixelWinner:
         for method in ("parabolic", "gaussian"):
             whole = WinnerTakeAll()(field).coords
             assert float((WinnerTakeAll(subpixel=method)(field).coords - whole).abs().max()) <= 0.5
+        whole = WinnerTakeAll()(field).coords
+        assert float((WinnerTakeAll(subpixel="gaussian2d")(field).coords - whole).abs().max()) <= 1.0
 
     def test_bad_settings(self):
         with pytest.raises(ValueError, match="subpixel must be one of"):

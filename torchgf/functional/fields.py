@@ -270,7 +270,11 @@ def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True, boun
     return spread
 
 
-def _contour_mask(field: Tensor, sigma: float, blur: float) -> Tensor:
+def half_maximum_region(field: Tensor, blur: float = 2.0) -> Tensor:
+    """The region where each ``(B, H, W)`` field reaches half its maximum (binary), blurred by a
+    Gaussian of ``blur`` px (replicated borders: an arm leaving the image has no outline along
+    the border): its 0.5 contour is the sub-pixel outline the contour mask measures distances to
+    (:func:`gaussian_mask2d`). ``-> (B, H, W)`` in [0, 1]."""
     import kornia
 
     peak = field.flatten(1).amax(1).view(-1, 1, 1)
@@ -278,6 +282,11 @@ def _contour_mask(field: Tensor, sigma: float, blur: float) -> Tensor:
     if blur > 0:
         size = 2 * int(math.ceil(3 * blur)) + 1
         region = kornia.filters.gaussian_blur2d(region[:, None], (size, size), (blur, blur), border_type="replicate")[:, 0]
+    return region
+
+
+def _contour_mask(field: Tensor, sigma: float, blur: float) -> Tensor:
+    region = half_maximum_region(field, blur)
     distance = distance_to_contour(region, 0.5)
     mask = torch.exp(-0.5 * (distance / sigma) ** 2).masked_fill(distance > 3 * sigma, 0.0)
     return torch.where(region >= 0.5, torch.ones_like(mask), mask)
