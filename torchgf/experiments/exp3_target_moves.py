@@ -99,7 +99,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
                    run_dir / "fig13_proximity_orientation.png", dpi=100)
     snap = sorted({int(round(k)) for k in torch.linspace(0, cfg.steps - 1, 8).tolist()})
     atomic_savefig(plots.field_snapshots(fields[0].cpu(), readings[0], snap, skin,
-                                         f"Fig. 14 - TH's field along path {names[0]} (+: target; arrow: orientation, 5x; cyan: the skin)"),
+                                         f"Fig. 14 - TH's field along path {names[0]} (+: target; arrow: the orientation's direction; cyan: the skin)"),
                    run_dir / "fig14_field_snapshots.png", dpi=100)
     metrics = {
         "mode": model.arm_in_eye.mode,

@@ -100,10 +100,9 @@ def touchable_taxels(world, max_phi_deg: float) -> Tensor:
     """The taxels facing the camera within ``max_phi_deg`` (phi = 0 is the sleeve's front)."""
     phi = world.skin.taxel_phi
     ok = (phi.abs() <= math.radians(max_phi_deg)) & world.visible_taxels()
-    index = ok.nonzero().flatten()
-    if index.numel() == 0:
+    if not bool(ok.any()):
         raise ValueError(f"no taxel faces the camera within touch_max_phi_deg={max_phi_deg}")
-    return index
+    return ok.nonzero().flatten()
 
 
 def front_offset(world) -> float:
@@ -308,10 +307,8 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
         where = locate(obs.rgb, colour)
         truth = world.distance_to_skin(p)
         true_px = world.target_pixel().float()
-        px = where.coords.float()
         found = where.found[:1].to(device)
-        if not bool(where.found[0]):
-            px = torch.full((1, 2), float("nan"))
+        px = where.coords.float() if bool(where.found[0]) else torch.full((1, 2), float("nan"))
         with torch.no_grad():
             r = model.relate(arm_field, px.to(device), obs.skin[None].float().to(device), seen=found)
             r = type(r)(*(t.cpu() for t in r))
@@ -324,8 +321,7 @@ def read_targets(world, model: BodySchema, angle_deg: float, positions: Tensor, 
         if keep_fields:
             fields.append(r.field[0])
     world.hide_target()
-    cols = list(zip(*rows))
-    reading = TargetReading(*(torch.stack(c) for c in cols))
+    reading = TargetReading(*(torch.stack(c) for c in zip(*rows)))
     return (reading, torch.stack(fields)) if keep_fields else reading
 
 

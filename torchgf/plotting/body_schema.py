@@ -177,6 +177,7 @@ def proximity_orientation_panels(names, xs, readings, xlabel, title, log_polar=F
     fig = plt.figure(figsize=(13, 3.1 * n), layout="constrained")
     cmap = plt.get_cmap("viridis")
     x = np.asarray(xs, dtype=float)
+    polar_axes = []
     for row, (name, r) in enumerate(zip(names, readings)):
         prox = r.proximity.numpy()
         ax = fig.add_subplot(n, 3, 3 * row + 1)
@@ -211,15 +212,20 @@ def proximity_orientation_panels(names, xs, readings, xlabel, title, log_polar=F
         colours = cmap((x - x.min()) / max(np.ptp(x), 1e-9))
         ax.scatter(theta[ok], radius[ok], c=colours[ok], s=18)
         ax.set_title(f"{name}: polar, radius = {'log10 ' if log_polar else ''}proximity", fontsize=9)
+        polar_axes.append(ax)
+    # the polar points' colours: the arm angle (Fig. 11) or the step (Fig. 13), as the paper's captions say
+    scale = plt.cm.ScalarMappable(norm=plt.Normalize(float(x.min()), float(x.max())), cmap=cmap)
+    fig.colorbar(scale, ax=polar_axes, shrink=0.5, label=f"colour: {xlabel}")
     fig.suptitle(title)
     return fig
 
 
-def field_snapshots(fields, reading, steps, arm_mask, title, arrow_gain=5.0):
+def field_snapshots(fields, reading, steps, arm_mask, title, arrow_px=12.0):
     """Fig. 14: TH's field at steps of a target's path, all on one colour scale (0 to the largest
-    value shown), the skin's silhouette outlined, the target (+) and TH's orientation (arrow from
-    the target toward the mutual centre, ``arrow_gain`` times the offset: it is a few px) where
-    there is one."""
+    value shown), the skin's silhouette outlined, the target (+) and TH's orientation where there
+    is one: an arrow of ``arrow_px`` from the target toward the mutual centre (its direction
+    only: the offset itself shrinks to a fraction of a pixel near the arm, the mutual centre
+    lying 0.14 of the way from the target to the arm)."""
     n = len(steps)
     ncols = math.ceil(n / 2)
     fig, axes = plt.subplots(2, ncols, figsize=(3.3 * ncols, 5.8), squeeze=False, layout="constrained")
@@ -232,7 +238,8 @@ def field_snapshots(fields, reading, steps, arm_mask, title, arrow_gain=5.0):
         tx, ty = reading.target_px[k].tolist()
         ax.plot(tx, ty, "+", color="lime", ms=8)
         if math.isfinite(float(reading.orientation_rad[k])):
-            dx, dy = (arrow_gain * (reading.mutual_centre[k] - reading.target_px[k])).tolist()
+            offset = reading.mutual_centre[k] - reading.target_px[k]
+            dx, dy = (arrow_px * offset / offset.norm().clamp_min(1e-12)).tolist()
             ax.annotate("", (tx + dx, ty + dy), xytext=(tx, ty), arrowprops=dict(arrowstyle="->", color="w", lw=1.2))
         ax.set_title(f"step {k}: max {f.max():.2g}", fontsize=8)
         ax.set_xticks([])
