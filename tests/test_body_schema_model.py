@@ -100,7 +100,8 @@ def test_touch_confirms_proximity(model):
     touch = torch.zeros(1, T)
     assert model.relate(arm, far).proximity.item() < 0.05
     touch[0, 3] = 1.0
-    assert model.relate(arm, far, touch).proximity.item() == 1.0
+    touched = model.relate(arm, far, touch)
+    assert touched.proximity.item() == 1.0 and torch.isnan(touched.orientation_rad).all()  # maximal activity: no orientation
 
 
 def test_factored_mode_learns_too():

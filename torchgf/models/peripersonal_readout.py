@@ -32,7 +32,7 @@ class PeripersonalReading(NamedTuple):
         orientation_rad: ``(B,)`` the angle of ``orientation`` in the image (atan2(dy, dx), y down);
             NaN where there is no direction: the target seen on the arm (the arm field at its
             nearest pixel at its maximum: the paper's "no orientation for maximal activity"; the
-            product then peaks on the target), the mutual centre on the target, the proximity
+            product then peaks on the target) or touching it, the mutual centre on the target, the proximity
             below ``orientation_floor`` (the product field is then only the Gaussians' far tails,
             and its winner no place), or the target not seen. With sub-pixel positions the
             mutual centre lies ``sigma_TE^2 / (sigma_TE^2 + sigma_mask^2)`` (0.14) of the way
@@ -126,11 +126,13 @@ class PeripersonalReadout(nn.Module):
         product = arm_field * target
         win = self.winner(product)
         proximity = win.value.clamp(0.0, 1.0)
+        directed = torch.ones_like(proximity, dtype=torch.bool)
         if touched is not None:
             proximity = torch.where(touched, torch.ones_like(proximity), proximity)
+            directed = ~touched  # a touch is maximal activity: no orientation, as over the arm
         orientation = win.coords - target_px.to(win.coords.dtype)
         angle = torch.atan2(orientation[:, 1], orientation[:, 0])
-        directed = (orientation.norm(dim=1) > 0) & ~self._on_the_arm(arm_field, target_px) & (win.value >= self.orientation_floor)
+        directed = directed & (orientation.norm(dim=1) > 0) & ~self._on_the_arm(arm_field, target_px) & (win.value >= self.orientation_floor)
         angle = torch.where(directed, angle, torch.full_like(angle, math.nan))
         return PeripersonalReading(product, win.coords, proximity, orientation, angle)
 
