@@ -110,3 +110,13 @@ def test_contour_mask_is_one_along_the_whole_bar():
     assert out[0, 20, 0] < out[0, 20, 2] < 1 and GaussianMask2d(2.0)(torch.zeros(2, 10, 10)).abs().max() == 0
     with pytest.raises(ValueError, match="boundary must be one of"):
         GaussianMask2d(2.0, boundary="nearest")
+
+
+def test_contour_mask_keeps_a_line_thinner_than_its_blur():
+    """A 1 px line (a held tool's map) vanishes under the 2 px blur; its pixels keep their
+    Gaussians, so the line reads 1 and the mask spreads around it as the pixel mask does."""
+    field = torch.zeros(1, 40, 60)
+    field[0, 20, 10:50] = 1.0
+    out, pixels = GaussianMask2d(5.0)(field), GaussianMask2d(5.0, boundary="pixels")(field)
+    assert (out[0, 20, 10:50] == 1).all()
+    torch.testing.assert_close(out, pixels)

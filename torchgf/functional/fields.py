@@ -226,7 +226,9 @@ def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True, boun
       ``exp(-d^2 / (2 sigma^2))`` outside, 0 beyond ``3 sigma``. The direction from a target to
       the arm then varies continuously: to the nearest arm pixel it comes in the steps of
       integer pixel offsets (about 15 degrees at 3-6 px), the error Exp. 3 measured near the arm.
-      ``contour_blur`` is 2 px: on digitised straight edges at every angle, the direction to the
+      Parts of the region the blur leaves below 0.5 (a line thinner than about 2.5 px, such as
+      a held tool's) keep the Gaussians of their pixels (``"pixels"``), so every unit of the
+      region reads 1. ``contour_blur`` is 2 px: on digitised straight edges at every angle, the direction to the
       nearest contour point from 2-6 px errs by a median of 1.3 degrees (at most 7) against 3.9
       (18) at 1 px and 8.8 (35) unblurred, while an arm about 15 px wide keeps its outline (its
       corners rounded by about 2 px).
@@ -254,6 +256,15 @@ def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True, boun
         return field.clone()
     if boundary == "contour":
         return _contour_mask(field, float(sigma), float(contour_blur))
+    spread = _pixel_mask(field, float(sigma))
+    if normalize:
+        peak = spread.flatten(1).amax(dim=1).clamp_min(torch.finfo(spread.dtype).tiny)
+        spread = spread / peak.view(-1, 1, 1)
+    return spread
+
+
+def _pixel_mask(field: Tensor, sigma: float) -> Tensor:
+    """``max_q field(q) exp(-|p - q|^2 / (2 sigma^2))``, cut at 3 sigma along each axis."""
     radius = int(3 * sigma)
     offsets = torch.arange(-radius, radius + 1, device=field.device, dtype=field.dtype)
     kernel = torch.exp(-0.5 * (offsets / sigma) ** 2)
@@ -264,9 +275,6 @@ def gaussian_mask2d(field: Tensor, sigma: float, *, normalize: bool = True, boun
         padded = torch.nn.functional.pad(spread, pad)
         windows = padded.unfold(dim, 2 * radius + 1, 1)  # (B, H, W, k)
         spread = (windows * kernel).amax(-1)
-    if normalize:
-        peak = spread.flatten(1).amax(dim=1).clamp_min(torch.finfo(spread.dtype).tiny)
-        spread = spread / peak.view(-1, 1, 1)
     return spread
 
 
@@ -286,7 +294,13 @@ def half_maximum_region(field: Tensor, blur: float = 2.0) -> Tensor:
 
 
 def _contour_mask(field: Tensor, sigma: float, blur: float) -> Tensor:
-    region = half_maximum_region(field, blur)
-    distance = distance_to_contour(region, 0.5)
+    peak = field.flatten(1).amax(1).view(-1, 1, 1)
+    region = ((field >= 0.5 * peak) & (peak > 0)).to(field.dtype)
+    smooth = half_maximum_region(field, blur)
+    inside = smooth >= 0.5
+    distance = distance_to_contour(smooth, 0.5)
     mask = torch.exp(-0.5 * (distance / sigma) ** 2).masked_fill(distance > 3 * sigma, 0.0)
-    return torch.where(region >= 0.5, torch.ones_like(mask), mask)
+    # parts of the region the blur leaves below 0.5 (a line thinner than about 2.5 px, such as a
+    # held tool's, or an arm's sharpest corner) keep their pixels' Gaussians: every active unit reads 1
+    thin = _pixel_mask(region * (~inside).to(region.dtype), sigma)
+    return torch.maximum(torch.where(inside, torch.ones_like(mask), mask), thin)
