@@ -294,6 +294,8 @@ def half_maximum_region(field: Tensor, blur: float = 2.0) -> Tensor:
 
 
 def _contour_mask(field: Tensor, sigma: float, blur: float) -> Tensor:
+    if field.device.type == "meta":  # no values, so no outline: only the shape
+        return torch.empty_like(field)
     peak = field.flatten(1).amax(1).view(-1, 1, 1)
     region = ((field >= 0.5 * peak) & (peak > 0)).to(field.dtype)
     smooth = half_maximum_region(field, blur)
