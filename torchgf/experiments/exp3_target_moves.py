@@ -73,11 +73,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
     with P.make_world(cfg.world, seed) as world:
         learned, _ = store.learned_body_schema(world, cfg, seed, device, run_dir, body_schema=cfg.body_schema,
                                                cache_dir=cfg.cache_dir)
-        model = learned["model"]
+        model, locate = learned["model"], P.make_locator(cfg.vision)
         readings, fields = [], []
         for path in tqdm(paths, desc="target paths", leave=False, disable=None):
             points = path_points(world, path, cfg.arm_angle_deg, cfg.steps)
-            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, keep_fields=True)
+            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, keep_fields=True, locate=locate)
             readings.append(r)
             fields.append(f)
         world.set_arm_angle(cfg.arm_angle_deg)
@@ -99,7 +99,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
                    run_dir / "fig13_proximity_orientation.png", dpi=100)
     snap = sorted({int(round(k)) for k in torch.linspace(0, cfg.steps - 1, 8).tolist()})
     atomic_savefig(plots.field_snapshots(fields[0].cpu(), readings[0], snap, skin,
-                                         f"Fig. 14 - TH's field along path {names[0]} (+: target; arrow: orientation, 5x; cyan: the skin)"),
+                                         f"Fig. 14 - TH's field along path {names[0]} (+: target; arrow: the orientation's direction; cyan: the skin)"),
                    run_dir / "fig14_field_snapshots.png", dpi=100)
     metrics = {
         "mode": model.arm_in_eye.mode,
