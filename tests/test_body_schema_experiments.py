@@ -2,6 +2,7 @@
 Hydra config tree and its metrics point the way the paper says (measured against the
 simulator's ground truth, not only that files exist)."""
 
+import dataclasses
 import json
 
 import pytest
@@ -107,7 +108,6 @@ def test_the_learned_body_schema_is_an_artifact_reused_across_experiments(exp1, 
 def test_the_cache_key_follows_what_he_learns_from_and_not_the_readout():
     """A changed vision setting (it places every touch's teaching field) or learning setting
     re-learns HE; a changed readout setting (mask, TE, TH, the denoising) reads the same HE."""
-    import dataclasses
 
     from torchgf.experiments.body_schema_store import _READOUT_KEYS, learning_key
     from torchgf.experiments.exp3_target_moves import Config
@@ -121,7 +121,8 @@ def test_the_cache_key_follows_what_he_learns_from_and_not_the_readout():
     assert changed("vision", subpixel="none") != base and changed("vision", smoothing_sigma=1.5) != base
     assert changed("model", lr=0.05) != base and changed("model", teaching_sigma_px=3.0) != base
     assert changed("learning", n_events=10) != base and changed("world", skin_noise_std=0.01) != base
-    assert changed("model", mask_sigma_px=8.0, winner_subpixel="none", orientation_floor=0.02) == base
+    readout = dataclasses.replace(cfg.model.readout(), mask_sigma_px=8.0, winner_subpixel="none", orientation_floor=0.02)
+    assert changed("model", readout=readout) == base
     assert set(_READOUT_KEYS) <= {f.name for f in dataclasses.fields(cfg.model)}  # no stale name
 
 
@@ -151,8 +152,10 @@ def test_every_constructor_default_is_the_config_default():
             assert len(values) > 10
             for arg, p in inspect.signature(cls).parameters.items():
                 if arg in values:
-                    default = list(p.default) if isinstance(p.default, tuple) else p.default
-                    assert values[arg] == default, (name, arg)
+                    default, value = (list(p.default) if isinstance(p.default, tuple) else p.default), values[arg]
+                    if dataclasses.is_dataclass(default):  # a nested settings node (the readout's)
+                        default, value = dataclasses.asdict(default), {k: v for k, v in value.items() if k != "_target_"}
+                    assert value == default, (name, arg)
 
 
 def test_figure_orientations_drawn_on_the_truth_branch():

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from torchgf.models.body_schema import BodySchema
+from torchgf.models.peripersonal_readout import ReadoutSettings
 
 H, W, T = 60, 80, 12
 PIVOT = torch.tensor([10.0, 50.0])
@@ -35,8 +36,8 @@ def trained_model(n_events=3000, seed=0, mode="sparse"):
     gen = torch.Generator().manual_seed(seed)
     # the synthetic arm is drawn at half the camera's scale (60 x 80 px, taxels 3 px apart): the
     # filters, the motor code and the mask at about half the camera model's widths
-    model = BodySchema(T, H, W, mode=mode, rank=64, teaching_sigma_px=1.5, motor_sigma_units=1.5, large_filter=5,
-                       mask_sigma_px=6.0, lr=0.2 if mode != "factored" else 0.1)
+    model = BodySchema(T, H, W, mode=mode, rank=64, teaching_sigma_px=1.5, motor_sigma_units=1.5,
+                       readout=ReadoutSettings(large_filter=5, mask_sigma_px=6.0), lr=0.2 if mode != "factored" else 0.1)
     for _ in range(n_events // 50):
         angle = torch.rand(50, generator=gen) * 100
         j = torch.randint(T, (50,), generator=gen)

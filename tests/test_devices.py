@@ -41,10 +41,10 @@ def _gen(seed: int = 0) -> torch.Generator:
 
 
 def _body_schema(device):
-    from torchgf.models import BodySchema
+    from torchgf.models import BodySchema, ReadoutSettings
 
     torch.manual_seed(0)
-    model = BodySchema(3, 12, 16, n_motor_units=10, mask_sigma_px=3.0, device=device)
+    model = BodySchema(3, 12, 16, n_motor_units=10, readout=ReadoutSettings(mask_sigma_px=3.0), device=device)
     angle = torch.tensor([30.0, 60.0])
     target = torch.tensor([[4.0, 5.0], [10.0, 7.0]])
     touch = torch.tensor([[0.0, 0.5, 0.0], [0.0, 0.0, 0.0]])

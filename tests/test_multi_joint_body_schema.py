@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from conftest import tolerance
-from torchgf.models import BodySchema, MultiJointBodySchema
+from torchgf.models import BodySchema, MultiJointBodySchema, ReadoutSettings
 from torchgf.models.multi_joint_body_schema import allot_units, separable_marginals
 
 H, W = 6, 8
@@ -180,11 +180,14 @@ def test_state_dict_round_trip():
                              motor_sigma_units=0.6, motor_truncate=2.0).load_state_dict(model.state_dict())
 
 
-def test_readout_defaults_are_body_schemas():
+def test_shared_defaults_are_body_schemas():
+    """The readout's settings have one home (ReadoutSettings, both models' default); the HE settings the
+    two models share by name take the same values."""
     ours, theirs = inspect.signature(MultiJointBodySchema).parameters, inspect.signature(BodySchema).parameters
-    shared = ("motor_sigma_units", "motor_truncate", "teaching_sigma_px", "target_sigma_px", "mask_sigma_px", "large_filter",
-              "large_threshold", "small_filter", "small_threshold", "touch_threshold", "orientation_floor", "winner_subpixel", "height", "width")
+    assert ours["readout"].default == theirs["readout"].default == ReadoutSettings()
+    shared = ("motor_sigma_units", "motor_truncate", "teaching_sigma_px", "touch_threshold", "height", "width")
     assert {k: ours[k].default for k in shared} == {k: theirs[k].default for k in shared}
+    assert small_model().readout.winner.subpixel == BodySchema(4).readout.winner.subpixel == ReadoutSettings().winner_subpixel
 
 
 def test_relate_reads_a_touch_and_a_target_as_body_schema_does():
@@ -241,7 +244,7 @@ def test_part_copy_is_the_named_parts_alone():
 
 
 def test_denoise_by_part_keeps_a_part_that_peaks_low():
-    model = small_model(large_filter=1, small_filter=1)  # no smoothing on the 6 x 8 field
+    model = small_model(readout=ReadoutSettings(large_filter=1, small_filter=1))  # no smoothing on the 6 x 8 field
     angles = torch.tensor([[50.0, 0.0, 0.0]])
     bump = model.teaching_field(torch.tensor([[1.5, 1.5]]))
     weak = 0.2 * model.teaching_field(torch.tensor([[6.0, 4.0]]))

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from torchgf.experiments import tool_use as U
-from torchgf.models import MultiJointBodySchema
+from torchgf.models import MultiJointBodySchema, ReadoutSettings
 
 H, W = 40, 50
 LINKS = (16.0, 12.0, 5.0)  # px
@@ -104,7 +104,7 @@ class PlanarWorld:
 def learned_model(world, n_events=300):
     parts = {name: (sl.stop - sl.start, tuple(range(k + 1))) for k, (name, sl) in enumerate(world.parts.items())}
     model = MultiJointBodySchema(parts, H, W, joint_ranges_deg=world.joint_ranges_deg, units_by_depth=(12, 6, 4),
-                                 teaching_sigma_px=1.5, mask_sigma_px=3.0, large_filter=3)
+                                 teaching_sigma_px=1.5, readout=ReadoutSettings(mask_sigma_px=3.0, large_filter=3))
     U.learn_from(U.teacher(model), U.touch_events(world, n_events, torch.Generator().manual_seed(0)), 32, "cpu")
     return model
 

@@ -25,8 +25,7 @@ FILE_NAME = "body_schema.pt"
 _LEARNING_KEYS = ("n_events", "p_touch", "batch_size", "touch_max_phi_deg", "touch_threshold", "false_touch_rate")
 # the model's settings that only read the learned HE (denoising, mask, TE, TH) and leave it as it was learned:
 # every other model setting (and any new one) is part of the key
-_READOUT_KEYS = ("target_sigma_px", "mask_sigma_px", "large_filter", "large_threshold", "small_filter",
-                 "small_threshold", "orientation_floor", "winner_subpixel")
+_READOUT_KEYS = ("readout",)
 
 
 def _plain(node) -> dict:

@@ -2,6 +2,7 @@
 
 from torchgf.models.body_schema import BodySchema, PeripersonalReading
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
+from torchgf.models.peripersonal_readout import ReadoutSettings
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 
-__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "SpatialLearningModel", "StepOutput"]
+__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "ReadoutSettings", "SpatialLearningModel", "StepOutput"]

@@ -26,7 +26,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading
+from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading, ReadoutSettings
 from torchgf.nn import GainField, GaussianField2d, GoSignalSGD, PopulationCode
 
 __all__ = ["BodySchema", "PeripersonalReading"]
@@ -48,29 +48,12 @@ class BodySchema(nn.Module):
             Experiment 1 runs (with them its body schema reaches IoU >= 0.7 at 20-100° in 6000 events).
         teaching_sigma_px: the width of the Gaussian field of the touched target that HE learns
             to predict (the desired output D), px: narrow, so that the learned arm is sharp.
-        target_sigma_px: the width of the target's Gaussian field (TE) in TH, px: the product
-            of two Gaussians peaks between their centres, closer to the narrower one, so a
-            wider TE makes the mutual centre (and so the orientation) move toward the arm.
-        mask_sigma_px: the Gaussian 2-D mask around the denoised arm (the peripersonal space's
-            reach), px: 10 px is about 7 cm at the arm (the 32 cm sleeve spans about 48 px).
-        large_filter, large_threshold, small_filter, small_threshold: the denoising of Fig. 7:
-            a mean filter of ``large_filter`` px then a binary threshold at ``large_threshold``
-            times the filtered field's maximum, then a mean filter of ``small_filter`` px and a
-            threshold at ``small_threshold`` (its input is binary). 7 px for the larger: wider than
-            the 6 px gaps between taxel rows the schema is learned at, narrower than the arm.
         touch_threshold: a taxel activation above this is a touch (the go-signal and the
             proximity's confirmation); activations at or below it are read as 0 (which keeps the
             tactile vector sparse). Set it from the skin's noise:
             :meth:`torchgf.sim.skin.Skin.touch_threshold`; 0.05 is the noise-free skin's.
-        orientation_floor: below this proximity no orientation is reported (NaN): 0.01, 1 % of
-            a touch, where the arm's and the target's fields barely overlap.
-        winner_subpixel: TH's mutual centre read to a sub-pixel position (``"gaussian2d"``, the
-            vertex of the 2-D quadratic fitted to the log values of the winner's 3 x 3
-            neighbourhood; ``"gaussian"``, two 1-D fits; see :class:`~torchgf.nn.WinnerTakeAll`),
-            or ``"none"`` (the whole pixel): a whole-pixel centre 1-2 px from the target gives its
-            direction only in 27-45 degree steps, and near an edge of the arm that is not along a
-            pixel axis the product's peak is tilted, which the two 1-D fits miss by up to 0.03 px,
-            a large angle for a mutual centre 0.3 px from the target.
+        readout: the :class:`~torchgf.models.peripersonal_readout.ReadoutSettings` of TE, TH, the
+            mask and the denoising.
 
     Attributes:
         motor: the :class:`PopulationCode` of the angle.
@@ -82,10 +65,8 @@ class BodySchema(nn.Module):
     def __init__(self, n_taxels: int, height: int = 120, width: int = 160, *, n_motor_units: int = 100,
                  motor_low_deg: float = 0.0, motor_high_deg: float = 100.0, motor_sigma_units: float = 2.0,
                  motor_truncate: float = 3.0, mode: str = "sparse", rank: int = 64, lr: float = 0.1,
-                 teaching_sigma_px: float = 2.0, target_sigma_px: float = 4.0, mask_sigma_px: float = 10.0, large_filter: int = 7,
-                 large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
-                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, winner_subpixel: str = "gaussian2d",
-                 device=None, dtype=None) -> None:
+                 teaching_sigma_px: float = 2.0, touch_threshold: float = 0.05,
+                 readout: ReadoutSettings = ReadoutSettings(), device=None, dtype=None) -> None:
         super().__init__()
         if n_taxels < 1:
             raise ValueError(f"n_taxels must be >= 1, got {n_taxels}")
@@ -105,10 +86,7 @@ class BodySchema(nn.Module):
         nn.init.zeros_(self.arm_in_eye.factor_out if mode == "factored" else self.arm_in_eye.weight)
         self.rule = GoSignalSGD(lr=lr)
         self.teaching_field_of = GaussianField2d(height, width, teaching_sigma_px)
-        self.readout = PeripersonalReadout(height, width, target_sigma_px=target_sigma_px, mask_sigma_px=mask_sigma_px,
-                                           large_filter=large_filter, large_threshold=large_threshold,
-                                           small_filter=small_filter, small_threshold=small_threshold,
-                                           orientation_floor=orientation_floor, winner_subpixel=winner_subpixel)
+        self.readout = PeripersonalReadout(height, width, readout)
         self.touch_threshold = float(touch_threshold)
 
     @property

@@ -36,7 +36,7 @@ from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_tensor
 from torchgf.functional._numbers import check_number
-from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading
+from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading, ReadoutSettings
 from torchgf.nn import GaussianField2d, PopulationCode
 from torchgf.nn.learning import go_signal_delta
 
@@ -162,11 +162,9 @@ class MultiJointBodySchema(nn.Module):
         lr: the go-signal SGD learning rate on the unit-length product code: 0.35 is the step
             of BodySchema's (lr 0.1 on a one-joint code of squared norm 3.5).
         teaching_sigma_px: the width of the touched target's Gaussian field HE learns (D), px.
-        target_sigma_px, mask_sigma_px, large_filter, large_threshold, small_filter,
-            small_threshold, orientation_floor, winner_subpixel: the readout's, as :class:`~torchgf.models.BodySchema`'s
-            (the same values, for the same reasons: see there).
         touch_threshold: a taxel activation above this is a touch (the go-signal); activations at
             or below it read as 0. Set it from the skin's noise; 0.05 is the noise-free skin's.
+        readout: the :class:`~torchgf.models.peripersonal_readout.ReadoutSettings`, BodySchema's.
 
     Attributes:
         fields: ``{part: _PartField}``, each with ``codes`` (one PopulationCode per joint) and
@@ -177,10 +175,8 @@ class MultiJointBodySchema(nn.Module):
 
     def __init__(self, parts: dict, height: int = 120, width: int = 160, *, joint_ranges_deg: Sequence[Sequence[float]],
                  units_by_depth: Sequence[int] = (100, 50, 25), motor_sigma_units: float = 2.0, motor_truncate: float = 3.0,
-                 lr: float = 0.35, teaching_sigma_px: float = 2.0, target_sigma_px: float = 4.0, mask_sigma_px: float = 10.0,
-                 large_filter: int = 7, large_threshold: float = 0.5, small_filter: int = 3, small_threshold: float = 0.5,
-                 touch_threshold: float = 0.05, orientation_floor: float = 0.01, winner_subpixel: str = "gaussian",
-                 device=None, dtype=None) -> None:
+                 lr: float = 0.35, teaching_sigma_px: float = 2.0, touch_threshold: float = 0.05,
+                 readout: ReadoutSettings = ReadoutSettings(), device=None, dtype=None) -> None:
         super().__init__()
         if not isinstance(parts, dict) or not parts:
             raise ValueError(f"parts must be a non-empty dict {{name: (n_taxels, joint_indices)}}, got {parts!r}")
@@ -218,10 +214,7 @@ class MultiJointBodySchema(nn.Module):
         self.lr = float(lr)
         self.touch_threshold = float(touch_threshold)
         self.teaching_field_of = GaussianField2d(height, width, teaching_sigma_px)
-        self.readout = PeripersonalReadout(height, width, target_sigma_px=target_sigma_px, mask_sigma_px=mask_sigma_px,
-                                           large_filter=large_filter, large_threshold=large_threshold,
-                                           small_filter=small_filter, small_threshold=small_threshold,
-                                           orientation_floor=orientation_floor, winner_subpixel=winner_subpixel)
+        self.readout = PeripersonalReadout(height, width, readout)
 
     # -- inputs ---------------------------------------------------------------------------------
     @property

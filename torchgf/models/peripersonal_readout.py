@@ -12,12 +12,14 @@ Shapes: fields ``(B, H, W)``; pixel coordinates ``(B, 2)`` as (x, y) = (column, 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import torch
 from torch import Tensor, nn
 
 from torchgf.functional._checks import check_tensor
+from torchgf.functional._numbers import check_number
 from torchgf.nn import GaussianField2d, GaussianMask2d, MeanFieldFilter, WinnerTakeAll
 
 
@@ -47,40 +49,69 @@ class PeripersonalReading(NamedTuple):
     orientation_rad: Tensor
 
 
+@dataclass(frozen=True)
+class ReadoutSettings:
+    """The readout's settings, one value each for every body-schema model
+    (``BodySchema(readout=ReadoutSettings(mask_sigma_px=6.0))``; in a config
+    ``experiment.model.readout.mask_sigma_px=6``).
+
+    Attributes:
+        target_sigma_px: the width of the target's Gaussian field (TE) in TH, px: the product
+            of two Gaussians peaks between their centres, closer to the narrower one, so a
+            wider TE makes the mutual centre (and so the orientation) move toward the arm.
+        mask_sigma_px: the Gaussian 2-D mask around the denoised arm (the peripersonal space's
+            reach), px: 10 px is about 7 cm at the arm (the 32 cm sleeve spans about 48 px).
+        large_filter, large_threshold, small_filter, small_threshold: the denoising of Fig. 7:
+            a mean filter of ``large_filter`` px then a binary threshold at ``large_threshold``
+            times the filtered field's maximum, then a mean filter of ``small_filter`` px and a
+            threshold at ``small_threshold`` (its input is binary). 7 px for the larger: wider than
+            the 6 px gaps between taxel rows the schema is learned at, narrower than the arm.
+        orientation_floor: below this proximity no orientation is reported (NaN): 0.01, 1 % of
+            a touch, where the arm's and the target's fields barely overlap.
+        winner_subpixel: TH's mutual centre read to a sub-pixel position (``"gaussian2d"``, the
+            vertex of the 2-D quadratic fitted to the log values of the winner's 3 x 3
+            neighbourhood; ``"gaussian"``, two 1-D fits; see :class:`~torchgf.nn.WinnerTakeAll`),
+            or ``"none"`` (the whole pixel): a whole-pixel centre 1-2 px from the target gives its
+            direction only in 27-45 degree steps, and near an edge of the arm that is not along a
+            pixel axis the product's peak is tilted, which the two 1-D fits miss by up to 0.03 px,
+            a large angle for a mutual centre 0.3 px from the target.
+    """
+
+    target_sigma_px: float = 4.0
+    mask_sigma_px: float = 10.0
+    large_filter: int = 7
+    large_threshold: float = 0.5
+    small_filter: int = 3
+    small_threshold: float = 0.5
+    orientation_floor: float = 0.01
+    winner_subpixel: str = "gaussian2d"
+
+    def __post_init__(self) -> None:
+        for name in ("large_threshold", "small_threshold", "orientation_floor"):
+            check_number(getattr(self, name), name, low=0.0, high=1.0, high_open=True)
+
+
 class PeripersonalReadout(nn.Module):
     """Denoising, mask, TE and TH over an ``height x width`` visual field.
 
-    Every argument is required: the models that own a readout give their defaults (each
-    documented there), so that a value is written once per model.
-
     Args:
         height, width: the visual field, H x W.
-        target_sigma_px: TE's Gaussian width, px.
-        mask_sigma_px: the Gaussian 2-D mask around the denoised arm, px.
-        large_filter, large_threshold, small_filter, small_threshold: the denoising of Fig. 7 (a
-            mean filter of ``large_filter`` px, a threshold at ``large_threshold`` times the
-            filtered field's maximum, then a mean filter of ``small_filter`` px thresholded at
-            ``small_threshold``).
-        orientation_floor: below this proximity no orientation is reported (NaN).
-        winner_subpixel: TH's winner refinement (:class:`~torchgf.nn.WinnerTakeAll`'s ``subpixel``).
+        settings: the :class:`ReadoutSettings`.
     """
 
-    def __init__(self, height: int, width: int, *, target_sigma_px: float, mask_sigma_px: float, large_filter: int,
-                 large_threshold: float, small_filter: int, small_threshold: float, orientation_floor: float,
-                 winner_subpixel: str) -> None:
+    def __init__(self, height: int, width: int, settings: ReadoutSettings = ReadoutSettings()) -> None:
         super().__init__()
-        for name, v in (("large_threshold", large_threshold), ("small_threshold", small_threshold),
-                        ("orientation_floor", orientation_floor)):
-            if not 0 <= v < 1:
-                raise ValueError(f"{name} must lie in [0, 1), got {v}")
+        if not isinstance(settings, ReadoutSettings):
+            raise TypeError(f"settings must be a ReadoutSettings, got {settings!r}")
+        self.settings = settings
         self.height, self.width = int(height), int(width)
-        self.target_field_of = GaussianField2d(height, width, target_sigma_px)
-        self.mask = GaussianMask2d(mask_sigma_px)
-        self.large = MeanFieldFilter(large_filter, threshold=None)
-        self.large_threshold = float(large_threshold)
-        self.small = MeanFieldFilter(small_filter, threshold=small_threshold)
-        self.winner = WinnerTakeAll("hard", subpixel=winner_subpixel)
-        self.orientation_floor = float(orientation_floor)
+        self.target_field_of = GaussianField2d(height, width, settings.target_sigma_px)
+        self.mask = GaussianMask2d(settings.mask_sigma_px)
+        self.large = MeanFieldFilter(settings.large_filter, threshold=None)
+        self.large_threshold = float(settings.large_threshold)
+        self.small = MeanFieldFilter(settings.small_filter, threshold=settings.small_threshold)
+        self.winner = WinnerTakeAll("hard", subpixel=settings.winner_subpixel)
+        self.orientation_floor = float(settings.orientation_floor)
 
     def denoise(self, field: Tensor) -> Tensor:
         """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``.
