@@ -62,6 +62,7 @@ from tqdm import tqdm
 from torchgf.experiments import sensed_stream as sensed
 from torchgf.experiments.io import atomic_savefig
 from torchgf.experiments.sensed_stream import CHUNK
+from torchgf.functional._checks import check_finite
 from torchgf.functional.place_cells import population_vector
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 from torchgf.sim.exploration import RandomExploration
@@ -144,7 +145,10 @@ def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: boo
     grow). Returns exploration statistics."""
     dev = model.gabor.kernels.device
     positions = phase["odometry"][:, :2].to(dev)
-    features, proximity, brightness = (phase[k].to(dev) for k in ("features", "proximity", "brightness"))
+    features, proximity = (phase[k].to(dev) for k in ("features", "proximity"))
+    for name, x in (("features", features), ("proximity", proximity), ("odometry", positions)):
+        check_finite(x, name)  # once for the phase: the steps below do not check again
+    brightness = phase["brightness"].tolist()
     snap, n = 0, cfg.views_per_place
     new = phase["new_location"].tolist()
     for t in tqdm(range(len(new)), desc="exploration", leave=False, disable=not progress):
@@ -152,7 +156,7 @@ def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: boo
             model.create_place(phase["snapshot_features"][snap:snap + n].to(dev),
                                phase["snapshot_proximity"][snap:snap + n].to(dev), positions[t])
             snap += n
-        model.explore_step(features[t:t + 1], proximity[t:t + 1], float(brightness[t]), positions[t])
+        model.explore_step(features[t:t + 1], proximity[t:t + 1], brightness[t], positions[t], check=False)
     mask = phase["new_location"]
     err = (phase["pose"][mask, :2] - phase["odometry"][mask, :2]).norm(dim=-1)
     return {"odometry_positions": positions, "place_centre_error_m": float(err.mean()),
@@ -165,12 +169,15 @@ def learn_gates(cfg: Config, model: SpatialLearningModel, phase: dict, gen: torc
     """Phase 2 on the sensed gate-learning ``phase`` (the lights switched with probability P_L):
     the model's step for the whole phase at once, then the gating network learns step by step."""
     out = _batched_step(model, phase)
-    positions = phase["odometry"][:, None, :2].to(out.gates.device)
+    positions = phase["odometry"][:, :2].to(out.gates.device)
     rewards, gates = [], []
-    for t in tqdm(range(out.gates.shape[0]), desc="gate learning", leave=False, disable=not progress):
-        g, _, q = model.learn_from(StepOutput(*(x[t:t + 1] for x in out)), gen, position=positions[t])
-        rewards.append(q)
-        gates.append(g)
+    with tqdm(total=out.gates.shape[0], desc="gate learning", leave=False, disable=not progress) as bar:
+        for i in range(0, out.gates.shape[0], CHUNK):
+            g, _, q = model.learn_sequence(StepOutput(*(x[i:i + CHUNK] for x in out)), gen,
+                                           position=positions[i:i + CHUNK])
+            rewards.append(q)
+            gates.append(g)
+            bar.update(g.shape[0])
     return {"reward": torch.cat(rewards).cpu(), "gates": torch.cat(gates).cpu(), "light": phase["light_on"]}
 
 

@@ -14,7 +14,7 @@ from torch import Tensor
 
 from torchgf.functional._checks import check_tensor
 
-__all__ = ["hebbian_update", "reward_modulated_hebbian_update", "weighted_mean_rate"]
+__all__ = ["hebbian_update", "reward_modulated_hebbian_update", "synaptic_weighted_mean", "weighted_mean_rate"]
 
 
 def hebbian_update(weight: Tensor, pre: Tensor, post: Tensor) -> Tensor:
@@ -75,5 +75,20 @@ def weighted_mean_rate(pre_rates: Tensor, index: Tensor, weight: Tensor) -> Tens
     b, (n, k) = pre_rates.shape[0], index.shape
     if n == 0:
         return pre_rates.new_zeros(b, 0)
+    return synaptic_weighted_mean(pre_rates.index_select(1, index.reshape(-1)).view(b, n, k), weight)
+
+
+def synaptic_weighted_mean(pre: Tensor, weight: Tensor) -> Tensor:
+    r"""Eq. (3) from the presynaptic rate at every synapse: ``(B, N, K), (N, K) -> (B, N)``.
+
+    :func:`weighted_mean_rate` after its gather; a learning step that gathers the rates once for
+    the rule (:func:`hebbian_update` takes the same ``(B, N, K)``) reads the rates from it too.
+
+    Args:
+        pre: ``(B, N, K)`` the presynaptic rate at each of the K synapses of each of N cells.
+        weight: ``(N, K)`` non-negative weights (a cell whose weights sum to zero has rate 0).
+    Returns:
+        ``(B, N)``.
+    """
     norm = weight / weight.sum(-1, keepdim=True).clamp_min(1e-12)
-    return (pre_rates.index_select(1, index.reshape(-1)).view(b, n, k) * norm).sum(-1)
+    return (pre * norm).sum(-1)

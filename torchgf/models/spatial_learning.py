@@ -196,15 +196,24 @@ class SpatialLearningModel(nn.Module):
             self.place_cells.create(vc[s], tc[s], position)
 
     @torch.no_grad()
-    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor, *,
+                     check: bool = True) -> None:
         """Hebbian learning at one exploration step (batch of 1): the allothetic synapses learn
         eq. (2) with the idiothetic code at ``position`` ``(2,)`` (m) as postsynaptic rate, the SC
-        creates cells and learns."""
+        creates cells and learns.
+
+        Non-finite ``features``, ``proximity`` or ``position`` are refused before any weight moves,
+        once here (the populations below do not check again); ``check=False`` skips that for a
+        caller that checked the whole stream at once.
+        """
+        if check:
+            for name, x in (("features", features), ("proximity", proximity), ("position", position)):
+                check_finite(x, name)
         vc = self.view_cells(features)
         tc = self.tactile_cells(proximity)
         post = F.idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
-        self.place_cells.learn_(vc, tc, post)
-        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
+        self.place_cells.learn_(vc, tc, post, check=False)
+        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()), check=False)
 
     # -- localisation ----------------------------------------------------------------------------
     def _check_sensory(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> None:
@@ -285,20 +294,51 @@ class SpatialLearningModel(nn.Module):
 
         While the gates learn nothing else does, so ``out`` may come from one batched :meth:`step`
         over a whole stream, sliced per time step: its gates are recomputed here from its inputs with
-        the current weights (the gates must learn one step at a time).
+        the current weights (the gates must learn one step at a time; :meth:`learn_sequence` does that).
         """
-        out = out._replace(gates=self.gating(out.inputs))
-        emitted = self.gating.explore(out.gates, generator)
-        if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's, then the noise-free one
+        if not self.unperturbed_baseline:
+            return self._learn_rows(out.inputs, out.visual_term, out.tactile_term, position, generator)
+        # rate both codes in one read-out: exploration's rows, then the noise-free ones
+        return self._learn_rows(out.inputs, out.visual_term.repeat(2, 1), out.tactile_term.repeat(2, 1),
+                                None if position is None else position.repeat(2, 1), generator)
+
+    @torch.no_grad()
+    def learn_sequence(self, out: StepOutput, generator: torch.Generator | None = None,
+                       position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`learn_from` for each row of ``out`` in turn, ``(T, ...)``, one update per row
+        (``position``: ``(T, 2)``, m); returns the stacked gates ``(T, 2)``, emitted gates and
+        quality signals ``(T,)``.
+
+        The same updates as calling :meth:`learn_from` row by row, bit for bit; the rows that the
+        unperturbed baseline rates twice are laid out once for the whole sequence.
+        """
+        visual, tactile = out.visual_term, out.tactile_term
+        if self.unperturbed_baseline:  # row t of the sequence at rows 2t and 2t + 1
+            visual, tactile = visual.repeat_interleave(2, 0), tactile.repeat_interleave(2, 0)
+            position = None if position is None else position.repeat_interleave(2, 0)
+        k = 2 if self.unperturbed_baseline else 1
+        rows = [self._learn_rows(out.inputs[t:t + 1], visual[k * t:k * t + k], tactile[k * t:k * t + k],
+                                 None if position is None else position[k * t:k * t + k], generator)
+                for t in range(out.inputs.shape[0])]
+        return tuple(torch.cat(x) for x in zip(*rows)) if rows else tuple(out.gates[:0] for _ in range(2)) + (
+            out.gates.new_zeros(0),)
+
+    def _learn_rows(self, inputs: Tensor, visual_term: Tensor, tactile_term: Tensor, position: Tensor | None,
+                    generator: torch.Generator | None) -> tuple[Tensor, Tensor, Tensor]:
+        """One update from ``inputs`` ``(B, 5)``; the terms (and positions) hold the B rows twice,
+        exploration's then the noise-free ones, with the unperturbed baseline, else once."""
+        gates = self.gating(inputs)
+        emitted = self.gating.explore(gates, generator)
+        if self.unperturbed_baseline:
             b = emitted.shape[0]
-            both = self.code_quality(self.place_code(out._replace(
-                visual_term=out.visual_term.repeat(2, 1), tactile_term=out.tactile_term.repeat(2, 1)),
-                torch.cat([emitted, out.gates])), None if position is None else position.repeat(2, 1))
+            both = self.code_quality(F.allothetic_place_rate(visual_term, tactile_term, torch.cat([emitted, gates])),
+                                     position)
             reward, baseline = both[:b], both[b:]
         else:
-            reward, baseline = self.code_quality(self.place_code(out, emitted), position), None
-        self.gating.learn_(out.inputs, emitted, reward, out.gates, baseline)
-        return out.gates, emitted, reward
+            reward = self.code_quality(F.allothetic_place_rate(visual_term, tactile_term, emitted), position)
+            baseline = None
+        self.gating.learn_(inputs, emitted, reward, gates, baseline)
+        return gates, emitted, reward
 
     # -- calibration of eq. (6) ------------------------------------------------------------------
     @torch.no_grad()

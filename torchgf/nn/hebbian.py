@@ -20,7 +20,8 @@ from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
 from torchgf.functional._numbers import check_number
-from torchgf.functional.hebbian import hebbian_update, reward_modulated_hebbian_update, weighted_mean_rate
+from torchgf.functional.hebbian import (hebbian_update, reward_modulated_hebbian_update, synaptic_weighted_mean,
+                                       weighted_mean_rate)
 
 __all__ = [
     "FusedWeightedMean",
@@ -209,8 +210,14 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self.check_pre(pre_rates)
         return weighted_mean_rate(pre_rates, self.pre_index[: self._n], self.weight[: self._n])
 
+    def gathered_mean(self, gathered: Tensor) -> Tensor:
+        """Eq. (3) from :meth:`gather`'s ``(B, N, K)`` output: ``(B, N)``, what :meth:`weighted_mean`
+        gives for the same rates (a learning step gathers once for the rate and the rule)."""
+        return synaptic_weighted_mean(gathered, self.weight[: self._n])
+
     @torch.no_grad()
-    def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
+    def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, check: bool = True,
+               gathered: Tensor | None = None) -> None:
         """Apply eq. (2) in place, averaged over the batch; non-finite rates are refused before any
         weight moves.
 
@@ -218,6 +225,9 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             pre_rates: ``(B, M)`` presynaptic rates.
             post_rates: ``(B, N)`` postsynaptic rates.
             lr: the learning rate ``eta`` (finite, >= 0).
+            check: ``False`` skips the value check of the rates, for a caller that checked what
+                they come from once at its own entry (the superior colliculus, the place cells).
+            gathered: ``self.gather(pre_rates)`` when the caller has it already.
         """
         n = self._n
         check_number(lr, "lr", low=0.0)
@@ -226,9 +236,10 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         check_tensor(post_rates, "post_rates", ndim=2, dims="(B, N)")
         if post_rates.shape[1] != n or post_rates.shape[0] != pre_rates.shape[0]:
             raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
-        check_finite(post_rates, "post_rates")
-        check_finite(pre_rates, "pre_rates")
-        pre = self.gather(pre_rates)  # (B, N, K)
+        if check:
+            check_finite(post_rates, "post_rates")
+            check_finite(pre_rates, "pre_rates")
+        pre = self.gather(pre_rates) if gathered is None else gathered  # (B, N, K)
         w = self.weight[:n]
         dw = hebbian_update(w, pre, post_rates.to(w.dtype)).mul_(self.mask[:n])
         w.add_(dw, alpha=lr / pre_rates.shape[0])

@@ -196,15 +196,16 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         return row
 
     @torch.no_grad()
-    def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
+    def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor, *, check: bool = True) -> None:
         """Eq. (2) on both synapse groups, with ``post_rates`` ``(B, N)`` as postsynaptic activity
         (during exploration: the idiothetic place code). Non-finite rates are refused before any
-        weight moves."""
+        weight moves (once, here; ``check=False`` skips that for a caller that checked them)."""
         for name, rates in (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)):
             check_tensor(rates, name, ndim=2, dims="(B, N)")
-            check_finite(rates, name)
-        self.visual.learn_(vc_rates, post_rates, self.lr)
-        self.tactile.learn_(tc_rates, post_rates, self.lr)
+            if check:
+                check_finite(rates, name)
+        self.visual.learn_(vc_rates, post_rates, self.lr, check=False)
+        self.tactile.learn_(tc_rates, post_rates, self.lr, check=False)
 
     def extra_repr(self) -> str:
         return f"lr={self.lr}, n_cells={self.n_cells}"

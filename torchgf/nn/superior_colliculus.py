@@ -66,10 +66,17 @@ class UnimodalCells(nn.Module):
         """Create a cell linked to the most active sensory cells of ``sensory_rates`` ``(M,)``."""
         return self.synapses.connect(sensory_rates)
 
-    def learn_(self, sensory_rates: Tensor, lr: float) -> Tensor:
-        """Eq. (2) with the cells' own rates as postsynaptic activity; returns those rates ``(B, N)``."""
-        rates = self(sensory_rates)
-        self.synapses.learn_(sensory_rates, rates, lr)
+    def learn_(self, sensory_rates: Tensor, lr: float, *, check: bool = True) -> Tensor:
+        """Eq. (2) with the cells' own rates as postsynaptic activity; returns those rates ``(B, N)``
+        (non-finite rates are refused before any weight moves; ``check=False`` skips that for a
+        caller that checked them)."""
+        check_tensor(sensory_rates, "sensory_rates", ndim=2, dims="(B, M)")
+        if check:
+            check_finite(sensory_rates, "sensory_rates")
+        synapses = self.synapses
+        gathered = synapses.gather(sensory_rates)  # read once, for the rates and for the rule
+        rates = synapses.gathered_mean(gathered)
+        synapses.learn_(sensory_rates, rates, lr, check=False, gathered=gathered)
         return rates
 
 
@@ -112,14 +119,20 @@ class MultimodalCells(nn.Module):
         assert i == j
         return i
 
-    def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float) -> Tensor:
+    def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float, *, check: bool = True) -> Tensor:
         """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity
-        (non-finite rates are refused before any weight moves)."""
-        check_finite(uv_rates, "uv_rates")
-        check_finite(ut_rates, "ut_rates")
-        rates = self(uv_rates, ut_rates)
-        self.visual.learn_(uv_rates, rates, lr)
-        self.tactile.learn_(ut_rates, rates, lr)
+        (non-finite rates are refused before any weight moves; ``check=False`` skips that for a
+        caller that checked them)."""
+        check_tensor(uv_rates, "uv_rates", ndim=2, dims="(B, N_uv)")
+        check_tensor(ut_rates, "ut_rates", ndim=2, dims="(B, N_ut)")
+        if check:
+            check_finite(uv_rates, "uv_rates")
+            check_finite(ut_rates, "ut_rates")
+        visual, tactile = self.visual, self.tactile
+        uv_at_synapses, ut_at_synapses = visual.gather(uv_rates), tactile.gather(ut_rates)
+        rates = multimodal_rate(visual.gathered_mean(uv_at_synapses), tactile.gathered_mean(ut_at_synapses), self.k)
+        visual.learn_(uv_rates, rates, lr, check=False, gathered=uv_at_synapses)
+        tactile.learn_(ut_rates, rates, lr, check=False, gathered=ut_at_synapses)
         return rates
 
 
@@ -182,7 +195,8 @@ class SuperiorColliculus(nn.Module):
         return SuperiorColliculusActivity(uv, ut, self.multimodal(uv, ut))
 
     @torch.no_grad()
-    def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float) -> bool:
+    def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float, *,
+                check: bool = True) -> bool:
         """One exploration step for one sample: create cells on strong simultaneous input, then learn.
 
         Args:
@@ -190,13 +204,16 @@ class SuperiorColliculus(nn.Module):
             tc_rates: ``(N_tc,)`` tactile-cell rates.
             visual_strength: the visual input strength (mean image brightness, ``[0, 1]``).
             tactile_strength: the tactile input strength (largest scaled proximity, ``[0, 1]``).
+            check: ``False`` skips the value check of the rates (the one check of this step: the
+                populations below do not check again), for a caller that checked their source.
         Returns:
             whether new UV, UT and MM cells were created.
         """
         check_tensor(vc_rates, "vc_rates", ndim=1, dims="(N_vc,)")
         check_tensor(tc_rates, "tc_rates", ndim=1, dims="(N_tc,)")
-        check_finite(vc_rates, "vc_rates")
-        check_finite(tc_rates, "tc_rates")
+        if check:
+            check_finite(vc_rates, "vc_rates")
+            check_finite(tc_rates, "tc_rates")
         created = False
         if (visual_strength > self.visual_threshold and tactile_strength > self.tactile_threshold
                 and vc_rates.numel() and tc_rates.numel()):
@@ -209,9 +226,9 @@ class SuperiorColliculus(nn.Module):
                 self.multimodal.create(uv, ut)
                 created = True
         if self.multimodal.n_cells:
-            uv = self.unimodal_visual.learn_(vc_rates[None], self.lr)
-            ut = self.unimodal_tactile.learn_(tc_rates[None], self.lr)
-            self.multimodal.learn_(uv, ut, self.lr)
+            uv = self.unimodal_visual.learn_(vc_rates[None], self.lr, check=False)
+            ut = self.unimodal_tactile.learn_(tc_rates[None], self.lr, check=False)
+            self.multimodal.learn_(uv, ut, self.lr, check=False)
         return created
 
     def extra_repr(self) -> str:
