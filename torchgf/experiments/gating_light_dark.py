@@ -67,7 +67,8 @@ from torchgf.functional.place_cells import population_vector
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 from torchgf.sim.exploration import RandomExploration
 from torchgf.sim.image_sensor import ImageSensor
-from torchgf.sim.khepera_world import KheperaWorld
+from torchgf.sim.khepera_world import WORLD_VERSION, KheperaWorld
+from torchgf.sim.recording import check_recording
 
 #: The fixed weightings ``(g_VC, g_TC)`` the learned gate is compared with.
 FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal": (0.5, 0.5)}
@@ -210,21 +211,26 @@ def _settings(cfg: Config) -> dict:
                                              "light_switch_probability")}}
 
 
-def sensed_stream(cfg: Config, world, model: SpatialLearningModel, seed: int) -> dict:
-    """The run's sensed stream: from the replay's cache when it holds one, else collected from
-    ``world``. With ``sensed_cache`` a collected stream is cached beside its recording: a replay's,
-    and a live run's that records (its stream is the one a replay of the recording senses)."""
+def sensed_stream(cfg: Config, model: SpatialLearningModel, seed: int) -> dict:
+    """The run's sensed stream: from the replay's cache when it holds one (then no world is built:
+    neither PyBullet nor the recording's payload is read, only its header is checked), else
+    collected from the world of ``cfg``. With ``sensed_cache`` a collected stream is cached beside
+    its recording: a replay's, and a live run's that records (its stream is the one a replay of
+    the recording senses)."""
     source = cfg.replay if cfg.replay is not None else cfg.record
     key = dict(seed=seed, settings=_settings(cfg), model=model)
     cache = sensed.cache_path(cfg.replay, **key) if cfg.replay is not None and cfg.sensed_cache else None
     stream = sensed.load_cache(cache) if cache is not None else None
-    if stream is None:
+    if stream is not None:
+        check_recording(cfg.replay, world_version=WORLD_VERSION)  # the key holds its hash: no truncated file
+        return stream
+    with make_world(cfg, seed) as world:
         policy = instantiate(cfg.exploration)(world.robot, seed=world.exploration_seed)
         stream = sensed.collect(cfg, world, model, policy, seed, cfg.progress)
         if cfg.record is not None:
             world.save_recording(cfg.record)
-        if source is not None and cfg.sensed_cache:
-            sensed.save_cache(sensed.cache_path(source, **key), stream)
+    if source is not None and cfg.sensed_cache:
+        sensed.save_cache(sensed.cache_path(source, **key), stream)
     return stream
 
 
@@ -273,10 +279,10 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     from torchgf.plotting import gating as plots
     _check_config(cfg)
     run_dir = Path(run_dir)
-    with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
+    with _torch_threads(cfg.threads), torch.no_grad():
         gen = torch.Generator(device=device).manual_seed(seed)
         model = make_model(cfg, device)
-        stream = sensed_stream(cfg, world, model, seed)
+        stream = sensed_stream(cfg, model, seed)
         explored = explore(cfg, model, stream["explore"], cfg.progress)
         reward_constants = model.calibrate_reward(explored["odometry_positions"])
         learned = learn_gates(cfg, model, stream["learn"], gen, cfg.progress)
@@ -300,14 +306,14 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     })
 
     n = min(cfg.figure_steps, cfg.eval_steps)
-    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=world.dt, signal=model.quality)
+    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=cfg.world.dt, signal=model.quality)
     atomic_savefig(fig, run_dir / "fig3_gates.png", dpi=110)
     plots.close(fig)
     fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
     atomic_savefig(fig, run_dir / "gate_learning.png", dpi=110)
     plots.close(fig)
     fig = plots.localisation(metrics["localisation_error_m"], evals["light"], model.place_cells.active_centres.cpu(),
-                             arena_size=world.arena_size, obstacle=(*world.object_center, *world.object_size))
+                             arena_size=cfg.world.arena_size, obstacle=(*cfg.world.object_center, *cfg.world.object_size))
     atomic_savefig(fig, run_dir / "localisation.png", dpi=110)
     plots.close(fig)
     return metrics

@@ -192,8 +192,7 @@ class SpatialLearningModel(nn.Module):
         vc = self.view_cells(features)
         tc = self.tactile_cells(proximity)
         self.path_integration.create(position)
-        for s in range(features.shape[0]):
-            self.place_cells.create(vc[s], tc[s], position)
+        self.place_cells.create(vc, tc, position)
 
     @torch.no_grad()
     def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor, *,

@@ -156,38 +156,42 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self._n_pre = 0
 
     @torch.no_grad()
-    def connect(self, pre_rates: Tensor) -> int:
+    def connect(self, pre_rates: Tensor) -> int | list[int]:
         """Create a cell linked to the most active presynaptic cells; return its index.
 
         Args:
-            pre_rates: ``(M,)`` the presynaptic rates now (M >= 1).
+            pre_rates: ``(M,)`` the presynaptic rates now (M >= 1), or ``(S, M)``: S cells at once,
+                exactly as S calls would make them (returns the list of their indices).
         """
-        check_tensor(pre_rates, "pre_rates", ndim=1, dims="(M,)")
+        check_tensor(pre_rates, "pre_rates", ndim=(1, 2), dims="(M,) or (S, M)")
         if pre_rates.device != self.weight.device:
             raise ValueError(f"pre_rates is on {pre_rates.device} but the synapses are on {self.weight.device}; move one of them")
         check_floating(pre_rates, "pre_rates")
         check_finite(pre_rates, "pre_rates")
-        if pre_rates.shape[0] == 0:
+        if pre_rates.shape[-1] == 0:
             raise ValueError("pre_rates is empty: there is no presynaptic cell to connect to")
-        k = min(self.fan_in, pre_rates.shape[0])
-        rates, index = torch.topk(pre_rates, k)
+        rows = pre_rates[None] if pre_rates.ndim == 1 else pre_rates
+        k = min(self.fan_in, rows.shape[1])
+        rates, index = torch.topk(rows, k)  # (S, k), each row sorted: the kept synapses are a prefix
         keep = rates > self.min_rate
-        if not bool(keep.any()):  # nothing above min_rate: connect to the single most active cell
-            keep[0] = True
-        row = self._n
-        if row >= self.capacity:
-            self._grow_buffers(2 * self.capacity)
-        self.pre_index[row].zero_()
-        self.weight[row].zero_()
-        self.mask[row].zero_()
-        n_keep = int(keep.sum())
-        self.pre_index[row, :n_keep] = index[keep]
-        self.weight[row, :n_keep] = rates[keep].to(self.weight.dtype)
-        self.mask[row, :n_keep] = True
+        keep[:, 0] |= ~keep.any(1)  # nothing above min_rate: connect to the single most active cell
+        first, needed = self._n, self._n + rows.shape[0]
+        if needed > self.capacity:
+            capacity = self.capacity
+            while capacity < needed:
+                capacity *= 2
+            self._grow_buffers(capacity)
+        new = slice(first, needed)
+        self.pre_index[new].zero_()
+        self.weight[new].zero_()
+        self.mask[new].zero_()
+        self.pre_index[new, :k] = torch.where(keep, index, 0)
+        self.weight[new, :k] = torch.where(keep, rates.to(self.weight.dtype), 0.0)
+        self.mask[new, :k] = keep
         self._n_pre = max(self._n_pre, int(index[keep].max()) + 1)
-        self._n = row + 1
+        self._n = needed
         self.n_active.fill_(self._n)
-        return row
+        return first if pre_rates.ndim == 1 else list(range(first, needed))
 
     def check_pre(self, pre_rates: Tensor, name: str = "pre_rates") -> None:
         """Shape, dtype and device of presynaptic rates ``(B, M)`` (no value check: no host sync)."""

@@ -183,17 +183,27 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         return F.allothetic_place_rate(visual, tactile, gates.to(visual.dtype))
 
     @torch.no_grad()
-    def create(self, vc_rates: Tensor, tc_rates: Tensor, centre: Tensor) -> int:
+    def create(self, vc_rates: Tensor, tc_rates: Tensor, centre: Tensor) -> int | list[int]:
         """Create a place cell linked to the most active view cells ``(N_vc,)`` and tactile cells
-        ``(N_tc,)``, with field centre ``centre`` ``(2,)`` (m); return its index."""
+        ``(N_tc,)``, with field centre ``centre`` ``(2,)`` (m); return its index. With rates
+        ``(S, N_vc)`` and ``(S, N_tc)``: S cells sharing the centre, as S calls would make them
+        (returns their indices)."""
         check_tensor(centre, "centre", ndim=1, last=2, dims="(2,)")
         check_finite(centre, "centre")
-        row = self.visual.connect(vc_rates)
+        if vc_rates.ndim != tc_rates.ndim or (vc_rates.ndim == 2 and vc_rates.shape[0] != tc_rates.shape[0]):
+            raise ValueError(f"vc_rates and tc_rates must both be (N,) or (S, N) with one S, got shapes "
+                             f"{tuple(vc_rates.shape)} and {tuple(tc_rates.shape)}")
+        rows = self.visual.connect(vc_rates)
         self.tactile.connect(tc_rates)
-        if row >= self.centres.shape[0]:
-            self._grow_buffers(max(2 * self.centres.shape[0], row + 1))
-        self.centres[row] = centre.to(self.centres.dtype)
-        return row
+        last = rows if isinstance(rows, int) else rows[-1]
+        if last >= self.centres.shape[0]:
+            capacity = self.centres.shape[0]
+            while capacity <= last:
+                capacity *= 2
+            self._grow_buffers(capacity)
+        first = rows if isinstance(rows, int) else rows[0]
+        self.centres[first:last + 1] = centre.to(self.centres.dtype)
+        return rows
 
     @torch.no_grad()
     def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor, *, check: bool = True) -> None:

@@ -25,7 +25,7 @@ import numpy as np
 
 from torchgf._io import atomic_save
 
-__all__ = ["FORMAT_VERSION", "Recording", "RecordingError", "read_recording", "recording_from_events",
+__all__ = ["FORMAT_VERSION", "Recording", "RecordingError", "check_recording", "read_recording", "recording_from_events",
            "recording_header", "write_recording"]
 
 MAGIC = b"TORCHGF-RECORDING\n"
@@ -140,6 +140,33 @@ def recording_header(path: str | Path) -> dict:
         return _parse_header(path, start + f.read(int.from_bytes(start[len(MAGIC):], "little") if complete else 0))[0]
 
 
+def _check_header(path: Path, header: dict, offset: int, file_size: int, world_version: int) -> None:
+    """The checks of a recording that need no payload: format and world version, and the size."""
+    if header.get("format_version") != FORMAT_VERSION:
+        raise RecordingError(f"{path} has format version {header.get('format_version')}, this torchgf reads "
+                             f"version {FORMAT_VERSION}")
+    if header.get("world_version") != world_version:
+        raise RecordingError(f"{path} was recorded by world version {header.get('world_version')}, this world is "
+                             f"version {world_version}: record it again")
+    expected = offset + sum(int(np.prod(spec["shape"])) * np.dtype(spec["dtype"]).itemsize
+                            for spec in header["arrays"].values())
+    if file_size != expected:
+        raise RecordingError(f"{path} is truncated or padded: expected {expected} bytes, the file has {file_size}")
+
+
+def check_recording(path: str | Path, *, world_version: int) -> dict:
+    """The header of the recording at ``path`` after every check :func:`read_recording` makes
+    except the payload's hash (format and world version, truncation), without reading the
+    payload: for a caller that replays a stream derived from the recording and keyed by its hash."""
+    path = Path(path)
+    header = recording_header(path)
+    with open(path, "rb") as f:
+        start = f.read(len(MAGIC) + 8)
+    offset = len(start) + int.from_bytes(start[len(MAGIC):], "little")
+    _check_header(path, header, offset, path.stat().st_size, world_version)
+    return header
+
+
 def read_recording(path: str | Path, *, world_version: int) -> Recording:
     """Read and verify a recording written by :func:`write_recording` for ``world_version``."""
     path = Path(path)
@@ -147,17 +174,8 @@ def read_recording(path: str | Path, *, world_version: int) -> Recording:
         raise RecordingError(f"no recording at {path}")
     data = path.read_bytes()
     header, offset = _parse_header(path, data)
-    if header.get("format_version") != FORMAT_VERSION:
-        raise RecordingError(f"{path} has format version {header.get('format_version')}, this torchgf reads "
-                             f"version {FORMAT_VERSION}")
-    if header.get("world_version") != world_version:
-        raise RecordingError(f"{path} was recorded by world version {header.get('world_version')}, this world is "
-                             f"version {world_version}: record it again")
+    _check_header(path, header, offset, len(data), world_version)
     arrays = {}
-    expected = offset + sum(int(np.prod(spec["shape"])) * np.dtype(spec["dtype"]).itemsize
-                            for spec in header["arrays"].values())
-    if len(data) != expected:
-        raise RecordingError(f"{path} is truncated or padded: expected {expected} bytes, the file has {len(data)}")
     digest = hashlib.sha256(memoryview(data)[offset:])
     if digest.hexdigest() != header["sha256"]:
         raise RecordingError(f"{path}: the payload's SHA-256 does not match its header (a corrupted file)")
