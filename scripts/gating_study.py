@@ -13,6 +13,17 @@
     gives from the inverse mean squared errors of vision-only and touch-only decoding. Writes
     ``DIR/cue_combination.json`` (the points and their Pearson correlation) and ``.png``.
 
+``python scripts/gating_study.py touch-aliasing --out DIR [--seed 0]``
+    what a contact tells about position, per illumination, on the seed's recording (replayed
+    from its sensed cache: exploration only, no gate learning, since the touch-only code does not
+    depend on the gates): at each border step of the evaluation, which obstacle the robot is at
+    (one of the four boards or the object, nearest to its true position) against the obstacle
+    nearest to the field centre of the best-matching tactile cell (the cell whose stored contact
+    pattern is closest, eq. 1); their agreement against the agreement by chance and their mutual
+    information (bits); and the spread (m) of the field centres of the place cells the touch-only
+    code activates above half its peak, against the vision-only and idiothetic codes'. Writes
+    ``DIR/touch_aliasing.json``.
+
 Every run is a normal ``torchgf experiment=gating_light_dark`` run (its folder under ``DIR`` has
 ``metrics.json`` and the figures); ``--debug`` uses the debug config (a few minutes in all);
 further ``--override key=value`` pairs go to every run.
@@ -156,10 +167,90 @@ def cue_combination(args) -> None:
     print(f"{len(good)} points, Pearson r = {r}")
 
 
+def _nearest_obstacle(xy, half: float, object_center, object_size):
+    """``(T,)`` long: the obstacle nearest to each position ``xy (T, 2)`` (m): 0..3 the boards at
+    x = +half, y = +half, x = -half, y = -half, 4 the object (when it has a size)."""
+    import torch
+
+    x, y = xy[:, 0], xy[:, 1]
+    d = [half - x, half - y, half + x, half + y]
+    if object_size[0] > 0 and object_size[1] > 0:
+        dx = ((x - object_center[0]).abs() - object_size[0] / 2).clamp_min(0)
+        dy = ((y - object_center[1]).abs() - object_size[1] / 2).clamp_min(0)
+        d.append(torch.hypot(dx, dy))
+    return torch.stack(d, -1).argmin(-1)
+
+
+def _agreement(a, b, n: int) -> dict:
+    """Agreement of two labelings ``(T,)`` in ``0..n-1``: the share of equal labels, the share
+    expected if they were independent, and their mutual information and ``a``'s entropy (bits)."""
+    import torch
+
+    joint = torch.zeros(n, n, dtype=torch.float64)
+    joint.index_put_((a, b), torch.ones(a.shape[0], dtype=torch.float64), accumulate=True)
+    joint /= joint.sum()
+    pa, pb = joint.sum(1), joint.sum(0)
+    nz = joint > 0
+    mi = float((joint[nz] * (joint[nz] / (pa[:, None] * pb[None])[nz]).log2()).sum())
+    entropy = float(-(pa[pa > 0] * pa[pa > 0].log2()).sum())
+    return {"same": float(joint.diagonal().sum()), "same_by_chance": float((pa * pb).sum()),
+            "mutual_information_bits": mi, "entropy_bits": entropy,
+            "share_at": [float(v) for v in pa], "share_matched": [float(v) for v in pb]}
+
+
+def touch_aliasing(args) -> None:
+    import torch
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_light_dark import explore, make_model, sensed_stream
+    from torchgf.experiments.sensed_stream import CHUNK
+    from torchgf.functional.place_cells import place_code_spread
+
+    out = Path(args.out)
+    overrides = _stream_overrides(out, args.seed, list(args.base))
+    if "experiment.record" in overrides[-1]:
+        run_once(out / "record", overrides)  # the seed's recording (and its sensed cache) first
+        overrides = _stream_overrides(out, args.seed, list(args.base))
+    cfg = OmegaConf.to_object(_compose(overrides).experiment)
+    result = {"seed": args.seed}
+    with torch.no_grad():
+        model = make_model(cfg)
+        stream = sensed_stream(cfg, model, args.seed)
+        explore(cfg, model, stream["explore"])
+        w = cfg.world
+        half, centres = w.arena_size / 2, model.place_cells.active_centres
+        n_obstacles = 5 if w.object_size[0] > 0 and w.object_size[1] > 0 else 4
+        matched_obstacle = _nearest_obstacle(centres, half, w.object_center, w.object_size)
+        pi_centres = model.path_integration.active_centres
+        for cond in ("light", "dark"):
+            phase = stream[cond]
+            border = phase["ir"].amax(-1) > 0
+            keys = ("features", "proximity", "brightness")
+            outs = [model.step(*(phase[k][i:i + CHUNK] for k in keys)) for i in range(0, border.shape[0], CHUNK)]
+            steps = type(outs[0])(*(torch.cat(x) for x in zip(*outs)))
+            tactile_rates = model.tactile_cells(phase["proximity"])
+            winner = tactile_rates[border].argmax(-1)
+            at = _nearest_obstacle(phase["pose"][border, :2], half, w.object_center, w.object_size)
+            spread = {}
+            for name, gates in (("touch_only", (0.0, 1.0)), ("vision_only", (1.0, 0.0))):
+                code = model.place_code(steps, torch.tensor(gates))[border]
+                spread[name] = float(place_code_spread(code, centres, threshold=model.code_threshold)[0].mean())
+            pi_code = model.path_integration(phase["odometry"][border, :2])
+            spread["idiothetic"] = float(place_code_spread(pi_code, pi_centres, threshold=model.code_threshold)[0].mean())
+            spread["all_place_cells"] = float(place_code_spread(centres.new_ones(1, centres.shape[0]), centres)[0][0])
+            result[cond] = {"border_steps": int(border.sum()),
+                            "obstacle_at_vs_best_matching_tactile_cell": _agreement(at, matched_obstacle[winner], n_obstacles),
+                            "code_spread_m": spread,
+                            "error_m_best_matching_tactile_cell": float(
+                                (centres[winner] - phase["pose"][border, :2]).norm(dim=-1).mean())}
+    atomic_write_json(out / "touch_aliasing.json", result)
+    print(json.dumps(result, indent=1))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="study", required=True)
-    for name in ("seeds", "cue-combination"):
+    for name in ("seeds", "cue-combination", "touch-aliasing"):
         p = sub.add_parser(name)
         p.add_argument("--out", required=True)
         p.add_argument("--debug", action="store_true", help="the debug config (short phases)")
@@ -170,9 +261,10 @@ def main(argv: list[str] | None = None) -> int:
     cc.add_argument("--seed", type=int, default=0)
     cc.add_argument("--light", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1])
     cc.add_argument("--ir-noise", type=float, nargs="+", default=[0.5, 1.0, 2.0])
+    sub.choices["touch-aliasing"].add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     args.base = (["debug=gating_light_dark"] if args.debug else []) + list(args.override)
-    (seeds if args.study == "seeds" else cue_combination)(args)
+    {"seeds": seeds, "cue-combination": cue_combination, "touch-aliasing": touch_aliasing}[args.study](args)
     return 0
 
 

@@ -34,18 +34,35 @@ def debug_run(tmp_path_factory):
     return metrics, path
 
 
-def test_replay_gives_the_live_runs_metrics_bytes(debug_run, tmp_path):
+def test_replay_gives_the_live_runs_metrics_bytes(debug_run, tmp_path, monkeypatch):
     """The recording replayed through the model (no simulator, the sensor models and the Gabor bank
     run anew) writes the same metrics.json bytes; so does a replay from the sensed stream that the
-    recording run cached beside the recording (the model only)."""
+    recording run cached beside the recording (the model only: it builds no world)."""
+    import torchgf.experiments.gating_light_dark as experiment
+
     _, live = debug_run
     stream = live / "stream.tgfrec"
     assert len(list(Path(f"{stream}.sensed").glob("*.pt"))) == 1
     for run, cache in (("sensed anew", "false"), ("cached", "true")):
+        if cache == "true":
+            monkeypatch.setattr(experiment, "make_world", lambda *a, **k: pytest.fail("a cached replay built a world"))
         run_experiment(_compose("debug=gating_light_dark", f"experiment.replay={stream}",
                                 f"experiment.sensed_cache={cache}"), run_dir=tmp_path / run)
         assert (tmp_path / run / "metrics.json").read_bytes() == (live / "metrics.json").read_bytes(), run
     assert len(list(Path(f"{stream}.sensed").glob("*.pt"))) == 1
+
+
+def test_a_truncated_recording_is_refused_even_with_its_sensed_stream_cached(debug_run, tmp_path):
+    import shutil
+
+    from torchgf.sim.recording import RecordingError
+
+    _, live = debug_run
+    copy = tmp_path / "stream.tgfrec"
+    copy.write_bytes((live / "stream.tgfrec").read_bytes()[:-1])  # the header (and the cache key) intact
+    shutil.copytree(live / "stream.tgfrec.sensed", tmp_path / "stream.tgfrec.sensed")
+    with pytest.raises(RecordingError, match="truncated"):
+        run_experiment(_compose("debug=gating_light_dark", f"experiment.replay={copy}"), run_dir=tmp_path / "run")
 
 
 def test_the_sensed_stream_cache_key_and_a_damaged_cache(debug_run, tmp_path):

@@ -232,3 +232,16 @@ def test_allothetic_hyper_parameters_are_checked(kwargs):
 def test_idiothetic_hyper_parameters_are_checked(kwargs):
     with pytest.raises(ValueError, match="must"):
         IdiotheticPlaceCells(**kwargs)
+
+
+def test_a_locations_place_cells_at_once_equal_one_by_one():
+    """create with (S, N) rates: the S cells (synapses, centres, growth) of S single calls, bit for bit."""
+    torch.manual_seed(2)
+    vc, tc, centre = torch.rand(5, 9), torch.rand(5, 4), torch.tensor([0.1, -0.2])
+    one = AllotheticPlaceCells(visual_fan_in=3, tactile_fan_in=2, capacity=2)
+    batch = AllotheticPlaceCells(visual_fan_in=3, tactile_fan_in=2, capacity=2)
+    assert [one.create(vc[s], tc[s], centre) for s in range(5)] == batch.create(vc, tc, centre) == list(range(5))
+    for name, buf in one.state_dict().items():
+        assert torch.equal(buf, batch.state_dict()[name]), name
+    with pytest.raises(ValueError, match="one S"):
+        batch.create(vc, tc[:2], centre)

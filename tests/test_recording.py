@@ -9,7 +9,8 @@ import pytest
 import torch
 
 from torchgf.sim.khepera_world import WORLD_VERSION
-from torchgf.sim.recording import MAGIC, Recording, RecordingError, read_recording, recording_header, write_recording
+from torchgf.sim.recording import (MAGIC, Recording, RecordingError, check_recording, read_recording, recording_header,
+                                  write_recording)
 
 
 def _drive(world, steps=40):
@@ -103,6 +104,8 @@ def test_truncated_and_corrupted_files_are_refused(recorded, tmp_path):
         short.write_bytes(data[:cut])
         with pytest.raises(RecordingError, match="truncated"):
             read_recording(short, world_version=WORLD_VERSION)
+        with pytest.raises(RecordingError, match="truncated"):  # without reading the payload
+            check_recording(short, world_version=WORLD_VERSION)
         if cut < 40:  # within the header: the header alone is refused too
             with pytest.raises(RecordingError, match="truncated"):
                 recording_header(short)
@@ -131,6 +134,9 @@ def test_another_world_version_is_refused(recorded, tmp_path):
     write_recording(old, Recording(arrays=rec.arrays, settings=rec.settings, world_version=WORLD_VERSION - 1))
     with pytest.raises(RecordingError, match=f"world version {WORLD_VERSION - 1}"):
         KheperaWorld(seed=4, replay=str(old))
+    with pytest.raises(RecordingError, match=f"world version {WORLD_VERSION - 1}"):
+        check_recording(old, world_version=WORLD_VERSION)
+    assert check_recording(path, world_version=WORLD_VERSION) == recording_header(path)
 
 
 def test_write_read_round_trip(tmp_path):

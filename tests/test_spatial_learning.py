@@ -8,10 +8,10 @@ from torchgf.models import SpatialLearningModel
 from torchgf.vision.gabor import GaborFilterBank
 
 
-def _synthetic_model(n_places=5, views=3):
+def _synthetic_model(n_places=5, views=3, **kwargs):
     """The model fed with made-up images and IR readings: no simulator."""
     torch.manual_seed(0)
-    model = SpatialLearningModel(48, 64)
+    model = SpatialLearningModel(48, 64, **kwargs)
     for k in range(n_places):
         images = torch.rand(views, 48, 64) * 0.6
         ir = torch.zeros(views, 8)
@@ -255,3 +255,40 @@ def test_learning_from_one_batched_step_equals_learning_step_by_step():
             torch.testing.assert_close(x, y, rtol=1e-9, atol=1e-12)
     torch.testing.assert_close(model.gating.weight, batched.gating.weight, rtol=1e-9, atol=1e-12)
     assert not torch.equal(model.gating.weight, torch.full_like(model.gating.weight, model.gating.initial_weight))
+
+
+@pytest.mark.parametrize("quality", ["place_code", "path_integration"])
+@pytest.mark.parametrize("baseline", ["unperturbed", "running"])
+def test_learn_sequence_is_learn_from_row_by_row_bit_for_bit(quality, baseline):
+    """learn_sequence lays out the twice-rated rows once; the gates, rewards and weights are
+    learn_from's on each row in turn, bit for bit (float32)."""
+    import copy
+
+    model = _synthetic_model(quality=quality, gate_baseline=baseline)
+    model.calibrate_reward(torch.tensor([[0.0, 0.0], [0.2, -0.1]]))
+    other = copy.deepcopy(model)
+    torch.manual_seed(5)
+    out = model.step(*model.sense(torch.rand(7, 48, 64), torch.rand(7, 8) * 300))
+    position = torch.rand(7, 2) * 0.4 - 0.2
+    gen_a, gen_b = torch.Generator().manual_seed(6), torch.Generator().manual_seed(6)
+    rows = [model.learn_from(type(out)(*(x[t:t + 1] for x in out)), gen_a, position[t:t + 1]) for t in range(7)]
+    seq = other.learn_sequence(out, gen_b, position)
+    for want, got in zip((torch.cat(x) for x in zip(*rows)), seq):
+        assert torch.equal(want, got)
+    assert torch.equal(model.gating.weight, other.gating.weight)
+    assert [x.shape[0] for x in other.learn_sequence(type(out)(*(x[:0] for x in out)), gen_b, position[:0])] == [0, 0, 0]
+
+
+def test_exploration_refuses_non_finite_input_at_the_model_and_changes_nothing():
+    """The one value check of an exploration step is at the model's entry (the populations below
+    do not check again): a NaN feature or position is refused there and no weight moves."""
+    model = _synthetic_model()
+    feats, prox, bright = model.sense(torch.rand(1, 48, 64), torch.full((1, 8), 150.0))
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    for name, args in (("features", (torch.full_like(feats, float("nan")), prox, torch.tensor([0.1, 0.0]))),
+                       ("position", (feats, prox, torch.tensor([float("nan"), 0.0])))):
+        with pytest.raises(ValueError, match=name):
+            model.explore_step(args[0], args[1], float(bright), args[2])
+    assert all(torch.equal(v, model.state_dict()[k]) for k, v in before.items())
+    model.explore_step(feats, prox, float(bright), torch.tensor([0.1, 0.0]), check=False)
+    assert not torch.equal(before["place_cells.visual.weight"], model.place_cells.visual.weight)

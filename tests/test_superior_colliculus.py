@@ -145,6 +145,40 @@ class TestHebbianSynapses:
         assert syn.mask[1].tolist() == [True, False, False] and syn.pre_index[1, 0].item() == 1
         assert syn.capacity >= 2
 
+    def test_connecting_a_batch_equals_connecting_one_by_one(self):
+        """S cells at once (rows with ties, with nothing above the floor, growth past capacity):
+        the same buffers, bit for bit, as S single calls."""
+        torch.manual_seed(0)
+        rates = torch.rand(7, 10).mul_(0.6).round(decimals=1)  # ties, and rows below min_rate
+        rates[3] = 0.1
+        one, batch = HebbianSynapses(fan_in=4, capacity=2, min_rate=0.3), HebbianSynapses(fan_in=4, capacity=2, min_rate=0.3)
+        first = torch.rand(10)
+        one.connect(first)
+        batch.connect(first)
+        assert [one.connect(r) for r in rates] == batch.connect(rates) == list(range(1, 8))
+        for name, buf in one.state_dict().items():
+            assert torch.equal(buf, batch.state_dict()[name]), name
+        assert one.n_presynaptic == batch.n_presynaptic and one.capacity == batch.capacity == 8
+
+    def test_learning_reuses_a_gather_and_skips_only_the_value_check(self):
+        """``gathered=`` gives the update the plain call gives; ``check=False`` skips the NaN check
+        (the caller's), never the shape checks."""
+        torch.manual_seed(1)
+        a, b = HebbianSynapses(fan_in=3), HebbianSynapses(fan_in=3)
+        for _ in range(4):
+            a.connect(torch.rand(6))
+        b.load_state_dict(a.state_dict())
+        pre, post = torch.rand(2, 6), torch.rand(2, 4)
+        gathered = b.gather(pre)
+        torch.testing.assert_close(b.gathered_mean(gathered), b.weighted_mean(pre), rtol=0, atol=0)
+        a.learn_(pre, post, 0.3)
+        b.learn_(pre, post, 0.3, check=False, gathered=gathered)
+        assert torch.equal(a.weight, b.weight) and not torch.equal(a.weight, HebbianSynapses(3).weight)
+        with pytest.raises(ValueError, match="non-finite"):
+            a.learn_(torch.full((1, 6), float("nan")), torch.rand(1, 4), 0.3)
+        with pytest.raises(ValueError, match="post_rates must have shape"):
+            a.learn_(pre, torch.rand(2, 3), 0.3, check=False)
+
     def test_learning_touches_only_real_synapses(self):
         syn = HebbianSynapses(fan_in=3, min_rate=0.5)
         syn.connect(torch.tensor([1.0, 0.0, 0.0]))

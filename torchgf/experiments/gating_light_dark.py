@@ -25,16 +25,18 @@ uncapped automatic gain (the earlier gain-control hack, now a camera setting).
 The world's stream does not depend on the model's learning, so a run first drives the world
 through all three phases and senses every observation in batches
 (:func:`~torchgf.experiments.sensed_stream.collect`), then runs the model on that sensed stream:
-exploration one step at a time (cells grow), gate learning with one batched
-:meth:`~torchgf.models.SpatialLearningModel.step` over the phase and the gates learning row by row
-(:meth:`~torchgf.models.SpatialLearningModel.learn_from`), evaluation batched.
+exploration one step at a time (cells grow; the stream's values are checked once, not at every
+step), gate learning with one batched :meth:`~torchgf.models.SpatialLearningModel.step` over the
+phase and the gates learning row by row
+(:meth:`~torchgf.models.SpatialLearningModel.learn_sequence`), evaluation batched.
 
 Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
 instead of simulating, with this run's sensor models (same seed: the same metrics.json bytes).
 ``sensed_cache`` (default on) keeps the sensed stream of a recording (written by the recording run
 or by the first replay) beside it, keyed by what it depends on
 (:func:`~torchgf.experiments.sensed_stream.cache_path`), so that a replay with other model or gate
-settings runs the model only.
+settings runs the model only (no world is built then: the recording's header is checked, its
+payload is not read).
 
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates);
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
@@ -132,11 +134,17 @@ def _torch_threads(n: int):
         torch.set_num_threads(old)
 
 
+#: Rows per :meth:`SpatialLearningModel.step` call over a phase: the fused eq.-3 gather of 64 rows
+#: (7 MiB) stays in cache, where 256 rows took about 1.6x as long per row (measured); a multiple of
+#: 16 (two AVX vectors), so elementwise kernels split every row as with any other such chunk.
+STEP_CHUNK = 64
+
+
 def _batched_step(model: SpatialLearningModel, phase: dict) -> StepOutput:
     """:meth:`SpatialLearningModel.step` over a whole phase, in chunks (nothing learns meanwhile)."""
     dev = model.gabor.kernels.device
-    parts = [model.step(*(phase[k][i:i + CHUNK].to(dev) for k in ("features", "proximity", "brightness")))
-             for i in range(0, phase["features"].shape[0], CHUNK)]
+    parts = [model.step(*(phase[k][i:i + STEP_CHUNK].to(dev) for k in ("features", "proximity", "brightness")))
+             for i in range(0, phase["features"].shape[0], STEP_CHUNK)]
     return StepOutput(*(torch.cat(x) for x in zip(*parts)))
 
 
