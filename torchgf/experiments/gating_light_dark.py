@@ -25,16 +25,18 @@ uncapped automatic gain (the earlier gain-control hack, now a camera setting).
 The world's stream does not depend on the model's learning, so a run first drives the world
 through all three phases and senses every observation in batches
 (:func:`~torchgf.experiments.sensed_stream.collect`), then runs the model on that sensed stream:
-exploration one step at a time (cells grow), gate learning with one batched
-:meth:`~torchgf.models.SpatialLearningModel.step` over the phase and the gates learning row by row
-(:meth:`~torchgf.models.SpatialLearningModel.learn_from`), evaluation batched.
+exploration one step at a time (cells grow; the stream's values are checked once, not at every
+step), gate learning with one batched :meth:`~torchgf.models.SpatialLearningModel.step` over the
+phase and the gates learning row by row
+(:meth:`~torchgf.models.SpatialLearningModel.learn_sequence`), evaluation batched.
 
 Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
 instead of simulating, with this run's sensor models (same seed: the same metrics.json bytes).
 ``sensed_cache`` (default on) keeps the sensed stream of a recording (written by the recording run
 or by the first replay) beside it, keyed by what it depends on
 (:func:`~torchgf.experiments.sensed_stream.cache_path`), so that a replay with other model or gate
-settings runs the model only.
+settings runs the model only (no world is built then: the recording's header is checked, its
+payload is not read).
 
 Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates);
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
@@ -62,11 +64,13 @@ from tqdm import tqdm
 from torchgf.experiments import sensed_stream as sensed
 from torchgf.experiments.io import atomic_savefig
 from torchgf.experiments.sensed_stream import CHUNK
+from torchgf.functional._checks import check_finite
 from torchgf.functional.place_cells import population_vector
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 from torchgf.sim.exploration import RandomExploration
 from torchgf.sim.image_sensor import ImageSensor
-from torchgf.sim.khepera_world import KheperaWorld
+from torchgf.sim.khepera_world import WORLD_VERSION, KheperaWorld
+from torchgf.sim.recording import check_recording
 
 #: The fixed weightings ``(g_VC, g_TC)`` the learned gate is compared with.
 FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal": (0.5, 0.5)}
@@ -130,11 +134,17 @@ def _torch_threads(n: int):
         torch.set_num_threads(old)
 
 
+#: Rows per :meth:`SpatialLearningModel.step` call over a phase: the fused eq.-3 gather of 64 rows
+#: (7 MiB) stays in cache, where 256 rows took about 1.6x as long per row (measured); a multiple of
+#: 16 (two AVX vectors), so elementwise kernels split every row as with any other such chunk.
+STEP_CHUNK = 64
+
+
 def _batched_step(model: SpatialLearningModel, phase: dict) -> StepOutput:
     """:meth:`SpatialLearningModel.step` over a whole phase, in chunks (nothing learns meanwhile)."""
     dev = model.gabor.kernels.device
-    parts = [model.step(*(phase[k][i:i + CHUNK].to(dev) for k in ("features", "proximity", "brightness")))
-             for i in range(0, phase["features"].shape[0], CHUNK)]
+    parts = [model.step(*(phase[k][i:i + STEP_CHUNK].to(dev) for k in ("features", "proximity", "brightness")))
+             for i in range(0, phase["features"].shape[0], STEP_CHUNK)]
     return StepOutput(*(torch.cat(x) for x in zip(*parts)))
 
 
@@ -144,7 +154,10 @@ def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: boo
     grow). Returns exploration statistics."""
     dev = model.gabor.kernels.device
     positions = phase["odometry"][:, :2].to(dev)
-    features, proximity, brightness = (phase[k].to(dev) for k in ("features", "proximity", "brightness"))
+    features, proximity = (phase[k].to(dev) for k in ("features", "proximity"))
+    for name, x in (("features", features), ("proximity", proximity), ("odometry", positions)):
+        check_finite(x, name)  # once for the phase: the steps below do not check again
+    brightness = phase["brightness"].tolist()
     snap, n = 0, cfg.views_per_place
     new = phase["new_location"].tolist()
     for t in tqdm(range(len(new)), desc="exploration", leave=False, disable=not progress):
@@ -152,7 +165,7 @@ def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: boo
             model.create_place(phase["snapshot_features"][snap:snap + n].to(dev),
                                phase["snapshot_proximity"][snap:snap + n].to(dev), positions[t])
             snap += n
-        model.explore_step(features[t:t + 1], proximity[t:t + 1], float(brightness[t]), positions[t])
+        model.explore_step(features[t:t + 1], proximity[t:t + 1], brightness[t], positions[t], check=False)
     mask = phase["new_location"]
     err = (phase["pose"][mask, :2] - phase["odometry"][mask, :2]).norm(dim=-1)
     return {"odometry_positions": positions, "place_centre_error_m": float(err.mean()),
@@ -165,12 +178,15 @@ def learn_gates(cfg: Config, model: SpatialLearningModel, phase: dict, gen: torc
     """Phase 2 on the sensed gate-learning ``phase`` (the lights switched with probability P_L):
     the model's step for the whole phase at once, then the gating network learns step by step."""
     out = _batched_step(model, phase)
-    positions = phase["odometry"][:, None, :2].to(out.gates.device)
+    positions = phase["odometry"][:, :2].to(out.gates.device)
     rewards, gates = [], []
-    for t in tqdm(range(out.gates.shape[0]), desc="gate learning", leave=False, disable=not progress):
-        g, _, q = model.learn_from(StepOutput(*(x[t:t + 1] for x in out)), gen, position=positions[t])
-        rewards.append(q)
-        gates.append(g)
+    with tqdm(total=out.gates.shape[0], desc="gate learning", leave=False, disable=not progress) as bar:
+        for i in range(0, out.gates.shape[0], CHUNK):
+            g, _, q = model.learn_sequence(StepOutput(*(x[i:i + CHUNK] for x in out)), gen,
+                                           position=positions[i:i + CHUNK])
+            rewards.append(q)
+            gates.append(g)
+            bar.update(g.shape[0])
     return {"reward": torch.cat(rewards).cpu(), "gates": torch.cat(gates).cpu(), "light": phase["light_on"]}
 
 
@@ -203,21 +219,26 @@ def _settings(cfg: Config) -> dict:
                                              "light_switch_probability")}}
 
 
-def sensed_stream(cfg: Config, world, model: SpatialLearningModel, seed: int) -> dict:
-    """The run's sensed stream: from the replay's cache when it holds one, else collected from
-    ``world``. With ``sensed_cache`` a collected stream is cached beside its recording: a replay's,
-    and a live run's that records (its stream is the one a replay of the recording senses)."""
+def sensed_stream(cfg: Config, model: SpatialLearningModel, seed: int) -> dict:
+    """The run's sensed stream: from the replay's cache when it holds one (then no world is built:
+    neither PyBullet nor the recording's payload is read, only its header is checked), else
+    collected from the world of ``cfg``. With ``sensed_cache`` a collected stream is cached beside
+    its recording: a replay's, and a live run's that records (its stream is the one a replay of
+    the recording senses)."""
     source = cfg.replay if cfg.replay is not None else cfg.record
     key = dict(seed=seed, settings=_settings(cfg), model=model)
     cache = sensed.cache_path(cfg.replay, **key) if cfg.replay is not None and cfg.sensed_cache else None
     stream = sensed.load_cache(cache) if cache is not None else None
-    if stream is None:
+    if stream is not None:
+        check_recording(cfg.replay, world_version=WORLD_VERSION)  # the key holds its hash: no truncated file
+        return stream
+    with make_world(cfg, seed) as world:
         policy = instantiate(cfg.exploration)(world.robot, seed=world.exploration_seed)
         stream = sensed.collect(cfg, world, model, policy, seed, cfg.progress)
         if cfg.record is not None:
             world.save_recording(cfg.record)
-        if source is not None and cfg.sensed_cache:
-            sensed.save_cache(sensed.cache_path(source, **key), stream)
+    if source is not None and cfg.sensed_cache:
+        sensed.save_cache(sensed.cache_path(source, **key), stream)
     return stream
 
 
@@ -266,10 +287,10 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     from torchgf.plotting import gating as plots
     _check_config(cfg)
     run_dir = Path(run_dir)
-    with _torch_threads(cfg.threads), torch.no_grad(), make_world(cfg, seed) as world:
+    with _torch_threads(cfg.threads), torch.no_grad():
         gen = torch.Generator(device=device).manual_seed(seed)
         model = make_model(cfg, device)
-        stream = sensed_stream(cfg, world, model, seed)
+        stream = sensed_stream(cfg, model, seed)
         explored = explore(cfg, model, stream["explore"], cfg.progress)
         reward_constants = model.calibrate_reward(explored["odometry_positions"])
         learned = learn_gates(cfg, model, stream["learn"], gen, cfg.progress)
@@ -293,14 +314,14 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     })
 
     n = min(cfg.figure_steps, cfg.eval_steps)
-    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=world.dt, signal=model.quality)
+    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=cfg.world.dt, signal=model.quality)
     atomic_savefig(fig, run_dir / "fig3_gates.png", dpi=110)
     plots.close(fig)
     fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
     atomic_savefig(fig, run_dir / "gate_learning.png", dpi=110)
     plots.close(fig)
     fig = plots.localisation(metrics["localisation_error_m"], evals["light"], model.place_cells.active_centres.cpu(),
-                             arena_size=world.arena_size, obstacle=(*world.object_center, *world.object_size))
+                             arena_size=cfg.world.arena_size, obstacle=(*cfg.world.object_center, *cfg.world.object_size))
     atomic_savefig(fig, run_dir / "localisation.png", dpi=110)
     plots.close(fig)
     return metrics

@@ -20,7 +20,8 @@ from torch import Tensor, nn
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
 from torchgf.functional._numbers import check_number
-from torchgf.functional.hebbian import hebbian_update, reward_modulated_hebbian_update, weighted_mean_rate
+from torchgf.functional.hebbian import (hebbian_update, reward_modulated_hebbian_update, synaptic_weighted_mean,
+                                       weighted_mean_rate)
 
 __all__ = [
     "FusedWeightedMean",
@@ -155,38 +156,42 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self._n_pre = 0
 
     @torch.no_grad()
-    def connect(self, pre_rates: Tensor) -> int:
+    def connect(self, pre_rates: Tensor) -> int | list[int]:
         """Create a cell linked to the most active presynaptic cells; return its index.
 
         Args:
-            pre_rates: ``(M,)`` the presynaptic rates now (M >= 1).
+            pre_rates: ``(M,)`` the presynaptic rates now (M >= 1), or ``(S, M)``: S cells at once,
+                exactly as S calls would make them (returns the list of their indices).
         """
-        check_tensor(pre_rates, "pre_rates", ndim=1, dims="(M,)")
+        check_tensor(pre_rates, "pre_rates", ndim=(1, 2), dims="(M,) or (S, M)")
         if pre_rates.device != self.weight.device:
             raise ValueError(f"pre_rates is on {pre_rates.device} but the synapses are on {self.weight.device}; move one of them")
         check_floating(pre_rates, "pre_rates")
         check_finite(pre_rates, "pre_rates")
-        if pre_rates.shape[0] == 0:
+        if pre_rates.shape[-1] == 0:
             raise ValueError("pre_rates is empty: there is no presynaptic cell to connect to")
-        k = min(self.fan_in, pre_rates.shape[0])
-        rates, index = torch.topk(pre_rates, k)
+        rows = pre_rates[None] if pre_rates.ndim == 1 else pre_rates
+        k = min(self.fan_in, rows.shape[1])
+        rates, index = torch.topk(rows, k)  # (S, k), each row sorted: the kept synapses are a prefix
         keep = rates > self.min_rate
-        if not bool(keep.any()):  # nothing above min_rate: connect to the single most active cell
-            keep[0] = True
-        row = self._n
-        if row >= self.capacity:
-            self._grow_buffers(2 * self.capacity)
-        self.pre_index[row].zero_()
-        self.weight[row].zero_()
-        self.mask[row].zero_()
-        n_keep = int(keep.sum())
-        self.pre_index[row, :n_keep] = index[keep]
-        self.weight[row, :n_keep] = rates[keep].to(self.weight.dtype)
-        self.mask[row, :n_keep] = True
+        keep[:, 0] |= ~keep.any(1)  # nothing above min_rate: connect to the single most active cell
+        first, needed = self._n, self._n + rows.shape[0]
+        if needed > self.capacity:
+            capacity = self.capacity
+            while capacity < needed:
+                capacity *= 2
+            self._grow_buffers(capacity)
+        new = slice(first, needed)
+        self.pre_index[new].zero_()
+        self.weight[new].zero_()
+        self.mask[new].zero_()
+        self.pre_index[new, :k] = torch.where(keep, index, 0)
+        self.weight[new, :k] = torch.where(keep, rates.to(self.weight.dtype), 0.0)
+        self.mask[new, :k] = keep
         self._n_pre = max(self._n_pre, int(index[keep].max()) + 1)
-        self._n = row + 1
+        self._n = needed
         self.n_active.fill_(self._n)
-        return row
+        return first if pre_rates.ndim == 1 else list(range(first, needed))
 
     def check_pre(self, pre_rates: Tensor, name: str = "pre_rates") -> None:
         """Shape, dtype and device of presynaptic rates ``(B, M)`` (no value check: no host sync)."""
@@ -209,8 +214,14 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         self.check_pre(pre_rates)
         return weighted_mean_rate(pre_rates, self.pre_index[: self._n], self.weight[: self._n])
 
+    def gathered_mean(self, gathered: Tensor) -> Tensor:
+        """Eq. (3) from :meth:`gather`'s ``(B, N, K)`` output: ``(B, N)``, what :meth:`weighted_mean`
+        gives for the same rates (a learning step gathers once for the rate and the rule)."""
+        return synaptic_weighted_mean(gathered, self.weight[: self._n])
+
     @torch.no_grad()
-    def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
+    def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, check: bool = True,
+               gathered: Tensor | None = None) -> None:
         """Apply eq. (2) in place, averaged over the batch; non-finite rates are refused before any
         weight moves.
 
@@ -218,6 +229,9 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             pre_rates: ``(B, M)`` presynaptic rates.
             post_rates: ``(B, N)`` postsynaptic rates.
             lr: the learning rate ``eta`` (finite, >= 0).
+            check: ``False`` skips the value check of the rates, for a caller that checked what
+                they come from once at its own entry (the superior colliculus, the place cells).
+            gathered: ``self.gather(pre_rates)`` when the caller has it already.
         """
         n = self._n
         check_number(lr, "lr", low=0.0)
@@ -226,9 +240,10 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         check_tensor(post_rates, "post_rates", ndim=2, dims="(B, N)")
         if post_rates.shape[1] != n or post_rates.shape[0] != pre_rates.shape[0]:
             raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
-        check_finite(post_rates, "post_rates")
-        check_finite(pre_rates, "pre_rates")
-        pre = self.gather(pre_rates)  # (B, N, K)
+        if check:
+            check_finite(post_rates, "post_rates")
+            check_finite(pre_rates, "pre_rates")
+        pre = self.gather(pre_rates) if gathered is None else gathered  # (B, N, K)
         w = self.weight[:n]
         dw = hebbian_update(w, pre, post_rates.to(w.dtype)).mul_(self.mask[:n])
         w.add_(dw, alpha=lr / pre_rates.shape[0])
