@@ -24,7 +24,7 @@ class TestGaussianField2d:
         with pytest.raises(ValueError, match=r"coords must have shape \(B, 2\)"):
             GaussianField2d(4, 4, 1.0)(torch.rand(3))
         for bad in (0.0, float("inf"), float("nan"), -1.0):
-            with pytest.raises(ValueError, match="sigma must be a finite number > 0 pixels"):
+            with pytest.raises(ValueError, match=r"sigma \(pixels\) must (be a finite number|lie in \(0, inf\))"):
                 GaussianField2d(4, 4, bad)
         with pytest.raises(ValueError, match="height must be an int >= 1"):
             GaussianField2d(0, 4, 1.0)
@@ -63,7 +63,7 @@ class TestWinnerTakeAll:
         with pytest.raises(ValueError, match="mode must be"):
             WinnerTakeAll("medium")
         for bad in (0.0, float("inf"), float("nan")):
-            with pytest.raises(ValueError, match="temperature must be a finite number > 0"):
+            with pytest.raises(ValueError, match=r"temperature must (be a finite number|lie in \(0, inf\))"):
                 WinnerTakeAll("soft", temperature=bad)
 
     def test_nan_in_nan_out(self):
@@ -107,7 +107,7 @@ class TestMeanFieldFilter:
     def test_errors(self):
         with pytest.raises(ValueError, match="odd positive"):
             MeanFieldFilter(4)
-        with pytest.raises(ValueError, match="threshold must be a finite number or None"):
+        with pytest.raises(ValueError, match="threshold must be a finite number"):
             MeanFieldFilter(3, threshold=float("nan"))
 
 

@@ -3,11 +3,11 @@ filter of Fig. 7, and the paper's Gaussian 2-D mask. The work is in :mod:`torchg
 
 from __future__ import annotations
 
-import math
 
 import torch
 from torch import Tensor, nn
 
+from torchgf.functional._numbers import check_number
 from torchgf.functional.fields import (
     MASK_BOUNDARIES,
     WinnerTakeAllResult,
@@ -20,9 +20,7 @@ from torchgf.functional.fields import (
 
 def _positive(name: str, value: float, unit: str = "") -> float:
     """``value`` as a float, refused by name unless it is a finite number > 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
-        raise ValueError(f"{name} must be a finite number > 0{unit}, got {value!r}")
-    return float(value)
+    return check_number(value, f"{name}{unit and f' ({unit.strip()})'}", low=0.0, low_open=True)
 
 
 def _size(name: str, value: int) -> int:
@@ -179,8 +177,8 @@ class MeanFieldFilter(nn.Module):
         super().__init__()
         if isinstance(kernel_size, bool) or not isinstance(kernel_size, int) or kernel_size < 1 or kernel_size % 2 == 0:
             raise ValueError(f"kernel_size must be an odd positive integer, got {kernel_size!r}")
-        if threshold is not None and (isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not math.isfinite(threshold)):
-            raise ValueError(f"threshold must be a finite number or None, got {threshold!r}")
+        if threshold is not None:
+            check_number(threshold, "threshold")
         self.kernel_size = kernel_size
         self.threshold = None if threshold is None else float(threshold)
 
@@ -208,12 +206,10 @@ class GaussianMask2d(nn.Module):
 
     def __init__(self, sigma: float, normalize: bool = True, boundary: str = "contour", contour_blur: float = 2.0) -> None:
         super().__init__()
-        if not sigma > 0:
-            raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
+        _positive("sigma", sigma, " pixels")
         if boundary not in MASK_BOUNDARIES:
             raise ValueError(f"boundary must be one of {MASK_BOUNDARIES}, got {boundary!r}")
-        if isinstance(contour_blur, bool) or not isinstance(contour_blur, (int, float)) or not 0 <= contour_blur < math.inf:
-            raise ValueError(f"contour_blur must be a finite number >= 0 pixels, got {contour_blur!r}")
+        check_number(contour_blur, "contour_blur (pixels)", low=0.0)
         self.sigma, self.normalize = float(sigma), bool(normalize)
         self.boundary, self.contour_blur = boundary, float(contour_blur)
 

@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from torchgf.robots.khepera import Khepera
-from torchgf.sim._checks import check_number
+from torchgf.functional._numbers import check_number
 
 __all__ = ["RandomExploration"]
 
@@ -36,15 +36,15 @@ class RandomExploration:
     def __init__(self, robot: Khepera, *, speed: float = 0.08, turn_rate_std: float = 1.0,
                  turn_persistence: float = 0.9, avoid_reading: float = 120.0, avoid_turn_rate: float = 2.0,
                  seed: int = 0) -> None:
-        speed = check_number("speed", speed, 0.0, robot.max_speed, open_low=True)
-        turn_rate_std = check_number("turn_rate_std", turn_rate_std, 0.0, 100.0)
-        turn_persistence = check_number("turn_persistence", turn_persistence, 0.0, 0.999999)
-        avoid_turn_rate = check_number("avoid_turn_rate", avoid_turn_rate, 0.0, 100.0, open_low=True)
+        speed = check_number(speed, "speed", low=0.0, high=robot.max_speed, low_open=True)
+        turn_rate_std = check_number(turn_rate_std, "turn_rate_std", low=0.0, high=100.0)
+        turn_persistence = check_number(turn_persistence, "turn_persistence", low=0.0, high=0.999999)
+        avoid_turn_rate = check_number(avoid_turn_rate, "avoid_turn_rate", low=0.0, high=100.0, low_open=True)
         self.robot = robot
         self.speed = speed
         self.turn_rate_std = turn_rate_std
         self.turn_persistence = turn_persistence
-        self.avoid_reading = check_number("avoid_reading", avoid_reading, 0.0, 1023.0)
+        self.avoid_reading = check_number(avoid_reading, "avoid_reading", low=0.0, high=1023.0)
         self.avoid_turn_rate = avoid_turn_rate
         self._rng = np.random.default_rng(seed)
         self._turn = 0.0

@@ -32,7 +32,8 @@ from torch import Tensor
 from torchgf.robots.khepera import Khepera
 from torchgf.sim.image_sensor import ImageSensor
 from torchgf.sim.khepera_scenes import SCENES, build_scene
-from torchgf.sim._checks import check_int, check_number
+from torchgf.functional._numbers import check_number
+from torchgf.sim._checks import check_int
 from torchgf.sim.exploration import RandomExploration
 from torchgf.sim.khepera_readings import STREAMS, KheperaObservation, stream_seeds
 from torchgf.sim.recording import (IRRADIANCE_SCALE, OBSERVE, RESET, STEP, Recording, RecordingError,
@@ -96,15 +97,15 @@ class KheperaWorld:
             raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
         self.robot = robot if robot is not None else Khepera()
         r = self.robot.body_radius
-        self.arena_size = check_number("arena_size", arena_size, 4 * r, 10.0, open_low=True)
+        self.arena_size = check_number(arena_size, "arena_size", low=4 * r, high=10.0, low_open=True)
         self.half = self.arena_size / 2
-        self.wall_height = check_number("wall_height", wall_height, self.robot.sensor_height, 5.0, open_low=True)
-        self.wall_thickness = check_number("wall_thickness", wall_thickness, 0.0, 1.0, open_low=True)
-        self.object_height = check_number("object_height", object_height, 0.0, 5.0, open_low=True)
+        self.wall_height = check_number(wall_height, "wall_height", low=self.robot.sensor_height, high=5.0, low_open=True)
+        self.wall_thickness = check_number(wall_thickness, "wall_thickness", low=0.0, high=1.0, low_open=True)
+        self.object_height = check_number(object_height, "object_height", low=0.0, high=5.0, low_open=True)
         if len(object_center) != 2 or len(object_size) != 2:
             raise ValueError(f"object_center and object_size must be (x, y) pairs, got {object_center}, {object_size}")
-        self.object_center = tuple(check_number("object_center", v, -self.half, self.half) for v in object_center)
-        self.object_size = tuple(check_number("object_size", v, 0.0, self.arena_size) for v in object_size)
+        self.object_center = tuple(check_number(v, "object_center", low=-self.half, high=self.half) for v in object_center)
+        self.object_size = tuple(check_number(v, "object_size", low=0.0, high=self.arena_size) for v in object_size)
         self.has_object = self.object_size[0] > 0 and self.object_size[1] > 0
         (ox, oy), (sx, sy) = self.object_center, self.object_size
         if self.has_object and (abs(ox) + sx / 2 >= self.half or abs(oy) + sy / 2 >= self.half):
@@ -115,12 +116,12 @@ class KheperaWorld:
         self.ir_rays = check_int("ir_rays", ir_rays, 1)
         self.camera_width = check_int("camera_width", camera_width, 8)
         self.camera_height = check_int("camera_height", camera_height, 8)
-        self.camera_fov = check_number("camera_fov", camera_fov, 0.0, 179.0, open_low=True)
-        self.dt = check_number("dt", dt, 0.0, 10.0, open_low=True)
-        self.light_switch_probability = check_number("light_switch_probability", light_switch_probability, 0.0, 1.0)
-        self.dark_illumination = check_number("dark_illumination", dark_illumination, 0.0, 1.0)
-        self.wheel_slip_std = check_number("wheel_slip_std", wheel_slip_std, 0.0, 1.0)
-        self.ir_noise_scale = check_number("ir_noise_scale", ir_noise_scale, 0.0, 4.0)
+        self.camera_fov = check_number(camera_fov, "camera_fov", low=0.0, high=179.0, low_open=True)
+        self.dt = check_number(dt, "dt", low=0.0, high=10.0, low_open=True)
+        self.light_switch_probability = check_number(light_switch_probability, "light_switch_probability", low=0.0, high=1.0)
+        self.dark_illumination = check_number(dark_illumination, "dark_illumination", low=0.0, high=1.0)
+        self.wheel_slip_std = check_number(wheel_slip_std, "wheel_slip_std", low=0.0, high=1.0)
+        self.ir_noise_scale = check_number(ir_noise_scale, "ir_noise_scale", low=0.0, high=4.0)
         self.camera_sensor = camera_sensor if camera_sensor is not None else ImageSensor()
         if not isinstance(self.camera_sensor, ImageSensor):
             raise TypeError(f"camera_sensor must be an ImageSensor or None, got {type(camera_sensor).__name__}")
