@@ -2,8 +2,11 @@
 
 from torchgf.functional.fields import (
     WinnerTakeAllResult,
+    contour_segments,
+    distance_to_contour,
     gaussian_field2d,
     gaussian_mask2d,
+    half_maximum_region,
     mean_field_filter,
     winner_take_all,
 )
@@ -20,7 +23,12 @@ from torchgf.functional.population import population_decode, population_encode
 
 # Strösslin et al. 2002: eqs. (1)-(6) and the read-outs of a place code
 from torchgf.functional.gating import gating_inputs, gating_reward, path_integration_agreement  # noqa: E402
-from torchgf.functional.hebbian import hebbian_update, reward_modulated_hebbian_update, weighted_mean_rate  # noqa: E402
+from torchgf.functional.hebbian import (  # noqa: E402
+    hebbian_update,
+    reward_modulated_hebbian_update,
+    synaptic_weighted_mean,
+    weighted_mean_rate,
+)
 from torchgf.functional.place_cells import (  # noqa: E402
     allothetic_place_rate,
     idiothetic_place_rate,
@@ -35,6 +43,8 @@ from torchgf.functional.superior_colliculus import multimodal_rate  # noqa: E402
 
 __all__ = [
     "WinnerTakeAllResult",
+    "contour_segments",
+    "distance_to_contour",
     "gain_field",
     "gain_field_diagonal",
     "gain_field_factored",
@@ -43,6 +53,7 @@ __all__ = [
     "gaussian_field2d",
     "gaussian_mask2d",
     "go_signal_delta",
+    "half_maximum_region",
     "mean_field_filter",
     "population_decode",
     "population_encode",
@@ -66,5 +77,6 @@ __all__ += [
     "reward_modulated_hebbian_update",
     "scale_proximity",
     "sensory_cell_activity",
+    "synaptic_weighted_mean",
     "weighted_mean_rate",
 ]

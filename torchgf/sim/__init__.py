@@ -6,6 +6,6 @@ from torchgf._lazy import lazy_exports
 
 __getattr__, __all__ = lazy_exports(__name__, {
     "camera": "PinholeCamera", "image_sensor": "ImageSensor", "exploration": "RandomExploration",
-    "recording": "RecordingError", "skin": "Skin", "eit_skin": "EITSkin",
+    "recording": "RecordingError check_recording", "skin": "Skin", "eit_skin": "EITSkin",
     "jaco_world": "JacoSkinWorld", "khepera_world": "KheperaWorld", "multi_joint_world": "MultiJointWorld",
 })
