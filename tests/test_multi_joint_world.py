@@ -104,9 +104,10 @@ class TestMultiJointWorld:
             world.set_pose(torch.tensor([50.0, math.nan, 0.0]))
 
     def test_vision_in_a_window_is_the_full_frames(self, world):
-        """see_target renders a window around the target: the same pixel as locate_target on the
-        whole frame (touches of every part, targets off the arm and at the view's edge), and no
-        frame without the target holds its colour (so nothing outside the window could win)."""
+        """see_target renders a window around the target: the same position as locate_target on the
+        whole frame (touches of every part, targets off the arm and at the view's edge; the
+        sub-pixel centroid sums the window's pixels from another origin, so to float rounding),
+        and no frame without the target holds its colour (so nothing outside the window could win)."""
         from torchgf.vision.color import locate_target
 
         g = torch.Generator().manual_seed(11)
@@ -121,7 +122,7 @@ class TestMultiJointWorld:
             px, seen = world.see_target()
             assert seen == bool(full.found[0])
             if seen:
-                assert torch.equal(px, full.coords[0].float())
+                torch.testing.assert_close(px, full.coords[0].float(), rtol=0.0, atol=1e-4)
         world.hide_target()
         for _ in range(3):
             world.set_pose(world.random_pose(g))
