@@ -283,22 +283,29 @@ def half_maximum_region(field: Tensor, blur: float = 2.0) -> Tensor:
     Gaussian of ``blur`` px (replicated borders: an arm leaving the image has no outline along
     the border): its 0.5 contour is the sub-pixel outline the contour mask measures distances to
     (:func:`gaussian_mask2d`). ``-> (B, H, W)`` in [0, 1]."""
+    return _blurred(_half_maximum(field), blur)
+
+
+def _half_maximum(field: Tensor) -> Tensor:
+    """The binary region where each field reaches half its (positive) maximum."""
+    peak = field.flatten(1).amax(1).view(-1, 1, 1)
+    return ((field >= 0.5 * peak) & (peak > 0)).to(field.dtype)
+
+
+def _blurred(region: Tensor, blur: float) -> Tensor:
+    if not blur > 0:
+        return region
     import kornia
 
-    peak = field.flatten(1).amax(1).view(-1, 1, 1)
-    region = ((field >= 0.5 * peak) & (peak > 0)).to(field.dtype)
-    if blur > 0:
-        size = 2 * int(math.ceil(3 * blur)) + 1
-        region = kornia.filters.gaussian_blur2d(region[:, None], (size, size), (blur, blur), border_type="replicate")[:, 0]
-    return region
+    size = 2 * int(math.ceil(3 * blur)) + 1
+    return kornia.filters.gaussian_blur2d(region[:, None], (size, size), (blur, blur), border_type="replicate")[:, 0]
 
 
 def _contour_mask(field: Tensor, sigma: float, blur: float) -> Tensor:
     if field.device.type == "meta":  # no values, so no outline: only the shape
         return torch.empty_like(field)
-    peak = field.flatten(1).amax(1).view(-1, 1, 1)
-    region = ((field >= 0.5 * peak) & (peak > 0)).to(field.dtype)
-    smooth = half_maximum_region(field, blur)
+    region = _half_maximum(field)
+    smooth = _blurred(region, blur)
     inside = smooth >= 0.5
     distance = distance_to_contour(smooth, 0.5)
     mask = torch.exp(-0.5 * (distance / sigma) ** 2).masked_fill(distance > 3 * sigma, 0.0)
