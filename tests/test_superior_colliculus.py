@@ -257,6 +257,20 @@ class TestSuperiorColliculus:
         with pytest.raises(ValueError, match="non-finite"):
             SuperiorColliculus().explore(torch.full((3,), float("nan")), torch.zeros(3), 0.5, 0.5)
 
+    @pytest.mark.parametrize("bad", ["device", "width"])
+    def test_tactile_rates_are_checked_before_the_visual_cells_learn(self, bad):
+        """Found by the fuzz test: tactile rates on another device (or narrower than the UT cells
+        read) were refused only after the UV weights had learned; now before any weight moves."""
+        torch.manual_seed(0)
+        sc = SuperiorColliculus()
+        sc.explore(torch.rand(5), torch.rand(4), 0.6, 0.4)
+        before = {k: v.clone() for k, v in sc.state_dict().items()}
+        tc = torch.zeros(0, device="meta") if bad == "device" else torch.rand(0)
+        with pytest.raises(ValueError, match="tc_rates"):
+            sc.explore(torch.rand(5), tc, 0.6, 0.4)
+        for k, v in sc.state_dict().items():
+            assert torch.equal(v, before[k]), k
+
 
 def test_fused_weighted_means_equal_the_banks_one_by_one():
     from torchgf.nn.hebbian import FusedWeightedMean

@@ -211,6 +211,9 @@ class SuperiorColliculus(nn.Module):
         """
         check_tensor(vc_rates, "vc_rates", ndim=1, dims="(N_vc,)")
         check_tensor(tc_rates, "tc_rates", ndim=1, dims="(N_tc,)")
+        # device, dtype and width of both before any weight moves (the visual cells learn first)
+        self.unimodal_visual.synapses.check_pre(vc_rates[None], "vc_rates")
+        self.unimodal_tactile.synapses.check_pre(tc_rates[None], "tc_rates")
         if check:
             check_finite(vc_rates, "vc_rates")
             check_finite(tc_rates, "tc_rates")
