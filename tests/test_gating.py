@@ -112,6 +112,24 @@ class TestRewardModulatedHebbianRule:
         with pytest.raises(ValueError, match="baseline"):
             net.learn_(x, emitted, 1.0, g, baseline=torch.ones(3, dtype=torch.float64))
 
+    @pytest.mark.parametrize("baseline", [True, False])
+    def test_the_unchecked_step_is_the_checked_one(self, baseline):
+        """``check=False`` (a caller that checked its whole stream) skips the checks, not the rule:
+        the same weights, running mean and modulation, bit for bit."""
+        torch.manual_seed(2)
+        a, b = GatingNetwork(baseline_rate=0.3), GatingNetwork(baseline_rate=0.3)
+        for _ in range(3):
+            x = torch.rand(2, 5)
+            g = a(x)
+            emitted = g + 0.05 * torch.randn(2, 2)
+            reward, base = torch.rand(2), (torch.rand(2) if baseline else None)
+            m1 = a.learn_(x, emitted, reward, g, base)
+            m2 = b.learn_(x, emitted, reward, g, base, check=False)
+            assert torch.equal(m1, m2)
+        for name, value in a.state_dict().items():
+            assert torch.equal(value, b.state_dict()[name]), name
+        assert not torch.equal(a.weight, GatingNetwork().weight)
+
 
 class TestGatingNetwork:
     def test_forward_is_clamped_linear(self):

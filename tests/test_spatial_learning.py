@@ -292,3 +292,74 @@ def test_exploration_refuses_non_finite_input_at_the_model_and_changes_nothing()
     assert all(torch.equal(v, model.state_dict()[k]) for k, v in before.items())
     model.explore_step(feats, prox, float(bright), torch.tensor([0.1, 0.0]), check=False)
     assert not torch.equal(before["place_cells.visual.weight"], model.place_cells.visual.weight)
+
+
+def _exploration_stream(model, steps=40, new_at=(0, 9, 23), views=3):
+    """A made-up exploration stream: features, proximity and brightness from random images and IR
+    readings (strong touch at some steps, so the superior colliculus creates cells), a wandering
+    odometry, new locations at ``new_at`` with ``views`` snapshots each."""
+    torch.manual_seed(7)
+    ir = torch.zeros(steps, 8)
+    ir[::3, 2] = 400.0
+    feats, prox, bright = model.sense(torch.rand(steps, 48, 64) * 0.8, ir)
+    position = torch.cumsum(torch.rand(steps, 2) * 0.02 - 0.01, 0)
+    new = torch.zeros(steps, dtype=torch.bool)
+    new[list(new_at)] = True
+    snap_feats, snap_prox, _ = model.sense(torch.rand(len(new_at) * views, 48, 64) * 0.8,
+                                           torch.rand(len(new_at) * views, 8) * 300)
+    return feats, prox, bright, position, new, snap_feats, snap_prox
+
+
+@pytest.mark.parametrize("rows", [64, 4])
+def test_explore_sequence_is_the_explore_step_loop_bit_for_bit(monkeypatch, rows):
+    """explore_sequence rates the sensory cells of the steps between new locations at once (and in
+    stretches of at most EXPLORE_ROWS); every cell and weight is the per-step loop's, bit for bit."""
+    import torchgf.models.spatial_learning as spatial
+
+    monkeypatch.setattr(spatial, "EXPLORE_ROWS", rows)
+    loop, seq = SpatialLearningModel(48, 64), SpatialLearningModel(48, 64)
+    feats, prox, bright, position, new, snap_feats, snap_prox = _exploration_stream(loop)
+    snap = 0
+    for t in range(feats.shape[0]):
+        if new[t]:
+            loop.create_place(snap_feats[snap:snap + 3], snap_prox[snap:snap + 3], position[t])
+            snap += 3
+        loop.explore_step(feats[t:t + 1], prox[t:t + 1], float(bright[t]), position[t])
+    explored = []
+    seq.explore_sequence(feats, prox, bright, position, new, snap_feats, snap_prox, on_steps=explored.append)
+    assert sum(explored) == feats.shape[0] and (rows == 64 or max(explored) <= rows)
+    assert loop.colliculus.multimodal.n_cells > 1 and loop.place_cells.n_cells == 9
+    state = seq.state_dict()
+    for name, value in loop.state_dict().items():
+        assert torch.equal(value, state[name]), name
+
+
+def test_explore_sequence_refuses_a_bad_stream_before_any_weight_moves():
+    model = SpatialLearningModel(48, 64)
+    stream = _exploration_stream(model)
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    nan_position = stream[3].clone()
+    nan_position[30, 0] = float("nan")  # late in the stream: refused before the first step
+    with pytest.raises(ValueError, match="position holds non-finite"):
+        model.explore_sequence(*stream[:3], nan_position, *stream[4:])
+    with pytest.raises(ValueError, match="do not split evenly"):
+        model.explore_sequence(*stream[:5], stream[5][:-1], stream[6][:-1])
+    with pytest.raises(ValueError, match=r"proximity must have shape \(40, 8\)"):
+        model.explore_sequence(stream[0], stream[1][:-1], *stream[2:])
+    assert all(torch.equal(v, model.state_dict()[k]) for k, v in before.items())
+
+
+def test_learn_sequence_refuses_non_finite_rows_before_any_weight_moves():
+    """learn_sequence checks the whole sequence once, so its rows run unchecked: a NaN in the last
+    row is refused before the first row's update."""
+    model = _synthetic_model()
+    model.calibrate_reward(torch.tensor([[0.0, 0.0], [0.2, -0.1]]))
+    out = model.step(*model.sense(torch.rand(5, 48, 64), torch.rand(5, 8) * 300))
+    weight = model.gating.weight.clone()
+    visual = out.visual_term.clone()
+    visual[-1, 0] = float("inf")
+    with pytest.raises(ValueError, match="out.visual_term holds non-finite"):
+        model.learn_sequence(out._replace(visual_term=visual), torch.Generator().manual_seed(0))
+    with pytest.raises(ValueError, match="out.tactile_term must be"):
+        model.learn_sequence(out._replace(tactile_term=out.tactile_term[:-1]), torch.Generator().manual_seed(0))
+    assert torch.equal(model.gating.weight, weight) and int(model.gating.n_updates) == 0

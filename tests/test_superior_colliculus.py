@@ -179,6 +179,27 @@ class TestHebbianSynapses:
         with pytest.raises(ValueError, match="post_rates must have shape"):
             a.learn_(pre, torch.rand(2, 3), 0.3, check=False)
 
+    def test_learning_row_by_row_is_learn_one_row_at_a_time(self):
+        """learn_rows_ gathers once for all rows and checks them once: the weights of T one-row
+        learn_ calls, bit for bit; a non-finite row anywhere is refused before a weight moves."""
+        torch.manual_seed(3)
+        a, b = HebbianSynapses(fan_in=3), HebbianSynapses(fan_in=3)
+        for _ in range(5):
+            a.connect(torch.rand(7))
+        b.load_state_dict(a.state_dict())
+        pre, post = torch.rand(6, 7), torch.rand(6, 5)
+        for t in range(6):
+            a.learn_(pre[t:t + 1], post[t:t + 1], 0.2)
+        b.learn_rows_(pre, post, 0.2)
+        assert torch.equal(a.weight, b.weight)
+        bad = post.clone()
+        bad[-1, 0] = float("nan")
+        with pytest.raises(ValueError, match="post_rates holds non-finite"):
+            b.learn_rows_(pre, bad, 0.2)
+        with pytest.raises(ValueError, match="post_rates must have shape"):
+            b.learn_rows_(pre, post[:, :4], 0.2)
+        assert torch.equal(a.weight, b.weight)
+
     def test_learning_touches_only_real_synapses(self):
         syn = HebbianSynapses(fan_in=3, min_rate=0.5)
         syn.connect(torch.tensor([1.0, 0.0, 0.0]))

@@ -25,10 +25,11 @@ uncapped automatic gain (the earlier gain-control hack, now a camera setting).
 The world's stream does not depend on the model's learning, so a run first drives the world
 through all three phases and senses every observation in batches
 (:func:`~torchgf.experiments.sensed_stream.collect`), then runs the model on that sensed stream:
-exploration one step at a time (cells grow; the stream's values are checked once, not at every
-step), gate learning with one batched :meth:`~torchgf.models.SpatialLearningModel.step` over the
-phase and the gates learning row by row
-(:meth:`~torchgf.models.SpatialLearningModel.learn_sequence`), evaluation batched.
+exploration over the whole phase (:meth:`~torchgf.models.SpatialLearningModel.explore_sequence`:
+the sensory cells rated at once between new locations, the synapses learning step by step), gate
+learning with one batched :meth:`~torchgf.models.SpatialLearningModel.step` over the phase and the
+gates learning row by row (:meth:`~torchgf.models.SpatialLearningModel.learn_sequence`), evaluation
+batched. Each sequence method checks its stream's values once, not at every step.
 
 Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
 instead of simulating, with this run's sensor models (same seed: the same metrics.json bytes).
@@ -150,22 +151,15 @@ def _batched_step(model: SpatialLearningModel, phase: dict) -> StepOutput:
 
 @torch.no_grad()
 def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: bool = False) -> dict:
-    """Phase 1 on the sensed exploration ``phase``: build the place code (one step at a time: cells
-    grow). Returns exploration statistics."""
+    """Phase 1 on the sensed exploration ``phase``: build the place code
+    (:meth:`~torchgf.models.SpatialLearningModel.explore_sequence`). Returns exploration statistics."""
     dev = model.gabor.kernels.device
     positions = phase["odometry"][:, :2].to(dev)
-    features, proximity = (phase[k].to(dev) for k in ("features", "proximity"))
-    for name, x in (("features", features), ("proximity", proximity), ("odometry", positions)):
-        check_finite(x, name)  # once for the phase: the steps below do not check again
-    brightness = phase["brightness"].tolist()
-    snap, n = 0, cfg.views_per_place
-    new = phase["new_location"].tolist()
-    for t in tqdm(range(len(new)), desc="exploration", leave=False, disable=not progress):
-        if new[t]:
-            model.create_place(phase["snapshot_features"][snap:snap + n].to(dev),
-                               phase["snapshot_proximity"][snap:snap + n].to(dev), positions[t])
-            snap += n
-        model.explore_step(features[t:t + 1], proximity[t:t + 1], brightness[t], positions[t], check=False)
+    with tqdm(total=positions.shape[0], desc="exploration", leave=False, disable=not progress) as bar:
+        model.explore_sequence(*(phase[k].to(dev) for k in ("features", "proximity", "brightness")), positions,
+                               phase["new_location"].to(dev),
+                               *(phase[k].to(dev) for k in ("snapshot_features", "snapshot_proximity")),
+                               on_steps=bar.update)
     mask = phase["new_location"]
     err = (phase["pose"][mask, :2] - phase["odometry"][mask, :2]).norm(dim=-1)
     return {"odometry_positions": positions, "place_centre_error_m": float(err.mean()),

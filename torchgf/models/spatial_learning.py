@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import NamedTuple, Optional, Sequence
+from typing import Callable, NamedTuple, Optional, Sequence
 
 import torch
 from torch import Tensor, nn
@@ -29,6 +29,9 @@ __all__ = ["QUALITY_SIGNALS", "SpatialLearningModel", "StepOutput"]
 
 #: The place-code quality signals the gate learner can be rewarded with (``quality=``).
 QUALITY_SIGNALS = ("place_code", "path_integration")
+#: The most exploration steps :meth:`SpatialLearningModel.explore_sequence` rates at once: the rates
+#: at 64 steps' place-cell synapses (1584 cells x 8) are 3 MiB and stay in cache.
+EXPLORE_ROWS = 64
 
 
 def _default(module: type, name: str):
@@ -214,6 +217,67 @@ class SpatialLearningModel(nn.Module):
         self.place_cells.learn_(vc, tc, post, check=False)
         self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()), check=False)
 
+    @torch.no_grad()
+    def explore_sequence(self, features: Tensor, proximity: Tensor, brightness: Tensor, position: Tensor,
+                         new_location: Tensor, snapshot_features: Tensor, snapshot_proximity: Tensor, *,
+                         on_steps: Optional[Callable[[int], object]] = None) -> None:
+        """A whole exploration stream of T steps: at each step where ``new_location`` ``(T,)`` is
+        true, :meth:`create_place` with the next S snapshots, then :meth:`explore_step`; the same
+        cells and weights as that loop, bit for bit.
+
+        Between two new locations the sensory cells and the idiothetic code do not change, so their
+        rates are computed for the steps in between at once and the allothetic synapses learn from
+        them row by row (:meth:`AllotheticPlaceCells.learn_rows_
+        <torchgf.nn.place_cells.AllotheticPlaceCells.learn_rows_>`); the superior colliculus, which
+        creates cells at any step, explores one step at a time. The stream is checked once, here.
+
+        Args:
+            features: ``(T, D)`` Gabor features; proximity: ``(T, 8)`` scaled IR values;
+            brightness: ``(T,)`` mean image brightness (all from :meth:`sense`).
+            position: ``(T, 2)`` the odometry position (m).
+            new_location: ``(T,)`` bool, the steps at which the robot took snapshots.
+            snapshot_features, snapshot_proximity: ``(L * S, D)`` and ``(L * S, 8)``, the S
+                snapshots of each of the L new locations, in order.
+            on_steps: called with the number of steps each stretch explored (a progress bar's update).
+        """
+        t_steps = features.shape[0] if features.ndim == 2 else -1
+        check_tensor(features, "features", ndim=2, last=self.view_cells.n_inputs, dims=f"(T, {self.view_cells.n_inputs})")
+        check_tensor(snapshot_features, "snapshot_features", ndim=2, last=self.view_cells.n_inputs,
+                     dims=f"(L * S, {self.view_cells.n_inputs})")
+        for name, x, dims in (("proximity", proximity, (t_steps, 8)), ("brightness", brightness, (t_steps,)),
+                              ("position", position, (t_steps, 2)), ("new_location", new_location, (t_steps,)),
+                              ("snapshot_proximity", snapshot_proximity, (snapshot_features.shape[0], 8))):
+            check_tensor(x, name, ndim=len(dims), dims=str(dims))
+            if tuple(x.shape) != dims:
+                raise ValueError(f"{name} must have shape {dims}, got {tuple(x.shape)}")
+        if new_location.dtype != torch.bool:
+            raise TypeError(f"new_location must be a bool tensor, got {new_location.dtype}")
+        starts = new_location.nonzero().flatten().tolist()
+        if starts and snapshot_features.shape[0] % len(starts):
+            raise ValueError(f"{snapshot_features.shape[0]} snapshots do not split evenly over the {len(starts)} "
+                             "new locations")
+        per_place = snapshot_features.shape[0] // len(starts) if starts else 0
+        for name, x in (("features", features), ("proximity", proximity), ("brightness", brightness),
+                        ("position", position), ("snapshot_features", snapshot_features),
+                        ("snapshot_proximity", snapshot_proximity)):
+            check_finite(x, name)
+        bright, strongest = brightness.tolist(), proximity.amax(-1).tolist()
+        bounds = sorted({0, t_steps, *starts, *range(0, t_steps, EXPLORE_ROWS)})
+        snap, new = 0, set(starts)
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            if a in new:
+                self.create_place(snapshot_features[snap:snap + per_place], snapshot_proximity[snap:snap + per_place],
+                                  position[a])
+                snap += per_place
+            vc = self.view_cells(features[a:b])
+            tc = self.tactile_cells(proximity[a:b])
+            post = F.idiothetic_place_rate(position[a:b], self.place_cells.active_centres, self.place_sigma)
+            self.place_cells.learn_rows_(vc, tc, post)
+            for i in range(b - a):
+                self.colliculus.explore(vc[i], tc[i], bright[a + i], strongest[a + i], check=False)
+            if on_steps is not None:
+                on_steps(b - a)
+
     # -- localisation ----------------------------------------------------------------------------
     def _check_sensory(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> None:
         """Shapes only (the values were checked where they entered, in :meth:`sense`)."""
@@ -248,28 +312,32 @@ class SpatialLearningModel(nn.Module):
         """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
         return self.place_cells.decode(rates, self.code_threshold)
 
-    def code_reward(self, rates: Tensor) -> Tensor:
-        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
-        _, spread, activity = self.place_cells.readout(rates, self.code_threshold)
-        return self.reward(spread, activity)
+    def code_reward(self, rates: Tensor, *, check: bool = True) -> Tensor:
+        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)`` (``check=False``: no shape checks,
+        for an internal call)."""
+        _, spread, activity = self.place_cells.readout(rates, self.code_threshold, check=check)
+        return self.reward(spread, activity, check=check)
 
-    def code_quality(self, rates: Tensor, position: Tensor | None = None) -> Tensor:
+    def code_quality(self, rates: Tensor, position: Tensor | None = None, *, check: bool = True) -> Tensor:
         """The quality signal ``quality`` of place-cell ``rates`` ``(B, N)``: ``(B,)``.
 
         ``"place_code"``: eq. (6). ``"path_integration"``:
         :func:`~torchgf.functional.gating.path_integration_agreement` of the code's population
         vector with that of the idiothetic code at the odometry ``position`` ``(B, 2)`` (m), in
-        idiothetic field widths.
+        idiothetic field widths. ``check=False`` skips the shape checks, for an internal call.
         """
         if self.quality == "place_code":
-            return self.code_reward(rates)
+            return self.code_reward(rates, check=check)
         if position is None:
             raise ValueError("quality='path_integration' needs the odometry position (B, 2) of each sample")
-        check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
+        if check:
+            check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
         centres = self.path_integration.active_centres
         idiothetic = F.population_vector(self.path_integration(position.to(centres.device)), centres,
-                                       threshold=self.code_threshold)
-        return path_integration_agreement(self.decode(rates), idiothetic.to(rates.dtype), self.path_integration.sigma)
+                                         threshold=self.code_threshold)
+        allothetic = self.place_cells.readout(rates, self.code_threshold, check=check)[0]
+        return path_integration_agreement(allothetic, idiothetic.to(rates.dtype), self.path_integration.sigma,
+                                          check=check)
 
     @torch.no_grad()
     def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
@@ -308,35 +376,57 @@ class SpatialLearningModel(nn.Module):
         (``position``: ``(T, 2)``, m); returns the stacked gates ``(T, 2)``, emitted gates and
         quality signals ``(T,)``.
 
-        The same updates as calling :meth:`learn_from` row by row, bit for bit; the rows that the
-        unperturbed baseline rates twice are laid out once for the whole sequence.
+        The same updates as calling :meth:`learn_from` row by row, bit for bit. The sequence is
+        checked once here (shapes, devices, finite values), so the rows run unchecked; the rows
+        that the unperturbed baseline rates twice are laid out once for the whole sequence.
         """
-        visual, tactile = out.visual_term, out.tactile_term
+        inputs, visual, tactile = out.inputs, out.visual_term, out.tactile_term
+        t_steps, dtype = inputs.shape[0], self.gating.weight.dtype
+        check_tensor(inputs, "out.inputs", ndim=2, last=self.gating.n_inputs, dims=f"(T, {self.gating.n_inputs})")
+        for name, term in (("out.visual_term", visual), ("out.tactile_term", tactile)):
+            check_tensor(term, name, ndim=2, last=self.place_cells.n_cells, dims=f"({t_steps}, {self.place_cells.n_cells})")
+            if term.shape[0] != t_steps or term.dtype != dtype or term.device != inputs.device:
+                raise ValueError(f"{name} must be ({t_steps}, {self.place_cells.n_cells}) of {dtype} on "
+                                 f"{inputs.device}, got {tuple(term.shape)} of {term.dtype} on {term.device}")
+        if position is not None:
+            check_tensor(position, "position", ndim=2, last=2, dims=f"({t_steps}, 2)")
+            if position.shape[0] != t_steps:
+                raise ValueError(f"position must be ({t_steps}, 2), got {tuple(position.shape)}")
+        elif self.quality == "path_integration":
+            raise ValueError("quality='path_integration' needs the odometry position (T, 2) of each sample")
+        self.gating(inputs[:1])  # the device and dtype of the inputs, checked by the network
+        for name, x in (("out.inputs", inputs), ("out.visual_term", visual), ("out.tactile_term", tactile),
+                        ("position", position)):
+            if x is not None:
+                check_finite(x, name)  # finite inputs make every row's update finite: no per-row sync
+        inputs = inputs.to(dtype)
         if self.unperturbed_baseline:  # row t of the sequence at rows 2t and 2t + 1
             visual, tactile = visual.repeat_interleave(2, 0), tactile.repeat_interleave(2, 0)
             position = None if position is None else position.repeat_interleave(2, 0)
         k = 2 if self.unperturbed_baseline else 1
-        rows = [self._learn_rows(out.inputs[t:t + 1], visual[k * t:k * t + k], tactile[k * t:k * t + k],
-                                 None if position is None else position[k * t:k * t + k], generator)
-                for t in range(out.inputs.shape[0])]
+        rows = [self._learn_rows(inputs[t:t + 1], visual[k * t:k * t + k], tactile[k * t:k * t + k],
+                                 None if position is None else position[k * t:k * t + k], generator, check=False)
+                for t in range(t_steps)]
         return tuple(torch.cat(x) for x in zip(*rows)) if rows else tuple(out.gates[:0] for _ in range(2)) + (
             out.gates.new_zeros(0),)
 
     def _learn_rows(self, inputs: Tensor, visual_term: Tensor, tactile_term: Tensor, position: Tensor | None,
-                    generator: torch.Generator | None) -> tuple[Tensor, Tensor, Tensor]:
+                    generator: torch.Generator | None, check: bool = True) -> tuple[Tensor, Tensor, Tensor]:
         """One update from ``inputs`` ``(B, 5)``; the terms (and positions) hold the B rows twice,
-        exploration's then the noise-free ones, with the unperturbed baseline, else once."""
+        exploration's then the noise-free ones, with the unperturbed baseline, else once.
+        ``check=False``: the rows were checked for the whole sequence (:meth:`learn_sequence`)."""
         gates = self.gating(inputs)
         emitted = self.gating.explore(gates, generator)
         if self.unperturbed_baseline:
             b = emitted.shape[0]
-            both = self.code_quality(F.allothetic_place_rate(visual_term, tactile_term, torch.cat([emitted, gates])),
-                                     position)
+            code = F.allothetic_place_rate(visual_term, tactile_term, torch.cat([emitted, gates]), check=check)
+            both = self.code_quality(code, position, check=check)
             reward, baseline = both[:b], both[b:]
         else:
-            reward = self.code_quality(F.allothetic_place_rate(visual_term, tactile_term, emitted), position)
+            code = F.allothetic_place_rate(visual_term, tactile_term, emitted, check=check)
+            reward = self.code_quality(code, position, check=check)
             baseline = None
-        self.gating.learn_(inputs, emitted, reward, gates, baseline)
+        self.gating.learn_(inputs, emitted, reward, gates, baseline, check=check)
         return gates, emitted, reward
 
     # -- calibration of eq. (6) ------------------------------------------------------------------

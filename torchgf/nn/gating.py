@@ -51,9 +51,10 @@ class PlaceCodeReward(nn.Module):
         self.sigma_act = check_number(sigma_act, "sigma_act", low=0.0, low_open=True)
         self.d_act = check_number(d_act, "d_act")
 
-    def forward(self, spread: Tensor, activity: Tensor) -> Tensor:
+    def forward(self, spread: Tensor, activity: Tensor, *, check: bool = True) -> Tensor:
         return gating_reward(spread, activity, sigma_opt=self.sigma_opt, sigma_size=self.sigma_size,
-                             d_size=self.d_size, act_opt=self.act_opt, sigma_act=self.sigma_act, d_act=self.d_act)
+                             d_size=self.d_size, act_opt=self.act_opt, sigma_act=self.sigma_act, d_act=self.d_act,
+                             check=check)
 
     def extra_repr(self) -> str:
         return (f"sigma_opt={self.sigma_opt:g}, sigma_size={self.sigma_size:g}, d_size={self.d_size:g}, "
@@ -148,7 +149,7 @@ class GatingNetwork(nn.Module):
 
     @torch.no_grad()
     def learn_(self, inputs: Tensor, emitted: Tensor, reward: Tensor | float, gates: Tensor | None = None,
-               baseline: Tensor | None = None) -> Tensor:
+               baseline: Tensor | None = None, *, check: bool = True) -> Tensor:
         """One reward-modulated Hebbian step (eq. 2 times ``q``), averaged over the batch.
 
         Args:
@@ -160,9 +161,40 @@ class GatingNetwork(nn.Module):
             baseline: ``(B,)`` the reward the noise-free gates earn for the same input (the
                 place code without exploration); given, it is subtracted instead of the running
                 mean (which then does not change).
+            check: ``False`` skips every check, the non-finite refusal included, for a caller
+                that checked its whole stream once (:meth:`SpatialLearningModel.learn_sequence
+                <torchgf.models.SpatialLearningModel.learn_sequence>`); ``reward`` and ``baseline``
+                must then be ``(B,)`` tensors of the weights' dtype and device.
         Returns:
             ``(B,)`` the reward after the baseline was subtracted (what modulated the update).
         """
+        w = self.weight
+        if check:
+            inputs, emitted, reward, gates, baseline = self._checked(inputs, emitted, reward, gates, baseline)
+        if baseline is not None:
+            modulation = reward - baseline
+        elif self.baseline_rate > 0:
+            modulation = reward - self.reward_baseline
+        else:
+            modulation = reward
+        post = emitted - (self(inputs) if gates is None else gates) if self.post == "fluctuation" else emitted
+        delta = reward_modulated_hebbian_update(w, inputs, post, modulation, check=check)
+        # one host sync refuses every non-finite input and an overflowing step before any weight moves
+        if check and not bool(torch.isfinite(delta).all()):
+            for name, t in (("inputs", inputs), ("emitted", emitted), ("reward", reward), ("gates", gates),
+                            ("baseline", baseline)):
+                if t is not None:
+                    check_finite(t, name)
+            raise FloatingPointError("the gating update overflows (reward x gate fluctuation x input is not finite); "
+                                     "no weight was changed: scale the reward or the gates down")
+        w.add_(delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
+        if self.baseline_rate > 0 and baseline is None:
+            self.reward_baseline.lerp_(reward.mean(), self.baseline_rate)
+        self.n_updates.add_(1)
+        return modulation
+
+    def _checked(self, inputs, emitted, reward, gates, baseline):
+        """:meth:`learn_`'s arguments checked and in the weights' dtype, the reward one per sample."""
         check_tensor(inputs, "inputs", ndim=2, last=self.n_inputs, dims=f"(B, {self.n_inputs})")
         check_tensor(emitted, "emitted", ndim=2, last=self.n_outputs, dims=f"(B, {self.n_outputs})")
         for name, t in (("inputs", inputs), ("emitted", emitted)) + ((("reward", reward),) if isinstance(reward, Tensor) else ()):
@@ -187,26 +219,7 @@ class GatingNetwork(nn.Module):
             baseline = torch.as_tensor(baseline, dtype=w.dtype, device=w.device).reshape(-1)
             if baseline.shape != reward.shape:
                 raise ValueError(f"baseline must hold one value per sample ({reward.shape[0]}), got {baseline.numel()}")
-            modulation = reward - baseline
-        elif self.baseline_rate > 0:
-            modulation = reward - self.reward_baseline
-        else:
-            modulation = reward
-        post = emitted - (self(inputs) if gates is None else gates) if self.post == "fluctuation" else emitted
-        delta = reward_modulated_hebbian_update(w, inputs, post, modulation)
-        # one host sync refuses every non-finite input and an overflowing step before any weight moves
-        if not bool(torch.isfinite(delta).all()):
-            for name, t in (("inputs", inputs), ("emitted", emitted), ("reward", reward), ("gates", gates),
-                            ("baseline", baseline)):
-                if t is not None:
-                    check_finite(t, name)
-            raise FloatingPointError("the gating update overflows (reward x gate fluctuation x input is not finite); "
-                                     "no weight was changed: scale the reward or the gates down")
-        w.add_(delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
-        if self.baseline_rate > 0 and baseline is None:
-            self.reward_baseline.lerp_(reward.mean(), self.baseline_rate)
-        self.n_updates.add_(1)
-        return modulation
+        return inputs, emitted, reward, gates, baseline
 
     def extra_repr(self) -> str:
         return (f"n_inputs={self.n_inputs}, n_outputs={self.n_outputs}, gain={self.gain}, lr={self.lr}, "

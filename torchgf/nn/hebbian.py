@@ -203,9 +203,11 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             raise ValueError(f"{name} must have at least {self._n_pre} presynaptic cells (the synapses reach "
                              f"cell {self._n_pre - 1}), got shape {tuple(pre_rates.shape)}")
 
-    def gather(self, pre_rates: Tensor) -> Tensor:
-        """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 weight on unused slots)."""
-        self.check_pre(pre_rates)
+    def gather(self, pre_rates: Tensor, *, check: bool = True) -> Tensor:
+        """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 weight on unused slots;
+        ``check=False``: no shape check, for an internal call whose caller checked the rates)."""
+        if check:
+            self.check_pre(pre_rates)
         n = self._n
         return pre_rates.index_select(1, self.pre_index[:n].reshape(-1)).view(pre_rates.shape[0], n, self.fan_in)
 
@@ -245,8 +247,29 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             check_finite(pre_rates, "pre_rates")
         pre = self.gather(pre_rates) if gathered is None else gathered  # (B, N, K)
         w = self.weight[:n]
-        dw = hebbian_update(w, pre, post_rates.to(w.dtype)).mul_(self.mask[:n])
+        # shapes checked above; a caller's own gather is checked by the rule
+        dw = hebbian_update(w, pre, post_rates.to(w.dtype), check=gathered is not None).mul_(self.mask[:n])
         w.add_(dw, alpha=lr / pre_rates.shape[0])
+
+    @torch.no_grad()
+    def learn_rows_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
+        """Eq. (2) for each row of ``(T, M)`` presynaptic and ``(T, N)`` postsynaptic rates in turn:
+        what T calls of :meth:`learn_` with one row each do, bit for bit, with the rows checked
+        once and the rates at the synapses gathered once for all of them."""
+        n = self._n
+        check_number(lr, "lr", low=0.0)
+        if n == 0:
+            return
+        self.check_pre(pre_rates)
+        check_tensor(post_rates, "post_rates", ndim=2, dims="(T, N)")
+        if post_rates.shape != (pre_rates.shape[0], n):
+            raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
+        check_finite(post_rates, "post_rates")
+        check_finite(pre_rates, "pre_rates")
+        w, mask = self.weight[:n], self.mask[:n]
+        pre, post = self.gather(pre_rates, check=False), post_rates.to(w.dtype)
+        for t in range(pre.shape[0]):
+            w.add_(hebbian_update(w, pre[t:t + 1], post[t:t + 1], check=False).mul_(mask), alpha=lr)
 
     def extra_repr(self) -> str:
         return f"fan_in={self.fan_in}, n_cells={self._n}, capacity={self.capacity}, min_rate={self.min_rate}"

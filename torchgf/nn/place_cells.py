@@ -152,20 +152,22 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         check_tensor(tc_rates, "tc_rates", ndim=2, dims="(B, N_tc)")
         return self.visual.weighted_mean(vc_rates), self.tactile.weighted_mean(tc_rates)
 
-    def readout(self, rates: Tensor, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
+    def readout(self, rates: Tensor, threshold: float = 0.0, *, check: bool = True) -> tuple[Tensor, Tensor, Tensor]:
         """Population vector, spread and activity of place-cell ``rates`` ``(B, N)``
-        (:func:`~torchgf.functional.place_cells.place_code_readout` with the cached moments).
+        (:func:`~torchgf.functional.place_cells.place_code_readout` with the cached moments;
+        ``check=False``: no shape checks, for an internal call whose caller checked them).
 
         Returns:
             ``(position (B, 2), spread (B,), activity (B,))``.
         """
-        check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
+        if check:
+            check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
         c = self.centres
         key = (self.n_cells, c.data_ptr(), c._version, c.dtype, c.device)
         if getattr(self, "_moments_key", None) != key:
             self._moments_cache = F.place_code_moments(c[: self.n_cells])
             self._moments_key = key
-        return F.place_code_readout(rates, self._moments_cache, threshold=threshold)
+        return F.place_code_readout(rates, self._moments_cache, threshold=threshold, check=check)
 
     def decode(self, rates: Tensor, threshold: float = 0.0) -> Tensor:
         """The population vector alone (:meth:`readout`'s first output), ``(B, 2)`` (m)."""
@@ -216,6 +218,14 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
                 check_finite(rates, name)
         self.visual.learn_(vc_rates, post_rates, self.lr, check=False)
         self.tactile.learn_(tc_rates, post_rates, self.lr, check=False)
+
+    @torch.no_grad()
+    def learn_rows_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
+        """:meth:`learn_` for each row of ``(T, N_vc)``, ``(T, N_tc)`` and ``(T, N)`` rates in turn, bit
+        for bit, the rows checked and gathered once
+        (:meth:`HebbianSynapses.learn_rows_ <torchgf.nn.hebbian.HebbianSynapses.learn_rows_>`)."""
+        self.visual.learn_rows_(vc_rates, post_rates, self.lr)
+        self.tactile.learn_rows_(tc_rates, post_rates, self.lr)
 
     def extra_repr(self) -> str:
         return f"lr={self.lr}, n_cells={self.n_cells}"
