@@ -5,16 +5,18 @@ the recording (``replay (cached)``: the model only, what every replay of a sweep
 gate settings costs).
 
 All runs go through the Hydra config tree and :func:`torchgf.experiments.run_experiment` in this
-process, one torch thread, the default experiment (``--quick``: its debug config). Records:
-``{"case", "config", "wall_s", "cpu_s", "speedup", "same_metrics"}`` (speedup: live wall time over
-the case's); the summary checks the target (the model-only replay at least 5x faster than the live
-run) and that every run wrote the live run's ``metrics.json`` bytes. The runs follow one another on
-a shared machine: compare their ratios, not absolute times across benchmark runs.
+process, one torch thread, the default experiment (``--quick``: its debug config). The three cases
+run in turn, ``repeats`` rounds of them (3; ``--quick``: 1), so that a slow spell of a shared machine
+falls on every case alike. Records: ``{"case", "config", "repeats", "wall_s", "min_wall_s", "cpu_s",
+"speedup", "same_metrics"}`` (wall and CPU time: medians over the rounds; speedup: the live run's
+median wall time over the case's); the summary checks the target (the model-only replay at least
+5x faster than the live run) and that every run wrote the live run's ``metrics.json`` bytes.
+Compare ratios from one benchmark run, not absolute times across runs.
 """
 
 from __future__ import annotations
 
-columns = ["case", "config", "wall_s", "cpu_s", "speedup", "same_metrics"]
+columns = ["case", "config", "repeats", "wall_s", "min_wall_s", "cpu_s", "speedup", "same_metrics"]
 
 
 def _compose(overrides):
@@ -32,6 +34,7 @@ def _compose(overrides):
 
 
 def run(quick: bool = False) -> list[dict]:
+    import statistics
     import tempfile
     import time
     from pathlib import Path
@@ -40,23 +43,30 @@ def run(quick: bool = False) -> list[dict]:
 
     config = "debug" if quick else "default"
     extra = ["debug=gating_light_dark"] if quick else []
+    repeats = 1 if quick else 3
     records = []
     with tempfile.TemporaryDirectory(prefix="torchgf-replay-") as tmp:
         tmp = Path(tmp)
         stream = tmp / "stream.tgfrec"
-        times = {}
-        for case, overrides in (("live+record", [f"experiment.record={stream}"]),
-                                ("replay", [f"experiment.replay={stream}", "experiment.sensed_cache=false"]),
-                                ("replay (cached)", [f"experiment.replay={stream}"])):
-            cfg = _compose([*extra, *overrides])
-            w0, c0 = time.perf_counter(), time.process_time()
-            run_experiment(cfg, run_dir=tmp / case)
-            times[case] = (time.perf_counter() - w0, time.process_time() - c0)
-        live = (tmp / "live+record" / "metrics.json").read_bytes()
-        for case, (wall, cpu) in times.items():
-            records.append({"case": case, "config": config, "wall_s": wall, "cpu_s": cpu,
-                            "speedup": times["live+record"][0] / wall,
-                            "same_metrics": (tmp / case / "metrics.json").read_bytes() == live})
+        cases = (("live+record", [f"experiment.record={stream}"]),
+                 ("replay", [f"experiment.replay={stream}", "experiment.sensed_cache=false"]),
+                 ("replay (cached)", [f"experiment.replay={stream}"]))
+        times: dict[str, list[tuple[float, float]]] = {case: [] for case, _ in cases}
+        for r in range(repeats):
+            for case, overrides in cases:
+                cfg = _compose([*extra, *overrides])
+                w0, c0 = time.perf_counter(), time.process_time()
+                run_experiment(cfg, run_dir=tmp / f"{case} {r}")
+                times[case].append((time.perf_counter() - w0, time.process_time() - c0))
+        live = (tmp / "live+record 0" / "metrics.json").read_bytes()
+        live_wall = statistics.median(w for w, _ in times["live+record"])
+        for case, _ in cases:
+            wall = statistics.median(w for w, _ in times[case])
+            records.append({"case": case, "config": config, "repeats": repeats, "wall_s": wall,
+                            "min_wall_s": min(w for w, _ in times[case]),
+                            "cpu_s": statistics.median(c for _, c in times[case]), "speedup": live_wall / wall,
+                            "same_metrics": all((tmp / f"{case} {r}" / "metrics.json").read_bytes() == live
+                                                for r in range(repeats))})
     return records
 
 
