@@ -160,14 +160,20 @@ class TestHebbianSynapses:
             assert torch.equal(buf, batch.state_dict()[name]), name
         assert one.n_presynaptic == batch.n_presynaptic and one.capacity == batch.capacity == 8
 
+    @staticmethod
+    def _twin_banks(seed, cells, presynaptic):
+        """Two banks of ``cells`` cells (fan-in 3) connected to random rates, in one state."""
+        torch.manual_seed(seed)
+        a, b = HebbianSynapses(fan_in=3), HebbianSynapses(fan_in=3)
+        for _ in range(cells):
+            a.connect(torch.rand(presynaptic))
+        b.load_state_dict(a.state_dict())
+        return a, b
+
     def test_learning_reuses_a_gather_and_skips_only_the_value_check(self):
         """``gathered=`` gives the update the plain call gives; ``check=False`` skips the NaN check
         (the caller's), never the shape checks."""
-        torch.manual_seed(1)
-        a, b = HebbianSynapses(fan_in=3), HebbianSynapses(fan_in=3)
-        for _ in range(4):
-            a.connect(torch.rand(6))
-        b.load_state_dict(a.state_dict())
+        a, b = self._twin_banks(seed=1, cells=4, presynaptic=6)
         pre, post = torch.rand(2, 6), torch.rand(2, 4)
         gathered = b.gather(pre)
         torch.testing.assert_close(b.gathered_mean(gathered), b.weighted_mean(pre), rtol=0, atol=0)
@@ -182,11 +188,7 @@ class TestHebbianSynapses:
     def test_learning_row_by_row_is_learn_one_row_at_a_time(self):
         """learn_rows_ gathers once for all rows and checks them once: the weights of T one-row
         learn_ calls, bit for bit; a non-finite row anywhere is refused before a weight moves."""
-        torch.manual_seed(3)
-        a, b = HebbianSynapses(fan_in=3), HebbianSynapses(fan_in=3)
-        for _ in range(5):
-            a.connect(torch.rand(7))
-        b.load_state_dict(a.state_dict())
+        a, b = self._twin_banks(seed=3, cells=5, presynaptic=7)
         pre, post = torch.rand(6, 7), torch.rand(6, 5)
         for t in range(6):
             a.learn_(pre[t:t + 1], post[t:t + 1], 0.2)
