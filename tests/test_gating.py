@@ -252,3 +252,22 @@ def test_path_integration_agreement_against_a_hand_computation():
     allo = torch.tensor([[0.0, 0.0], [0.3, 0.4]])
     idio = torch.tensor([[0.0, 0.0], [0.0, 0.0]])
     torch.testing.assert_close(path_integration_agreement(allo, idio, 0.05), torch.tensor([0.0, -0.5 / 0.05]))
+
+
+def test_calibrated_reward_constants_against_a_hand_computation():
+    """Two idiothetic cells at (0, 0) and (1, 0) both at rate 1: the code's spread is 0.5 m and its
+    activity 1; four place cells on the unit square spread sqrt(0.5) m when all fire alike, so
+    sigma_size = (sqrt(0.5) - 0.5) / 2 and d_size = exp(-2); a given constant wins."""
+    from torchgf.functional.gating import calibrated_reward_constants
+
+    rates = torch.ones(1, 2, dtype=torch.float64)
+    centres = torch.tensor([[0.0, 0.0], [1.0, 0.0]], dtype=torch.float64)
+    square = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], dtype=torch.float64)
+    c = calibrated_reward_constants(rates, centres, square)
+    assert c["sigma_opt"] == pytest.approx(0.5) and c["act_opt"] == pytest.approx(1.0)
+    assert c["uniform_spread"] == pytest.approx(math.sqrt(0.5))
+    assert c["sigma_size"] == pytest.approx((math.sqrt(0.5) - 0.5) / 2)
+    assert c["d_size"] == pytest.approx(math.exp(-2.0)) and c["sigma_act"] == pytest.approx(0.5) and c["d_act"] == 0.0
+    given = calibrated_reward_constants(rates, centres, square, sigma_opt=0.2, d_act=0.1)
+    assert given["sigma_opt"] == 0.2 and given["d_act"] == 0.1
+    assert given["sigma_size"] == pytest.approx((math.sqrt(0.5) - 0.2) / 2)

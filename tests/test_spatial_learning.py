@@ -314,9 +314,9 @@ def _exploration_stream(model, steps=40, new_at=(0, 9, 23), views=3):
 def test_explore_sequence_is_the_explore_step_loop_bit_for_bit(monkeypatch, rows):
     """explore_sequence rates the sensory cells of the steps between new locations at once (and in
     stretches of at most EXPLORE_ROWS); every cell and weight is the per-step loop's, bit for bit."""
-    import torchgf.models.spatial_learning as spatial
+    import torchgf.models.spatial_exploration as exploration
 
-    monkeypatch.setattr(spatial, "EXPLORE_ROWS", rows)
+    monkeypatch.setattr(exploration, "EXPLORE_ROWS", rows)
     loop, seq = SpatialLearningModel(48, 64), SpatialLearningModel(48, 64)
     feats, prox, bright, position, new, snap_feats, snap_prox = _exploration_stream(loop)
     snap = 0
@@ -360,6 +360,6 @@ def test_learn_sequence_refuses_non_finite_rows_before_any_weight_moves():
     visual[-1, 0] = float("inf")
     with pytest.raises(ValueError, match="out.visual_term holds non-finite"):
         model.learn_sequence(out._replace(visual_term=visual), torch.Generator().manual_seed(0))
-    with pytest.raises(ValueError, match="out.tactile_term must be"):
+    with pytest.raises(ValueError, match=r"out.tactile_term must have shape \(5, "):
         model.learn_sequence(out._replace(tactile_term=out.tactile_term[:-1]), torch.Generator().manual_seed(0))
     assert torch.equal(model.gating.weight, weight) and int(model.gating.n_updates) == 0

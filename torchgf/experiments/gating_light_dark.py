@@ -65,7 +65,6 @@ from tqdm import tqdm
 from torchgf.experiments import sensed_stream as sensed
 from torchgf.experiments.io import atomic_savefig
 from torchgf.experiments.sensed_stream import CHUNK
-from torchgf.functional._checks import check_finite
 from torchgf.functional.place_cells import population_vector
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 from torchgf.sim.exploration import RandomExploration

@@ -22,7 +22,12 @@ from torchgf.functional.learning import go_signal_delta
 from torchgf.functional.population import population_decode, population_encode
 
 # Strösslin et al. 2002: eqs. (1)-(6) and the read-outs of a place code
-from torchgf.functional.gating import gating_inputs, gating_reward, path_integration_agreement  # noqa: E402
+from torchgf.functional.gating import (  # noqa: E402
+    calibrated_reward_constants,
+    gating_inputs,
+    gating_reward,
+    path_integration_agreement,
+)
 from torchgf.functional.hebbian import (  # noqa: E402
     hebbian_update,
     reward_modulated_hebbian_update,
@@ -63,6 +68,7 @@ __all__ = [
 
 __all__ += [
     "allothetic_place_rate",
+    "calibrated_reward_constants",
     "gating_inputs",
     "gating_reward",
     "hebbian_update",

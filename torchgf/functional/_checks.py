@@ -35,3 +35,18 @@ def check_finite(x: Tensor, name: str) -> None:
 def check_same_device(name_a: str, a: Tensor, name_b: str, b: Tensor) -> None:
     if a.device != b.device:
         raise ValueError(f"{name_a} is on {a.device} but {name_b} is on {b.device}; move them to one device")
+
+
+def check_stream(**named: tuple[Tensor | None, tuple[int, ...]]) -> None:
+    """A stream entering a sequence method, checked once: each ``name=(tensor, shape)`` must be a
+    tensor of exactly ``shape`` (``-1`` matches any size), then hold finite values; ``None``
+    tensors are skipped. All shapes are checked before any value (a host sync each)."""
+    for name, (x, shape) in named.items():
+        if x is None:
+            continue
+        check_tensor(x, name, ndim=len(shape), dims=str(shape).replace("-1", "T"))
+        if any(want not in (-1, got) for want, got in zip(shape, x.shape)):
+            raise ValueError(f"{name} must have shape {str(shape).replace('-1', 'T')}, got shape {tuple(x.shape)}")
+    for name, (x, _) in named.items():
+        if x is not None:
+            check_finite(x, name)

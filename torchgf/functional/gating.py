@@ -9,12 +9,17 @@ is positive also when both brackets are negative (a very disperse code at a very
 
 from __future__ import annotations
 
+import math
+from typing import Optional
+
 import torch
 from torch import Tensor
 
 from torchgf.functional._checks import check_floating, check_same_device, check_tensor
+from torchgf.functional.place_cells import place_code_spread, population_activity
 
-__all__ = ["GATING_INPUTS", "gating_inputs", "gating_reward", "path_integration_agreement"]
+__all__ = ["GATING_INPUTS", "calibrated_reward_constants", "gating_inputs", "gating_reward",
+           "path_integration_agreement"]
 
 #: The gating network's five inputs, in order.
 GATING_INPUTS = ("mUV", "mUT", "mMM", "rV", "rT")
@@ -48,6 +53,41 @@ def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_s
     size = (spread - sigma_opt).square_().mul_(-0.5 / sigma_size**2).exp_().sub_(d_size)
     act = (activity - act_opt).square_().mul_(-0.5 / sigma_act**2).exp_().sub_(d_act)
     return size.mul_(act)
+
+
+def calibrated_reward_constants(idiothetic_rates: Tensor, idiothetic_centres: Tensor, place_centres: Tensor, *,
+                                threshold: float = 0.0, d_act: float = 0.0, sigma_opt: Optional[float] = None,
+                                sigma_size: Optional[float] = None, d_size: Optional[float] = None,
+                                act_opt: Optional[float] = None, sigma_act: Optional[float] = None) -> dict:
+    """The constants of eq. (6) calibrated against the idiothetic (path-integration) code; a
+    constant given here wins.
+
+    ``sigma_opt`` and ``act_opt`` are the mean spread and mean activity of the idiothetic code;
+    ``sigma_size`` is half the distance from ``sigma_opt`` to the spread of a uniform code over all
+    place cells (at least 1 mm) and ``d_size`` makes the spread bracket vanish for that uniform
+    code; ``sigma_act = act_opt / 2``.
+
+    Args:
+        idiothetic_rates: ``(T, N_id)`` the idiothetic code at T odometry positions.
+        idiothetic_centres: ``(N_id, 2)`` its field centres (m).
+        place_centres: ``(N, 2)`` the allothetic place cells' field centres (m).
+        threshold: the read-out's fraction of the peak (:func:`~torchgf.functional.place_cells.place_code_readout`).
+    Returns:
+        ``{"sigma_opt", "sigma_size", "d_size", "act_opt", "sigma_act", "d_act", "uniform_spread"}``.
+    """
+    if sigma_opt is None:
+        sigma_opt = float(place_code_spread(idiothetic_rates, idiothetic_centres, threshold=threshold)[0].mean())
+    if act_opt is None:
+        act_opt = float(population_activity(idiothetic_rates).mean())
+    uniform = float(place_code_spread(place_centres.new_ones(1, place_centres.shape[0]), place_centres)[0][0])
+    if sigma_size is None:
+        sigma_size = max((uniform - sigma_opt) / 2, 1e-3)
+    if d_size is None:
+        d_size = math.exp(-((uniform - sigma_opt) ** 2) / (2 * sigma_size**2))
+    if sigma_act is None:
+        sigma_act = max(act_opt / 2, 1e-6)
+    return {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size, "act_opt": act_opt,
+            "sigma_act": sigma_act, "d_act": d_act, "uniform_spread": uniform}
 
 
 def gating_inputs(unimodal_visual: Tensor, unimodal_tactile: Tensor, multimodal: Tensor, brightness: Tensor,

@@ -10,13 +10,14 @@ without the simulator: :meth:`SpatialLearningModel.sense` takes camera images an
 from __future__ import annotations
 
 import inspect
-import math
-from typing import Callable, NamedTuple, Optional, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf.functional._checks import check_finite, check_stream, check_tensor
+from torchgf.functional.gating import calibrated_reward_constants
+from torchgf.models.spatial_exploration import Exploration
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
 from torchgf.nn.hebbian import FusedWeightedMean
 from torchgf.functional import place_cells as F
@@ -29,9 +30,6 @@ __all__ = ["QUALITY_SIGNALS", "SpatialLearningModel", "StepOutput"]
 
 #: The place-code quality signals the gate learner can be rewarded with (``quality=``).
 QUALITY_SIGNALS = ("place_code", "path_integration")
-#: The most exploration steps :meth:`SpatialLearningModel.explore_sequence` rates at once: the rates
-#: at 64 steps' place-cell synapses (1584 cells x 8) are 3 MiB and stay in cache.
-EXPLORE_ROWS = 64
 
 
 def _default(module: type, name: str):
@@ -49,9 +47,11 @@ class StepOutput(NamedTuple):
     tactile_term: Tensor
 
 
-class SpatialLearningModel(nn.Module):
+class SpatialLearningModel(Exploration, nn.Module):
     r"""View and tactile cells, the superior colliculus, allothetic and idiothetic place cells,
-    the gating network and its reward (Fig. 1 of Strösslin et al. 2002).
+    the gating network and its reward (Fig. 1 of Strösslin et al. 2002). The exploration that
+    grows the populations (:meth:`create_place`, :meth:`explore_step`, :meth:`explore_sequence`) is
+    :class:`~torchgf.models.spatial_exploration.Exploration`, which the model inherits.
 
     Choices the paper leaves open, one sentence each with its measured reason:
 
@@ -185,99 +185,6 @@ class SpatialLearningModel(nn.Module):
         brightness = images.flatten(1).mean(-1)
         return self.gabor.features(images), scale_proximity(ir.to(dev)), brightness
 
-    # -- exploration -----------------------------------------------------------------------------
-    @torch.no_grad()
-    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
-        """A new location: one view cell, one tactile cell and one allothetic place cell per
-        snapshot (``features (S, D)``, ``proximity (S, 8)``), one idiothetic cell at ``position`` (m)."""
-        self.view_cells.create(features)
-        self.tactile_cells.create(proximity)
-        vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
-        self.path_integration.create(position)
-        self.place_cells.create(vc, tc, position)
-
-    @torch.no_grad()
-    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor, *,
-                     check: bool = True) -> None:
-        """Hebbian learning at one exploration step (batch of 1): the allothetic synapses learn
-        eq. (2) with the idiothetic code at ``position`` ``(2,)`` (m) as postsynaptic rate, the SC
-        creates cells and learns.
-
-        Non-finite ``features``, ``proximity`` or ``position`` are refused before any weight moves,
-        once here (the populations below do not check again); ``check=False`` skips that for a
-        caller that checked the whole stream at once.
-        """
-        if check:
-            for name, x in (("features", features), ("proximity", proximity), ("position", position)):
-                check_finite(x, name)
-        vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
-        post = F.idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
-        self.place_cells.learn_(vc, tc, post, check=False)
-        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()), check=False)
-
-    @torch.no_grad()
-    def explore_sequence(self, features: Tensor, proximity: Tensor, brightness: Tensor, position: Tensor,
-                         new_location: Tensor, snapshot_features: Tensor, snapshot_proximity: Tensor, *,
-                         on_steps: Optional[Callable[[int], object]] = None) -> None:
-        """A whole exploration stream of T steps: at each step where ``new_location`` ``(T,)`` is
-        true, :meth:`create_place` with the next S snapshots, then :meth:`explore_step`; the same
-        cells and weights as that loop, bit for bit.
-
-        Between two new locations the sensory cells and the idiothetic code do not change, so their
-        rates are computed for the steps in between at once and the allothetic synapses learn from
-        them row by row (:meth:`AllotheticPlaceCells.learn_rows_
-        <torchgf.nn.place_cells.AllotheticPlaceCells.learn_rows_>`); the superior colliculus, which
-        creates cells at any step, explores one step at a time. The stream is checked once, here.
-
-        Args:
-            features: ``(T, D)`` Gabor features; proximity: ``(T, 8)`` scaled IR values;
-            brightness: ``(T,)`` mean image brightness (all from :meth:`sense`).
-            position: ``(T, 2)`` the odometry position (m).
-            new_location: ``(T,)`` bool, the steps at which the robot took snapshots.
-            snapshot_features, snapshot_proximity: ``(L * S, D)`` and ``(L * S, 8)``, the S
-                snapshots of each of the L new locations, in order.
-            on_steps: called with the number of steps each stretch explored (a progress bar's update).
-        """
-        t_steps = features.shape[0] if features.ndim == 2 else -1
-        check_tensor(features, "features", ndim=2, last=self.view_cells.n_inputs, dims=f"(T, {self.view_cells.n_inputs})")
-        check_tensor(snapshot_features, "snapshot_features", ndim=2, last=self.view_cells.n_inputs,
-                     dims=f"(L * S, {self.view_cells.n_inputs})")
-        for name, x, dims in (("proximity", proximity, (t_steps, 8)), ("brightness", brightness, (t_steps,)),
-                              ("position", position, (t_steps, 2)), ("new_location", new_location, (t_steps,)),
-                              ("snapshot_proximity", snapshot_proximity, (snapshot_features.shape[0], 8))):
-            check_tensor(x, name, ndim=len(dims), dims=str(dims))
-            if tuple(x.shape) != dims:
-                raise ValueError(f"{name} must have shape {dims}, got {tuple(x.shape)}")
-        if new_location.dtype != torch.bool:
-            raise TypeError(f"new_location must be a bool tensor, got {new_location.dtype}")
-        starts = new_location.nonzero().flatten().tolist()
-        if starts and snapshot_features.shape[0] % len(starts):
-            raise ValueError(f"{snapshot_features.shape[0]} snapshots do not split evenly over the {len(starts)} "
-                             "new locations")
-        per_place = snapshot_features.shape[0] // len(starts) if starts else 0
-        for name, x in (("features", features), ("proximity", proximity), ("brightness", brightness),
-                        ("position", position), ("snapshot_features", snapshot_features),
-                        ("snapshot_proximity", snapshot_proximity)):
-            check_finite(x, name)
-        bright, strongest = brightness.tolist(), proximity.amax(-1).tolist()
-        bounds = sorted({0, t_steps, *starts, *range(0, t_steps, EXPLORE_ROWS)})
-        snap, new = 0, set(starts)
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            if a in new:
-                self.create_place(snapshot_features[snap:snap + per_place], snapshot_proximity[snap:snap + per_place],
-                                  position[a])
-                snap += per_place
-            vc = self.view_cells(features[a:b])
-            tc = self.tactile_cells(proximity[a:b])
-            post = F.idiothetic_place_rate(position[a:b], self.place_cells.active_centres, self.place_sigma)
-            self.place_cells.learn_rows_(vc, tc, post)
-            for i in range(b - a):
-                self.colliculus.explore(vc[i], tc[i], bright[a + i], strongest[a + i], check=False)
-            if on_steps is not None:
-                on_steps(b - a)
-
     # -- localisation ----------------------------------------------------------------------------
     def _check_sensory(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> None:
         """Shapes only (the values were checked where they entered, in :meth:`sense`)."""
@@ -381,24 +288,16 @@ class SpatialLearningModel(nn.Module):
         that the unperturbed baseline rates twice are laid out once for the whole sequence.
         """
         inputs, visual, tactile = out.inputs, out.visual_term, out.tactile_term
-        t_steps, dtype = inputs.shape[0], self.gating.weight.dtype
-        check_tensor(inputs, "out.inputs", ndim=2, last=self.gating.n_inputs, dims=f"(T, {self.gating.n_inputs})")
-        for name, term in (("out.visual_term", visual), ("out.tactile_term", tactile)):
-            check_tensor(term, name, ndim=2, last=self.place_cells.n_cells, dims=f"({t_steps}, {self.place_cells.n_cells})")
-            if term.shape[0] != t_steps or term.dtype != dtype or term.device != inputs.device:
-                raise ValueError(f"{name} must be ({t_steps}, {self.place_cells.n_cells}) of {dtype} on "
-                                 f"{inputs.device}, got {tuple(term.shape)} of {term.dtype} on {term.device}")
-        if position is not None:
-            check_tensor(position, "position", ndim=2, last=2, dims=f"({t_steps}, 2)")
-            if position.shape[0] != t_steps:
-                raise ValueError(f"position must be ({t_steps}, 2), got {tuple(position.shape)}")
-        elif self.quality == "path_integration":
+        t_steps, n = inputs.shape[0] if inputs.ndim else -1, self.place_cells.n_cells
+        if self.quality == "path_integration" and position is None:
             raise ValueError("quality='path_integration' needs the odometry position (T, 2) of each sample")
+        check_stream(**{"out.inputs": (inputs, (t_steps, self.gating.n_inputs)), "out.visual_term": (visual, (t_steps, n)),
+                        "out.tactile_term": (tactile, (t_steps, n)), "position": (position, (t_steps, 2))})
+        dtype = self.gating.weight.dtype
+        for name, term in (("out.visual_term", visual), ("out.tactile_term", tactile)):
+            if term.dtype != dtype or term.device != inputs.device:
+                raise ValueError(f"{name} must be {dtype} on {inputs.device}, got {term.dtype} on {term.device}")
         self.gating(inputs[:1])  # the device and dtype of the inputs, checked by the network
-        for name, x in (("out.inputs", inputs), ("out.visual_term", visual), ("out.tactile_term", tactile),
-                        ("position", position)):
-            if x is not None:
-                check_finite(x, name)  # finite inputs make every row's update finite: no per-row sync
         inputs = inputs.to(dtype)
         if self.unperturbed_baseline:  # row t of the sequence at rows 2t and 2t + 1
             visual, tactile = visual.repeat_interleave(2, 0), tactile.repeat_interleave(2, 0)
@@ -433,27 +332,12 @@ class SpatialLearningModel(nn.Module):
     @torch.no_grad()
     def calibrate_reward(self, positions: Tensor) -> dict:
         """Set the constants of eq. (6) from the idiothetic code at ``positions`` ``(T, 2)`` (m)
-        and return them; the constants given to the constructor win.
-
-        ``sigma_opt`` and ``act_opt`` are the spread and mean activity of the path-integration
-        code; ``sigma_size`` is half the distance from ``sigma_opt`` to the spread of a uniform code
-        over all place cells and ``d_size`` makes the spread bracket vanish for that uniform code;
-        ``sigma_act = act_opt / 2``.
-        """
-        given = self.reward_overrides
+        and return them (:func:`~torchgf.functional.gating.calibrated_reward_constants`); the
+        constants given to the constructor win."""
         centres = self.path_integration.active_centres
-        rates = self.path_integration(positions.to(centres.device))
-        spread, _ = F.place_code_spread(rates, centres, threshold=self.code_threshold)
-        sigma_opt = float(spread.mean()) if given["sigma_opt"] is None else given["sigma_opt"]
-        act_opt = float(F.population_activity(rates).mean()) if given["act_opt"] is None else given["act_opt"]
-        allo = self.place_cells.active_centres
-        uniform, _ = F.place_code_spread(allo.new_ones(1, allo.shape[0]), allo)
-        uniform = float(uniform[0])
-        sigma_size = max((uniform - sigma_opt) / 2, 1e-3) if given["sigma_size"] is None else given["sigma_size"]
-        d_size = (math.exp(-((uniform - sigma_opt) ** 2) / (2 * sigma_size**2)) if given["d_size"] is None
-                  else given["d_size"])
-        sigma_act = max(act_opt / 2, 1e-6) if given["sigma_act"] is None else given["sigma_act"]
-        d_act = given["d_act"]
-        self.reward = PlaceCodeReward(sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act)
-        return {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size, "act_opt": act_opt,
-                "sigma_act": sigma_act, "d_act": d_act, "uniform_spread": uniform}
+        given = {k: v for k, v in self.reward_overrides.items() if v is not None}
+        constants = calibrated_reward_constants(self.path_integration(positions.to(centres.device)), centres,
+                                                self.place_cells.active_centres, threshold=self.code_threshold,
+                                                **given)
+        self.reward = PlaceCodeReward(**{k: v for k, v in constants.items() if k != "uniform_spread"})
+        return constants

@@ -18,7 +18,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf.functional._checks import check_finite, check_floating, check_stream, check_tensor
 from torchgf.functional._numbers import check_number
 from torchgf.functional.hebbian import (hebbian_update, reward_modulated_hebbian_update, synaptic_weighted_mean,
                                        weighted_mean_rate)
@@ -261,11 +261,7 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         if n == 0:
             return
         self.check_pre(pre_rates)
-        check_tensor(post_rates, "post_rates", ndim=2, dims="(T, N)")
-        if post_rates.shape != (pre_rates.shape[0], n):
-            raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
-        check_finite(post_rates, "post_rates")
-        check_finite(pre_rates, "pre_rates")
+        check_stream(pre_rates=(pre_rates, (-1, -1)), post_rates=(post_rates, (pre_rates.shape[0], n)))
         w, mask = self.weight[:n], self.mask[:n]
         pre, post = self.gather(pre_rates, check=False), post_rates.to(w.dtype)
         for t in range(pre.shape[0]):
