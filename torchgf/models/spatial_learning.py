@@ -284,8 +284,10 @@ class SpatialLearningModel(Exploration, nn.Module):
         quality signals ``(T,)``.
 
         The same updates as calling :meth:`learn_from` row by row, bit for bit. The sequence is
-        checked once here (shapes, devices, finite values), so the rows run unchecked; the rows
-        that the unperturbed baseline rates twice are laid out once for the whole sequence.
+        checked once here (shapes, devices, finite values), so the rows run unchecked: with finite
+        inputs every row's update is finite (the gates are clamped, both quality signals bounded),
+        so no row syncs to look for an overflow. The rows that the unperturbed baseline rates twice
+        are laid out once for the whole sequence.
         """
         inputs, visual, tactile = out.inputs, out.visual_term, out.tactile_term
         t_steps, n = inputs.shape[0] if inputs.ndim else -1, self.place_cells.n_cells
