@@ -9,7 +9,6 @@ Eq. (3):  ``r_i = sum_j w_ij r_j / sum_j w_ij`` over the synapses of cell ``i``.
 
 from __future__ import annotations
 
-import torch
 from torch import Tensor
 
 from torchgf.functional._checks import check_tensor
