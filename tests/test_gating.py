@@ -263,7 +263,7 @@ def test_calibrated_reward_constants_against_a_hand_computation():
     rates = torch.ones(1, 2, dtype=torch.float64)
     centres = torch.tensor([[0.0, 0.0], [1.0, 0.0]], dtype=torch.float64)
     square = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], dtype=torch.float64)
-    c = calibrated_reward_constants(rates, centres, square)
+    c = calibrated_reward_constants(rates, centres, square, d_act=0.0)
     assert c["sigma_opt"] == pytest.approx(0.5) and c["act_opt"] == pytest.approx(1.0)
     assert c["uniform_spread"] == pytest.approx(math.sqrt(0.5))
     assert c["sigma_size"] == pytest.approx((math.sqrt(0.5) - 0.5) / 2)

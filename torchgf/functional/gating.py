@@ -56,7 +56,7 @@ def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_s
 
 
 def calibrated_reward_constants(idiothetic_rates: Tensor, idiothetic_centres: Tensor, place_centres: Tensor, *,
-                                threshold: float = 0.0, d_act: float = 0.0, sigma_opt: Optional[float] = None,
+                                d_act: float, threshold: float = 0.0, sigma_opt: Optional[float] = None,
                                 sigma_size: Optional[float] = None, d_size: Optional[float] = None,
                                 act_opt: Optional[float] = None, sigma_act: Optional[float] = None) -> dict:
     """The constants of eq. (6) calibrated against the idiothetic (path-integration) code; a
@@ -71,6 +71,8 @@ def calibrated_reward_constants(idiothetic_rates: Tensor, idiothetic_centres: Te
         idiothetic_rates: ``(T, N_id)`` the idiothetic code at T odometry positions.
         idiothetic_centres: ``(N_id, 2)`` its field centres (m).
         place_centres: ``(N, 2)`` the allothetic place cells' field centres (m).
+        d_act: the activity bracket's offset (not calibrated: passed through;
+            :class:`~torchgf.nn.gating.PlaceCodeReward` holds its default).
         threshold: the read-out's fraction of the peak (:func:`~torchgf.functional.place_cells.place_code_readout`).
     Returns:
         ``{"sigma_opt", "sigma_size", "d_size", "act_opt", "sigma_act", "d_act", "uniform_spread"}``.
