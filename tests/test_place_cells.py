@@ -222,6 +222,29 @@ def test_learning_with_nan_post_rates_is_refused_and_changes_nothing():
     assert bool(torch.isfinite(cells(torch.rand(1, 3), torch.rand(1, 2), torch.ones(1, 2))).all())
 
 
+@pytest.mark.parametrize("bad", ["nan", "narrow"])
+def test_learning_rows_checks_both_modalities_before_either_learns(bad):
+    """learn_rows_ (the exploration's stretch of steps) refuses bad tactile rates before the
+    visual synapses move, and otherwise equals one learn_ call per row, bit for bit."""
+    torch.manual_seed(4)
+    cells = AllotheticPlaceCells(visual_fan_in=2, tactile_fan_in=2)
+    cells.create(torch.rand(3), torch.rand(4), torch.tensor([0.0, 0.1]))
+    before = {k: v.clone() for k, v in cells.state_dict().items()}
+    vc, tc, post = torch.rand(5, 3), torch.rand(5, 4), torch.rand(5, 1)
+    bad_tc = tc.clone()
+    bad_tc[-1, 0] = float("nan")
+    with pytest.raises(ValueError, match="tc_rates"):
+        cells.learn_rows_(vc, bad_tc if bad == "nan" else tc[:, :0], post)
+    assert all(torch.equal(v, cells.state_dict()[k]) for k, v in before.items())
+    one = AllotheticPlaceCells(visual_fan_in=2, tactile_fan_in=2)
+    one.load_state_dict(cells.state_dict())
+    cells.learn_rows_(vc, tc, post)
+    for t in range(5):
+        one.learn_(vc[t:t + 1], tc[t:t + 1], post[t:t + 1])
+    assert all(torch.equal(v, cells.state_dict()[k]) for k, v in one.state_dict().items())
+    assert not torch.equal(before["visual.weight"], cells.visual.weight)
+
+
 @pytest.mark.parametrize("kwargs", [{"lr": float("nan")}, {"lr": float("inf")}, {"lr": -1.0}])
 def test_allothetic_hyper_parameters_are_checked(kwargs):
     with pytest.raises(ValueError, match="lr must"):

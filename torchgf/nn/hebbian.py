@@ -203,6 +203,13 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             raise ValueError(f"{name} must have at least {self._n_pre} presynaptic cells (the synapses reach "
                              f"cell {self._n_pre - 1}), got shape {tuple(pre_rates.shape)}")
 
+    def check_rows(self, pre_rates: Tensor, post_rates: Tensor, lr: float, name: str = "pre_rates") -> None:
+        """What :meth:`learn_rows_` checks: the learning rate, ``(T, M)`` presynaptic rates this
+        bank can read, ``(T, N)`` postsynaptic rates, all finite."""
+        check_number(lr, "lr", low=0.0)
+        self.check_pre(pre_rates, name)
+        check_stream(**{name: (pre_rates, (-1, -1)), "post_rates": (post_rates, (pre_rates.shape[0], self._n))})
+
     def gather(self, pre_rates: Tensor, *, check: bool = True) -> Tensor:
         """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 weight on unused slots;
         ``check=False``: no shape check, for an internal call whose caller checked the rates)."""
@@ -252,16 +259,16 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         w.add_(dw, alpha=lr / pre_rates.shape[0])
 
     @torch.no_grad()
-    def learn_rows_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
+    def learn_rows_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, check: bool = True) -> None:
         """Eq. (2) for each row of ``(T, M)`` presynaptic and ``(T, N)`` postsynaptic rates in turn:
         what T calls of :meth:`learn_` with one row each do, bit for bit, with the rows checked
-        once and the rates at the synapses gathered once for all of them."""
+        once and the rates at the synapses gathered once for all of them (``check=False``: no
+        checks, for a caller that checked the rates, :meth:`check_rows`)."""
         n = self._n
-        check_number(lr, "lr", low=0.0)
+        if check:
+            self.check_rows(pre_rates, post_rates, lr)
         if n == 0:
             return
-        self.check_pre(pre_rates)
-        check_stream(pre_rates=(pre_rates, (-1, -1)), post_rates=(post_rates, (pre_rates.shape[0], n)))
         w, mask = self.weight[:n], self.mask[:n]
         pre, post = self.gather(pre_rates, check=False), post_rates.to(w.dtype)
         for t in range(pre.shape[0]):

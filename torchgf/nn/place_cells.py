@@ -223,9 +223,12 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
     def learn_rows_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
         """:meth:`learn_` for each row of ``(T, N_vc)``, ``(T, N_tc)`` and ``(T, N)`` rates in turn, bit
         for bit, the rows checked and gathered once
-        (:meth:`HebbianSynapses.learn_rows_ <torchgf.nn.hebbian.HebbianSynapses.learn_rows_>`)."""
-        self.visual.learn_rows_(vc_rates, post_rates, self.lr)
-        self.tactile.learn_rows_(tc_rates, post_rates, self.lr)
+        (:meth:`HebbianSynapses.learn_rows_ <torchgf.nn.hebbian.HebbianSynapses.learn_rows_>`);
+        both modalities are checked before either learns."""
+        self.visual.check_rows(vc_rates, post_rates, self.lr, "vc_rates")
+        self.tactile.check_rows(tc_rates, post_rates, self.lr, "tc_rates")
+        self.visual.learn_rows_(vc_rates, post_rates, self.lr, check=False)
+        self.tactile.learn_rows_(tc_rates, post_rates, self.lr, check=False)
 
     def extra_repr(self) -> str:
         return f"lr={self.lr}, n_cells={self.n_cells}"
