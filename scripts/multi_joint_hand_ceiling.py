@@ -16,7 +16,7 @@ import torch
 
 from torchgf.experiments import exp4_multi_joint as exp4
 from torchgf.experiments.metrics import iou
-from torchgf.sim.multi_joint_world import MultiJointWorld
+from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
 
 
 def centroid(mask: torch.Tensor) -> torch.Tensor:

@@ -23,7 +23,8 @@ import math
 
 import torch
 
-from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments import jaco_setup
+from torchgf.experiments import target_reading
 from torchgf.experiments.exp3_target_moves import Config, path_points
 from torchgf.experiments.io import atomic_write_json
 from torchgf.experiments.metrics import angle_between_deg
@@ -51,7 +52,7 @@ def path_errors(world, model, cfg: Config, locate, outlines=None) -> dict[str, d
     out = {}
     for path in cfg.paths:
         points = path_points(world, path, cfg.arm_angle_deg, cfg.steps)
-        r = P.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, locate=locate)
+        r = target_reading.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, locate=locate)
         oriented = torch.isfinite(r.orientation_rad) & ~r.touched
         errors = {"th": angle_between_deg(r.orientation_px, r.true_direction_px)}
         for name, segments in (outlines or {}).items():
@@ -75,8 +76,8 @@ def main() -> None:
     results = {}
     for item in args.models:
         seed, path = item.split("=", 1)
-        with P.make_world(cfg.world, int(seed)) as world:
-            model = P.make_model(cfg.model, world, cfg.learning, torch.device("cpu"))
+        with jaco_setup.make_world(cfg.world, int(seed)) as world:
+            model = jaco_setup.make_model(cfg.model, world, cfg.learning, torch.device("cpu"))
             state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
             missing, unexpected = model.load_state_dict(state, strict=False)
             if unexpected or set(missing) - {"motor._extra_state"}:  # files from before the motor code kept its settings
@@ -91,7 +92,7 @@ def main() -> None:
             outlines = {"schema_outline": contour_segments(half_maximum_region(schema, blur), 0.5)[0],
                         "true_outline": contour_segments(half_maximum_region(silhouette, blur), 0.5)[0]}
             for chain, (subpixel, boundary, winner) in CHAINS.items():
-                locate = P.make_locator(cfg.vision) if subpixel is None else functools.partial(locate_target, subpixel=subpixel)
+                locate = jaco_setup.make_locator(cfg.vision) if subpixel is None else functools.partial(locate_target, subpixel=subpixel)
                 model.readout.mask = default_mask if boundary is None else GaussianMask2d(default_mask.sigma, boundary=boundary)
                 model.readout.winner = default_winner if winner is None else WinnerTakeAll("hard", subpixel=winner)
                 errors = path_errors(world, model, cfg, locate, outlines if chain == "default" else None)

@@ -143,7 +143,7 @@ def test_every_constructor_default_is_the_config_default():
     import inspect
 
     from torchgf.models.body_schema import BodySchema
-    from torchgf.sim.jaco_world import JacoSkinWorld
+    from torchgf.sim.jaco.world import JacoSkinWorld
 
     for name in ("exp1_body_schema", "exp2_arm_moves", "exp3_target_moves"):
         exp = compose_debug(name, "x").experiment

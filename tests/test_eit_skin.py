@@ -1,4 +1,4 @@
-"""The EIT skin (torchgf.sim.eit_skin): against pyeit's own FEM solve and reconstruction, the
+"""The EIT skin (torchgf.sim.jaco.eit_skin): against pyeit's own FEM solve and reconstruction, the
 reciprocity of the 208 voltages, the contact's localisation, the no-contact false-touch rate at the
 default threshold, the on-disk cache, and the checks at its entry points.
 
@@ -26,8 +26,8 @@ pytest.importorskip("pyeit")
 
 from torchgf.robots.jaco import SKIN_RADIUS  # noqa: E402
 from torchgf.robots.sleeve import Sleeve  # noqa: E402
-from torchgf.sim.eit import sheet  # noqa: E402
-from torchgf.sim.eit_skin import EITSkin  # noqa: E402
+from torchgf.sim.jaco.eit import sheet  # noqa: E402
+from torchgf.sim.jaco.eit_skin import EITSkin  # noqa: E402
 
 MESH = 0.03  # m: the tests' coarse mesh
 GRID = Sleeve(rows=8, columns=2)  # 40 x 125 mm cells, which the coarse mesh resolves (the default 21 mm columns it does not)
@@ -260,7 +260,7 @@ class TestInterface:
         torch.testing.assert_close(skin(points[None], p[None]), skin.from_surface(s[None], phi[None], p[None]))
 
     def test_layout_is_the_taxel_skins(self, skin):
-        from torchgf.sim.skin import Skin
+        from torchgf.sim.jaco.skin import Skin
 
         taxels = Skin(GRID)
         torch.testing.assert_close(skin.taxel_s, taxels.taxel_s.double())

@@ -161,7 +161,7 @@ def test_registered_and_yaml_overrides_only():
     # the world's defaults are its constructor's (generated from the signature)
     import inspect
 
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     for name, parameter in inspect.signature(KheperaWorld).parameters.items():
         if name in cfg.experiment.world and name != "camera_sensor":
@@ -183,7 +183,7 @@ def test_config_errors_are_one_line():
 
 
 def test_exploration_is_reproducible_and_builds_one_cell_set_per_location():
-    from torchgf.sim.khepera_world import RandomExploration
+    from torchgf.sim.khepera.world import RandomExploration
 
     cfg = Config(explore_steps=80, learn_steps=1, eval_steps=1, views_per_place=4, progress=False)
     states = []

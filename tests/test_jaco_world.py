@@ -15,7 +15,7 @@ import torch
 
 from torchgf.robots.sleeve import Sleeve
 from torchgf.robots.urdf import URDFError
-from torchgf.sim.jaco_world import JacoSkinWorld, Observation
+from torchgf.sim.jaco.world import JacoSkinWorld, Observation
 
 ANGLES = (0.0, 25.0, 50.0, 75.0, 100.0)
 
@@ -160,7 +160,7 @@ class TestSkinModel:
                                                ({"radius": -0.1}, r"radius \(m\) must lie in \(0, inf\)"),
                                                ({"length": float("nan")}, "length")])
     def test_a_bad_sleeve_is_refused_by_name(self, kwargs, match):
-        from torchgf.sim.skin import Skin
+        from torchgf.sim.jaco.skin import Skin
 
         with pytest.raises(ValueError, match=f"Sleeve {match}"):
             Sleeve(**kwargs)
@@ -168,7 +168,7 @@ class TestSkinModel:
             Skin(8, 12)  # the grid alone is not a sleeve
 
     def test_fast_reading_equals_the_tensor_formula(self):
-        from torchgf.sim.skin import Skin, taxel_activations
+        from torchgf.sim.jaco.skin import Skin, taxel_activations
 
         skin = Skin(Sleeve(rows=6, columns=4), spread_taxels=0.7)
         g = torch.Generator().manual_seed(0)
@@ -183,7 +183,7 @@ class TestSkinModel:
             torch.testing.assert_close(skin.from_surface(s, phi, pressure), expected)
 
     def test_points_and_wrapping(self):
-        from torchgf.sim.skin import Skin
+        from torchgf.sim.jaco.skin import Skin
 
         skin = Skin()
         # a press at the back seam (phi = pi) spreads to both sides of the seam alike
@@ -403,7 +403,7 @@ class TestTouchThreshold:
 
     @pytest.mark.parametrize("noise_std", [0.02, 0.05, 0.1])
     def test_false_touch_rate_against_sampled_noise(self, noise_std):
-        from torchgf.sim.skin import noise_touch_threshold
+        from torchgf.sim.jaco.skin import noise_touch_threshold
 
         theta = noise_touch_threshold(noise_std, 96, 0.01)
         gen = torch.Generator().manual_seed(0)
@@ -416,7 +416,7 @@ class TestTouchThreshold:
         noise, clipped) crosses the default threshold at the analytic rate 1 - Phi(theta / std)^T
         = 1 %: 40 000 readings (fixed seed, drawn in one call) give 400 expected, binomial sd 19.9;
         the bound is 5 sd."""
-        from torchgf.sim.skin import Skin
+        from torchgf.sim.jaco.skin import Skin
 
         skin = Skin(Sleeve(8, 12), noise_std=0.05, seed=3)
         assert torch.equal(skin.read_contacts([]), Skin(Sleeve(8, 12), noise_std=0.05, seed=3).add_noise(torch.zeros(96)))

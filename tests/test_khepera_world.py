@@ -21,7 +21,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def world():
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     w = KheperaWorld(ir_noise_scale=0.0, wheel_slip_std=0.0, seed=0)
     yield w
@@ -209,7 +209,7 @@ class TestWorld:
         assert all(world.step(torch.zeros(2)).light_on for _ in range(5))
 
     def test_exploration_avoids_walls_and_odometry_follows(self, world):
-        from torchgf.sim.khepera_world import RandomExploration
+        from torchgf.sim.khepera.world import RandomExploration
 
         obs = world.reset([-0.2, 0.2, 0.3])
         policy = RandomExploration(world.robot, seed=1)
@@ -248,14 +248,14 @@ class TestWorld:
         ("camera_fov", float("nan")), ("dt", float("inf")), ("ir_noise_scale", float("nan")), ("arena_size", 0.05),
         ("wall_height", 0.01), ("landmarks", -1), ("camera_width", 4), ("seed", -1), ("scene_seed", 1.5)])
     def test_bad_construction_names_the_setting(self, setting, value):
-        from torchgf.sim.khepera_world import KheperaWorld
+        from torchgf.sim.khepera.world import KheperaWorld
 
         with pytest.raises(ValueError, match=setting):
             KheperaWorld(**{setting: value})
 
     def test_bad_scene_and_sensor(self):
         from torchgf.sim.camera import ImageSensor
-        from torchgf.sim.khepera_world import KheperaWorld
+        from torchgf.sim.khepera.world import KheperaWorld
 
         with pytest.raises(ValueError, match="inside the arena"):
             KheperaWorld(object_center=(0.39, 0.0))
@@ -268,7 +268,7 @@ class TestWorld:
 
 
 def _drive(world, steps, snapshot_every=0):
-    from torchgf.sim.khepera_world import RandomExploration
+    from torchgf.sim.khepera.world import RandomExploration
 
     policy = RandomExploration(world.robot, seed=world.exploration_seed)
     obs = world.reset()
@@ -287,7 +287,7 @@ class TestStreams:
         camera with another read noise and gain (a different number of draws per frame too) gives
         the same poses, odometry, IR readings and light states, only other images."""
         from torchgf.sim.camera import ImageSensor
-        from torchgf.sim.khepera_world import KheperaWorld
+        from torchgf.sim.khepera.world import KheperaWorld
 
         runs = []
         for sensor in (ImageSensor(), ImageSensor(read_noise_electrons=0.0, max_auto_gain=4.0)):
@@ -303,7 +303,7 @@ class TestStreams:
         assert len({x.light_on for x in a}) == 2  # the light did switch
 
     def test_stream_seeds_differ_and_are_reproducible(self):
-        from torchgf.sim.khepera_world import STREAMS, stream_seeds
+        from torchgf.sim.khepera.world import STREAMS, stream_seeds
 
         s0 = stream_seeds(0)
         assert set(s0) == set(STREAMS) and len(set(s0.values())) == len(STREAMS)
@@ -316,7 +316,7 @@ class TestScenes:
         """Facing a board a few cm away the camera sees a plain surface (the office arena's boards
         carry no texture); from mid-arena the office above the boards varies across the top rows,
         and no two of the four views along the axes are alike (the office has no symmetry)."""
-        from torchgf.sim.khepera_world import KheperaWorld
+        from torchgf.sim.khepera.world import KheperaWorld
 
         with KheperaWorld(seed=0) as world:
             x = world.half - world.robot.body_radius - 0.03

@@ -1,4 +1,4 @@
-"""The three-joint planar JACO (robots/jaco_planar.py) and its world (sim/multi_joint_world.py),
+"""The three-joint planar JACO (robots/jaco_planar.py) and its world (sim/jaco/multi_joint_world.py),
 against independent references: the DH table, PyBullet's own kinematics and collision
 detection, the renderer's segmentation mask and the camera's projection."""
 
@@ -11,13 +11,14 @@ import torch
 
 from torchgf.robots.jaco import dh_forward_kinematics
 from torchgf.robots.jaco_planar import PLANAR_JOINT_RANGES_DEG, PlanarJacoArm, planar_joint_positions, wrist_out_of_plane_mm
+from torchgf.vision.color import locate_target_in_window
 
 pytest.importorskip("pybullet")
 
 
 @pytest.fixture(scope="module")
 def world():
-    from torchgf.sim.multi_joint_world import MultiJointWorld
+    from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
 
     with MultiJointWorld() as w:
         yield w
@@ -104,11 +105,12 @@ class TestMultiJointWorld:
             world.set_pose(torch.tensor([50.0, math.nan, 0.0]))
 
     def test_vision_in_a_window_is_the_full_frames(self, world):
-        """see_target renders a window around the target: the same position as locate_target on the
-        whole frame (touches of every part, targets off the arm and at the view's edge; the
-        sub-pixel centroid sums the window's pixels from another origin, so to float rounding),
-        and no frame without the target holds its colour (so nothing outside the window could win)."""
-        from torchgf.vision.color import locate_target
+        """target_window renders a window around the target: vision in it finds the same position
+        as locate_target on the whole frame (touches of every part, targets off the arm and at the
+        view's edge; the sub-pixel centroid sums the window's pixels from another origin, so to
+        float rounding), and no frame without the target holds its colour (so nothing outside the
+        window could win)."""
+        from torchgf.vision.color import locate_target, locate_target_in_window
 
         g = torch.Generator().manual_seed(11)
         for k in range(12):
@@ -119,7 +121,7 @@ class TestMultiJointWorld:
             else:
                 world.touch_event(["upper_arm", "forearm", "hand"][k % 3], g)
             full = locate_target(world.render(), world.target_colour)
-            px, seen = world.see_target()
+            px, seen = locate_target_in_window(*world.target_window(), world.target_colour)
             assert seen == bool(full.found[0])
             if seen:
                 torch.testing.assert_close(px, full.coords[0].float(), rtol=0.0, atol=1e-4)
@@ -142,7 +144,8 @@ class TestMultiJointWorld:
             # (pressing 2 mm into a sleeve it may also meet the link's tube under it)
             touching = {c[4] for c in world.client.getClosestPoints(world.target_id, world.arm_id, 1e-3)}
             assert touching & set(world.part_links.values()) == {world.part_links[part]}
-            assert event.seen and float((event.target_px - event.true_px).norm()) < 2.0
+            px, seen = locate_target_in_window(event.window, event.window_origin, world.target_colour)  # vision is the caller's
+            assert seen and float((px - event.true_px).norm()) < 2.0
             assert abs(world.target_distance_to_skin(part) - (world.target_radius - world.config["touch_depth"])) < 1e-7
             # the contact is seen on the part's true silhouette
             x, y = event.true_px.round().long().tolist()
@@ -218,11 +221,12 @@ class TestTool:
                 # PyBullet: the target touches the stick, not the skin
                 assert world.client.getClosestPoints(world.target_id, world.tool_id, 1e-3)
                 assert not world.client.getClosestPoints(world.target_id, world.arm_id, 1e-3)
-                assert event.seen
+                px, seen = locate_target_in_window(event.window, event.window_origin, world.target_colour)
+                assert seen
                 # vision sees it on the stick's axis in the image, between grip and tip
                 d = tip_px - grip_px
-                t = float((event.target_px.double() - grip_px) @ d / (d @ d))
-                off = float(((event.target_px.double() - grip_px) - t * d).norm())
+                t = float((px.double() - grip_px) @ d / (d @ d))
+                off = float(((px.double() - grip_px) - t * d).norm())
                 assert -0.1 <= t <= 1.1 and off < 3.0
             # the tool moves with the hand
             world.set_pose(torch.tensor([80.0, 90.0, -20.0]))
@@ -236,7 +240,7 @@ class TestTool:
             world.tool_axis()
 
     def test_tool_colour_must_differ_from_the_target(self):
-        from torchgf.sim.multi_joint_world import MultiJointWorld
+        from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
 
         with pytest.raises(ValueError, match="tool_colour"):
             MultiJointWorld(tool_colour="red")

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import torch
 
-from torchgf.sim.khepera_world import WORLD_VERSION
+from torchgf.sim.khepera.world import WORLD_VERSION
 from torchgf.sim.recording import (MAGIC, Recording, RecordingError, check_recording, read_recording, recording_header,
                                   write_recording)
 
 
 def _drive(world, steps=40):
-    from torchgf.sim.khepera_world import RandomExploration
+    from torchgf.sim.khepera.world import RandomExploration
 
     policy = RandomExploration(world.robot, seed=world.exploration_seed)
     obs = [world.reset()]
@@ -29,7 +29,7 @@ def _drive(world, steps=40):
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     path = tmp_path_factory.mktemp("recording") / "stream.tgfrec"
     with KheperaWorld(seed=4, record=True) as world:
@@ -39,7 +39,7 @@ def recorded(tmp_path_factory):
 
 
 def test_replay_gives_the_live_observations(recorded):
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     path, live = recorded
     world = KheperaWorld(seed=4, replay=str(path))
@@ -55,7 +55,7 @@ def test_replay_applies_its_own_sensor_models(recorded):
     """One recording serves every sensor setting: a noise-free IR model gives the response curve of
     the recorded distances, and a camera of another gain scales the image."""
     from torchgf.sim.camera import ImageSensor
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     path, live = recorded
     world = KheperaWorld(seed=4, replay=str(path), ir_noise_scale=0.0,
@@ -67,7 +67,7 @@ def test_replay_applies_its_own_sensor_models(recorded):
 
 
 def test_other_settings_are_refused(recorded):
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     path, _ = recorded
     with pytest.raises(RecordingError, match=r"seed=4 \(here 5\)"):
@@ -77,7 +77,7 @@ def test_other_settings_are_refused(recorded):
 
 
 def test_a_diverging_run_is_refused(recorded):
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     path, _ = recorded
     world = KheperaWorld(seed=4, replay=str(path))
@@ -87,7 +87,7 @@ def test_a_diverging_run_is_refused(recorded):
 
 
 def test_a_run_longer_than_the_recording_is_refused(recorded):
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     path, live = recorded
     world = KheperaWorld(seed=4, replay=str(path))
@@ -126,7 +126,7 @@ def test_truncated_and_corrupted_files_are_refused(recorded, tmp_path):
 
 
 def test_another_world_version_is_refused(recorded, tmp_path):
-    from torchgf.sim.khepera_world import KheperaWorld
+    from torchgf.sim.khepera.world import KheperaWorld
 
     path, _ = recorded
     rec = read_recording(path, world_version=WORLD_VERSION)

@@ -8,13 +8,14 @@ from types import SimpleNamespace
 import pytest
 import torch
 
-from torchgf.experiments import tool_use as U
+from torchgf.experiments import tool_reach as U
 from torchgf.models import MultiJointBodySchema, ReadoutSettings
 
 H, W = 40, 50
 LINKS = (16.0, 12.0, 5.0)  # px
 TAXELS = {"upper_arm": 4, "forearm": 3, "hand": 2}
 PX_PER_M = 50.0
+SEE = lambda event: (event.target_px, event.seen)  # noqa: E731  the synthetic world's events carry where the target is
 
 
 def capsule(a, b, sigma, h=H, w=W):
@@ -105,7 +106,7 @@ def learned_model(world, n_events=300):
     parts = {name: (sl.stop - sl.start, tuple(range(k + 1))) for k, (name, sl) in enumerate(world.parts.items())}
     model = MultiJointBodySchema(parts, H, W, joint_ranges_deg=world.joint_ranges_deg, units_by_depth=(12, 6, 4),
                                  teaching_sigma_px=1.5, readout=ReadoutSettings(mask_sigma_px=3.0, large_filter=3))
-    U.learn_from(U.teacher(model), U.touch_events(world, n_events, torch.Generator().manual_seed(0)), 32, "cpu")
+    U.learn_from(U.teacher(model), U.touch_events(world, n_events, torch.Generator().manual_seed(0), see=SEE), 32, "cpu")
     return model
 
 
@@ -135,7 +136,7 @@ def test_the_separate_tool_map_extends_the_field_to_the_tip_and_leaves_the_bare_
     # at one pose every tool touch reads the same joint code: the tool map learns the mean of the
     # teaching fields along the stick, a line from the grip to the tip
     r = U.run_variant(world, model, "separate", pose[None], length_m=0.16, n_tool_touches=60, n_bare_touches=8, eval_every=30,
-                      batch_size=4, level=0.5, seed=1)
+                      batch_size=4, level=0.5, seed=1, see=SEE)
     m = U.variant_metrics(r, 0.9)
     assert m["pps_far_over_length_before"] < 0.6
     assert m["pps_far_over_length_holding"] >= 0.9
@@ -154,7 +155,7 @@ def test_the_shared_map_writes_the_tool_into_the_body_schema(world_and_model):
     pre = study.denoised(angles, holding=False).clone()
     shared = U.ToolUse(__import__("copy").deepcopy(model), "shared")
     world.attach_tool(0.3)
-    rows = U.touch_events(world, 60, torch.Generator().manual_seed(3), tool=True)
+    rows = U.touch_events(world, 60, torch.Generator().manual_seed(3), tool=True, see=SEE)
     U.learn_from(shared.learn_tool_touch, rows, 4, "cpu")
     world.detach_tool()
     hand = model.fields["hand"]

@@ -191,7 +191,7 @@ def test_locate_target_on_device_gives_the_cpu_numbers(device):
 
 @pytest.fixture(scope="module")
 def world():
-    from torchgf.sim.jaco_world import JacoSkinWorld
+    from torchgf.sim.jaco.world import JacoSkinWorld
 
     with JacoSkinWorld(taxel_columns=2, target_radius=0.03) as world:  # the 16-taxel grid these tests walk
         yield world

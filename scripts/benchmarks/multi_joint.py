@@ -97,7 +97,7 @@ def run(quick: bool = False) -> list[dict]:
 def _world_event(repeats: int) -> list[dict]:
     """exp4's world event per second, vision in a window (as it runs) and on the full frame."""
     from torchgf.experiments.exp4_multi_joint import record_event
-    from torchgf.sim.multi_joint_world import MultiJointWorld
+    from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
     from torchgf.vision.color import locate_target
 
     with MultiJointWorld() as world:

@@ -34,7 +34,7 @@ def run(quick: bool = False) -> list[dict]:
 def _run(rounds: int, block: int) -> list[dict]:
     import torch
 
-    from torchgf.sim.jaco_world import JacoSkinWorld
+    from torchgf.sim.jaco.world import JacoSkinWorld
     from torchgf.vision.color import locate_target
 
     records = []
@@ -112,7 +112,7 @@ def eit_skin_records(quick: bool = False) -> list[dict]:
 
     import torch
 
-    from torchgf.sim.eit_skin import EITSkin
+    from torchgf.sim.jaco.eit_skin import EITSkin
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # one core: the other is the renderer's and the learner's

@@ -77,7 +77,7 @@ def _run(quick: bool) -> list[dict]:
     import torch
 
     from torchgf.experiments.gating_light_dark import make_world
-    from torchgf.sim.khepera_world import RandomExploration
+    from torchgf.sim.khepera.world import RandomExploration
 
     sizes = (100, 1000, 10_000)
     rounds, block = (6, 40) if quick else (30, 60)

@@ -122,7 +122,7 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
 
     # -- the world ----------------------------------------------------------------------------
     def _build_world(self, seed: int) -> None:
-        from torchgf.sim.jaco_world import JacoSkinWorld
+        from torchgf.sim.jaco.world import JacoSkinWorld
 
         if self.world is not None:
             self.world.close()

@@ -96,7 +96,7 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
 
     def _build_world(self, seed: int) -> None:
-        from torchgf.sim.khepera_world import KheperaWorld
+        from torchgf.sim.khepera.world import KheperaWorld
 
         if self.world is not None:
             self.world.close()

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import torch
 
-from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments import body_schema_learning
+from torchgf.experiments import jaco_setup
 from torchgf.experiments.io import atomic_torch_save
 
 log = logging.getLogger("torchgf")
@@ -48,7 +49,7 @@ def learning_key(cfg, seed: int) -> str:
 
 
 def save_body_schema(path: str | Path, learned: dict, key: str) -> Path:
-    """Save the gated model of ``learned`` (a :func:`jaco_protocol.learn_body_schema` dict):
+    """Save the gated model of ``learned`` (a :func:`body_schema_learning.learn_body_schema` dict):
     ``{"state_dict", "key", "n_taxels", "height", "width", "touch_events", "false_touch_rate"}``."""
     model = learned["model"]
     state = {"state_dict": model.state_dict(), "key": key, "n_taxels": model.n_taxels, "height": model.height,
@@ -84,24 +85,24 @@ def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angl
     always saved as ``run_dir/body_schema.pt``. The world's sensor noise is reseeded afterwards,
     so that what follows reads the same whichever way the model came.
 
-    Returns (the :func:`jaco_protocol.learn_body_schema` dict, with ``curves`` only when learned
+    Returns (the :func:`body_schema_learning.learn_body_schema` dict, with ``curves`` only when learned
     here, and {angle: true skin silhouette}).
     """
     key = learning_key(cfg, seed)
     cached = Path(cache_dir).expanduser() / f"{key}.pt" if cache_dir else None
     source = body_schema if body_schema else (cached if cached is not None and cached.is_file() and not always_learn else None)
     if source is None:
-        learned, truths = P.learn_in_world(world, cfg, seed, device, extra_angles_deg)
+        learned, truths = body_schema_learning.learn_in_world(world, cfg, seed, device, extra_angles_deg)
         if cached is not None:
             save_body_schema(cached, learned, key)
     else:
         angles = sorted({float(a) for a in cfg.learning.eval_angles_deg} | {float(a) for a in extra_angles_deg})
-        truths = P.true_skin_silhouettes(world, angles)
-        model = P.make_model(cfg.model, world, cfg.learning, device)
+        truths = body_schema_learning.true_skin_silhouettes(world, angles)
+        model = jaco_setup.make_model(cfg.model, world, cfg.learning, device)
         state = load_body_schema(source, model)
         log.info("body schema loaded from %s (not learned again)", source)
         eval_truths = {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg}
-        learned = {"model": model, "curves": None, "final_iou": {"touch_gated": P.schema_iou(model, eval_truths)},
+        learned = {"model": model, "curves": None, "final_iou": {"touch_gated": body_schema_learning.schema_iou(model, eval_truths)},
                    "touch_events": state.get("touch_events"), "false_touch_rate": state.get("false_touch_rate")}
     save_body_schema(Path(run_dir) / FILE_NAME, learned, key)
     world.hide_target()

@@ -27,19 +27,24 @@ from tqdm import tqdm
 
 from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments import body_schema_store as store
-from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments import body_schema_learning
+from torchgf.experiments import jaco_setup
+from torchgf.experiments import run_summary
+from torchgf.experiments import target_reading
+from torchgf.experiments import touch_stream
 from torchgf.experiments.io import atomic_savefig
+from torchgf.experiments.metrics import iou
 
 
 @dataclass
 class Config:
     name: str = "exp1_body_schema"
-    world: Any = field(default_factory=P.WorldConfig)
-    model: Any = field(default_factory=P.ModelConfig)
-    vision: Any = field(default_factory=P.VisionConfig)
-    learning: P.LearningSettings = field(default_factory=P.LearningSettings)
+    world: Any = field(default_factory=jaco_setup.WorldConfig)
+    model: Any = field(default_factory=jaco_setup.ModelConfig)
+    vision: Any = field(default_factory=jaco_setup.VisionConfig)
+    learning: jaco_setup.LearningSettings = field(default_factory=jaco_setup.LearningSettings)
     cache_dir: Optional[str] = "~/.cache/torchgf/body_schema"  # where the learned body schema is also kept for Exps. 2, 3
-    angles_deg: list = field(default_factory=lambda: list(P.EVAL_ANGLES_DEG))  # Figs. 6-8
+    angles_deg: list = field(default_factory=lambda: list(jaco_setup.EVAL_ANGLES_DEG))  # Figs. 6-8
     map_step_px: int = 8  # the vector map's target grid
     iou_level: float = 0.7
 
@@ -49,11 +54,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
 
     store.refuse_resume(cfg.name, checkpoint)
     started = time.monotonic()
-    with P.make_world(cfg.world, seed) as world:
+    with jaco_setup.make_world(cfg.world, seed) as world:
         height, width = world.image_size
         learned, truths = store.learned_body_schema(world, cfg, seed, device, run_dir, cfg.angles_deg,
                                                     cache_dir=cfg.cache_dir, always_learn=True)
-        model, locate = learned["model"], P.make_locator(cfg.vision)
+        model, locate = learned["model"], jaco_setup.make_locator(cfg.vision)
 
         angles = torch.tensor(cfg.angles_deg, dtype=torch.float32, device=device)
         with torch.no_grad():
@@ -71,12 +76,12 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         xs = torch.arange(cfg.map_step_px / 2, width, cfg.map_step_px, dtype=torch.float64)
         ys = torch.arange(cfg.map_step_px / 2, height, cfg.map_step_px, dtype=torch.float64)
         grid = torch.stack(torch.meshgrid(xs, ys, indexing="xy"), -1).reshape(-1, 2)
-        positions = world.pixel_to_plane(grid, offset=P.front_offset(world))
+        positions = world.pixel_to_plane(grid, offset=touch_stream.front_offset(world))
         readings = []
         for k, a in enumerate(tqdm(cfg.angles_deg, desc="receptive-field map", leave=False, disable=None)):
-            readings.append(P.read_targets(world, model, float(a), positions, world.target_colour, fields[k:k + 1], locate=locate))
+            readings.append(target_reading.read_targets(world, model, float(a), positions, world.target_colour, fields[k:k + 1], locate=locate))
 
-    iou_final = {a: P.iou(denoised[k] > 0.5, truths[float(a)]) for k, a in enumerate(cfg.angles_deg)}
+    iou_final = {a: iou(denoised[k] > 0.5, truths[float(a)]) for k, a in enumerate(cfg.angles_deg)}
     atomic_savefig(plots.body_schema_fields(cfg.angles_deg, schema, frames), run_dir / "fig6_body_schema.png", dpi=110)
     atomic_savefig(plots.denoised_body_schema(cfg.angles_deg, denoised, [truths[float(a)] for a in cfg.angles_deg], iou_final),
                    run_dir / "fig7_denoised_body_schema.png", dpi=110)
@@ -84,15 +89,15 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
                    run_dir / "fig8_receptive_fields.png", dpi=110)
     atomic_savefig(plots.learning_curves(learned["curves"], cfg.iou_level), run_dir / "learning_curves.png", dpi=110)
 
-    all_readings = P.concat_readings(readings)
+    all_readings = target_reading.concat_readings(readings)
     metrics = {
         "mode": model.arm_in_eye.mode,
-        **P.iou_metrics(learned),
+        **body_schema_learning.iou_metrics(learned),
         "iou_by_angle": {f"{a:g}": v for a, v in iou_final.items()},
-        **P.reading_metrics(all_readings),
-        "samples_to_iou_0.7": P.samples_to_iou(learned["curves"], cfg.iou_level, cfg.learning.n_events),
+        **target_reading.reading_metrics(all_readings),
+        "samples_to_iou_0.7": body_schema_learning.samples_to_iou(learned["curves"], cfg.iou_level, cfg.learning.n_events),
         "iou_curves": {k: [[e, v] for e, v in c] for k, c in learned["curves"].items()},
-        "reading_by_angle": {f"{a:g}": P.reading_metrics(r) for a, r in zip(cfg.angles_deg, readings)},
+        "reading_by_angle": {f"{a:g}": target_reading.reading_metrics(r) for a, r in zip(cfg.angles_deg, readings)},
     }
-    metrics["summary"] = P.summarize(cfg.name, metrics, started)
+    metrics["summary"] = run_summary.summarize(cfg.name, metrics, started)
     return metrics

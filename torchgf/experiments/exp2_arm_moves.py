@@ -21,7 +21,10 @@ from tqdm import tqdm
 
 from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments import body_schema_store as store
-from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments import body_schema_learning
+from torchgf.experiments import jaco_setup
+from torchgf.experiments import run_summary
+from torchgf.experiments import target_reading
 from torchgf.experiments.io import atomic_savefig
 from torchgf.experiments.metrics import angle_between_deg, finite_or_none, spearman
 
@@ -44,13 +47,13 @@ def _default_targets() -> list:
 
 
 @dataclass
-class Config(P.SweepExperiment):
+class Config(jaco_setup.SweepExperiment):
     name: str = "exp2_arm_moves"
     targets: list = field(default_factory=_default_targets)
     sweep_step_deg: float = 10.0
 
 
-def sweep_metrics(name: str, angles, r: P.TargetReading) -> dict:
+def sweep_metrics(name: str, angles, r: target_reading.TargetReading) -> dict:
     out = {
         "angles_deg": list(angles),
         "proximity": [finite_or_none(v) for v in r.proximity.tolist()],
@@ -76,14 +79,14 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
         raise ValueError("experiment.targets must name at least one target")
     targets = [t if isinstance(t, PolarTarget) else PolarTarget(**t) for t in cfg.targets]
     angles = [float(a) for a in torch.arange(0.0, 100.0 + 1e-6, cfg.sweep_step_deg).tolist()]
-    with P.make_world(cfg.world, seed) as world:
+    with jaco_setup.make_world(cfg.world, seed) as world:
         learned, _ = store.learned_body_schema(world, cfg, seed, device, run_dir, body_schema=cfg.body_schema,
                                                cache_dir=cfg.cache_dir)
-        model, locate = learned["model"], P.make_locator(cfg.vision)
-        positions = torch.stack([P.polar_position(world, t.radius_m, t.angle_deg, t.offset_m) for t in targets])
+        model, locate = learned["model"], jaco_setup.make_locator(cfg.vision)
+        positions = torch.stack([target_reading.polar_position(world, t.radius_m, t.angle_deg, t.offset_m) for t in targets])
         per_angle = []
         for a in tqdm(angles, desc="arm sweep", leave=False, disable=None):
-            per_angle.append(P.read_targets(world, model, a, positions, world.target_colour, locate=locate))
+            per_angle.append(target_reading.read_targets(world, model, a, positions, world.target_colour, locate=locate))
         world.set_arm_angle(50.0)
         world.hide_target()
         frame = world.render()
@@ -94,7 +97,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
             arm_frames[a] = world.skin_silhouette().clone()
 
     # readings per target (rows: angles)
-    per_target = [P.TargetReading(*(torch.stack([getattr(r, f)[k] for r in per_angle]) for f in P.TargetReading._fields))
+    per_target = [target_reading.TargetReading(*(torch.stack([getattr(r, f)[k] for r in per_angle]) for f in target_reading.TargetReading._fields))
                   for k in range(len(targets))]
     names = [t.name for t in targets]
     atomic_savefig(plots.scene(frame, target_px.tolist(), names, "Fig. 9 - targets A-D fixed; the arm moves over 0..100°"),
@@ -108,10 +111,10 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
                    run_dir / "fig11_proximity_orientation.png", dpi=100)
     metrics = {
         "mode": model.arm_in_eye.mode,
-        **P.iou_metrics(learned),
-        **P.reading_metrics(P.concat_readings(per_target)),
+        **body_schema_learning.iou_metrics(learned),
+        **target_reading.reading_metrics(target_reading.concat_readings(per_target)),
         "targets": {n: sweep_metrics(n, angles, r) for n, r in zip(names, per_target)},
     }
     peaks = {n: max((p for p in m["proximity"] if p is not None), default=None) for n, m in metrics["targets"].items()}
-    metrics["summary"] = P.summarize(cfg.name, metrics, started, peak_proximity=peaks)
+    metrics["summary"] = run_summary.summarize(cfg.name, metrics, started, peak_proximity=peaks)
     return metrics

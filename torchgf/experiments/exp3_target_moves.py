@@ -19,7 +19,10 @@ from tqdm import tqdm
 
 from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments import body_schema_store as store
-from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments import body_schema_learning
+from torchgf.experiments import jaco_setup
+from torchgf.experiments import run_summary
+from torchgf.experiments import target_reading
 from torchgf.experiments.exp2_arm_moves import sweep_metrics
 from torchgf.experiments.io import atomic_savefig
 
@@ -37,7 +40,7 @@ def _default_paths() -> list:
 
 
 @dataclass
-class Config(P.SweepExperiment):
+class Config(jaco_setup.SweepExperiment):
     name: str = "exp3_target_moves"
     arm_angle_deg: float = 30.0
     paths: list = field(default_factory=_default_paths)
@@ -46,7 +49,7 @@ class Config(P.SweepExperiment):
 
 def path_points(world, path: TargetPath, arm_angle_deg: float, steps: int) -> torch.Tensor:
     """``(steps, 3)`` m: from the start to the target's centre pressing the skin by 1 mm."""
-    start = P.polar_position(world, path.start_radius_m, path.start_angle_deg, 0.0)
+    start = target_reading.polar_position(world, path.start_radius_m, path.start_angle_deg, 0.0)
     world.set_arm_angle(arm_angle_deg)
     shoulder, normal = world.motion_plane
     pose = world.arm.skin_pose(world.joint_positions[None])[0]
@@ -70,14 +73,14 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
     if not cfg.paths or cfg.steps < 2:
         raise ValueError(f"experiment.paths must hold at least one path and steps >= 2, got {len(cfg.paths)} paths, {cfg.steps} steps")
     paths = [p if isinstance(p, TargetPath) else TargetPath(**p) for p in cfg.paths]
-    with P.make_world(cfg.world, seed) as world:
+    with jaco_setup.make_world(cfg.world, seed) as world:
         learned, _ = store.learned_body_schema(world, cfg, seed, device, run_dir, body_schema=cfg.body_schema,
                                                cache_dir=cfg.cache_dir)
-        model, locate = learned["model"], P.make_locator(cfg.vision)
+        model, locate = learned["model"], jaco_setup.make_locator(cfg.vision)
         readings, fields = [], []
         for path in tqdm(paths, desc="target paths", leave=False, disable=None):
             points = path_points(world, path, cfg.arm_angle_deg, cfg.steps)
-            r, f = P.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, keep_fields=True, locate=locate)
+            r, f = target_reading.read_targets(world, model, cfg.arm_angle_deg, points, world.target_colour, keep_fields=True, locate=locate)
             readings.append(r)
             fields.append(f)
         world.set_arm_angle(cfg.arm_angle_deg)
@@ -103,10 +106,10 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoi
                    run_dir / "fig14_field_snapshots.png", dpi=100)
     metrics = {
         "mode": model.arm_in_eye.mode,
-        **P.iou_metrics(learned),
-        **P.reading_metrics(P.concat_readings(readings)),
+        **body_schema_learning.iou_metrics(learned),
+        **target_reading.reading_metrics(target_reading.concat_readings(readings)),
         "paths": {n: {**sweep_metrics(n, steps, r), "steps": steps} for n, r in zip(names, readings)},
         "contact_at_end": {n: bool(r.touched[-1]) for n, r in zip(names, readings)},
     }
-    metrics["summary"] = P.summarize(cfg.name, metrics, started, contact_at_end=metrics["contact_at_end"])
+    metrics["summary"] = run_summary.summarize(cfg.name, metrics, started, contact_at_end=metrics["contact_at_end"])
     return metrics

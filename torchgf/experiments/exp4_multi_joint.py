@@ -2,7 +2,7 @@
 issue 13), learned from touch, measured against the simulator's ground truth.
 
 The arm moves its shoulder, elbow and wrist in the camera's plane
-(:class:`~torchgf.sim.multi_joint_world.MultiJointWorld`), with skin on the upper arm, the forearm
+(:class:`~torchgf.sim.jaco.multi_joint_world.MultiJointWorld`), with skin on the upper arm, the forearm
 and the hand. The learning stream: at each event the arm takes a random pose and the target
 touches a random camera-facing taxel of a part drawn uniformly; HE
 (:class:`~torchgf.models.MultiJointBodySchema`, each part over the joints before it) learns from
@@ -29,11 +29,13 @@ import torch
 from hydra_zen import builds, instantiate
 from tqdm import tqdm
 
-from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments import run_summary
+from torchgf.experiments import target_reading
 from torchgf.experiments.io import atomic_savefig, atomic_torch_save
 from torchgf.experiments.metrics import iou
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
-from torchgf.sim.multi_joint_world import MultiJointWorld
+from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
+from torchgf.vision.color import locate_target, locate_target_in_window
 
 # which joints each part's place in the image depends on: the joints before it
 PART_JOINTS = {"upper_arm": (0,), "forearm": (0, 1), "hand": (0, 1, 2)}
@@ -112,7 +114,8 @@ def oracle_ious(world: MultiJointWorld, model, poses: torch.Tensor, truths: dict
 
 
 def record_event(world: MultiJointWorld, generator: torch.Generator):
-    """One event of the stream: a random pose, a touch on a part drawn uniformly."""
+    """One event of the stream: a random pose, a touch on a part drawn uniformly (the world's
+    :class:`~torchgf.sim.jaco.readings.TouchEvent`: the skin and the camera's window around the target)."""
     pose = world.random_pose(generator)
     world.set_pose(pose)
     part = list(world.parts)[int(torch.randint(len(world.parts), (), generator=generator))]
@@ -126,12 +129,13 @@ def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, tru
     touch_events = 0
     for done in tqdm(range(1, cfg.n_events + 1), desc="exp4 learning stream", leave=False, disable=None):
         pose, event = record_event(world, generator)
+        px, seen = locate_target_in_window(event.window, event.window_origin, world.target_colour)
         felt = bool(event.touch.max() > model.touch_threshold)
         angles.append(pose.float())
         touches.append(event.touch)
-        pixels.append(torch.nan_to_num(event.target_px))
-        go.append(float(event.seen and felt))
-        touch_events += int(event.seen and felt)
+        pixels.append(torch.nan_to_num(px))
+        go.append(float(seen and felt))
+        touch_events += int(seen and felt)
         if len(angles) == cfg.batch_size or done == cfg.n_events:
             px = torch.stack(pixels).to(device)
             model.learn(torch.stack(angles).to(device), torch.stack(touches).to(device), model.teaching_field(px),
@@ -147,8 +151,6 @@ def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, tru
 def read_targets(world: MultiJointWorld, model, pose: torch.Tensor, positions: torch.Tensor, arm_field: torch.Tensor):
     """Targets at ``positions (N, 3)`` m with the arm at ``pose``: vision, skin and TH against the
     ground truth (the distance and direction to the nearest skin of any part)."""
-    from torchgf.vision.color import locate_target
-
     device = arm_field.device
     world.set_pose(pose)
     px, seen, touch = [], [], []
@@ -167,7 +169,7 @@ def read_targets(world: MultiJointWorld, model, pose: torch.Tensor, positions: t
     distance, nearest = world.nearest_skin_point(positions)
     true_px = world.camera.project(positions).float()
     proximity = torch.where(seen | touched, r.proximity, torch.full_like(r.proximity, math.nan))
-    return P.TargetReading(proximity, r.orientation_rad, r.orientation, r.mutual_centre, px, true_px, distance.float(),
+    return target_reading.TargetReading(proximity, r.orientation_rad, r.orientation, r.mutual_centre, px, true_px, distance.float(),
                            world.camera.project(nearest).float() - true_px, touched)
 
 
@@ -227,7 +229,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
                    run_dir / "fig8_receptive_fields.png", dpi=110)
     atomic_savefig(mj_plots.part_learning_curves(learned["curves"], cfg.iou_level), run_dir / "learning_curves.png", dpi=110)
 
-    all_readings = P.concat_readings(readings)
+    all_readings = target_reading.concat_readings(readings)
     events_to = {part: next((e for e, v in curve if v >= cfg.iou_level), None) for part, curve in learned["curves"].items()}
     metrics = {
         "iou_min_by_part": {p: min(v) for p, v in final.items()},
@@ -238,12 +240,12 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         f"events_to_iou_{cfg.iou_level:g}": events_to,
         "touch_events": learned["touch_events"],
         "touch_threshold": model.touch_threshold,
-        **P.reading_metrics(all_readings),
-        "reading_by_pose": {label: P.reading_metrics(r) for label, r in zip(labels, readings)},
+        **target_reading.reading_metrics(all_readings),
+        "reading_by_pose": {label: target_reading.reading_metrics(r) for label, r in zip(labels, readings)},
         "iou_curves": {p: [[e, v] for e, v in c] for p, c in learned["curves"].items()},
         "eval_poses_deg": eval_poses.tolist(),
         "weight_bytes": model.weight_bytes(),
         "sample_budget": cfg.n_events,
     }
-    metrics["summary"] = P.summarize(cfg.name, metrics, started, iou_min_by_part=metrics["iou_min_by_part"])
+    metrics["summary"] = run_summary.summarize(cfg.name, metrics, started, iou_min_by_part=metrics["iou_min_by_part"])
     return metrics

@@ -9,7 +9,7 @@ poses the peripersonal field's reach along the stick (the distance from the grip
 edge, and its extent, in units of the stick's length in the image) is measured before the tool,
 along the tool touches, and after the tool is put down, along further touches of the bare hand,
 with the IoU of the bare arm's body schema against the pre-tool one. ``tool_maps`` lists the
-variants (:mod:`torchgf.experiments.tool_use`): ``shared`` (the tool teaches the body schema)
+variants (:mod:`torchgf.experiments.tool_reach`): ``shared`` (the tool teaches the body schema)
 and ``separate`` (a tool map of its own).
 """
 
@@ -28,7 +28,7 @@ from hydra_zen import instantiate
 from omegaconf import OmegaConf
 
 from torchgf.experiments import exp4_multi_joint as exp4
-from torchgf.experiments import tool_use as U
+from torchgf.experiments import tool_reach as U
 from torchgf.experiments.io import atomic_savefig, atomic_torch_save
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 

@@ -1,7 +1,7 @@
 """``experiment=gating_light_dark``: the learned visual/tactile gate of Strösslin et al. 2002 (Fig. 3).
 
 A Khepera explores the paper's 80 x 80 cm boarded arena on a table in an office, with one
-rectangular object (:class:`~torchgf.sim.khepera_world.KheperaWorld`, node ``world``; its camera
+rectangular object (:class:`~torchgf.sim.khepera.world.KheperaWorld`, node ``world``; its camera
 is a CCD with a fixed gain, node ``world.camera_sensor``). Three phases:
 
 1. Exploration, light on. At every new location (no idiothetic place cell active above its
@@ -67,9 +67,9 @@ from torchgf.experiments.io import atomic_savefig
 from torchgf.experiments.sensed_stream import CHUNK
 from torchgf.functional.place_cells import population_vector
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
-from torchgf.sim.exploration import RandomExploration
+from torchgf.sim.khepera.exploration import RandomExploration
 from torchgf.sim.image_sensor import ImageSensor
-from torchgf.sim.khepera_world import WORLD_VERSION, KheperaWorld
+from torchgf.sim.khepera.world import WORLD_VERSION, KheperaWorld
 from torchgf.sim.recording import check_recording
 
 #: The fixed weightings ``(g_VC, g_TC)`` the learned gate is compared with.

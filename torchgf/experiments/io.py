@@ -1,5 +1,5 @@
 """Atomic result files for runs: JSON metrics (finite numbers only, key-sorted) on top of the
-library's atomic writers (:mod:`torchgf._io`, re-exported here), so that a crashed or interrupted
+library's atomic writers (:mod:`torchgf.atomic_files`, re-exported here), so that a crashed or interrupted
 run leaves no half-written file that looks complete.
 """
 
@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from torchgf._io import atomic_path, atomic_save, atomic_savefig, atomic_torch_save, atomic_write_text
+from torchgf.atomic_files import atomic_path, atomic_save, atomic_savefig, atomic_torch_save, atomic_write_text
 
 __all__ = ["atomic_path", "atomic_save", "atomic_savefig", "atomic_torch_save", "atomic_write_json",
            "atomic_write_text", "to_jsonable"]

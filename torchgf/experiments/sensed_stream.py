@@ -1,7 +1,7 @@
 """The sensed stream of ``gating_light_dark``: what the model's senses make of a world's run, phase
 by phase, and its cache beside a recording.
 
-:func:`collect` drives a :class:`~torchgf.sim.khepera_world.KheperaWorld` (live, or replaying a
+:func:`collect` drives a :class:`~torchgf.sim.khepera.world.KheperaWorld` (live, or replaying a
 recording) through the experiment's three phases and passes every observation through the model's
 senses (:meth:`~torchgf.models.SpatialLearningModel.sense`: Gabor features, scaled proximity,
 brightness) in batches. The world's stream does not depend on the model's learning: the
@@ -38,7 +38,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from torchgf._io import atomic_torch_save
+from torchgf.atomic_files import atomic_torch_save
 from torchgf.sim.recording import recording_header
 
 __all__ = ["CHUNK", "cache_path", "collect", "load_cache", "save_cache"]
@@ -49,7 +49,7 @@ CHUNK = 256
 #: Bumped when the layout of a cached stream changes.
 CACHE_VERSION = 1
 #: The modules whose code computes a sensed stream (their source is part of the cache key).
-_SOURCES = ("torchgf.sim.khepera_world", "torchgf.sim.khepera_readings", "torchgf.sim.image_sensor",
+_SOURCES = ("torchgf.sim.khepera.world", "torchgf.sim.khepera.observation", "torchgf.sim.image_sensor",
             "torchgf.robots.khepera", "torchgf.vision.gabor", "torchgf.functional.sensory_cells", __name__)
 
 

@@ -12,7 +12,7 @@ tool, as config choices.
 
 The world's interface used here (``torchgf.sim.MultiJointWorld``): ``parts``, ``set_pose``,
 ``random_pose``, ``touch_event``, ``attach_tool``, ``detach_tool``, ``tool_touch_event``,
-``tool_axis_px``.
+``tool_axis_px``, and ``target_colour`` for vision in the events' camera windows.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from torch import Tensor
 
 from torchgf.experiments.metrics import iou
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
+from torchgf.vision.color import locate_target_in_window
 
 TOOL_MAPS = ("shared", "separate")
 
@@ -146,24 +147,34 @@ def schema_iou(a: Tensor, b: Tensor) -> list[float]:
 # -- the study, in any world with the interface above ------------------------------------------
 def _stack(rows: list, device) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     angles = torch.stack([r[0] for r in rows]).float().to(device)
-    touch = torch.stack([r[1].touch for r in rows]).float().to(device)
-    seen = torch.tensor([bool(r[1].seen) for r in rows], device=device)
-    px = torch.stack([r[1].target_px for r in rows]).float().to(device)
+    touch = torch.stack([r[1] for r in rows]).float().to(device)
+    seen = torch.tensor([bool(r[3]) for r in rows], device=device)
+    px = torch.stack([r[2] for r in rows]).float().to(device)
     return angles, touch, torch.nan_to_num(px), seen
 
 
-def touch_events(world, n: int, generator: torch.Generator, parts=None, tool: bool = False) -> list:
-    """``n`` events at random poses: touches of random ``parts`` (None: all), or of the tool."""
+def see_touch(world):
+    """Vision of a world's touch events: ``event -> (target_px (2,), seen)``, the target of the
+    world's colour found in the event's camera window."""
+    return lambda event: locate_target_in_window(event.window, event.window_origin, world.target_colour)
+
+
+def touch_events(world, n: int, generator: torch.Generator, parts=None, tool: bool = False, see=None) -> list:
+    """``n`` events at random poses: touches of random ``parts`` (None: all), or of the tool; each
+    row ``(pose (J,), touch (T,), target_px (2,), seen)``, vision by ``see(event) -> (target_px,
+    seen)`` (None: :func:`see_touch` of the world)."""
+    see = see_touch(world) if see is None else see
     names = list(world.parts) if parts is None else list(parts)
     rows = []
     for _ in range(n):
         pose = world.random_pose(generator)
         world.set_pose(pose)
         if tool:
-            rows.append((pose, world.tool_touch_event(generator)))
+            event = world.tool_touch_event(generator)
         else:
             part = names[int(torch.randint(len(names), (), generator=generator))]
-            rows.append((pose, world.touch_event(part, generator)))
+            event = world.touch_event(part, generator)
+        rows.append((pose, event.touch, *see(event)))
     world.hide_target()
     return rows
 
@@ -216,10 +227,11 @@ def median_over_poses(values: list) -> float | None:
 
 def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor, *, length_m: float, n_tool_touches: int,
                 n_bare_touches: int, eval_every: int, batch_size: int, level: float, seed: int, hand: str = "hand",
-                per_part: bool = False) -> dict:
+                per_part: bool = False, see=None) -> dict:
     """One variant of the study: the arm's field before the tool, along ``n_tool_touches``
     tool touches, and after the tool is put down along ``n_bare_touches`` bare-hand touches.
-    ``model`` is copied (the learned body schema stays as it was).
+    ``model`` is copied (the learned body schema stays as it was); ``see`` is the vision of the
+    touch events (:func:`touch_events`).
 
     Returns ``{"tool_curve": [{touches, pps_far_over_length, ...}], "bare_curve": [{touches,
     iou_with_pre_tool, ...}], "fields": {"before", "holding", "after"} (P, H, W) peripersonal fields,
@@ -237,7 +249,7 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
     done = 0
     while done < n_tool_touches:
         n = min(eval_every, n_tool_touches - done)
-        learn_from(study.learn_tool_touch, touch_events(world, n, generator, tool=True), batch_size, device)
+        learn_from(study.learn_tool_touch, touch_events(world, n, generator, tool=True, see=see), batch_size, device)
         done += n
         tool_curve.append({"touches": done, **reach(study, angles, True, grip, tip, level)})
     fields["holding"] = study.peripersonal_field(angles, holding=True).cpu()
@@ -251,7 +263,7 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
         if done >= n_bare_touches:
             break
         n = min(eval_every, n_bare_touches - done)
-        learn_from(study.learn_bare_touch, touch_events(world, n, generator, parts=[hand]), batch_size, device)
+        learn_from(study.learn_bare_touch, touch_events(world, n, generator, parts=[hand], see=see), batch_size, device)
         done += n
     fields["after"] = study.model.readout.peripersonal(study.denoised(angles, holding=False)).cpu()
     return {"tool_curve": tool_curve, "bare_curve": bare_curve, "fields": fields, "grip_px": grip, "tip_px": tip,

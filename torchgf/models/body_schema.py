@@ -51,7 +51,7 @@ class BodySchema(nn.Module):
         touch_threshold: a taxel activation above this is a touch (the go-signal and the
             proximity's confirmation); activations at or below it are read as 0 (which keeps the
             tactile vector sparse). Set it from the skin's noise:
-            :meth:`torchgf.sim.skin.Skin.touch_threshold`; 0.05 is the noise-free skin's.
+            :meth:`torchgf.sim.jaco.skin.Skin.touch_threshold`; 0.05 is the noise-free skin's.
         readout: the :class:`~torchgf.models.peripersonal_readout.ReadoutSettings` of TE, TH, the
             mask and the denoising.
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from torchgf._io import atomic_save
+from torchgf.atomic_files import atomic_save
 
 __all__ = ["FORMAT_VERSION", "Recording", "RecordingError", "check_recording", "read_recording", "recording_from_events",
            "recording_header", "write_recording"]

@@ -40,6 +40,7 @@ __all__ = [
     "colour_table",
     "image_to_tensor",
     "locate_target",
+    "locate_target_in_window",
 ]
 
 
@@ -374,3 +375,24 @@ def _centroid_near(pixels: Tensor, winner: Tensor, reach: int) -> Tensor:
     count = torch.zeros(winner.shape[0], dtype=winner.dtype, device=winner.device).index_add_(0, b, near)
     total = torch.zeros_like(winner).index_add_(0, b, xy * near[:, None])
     return torch.where(count[:, None] > 0, total / count.clamp_min(1)[:, None], winner)
+
+
+def locate_target_in_window(window: Tensor | None, origin: tuple[int, int], colour: str | ColourBand = "red",
+                            locate=None) -> tuple[Tensor, bool]:
+    """Find the target of ``colour`` in a window of a camera frame, in the frame's pixels.
+
+    Args:
+        window: ``(S, S, 3)`` uint8, the frame's pixels whose top-left one is ``origin``; None when
+            the world rendered none (the target outside the view).
+        origin: ``(x0, y0)`` px, the frame's column and row of the window's top-left pixel.
+        colour: a name in :data:`NAMED_COLOURS` or a :class:`ColourBand`.
+        locate: ``(rgb, colour) -> TargetLocation`` (None: :func:`locate_target` with its defaults).
+    Returns:
+        ``(px (2,) float32, found)``: the target's (x, y) px in the frame, NaN where not found.
+    """
+    if window is None:
+        return torch.full((2,), float("nan")), False
+    where = (locate_target if locate is None else locate)(window, colour)
+    if not bool(where.found[0]):
+        return torch.full((2,), float("nan")), False
+    return (where.coords[0] + torch.tensor(origin, dtype=where.coords.dtype)).float(), True

@@ -2,7 +2,7 @@
 2019, 2.1.1: a 250 x 320 mm fabric, 16 electrodes on its perimeter, contacts localised at 40 Hz).
 
 The sheet is the skin sleeve cut open along its seam at the back of the arm (``phi = pi``) and
-laid flat (:mod:`torchgf.sim.eit.sheet`): sheet coordinates ``x = radius * phi`` around the arm
+laid flat (:mod:`torchgf.sim.jaco.eit.sheet`): sheet coordinates ``x = radius * phi`` around the arm
 and ``y = s`` along it. A reading, for a batch of events, each with N contacts:
 
 1. **contact -> conductivity change**: a contact at ``(s, phi)`` with ``pressure`` in [0, 1]
@@ -55,8 +55,8 @@ from torch import Tensor
 
 from torchgf.functional._checks import check_finite, check_floating, check_tensor
 from torchgf.robots.sleeve import Sleeve
-from torchgf.sim.eit import sheet
-from torchgf.sim.skin import SleeveSkin
+from torchgf.sim.jaco.eit import sheet
+from torchgf.sim.jaco.skin import SleeveSkin
 
 __all__ = ["EITReading", "EITSkin", "READOUTS"]
 
@@ -103,7 +103,7 @@ class EITSkin(SleeveSkin):
         touch_threshold: a tactile value above it is a touch; None: from the noise level, see
             ``false_touch_rate``.
         false_touch_rate: the default threshold's bound on the no-contact false-touch rate.
-        tolerance, full_depth: the contact model of :func:`torchgf.sim.skin.contact_pressure`, m.
+        tolerance, full_depth: the contact model of :func:`torchgf.sim.jaco.skin.contact_pressure`, m.
         rate_hz: the read-out rate (the paper's: 40 Hz).
         seed: the noise generator's seed.
         readout: ``"localised"`` or ``"cells"``, how the image becomes the tactile vector (step 6).

@@ -1,6 +1,10 @@
-"""Ground truth of :class:`torchgf.sim.jaco_world.JacoSkinWorld`, which every metric is measured
-against: the motion plane, the distance from a point to the skin sleeve, and silhouettes from the
-renderer's segmentation mask. A mixin: it uses the world's arm, skin, camera and PyBullet client."""
+"""The ground truth of :class:`torchgf.sim.jaco.world.JacoSkinWorld`, which every metric is
+measured against: the motion plane, the distance from a point to the skin sleeve, where the arm's
+links, taxels and the target are, and silhouettes from the renderer's segmentation mask.
+
+:class:`JacoGroundTruth` is an object the world holds: it is given the scene's fixed parts (the
+PyBullet client, the body ids, the camera, the arm, the skin, the motion plane) at construction,
+and told by the world when the arm or the target moves."""
 
 from __future__ import annotations
 
@@ -9,22 +13,63 @@ from typing import Sequence
 import torch
 from torch import Tensor
 
-from torchgf.sim.jaco_readings import SkinDistance
+from torchgf.robots.jaco import JacoArm
 from torchgf.robots.sleeve import sleeve_nearest_points
+from torchgf.sim.camera import PinholeCamera
+from torchgf.sim.jaco.readings import SkinDistance
+from torchgf.sim.jaco.renderer import render_segmentation
 
-LIGHT = {  # fixed, explicit lighting (the renderer's options are sticky: always pass them all)
-    "lightDirection": (-0.4, -1.0, 1.2),
-    "lightColor": (1.0, 1.0, 1.0),
-    "lightDistance": 3.0,
-    "lightAmbientCoeff": 0.6,
-    "lightDiffuseCoeff": 0.45,
-    "lightSpecularCoeff": 0.0,
-    "shadow": 0,
-}
+__all__ = ["JacoGroundTruth"]
 
 
 class JacoGroundTruth:
-    """The world's ground-truth methods (see :class:`~torchgf.sim.jaco_world.JacoSkinWorld`)."""
+    """What the simulator knows of the one-joint JACO scene, in the world frame.
+
+    Args:
+        client, pybullet: the world's PyBullet client and the ``pybullet`` module (its constants).
+        camera: the world's :class:`~torchgf.sim.camera.PinholeCamera`.
+        arm: the world's :class:`~torchgf.robots.jaco.JacoArm`; skin: its skin (``radius``,
+            ``length``, ``visible_from_front()``).
+        arm_id, target_id: PyBullet body ids; skin_link: the skin's link index; link_index:
+            ``{link name: index}``.
+        plane_point, plane_normal: ``(3,)`` m and unit, the motion plane.
+
+    The state it tracks: :attr:`joint_positions` (``(6,)`` rad, set by :meth:`arm_moved`),
+    :attr:`target_position` (``(3,)`` m, :meth:`target_moved`); the segmentation mask is cached
+    until either changes.
+    """
+
+    def __init__(self, client, pybullet, camera: PinholeCamera, arm: JacoArm, skin, *, arm_id: int, target_id: int,
+                 skin_link: int, link_index: dict[str, int], plane_point: Tensor, plane_normal: Tensor) -> None:
+        self._client, self._pb, self.camera, self.arm, self.skin = client, pybullet, camera, arm, skin
+        self.arm_id, self.target_id, self.skin_link, self._link_index = arm_id, target_id, skin_link, dict(link_index)
+        self.plane_point, self.plane_normal = plane_point, plane_normal
+        self._view, self._projection = camera.view_matrix(), camera.projection_matrix()
+        self._q = torch.zeros(6, dtype=torch.float64)
+        self.target_position = torch.zeros(3, dtype=torch.float64)
+        self._version = 0
+        self._segmentation_cache: tuple[int, Tensor] | None = None
+
+    @property
+    def client(self):
+        """The world's PyBullet client (RuntimeError once the world is closed)."""
+        if self._client is None:
+            raise RuntimeError("the world is closed")
+        return self._client
+
+    def world_closed(self) -> None:
+        """The world disconnected its client: every later query that renders or asks PyBullet is refused."""
+        self._client = None
+
+    def arm_moved(self, q: Tensor) -> None:
+        """The arm now stands at joint vector ``q (6,)`` rad."""
+        self._q = q
+        self._version += 1
+
+    def target_moved(self, position: Tensor) -> None:
+        """The target's centre is now at ``position (3,)`` m."""
+        self.target_position = position
+        self._version += 1
 
     # -- the motion plane ---------------------------------------------------------------------
     @property
@@ -41,7 +86,7 @@ class JacoGroundTruth:
         point = self.plane_point + float(offset) * self.plane_normal
         return self.camera.unproject_to_plane(pixels.to(torch.float64), point, self.plane_normal)
 
-    # -- ground truth: geometry ---------------------------------------------------------------
+    # -- geometry -----------------------------------------------------------------------------
     def distance_to_skin(self, xyz: Sequence[float] | Tensor) -> SkinDistance:
         """The distance from points to the skin sleeve's surface (its lateral cylinder of radius
         ``skin_radius``, ``s`` in ``[-L/2, L/2]``), and the nearest point of it.
@@ -49,37 +94,28 @@ class JacoGroundTruth:
         Args:
             xyz: ``(..., 3)`` m, world frame.
         Returns:
-            :class:`SkinDistance` (distance, point, normal, pixel, s, phi).
+            :class:`~torchgf.sim.jaco.readings.SkinDistance` (distance, point, normal, pixel, s, phi).
         """
         points = torch.as_tensor(xyz, dtype=torch.float64)
         if points.shape[-1:] != (3,):
             raise ValueError(f"xyz must have shape (..., 3) in metres, got {tuple(points.shape)}")
         if not bool(torch.isfinite(points).all()):
             raise ValueError("xyz must be finite")
-        pose = self._skin_pose()
+        pose = self.arm.skin_pose(self._q[None])[0]
         rotation, translation = pose[:3, :3], pose[:3, 3]
         distance, nearest_local, normal_local, s, phi = sleeve_nearest_points((points - translation) @ rotation, self.skin.radius, self.skin.length)
         point = nearest_local @ rotation.T + translation
         normal = normal_local @ rotation.T
         return SkinDistance(distance, point, normal, self.camera.project(point), s, phi)
 
-    # -- ground truth: the renderer's segmentation mask -----------------------------------------
-    def _segmentation(self) -> Tensor:
-        if self._segmentation_cache is not None and self._segmentation_cache[0] == self._version:
-            return self._segmentation_cache[1]
-        pybullet = self._pb
-        _, _, _, _, mask = self.client.getCameraImage(
-            self.camera.width, self.camera.height, self._view, self._projection,
-            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, **LIGHT,
-        )
-        segmentation = torch.as_tensor(mask, dtype=torch.int64).reshape(self.camera.height, self.camera.width)
-        self._segmentation_cache = (self._version, segmentation)
-        return segmentation
-
+    # -- the renderer's segmentation mask -----------------------------------------------------
     def segmentation(self) -> tuple[Tensor, Tensor]:
         """The renderer's segmentation now: ``(body id (H, W), link index (H, W))`` int64; body
         -1 is the background, link -1 a body's base."""
-        mask = self._segmentation()
+        if self._segmentation_cache is None or self._segmentation_cache[0] != self._version:
+            mask = render_segmentation(self.client, self._pb, self.camera.width, self.camera.height, self._view, self._projection)
+            self._segmentation_cache = (self._version, mask)
+        mask = self._segmentation_cache[1]
         body = torch.where(mask >= 0, mask & ((1 << 24) - 1), mask)
         link = torch.where(mask >= 0, (mask >> 24) - 1, torch.full_like(mask, -1))
         return body, link
@@ -115,9 +151,6 @@ class JacoGroundTruth:
         pose[:3, 3] = torch.tensor(state[4], dtype=torch.float64)
         return pose
 
-    def _skin_pose(self) -> Tensor:
-        return self.arm.skin_pose(self._q[None])[0]
-
     def taxel_positions(self) -> Tensor:
         """Every taxel's centre now, ``(T, 3)`` m (world frame)."""
         return self.arm.taxel_positions(self._q[None])[0]
@@ -137,4 +170,3 @@ class JacoGroundTruth:
     def target_pixel(self) -> Tensor:
         """Where the camera sees the target's centre, ``(2,)`` (x, y) px."""
         return self.camera.project(self.target_position)
-

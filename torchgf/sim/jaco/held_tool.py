@@ -1,7 +1,8 @@
-"""The stick that the hand of :class:`~torchgf.sim.multi_joint_world.MultiJointWorld` can hold
+"""The stick that the hand of :class:`~torchgf.sim.jaco.multi_joint_world.MultiJointWorld` can hold
 (the paper's proposal for tool use, section 4, after Iriki et al. 1996): a cylinder from the grip
 along the hand's axis, drawn in the camera image; a target touching it drives the hand's skin at
-the grip. A mixin: it uses the world's client, camera, skins, grip pose and segmentation."""
+the grip. :class:`HeldTool` is an object the world holds: its own PyBullet body, length and
+radius; the world passes it the grip's pose wherever the hand is."""
 
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ import math
 import torch
 from torch import Tensor
 
-from torchgf.sim.multi_joint_readings import TouchEvent
 from torchgf.vision.color import colour_band
 
 __all__ = ["HeldTool"]
@@ -33,88 +33,84 @@ def _quaternion(rotation: Tensor) -> tuple[float, float, float, float]:
 
 
 class HeldTool:
-    """The world's tool methods (see :class:`~torchgf.sim.multi_joint_world.MultiJointWorld`);
-    ``tool_id`` is None without a stick."""
+    """A stick held at the grip: a PyBullet cylinder of :attr:`radius` m and :attr:`colour`,
+    :attr:`length` m long once :meth:`attach` has put it in the hand (None before).
 
-    tool_id = None
-    tool_length = None
+    Args:
+        client: the world's PyBullet client.
+        radius: the stick's radius, m.
+        colour: its colour, a name of :data:`torchgf.vision.color.NAMED_COLOURS`.
 
-    def attach_tool(self, length_m: float = 0.2) -> None:
-        """The hand holds a stick of ``length_m`` m: it starts at the grip (the end-effector frame
-        between the fingertips) and runs along the hand's axis; it is drawn in the camera image."""
-        if isinstance(length_m, bool) or not isinstance(length_m, (int, float)) or not 0 < length_m <= 1.0:
-            raise ValueError(f"length_m must be a number in (0, 1] m, got {length_m!r}")
-        self.detach_tool()
-        import pybullet
+    The grip pose every method takes is ``(4, 4)`` float64, world frame: the stick starts at its
+    origin and runs along its z.
+    """
 
-        pb, band = self.client, colour_band(self.tool_colour)
-        length, radius = float(length_m), self.tool_radius
-        self.tool_id = pb.createMultiBody(0, pb.createCollisionShape(pybullet.GEOM_CYLINDER, height=length, radius=radius),
-                                          pb.createVisualShape(pybullet.GEOM_CYLINDER, length=length, radius=radius,
-                                                               rgbaColor=(*band.rgb, 1.0), specularColor=(0, 0, 0)))
-        self.tool_length = float(length_m)
-        self.place_tool()
-        self.scene_changed()
-
-    def detach_tool(self) -> None:
-        """Remove the stick (nothing happens without one)."""
-        if self.tool_id is not None:
-            self.client.removeBody(self.tool_id)
-            self.tool_id, self.tool_length = None, None
-            self.scene_changed()
-
-    def place_tool(self) -> None:
-        """The stick's body at the grip frame now: its cylinder's z along the grip's z."""
-        grip, axis = self.grip_pose[:3, 3], self.grip_pose[:3, 2]
-        centre = grip + 0.5 * self.tool_length * axis
-        self.client.resetBasePositionAndOrientation(self.tool_id, centre.tolist(), _quaternion(self.grip_pose[:3, :3]))
-
-    def tool_axis(self) -> tuple[Tensor, Tensor]:
-        """The stick's grip and tip ``(3,)`` m each, world frame (RuntimeError without a tool)."""
-        if self.tool_id is None:
-            raise RuntimeError("no tool is attached; call attach_tool() first")
-        grip, axis = self.grip_pose[:3, 3], self.grip_pose[:3, 2]
-        return grip.clone(), grip + self.tool_length * axis
-
-    def tool_axis_px(self) -> tuple[Tensor, Tensor]:
-        """Where the camera sees the stick's grip and tip: ``(grip_px (2,), tip_px (2,))``."""
-        grip, tip = self.tool_axis()
-        return self.camera.project(grip), self.camera.project(tip)
-
-    def tool_silhouette(self) -> Tensor:
-        """``(H, W)`` bool: where the camera sees the stick (all False without one)."""
-        mask = self.segmentation()
-        if self.tool_id is None:
-            return torch.zeros(self.height, self.width, dtype=torch.bool)
-        return (mask >= 0) & ((mask & ((1 << 24) - 1)) == self.tool_id)
+    def __init__(self, client, *, radius: float, colour: str) -> None:
+        self._client = client
+        self.radius, self.colour = float(radius), str(colour)
+        self.body_id: int | None = None
+        self.length: float | None = None
 
     @property
-    def grip_taxel(self) -> int:
-        """The hand band's taxel at the grip (its row nearest the fingers, its column nearest the
-        front), the tactile position the stick is connected to: an index into the tactile vector."""
-        sl, skin = self.parts["hand"], self.skins["hand"]
-        rows = torch.arange(skin.num_taxels) // skin.columns
-        score = (rows == skin.rows - 1).double() * 10 - skin.taxel_phi.double().abs()
-        return sl.start + int(score.argmax())
+    def client(self):
+        """The world's PyBullet client (RuntimeError once the world is closed)."""
+        if self._client is None:
+            raise RuntimeError("the world is closed")
+        return self._client
 
-    def tool_touch_event(self, generator: torch.Generator) -> TouchEvent:
-        """The target touches the stick at a random point along it, on the camera's side: the
-        touch drives the grip taxel (with the contact's pressure), vision sees the target where it is."""
-        grip, tip = self.tool_axis()
-        along = float(torch.rand((), generator=generator, dtype=torch.float64))
+    def world_closed(self) -> None:
+        """The world disconnected its client (the stick went with it)."""
+        self._client, self.body_id, self.length = None, None, None
+
+    def attach(self, length_m: float, grip_pose: Tensor) -> None:
+        """Put a stick of ``length_m`` m in (0, 1] into the hand at ``grip_pose`` (replacing any)."""
+        if isinstance(length_m, bool) or not isinstance(length_m, (int, float)) or not 0 < length_m <= 1.0:
+            raise ValueError(f"length_m must be a number in (0, 1] m, got {length_m!r}")
+        self.detach()
+        import pybullet
+
+        pb, band = self.client, colour_band(self.colour)
+        length, radius = float(length_m), self.radius
+        self.body_id = pb.createMultiBody(0, pb.createCollisionShape(pybullet.GEOM_CYLINDER, height=length, radius=radius),
+                                          pb.createVisualShape(pybullet.GEOM_CYLINDER, length=length, radius=radius,
+                                                               rgbaColor=(*band.rgb, 1.0), specularColor=(0, 0, 0)))
+        self.length = length
+        self.place(grip_pose)
+
+    def detach(self) -> bool:
+        """Remove the stick; whether there was one."""
+        if self.body_id is None:
+            return False
+        self.client.removeBody(self.body_id)
+        self.body_id, self.length = None, None
+        return True
+
+    def place(self, grip_pose: Tensor) -> None:
+        """The stick's body at ``grip_pose``: its cylinder's z along the grip's z."""
+        grip, axis = grip_pose[:3, 3], grip_pose[:3, 2]
+        centre = grip + 0.5 * self.length * axis
+        self.client.resetBasePositionAndOrientation(self.body_id, centre.tolist(), _quaternion(grip_pose[:3, :3]))
+
+    def axis(self, grip_pose: Tensor) -> tuple[Tensor, Tensor]:
+        """The stick's grip and tip ``(3,)`` m each, world frame (RuntimeError without a stick)."""
+        if self.body_id is None:
+            raise RuntimeError("no tool is attached; call attach_tool() first")
+        grip, axis = grip_pose[:3, 3], grip_pose[:3, 2]
+        return grip.clone(), grip + self.length * axis
+
+    def silhouette(self, mask: Tensor) -> Tensor:
+        """``(H, W)`` bool: where the segmentation ``mask`` ``(H, W)`` shows the stick (all False without one)."""
+        if self.body_id is None:
+            return torch.zeros(mask.shape, dtype=torch.bool)
+        return (mask >= 0) & ((mask & ((1 << 24) - 1)) == self.body_id)
+
+    def contact(self, grip_pose: Tensor, along: float, camera_position: Tensor) -> tuple[Tensor, Tensor]:
+        """The point of the stick's surface at fraction ``along`` from grip to tip, on the side
+        facing ``camera_position`` ``(3,)`` m: ``(point (3,) m, unit outward direction (3,))``."""
+        grip, tip = self.axis(grip_pose)
         point = grip + along * (tip - grip)
         axis = (tip - grip) / (tip - grip).norm()
-        to_camera = torch.tensor(self.camera.position, dtype=point.dtype) - point
+        to_camera = camera_position.to(point.dtype) - point
         front = to_camera - (to_camera @ axis) * axis
         front = front / front.norm()
-        contact = point + self.tool_radius * front
-        self.place_target(contact + (self.target_radius - self.config["touch_depth"]) * front)
-        found = self.client.getClosestPoints(self.target_id, self.tool_id, self.config["contact_tolerance"])
-        hand = self.skins["hand"]
-        pressure = max([hand.pressure(c[8]) for c in found], default=0.0)
-        k = self.grip_taxel - self.parts["hand"].start
-        readings = []
-        for name, skin in self.skins.items():  # in the order of the tactile vector
-            contacts = [(float(skin.taxel_s[k]), float(skin.taxel_phi[k]), pressure)] if name == "hand" else []
-            readings.append(skin.read_contacts(contacts).float())
-        return self.sensed_event(torch.cat(readings), "tool", self.grip_taxel, contact)
+        return point + self.radius * front, front

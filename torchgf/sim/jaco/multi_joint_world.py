@@ -3,9 +3,10 @@ elbow and wrist in the camera's plane, with skin on the upper arm, the forearm a
 coloured spherical target, a fixed camera that sees the whole arm at every allowed pose, and a
 stick the hand can hold (the paper's proposal for tool use, section 4).
 
-Kinematic, like :class:`~torchgf.sim.jaco_world.JacoSkinWorld`: joints and the target are set,
+Kinematic, like :class:`~torchgf.sim.jaco.world.JacoSkinWorld`: joints and the target are set,
 contacts come from PyBullet's collision detection between the target and each skin link (or the
-stick). Frames and units: world = the arm's base frame (z up), metres, degrees for the planar
+stick). The world returns what its sensors read (the skin, and the camera's pixels around the
+target); finding the target in them is the experiments' and models' (vision). Frames and units: world = the arm's base frame (z up), metres, degrees for the planar
 angles ``(shoulder, elbow, wrist)``, pixels (x = column, y = row) in images.
 """
 
@@ -21,31 +22,19 @@ from torchgf.robots.jaco_planar import PART_NAMES, PlanarJacoArm
 from torchgf.robots.sleeve import Sleeve, sleeve_nearest_points
 from torchgf.sim.bullet_world import BulletWorld
 from torchgf.sim.camera import PinholeCamera
-from torchgf.sim.jaco_ground_truth import LIGHT
-from torchgf.sim.jaco_readings import check_display
-from torchgf.sim.held_tool import HeldTool
-from torchgf.sim.multi_joint_readings import TouchEvent, check_multi_joint_settings, vector
-from torchgf.sim.skin import Skin
-from torchgf.vision.color import colour_band, locate_target
+from torchgf.sim.jaco.held_tool import HeldTool
+from torchgf.sim.jaco.readings import TouchEvent
+from torchgf.sim.jaco.renderer import render_rgb, render_segmentation, window_projection
+from torchgf.sim.jaco.settings import check_display, check_multi_joint_settings, vector
+from torchgf.sim.jaco.skin import Skin
+from torchgf.vision.color import colour_band
 
 __all__ = ["MultiJointWorld", "TouchEvent"]
 
 _GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
 
 
-def _window_projection(projection: list[float], width: int, height: int, x0: int, y0: int, size: int) -> list[float]:
-    """The OpenGL projection (16 floats, column-major) that renders the ``size`` x ``size``
-    window at column ``x0``, row ``y0`` of a ``width`` x ``height`` frame: the clip-space x and
-    y scaled by width / size and height / size and shifted by the window's offset."""
-    m = [[projection[4 * c + r] for c in range(4)] for r in range(4)]  # row-major
-    sx, sy = width / size, height / size
-    cx, cy = (width - 2 * x0 - size) / size, -(height - 2 * y0 - size) / size  # image rows grow downward
-    m[0] = [sx * a + cx * w for a, w in zip(m[0], m[3])]
-    m[1] = [sy * a + cy * w for a, w in zip(m[1], m[3])]
-    return [m[r][c] for c in range(4) for r in range(4)]
-
-
-class MultiJointWorld(HeldTool, BulletWorld):
+class MultiJointWorld(BulletWorld):
     """The JACO with three planar joints and three skin parts, a target, a camera and a stick.
 
     Use it as a context manager or call :meth:`close`. Every setting is a keyword argument with
@@ -60,7 +49,7 @@ class MultiJointWorld(HeldTool, BulletWorld):
             :mod:`torchgf.robots.jaco_planar` for why 12 columns).
         hand_roll_deg: joint_6, fixed (0: the hand band's +-15 and +-45-degree columns face the camera).
         skin_spread_taxels, skin_noise_std, contact_tolerance, full_pressure_depth: every part's
-            :class:`~torchgf.sim.skin.Skin` (spread in taxel pitches, noise std, contact model m).
+            :class:`~torchgf.sim.jaco.skin.Skin` (spread in taxel pitches, noise std, contact model m).
         touch_max_angle_deg: a touch goes only to taxels whose normal is within this of the
             direction to the camera (50: a ball touching there is seen inside the part's silhouette).
         touch_depth: m by which a touching target presses the skin (or the stick).
@@ -76,7 +65,8 @@ class MultiJointWorld(HeldTool, BulletWorld):
     Attributes:
         joint_names (3), joint_ranges_deg ``((low, high),) * 3``, parts ``{name: slice}``,
         n_taxels, height, width, camera (:class:`PinholeCamera`), arm (:class:`PlanarJacoArm`),
-        skins ``{name: Skin}``, angles_deg ``(3,)`` the current pose.
+        skins ``{name: Skin}``, angles_deg ``(3,)`` the current pose, tool (the
+        :class:`~torchgf.sim.jaco.held_tool.HeldTool`, its stick in the hand after :meth:`attach_tool`).
     """
 
     def __init__(
@@ -108,7 +98,6 @@ class MultiJointWorld(HeldTool, BulletWorld):
                                  tolerance=contact_tolerance, full_depth=full_pressure_depth, seed=int(seed) + k)
                       for k, (name, p) in enumerate(self.arm.part_specs.items())}
         self.target_radius, self.target_colour = float(target_radius), str(target_colour)
-        self.tool_radius, self.tool_colour = float(tool_radius), str(tool_colour)
         self._pb = pybullet
         self._client = pb = bullet_client.BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         ground = pb.createVisualShape(pybullet.GEOM_BOX, halfExtents=(4.0, 4.0, 0.001), rgbaColor=_GROUND_RGBA, specularColor=(0, 0, 0))
@@ -130,7 +119,7 @@ class MultiJointWorld(HeldTool, BulletWorld):
         self.target_id = pb.createMultiBody(0, pb.createCollisionShape(pybullet.GEOM_SPHERE, radius=target_radius),
                                             pb.createVisualShape(pybullet.GEOM_SPHERE, radius=target_radius, rgbaColor=(*band.rgb, 1.0),
                                                                  specularColor=(0, 0, 0)))
-        self.tool_id, self.tool_length = None, None
+        self.tool = HeldTool(pb, radius=tool_radius, colour=tool_colour)
 
         # the plane of motion: through the shoulder, normal along joint_2's axis toward the camera
         reference = self.arm.part_poses(torch.tensor([[60.0, 60.0, 0.0]], dtype=torch.float64))["upper_arm"][0]
@@ -176,8 +165,8 @@ class MultiJointWorld(HeldTool, BulletWorld):
         self._poses = {name: frames[name][0] for name in self.parts}
         self._grip = frames["end_effector"][0]
         self._taxels = tuple(t[0] for t in self.arm.taxels_at({name: frames[name] for name in self.parts}))
-        if self.tool_id is not None:
-            self.place_tool()
+        if self.tool.body_id is not None:
+            self.tool.place(self._grip)
         self._version += 1
 
     def random_pose(self, generator: torch.Generator) -> Tensor:
@@ -258,43 +247,36 @@ class MultiJointWorld(HeldTool, BulletWorld):
         return self.sensed_event(self.read_skin(), part, taxel, contact)
 
     def sensed_event(self, touch: Tensor, part: str, taxel: int, contact: Tensor) -> TouchEvent:
-        """The :class:`TouchEvent` of a touch just placed: ``touch (T,)`` as read, vision now."""
-        px, seen = self.see_target()
-        return TouchEvent(touch, px, seen, part, taxel, self.target_position.clone(), contact, self.target_pixel().float())
+        """The :class:`TouchEvent` of a touch just placed: ``touch (T,)`` as read, the camera's
+        window around the target now (:meth:`target_window`)."""
+        window, origin = self.target_window()
+        return TouchEvent(touch, window, origin, part, taxel, self.target_position.clone(), contact, self.target_pixel().float())
 
-    def see_target(self) -> tuple[Tensor, bool]:
-        """Vision now: ``(px (2,) float32, seen)``, :func:`~torchgf.vision.color.locate_target` on
-        the camera frame (NaN where not seen). Only a window around the target's projection is
-        rendered, twice its image radius plus 2 px on each side: nothing else in the scene has the
-        target's colour (tested), the smoothing's zero padding outside the window is the colour
-        field's zero, so the winner is the full frame's; the renderer's cost grows with the pixels it
-        draws (vision through the 13 x 13 window of a touch cost a third of the full frame's, measured)."""
+    def target_window(self) -> tuple[Tensor | None, tuple[int, int]]:
+        """The camera's pixels around the target now: ``(rgb (S, S, 3) uint8, (x0, y0))``, the
+        window of the frame whose top-left pixel is column ``x0``, row ``y0``; ``(None, (0, 0))``
+        when the target is behind the camera or wholly outside the view. The window spans twice
+        the target's image radius plus 2 px on each side: nothing else in the scene has the
+        target's colour (tested), so vision finds in it what it finds in the full frame, and the
+        renderer's cost grows with the pixels it draws (a touch's 13 x 13 window cost a third of
+        the full frame's, measured)."""
         depth = float(self.camera.depth(self.target_position))
         if not depth > 0:
-            return torch.full((2,), float("nan")), False
+            return None, (0, 0)
         centre = self.target_pixel()
         half = math.ceil(2.0 * self.camera.focal_px * self.target_radius / depth) + 2
         size = min(2 * half + 1, self.width, self.height)
         x0 = min(max(int(math.floor(centre[0])) - half, 0), self.width - size)
         y0 = min(max(int(math.floor(centre[1])) - half, 0), self.height - size)
         if not (-half <= float(centre[0]) < self.width + half and -half <= float(centre[1]) < self.height + half):
-            return torch.full((2,), float("nan")), False  # the whole target outside the view
-        projection = _window_projection(self._projection, self.width, self.height, x0, y0, size)
-        _, _, rgba, _, _ = self.client.getCameraImage(size, size, self._view, projection, renderer=self._pb.ER_TINY_RENDERER,
-                                                      flags=self._pb.ER_NO_SEGMENTATION_MASK, **LIGHT)
-        rgba = torch.as_tensor(rgba) if not isinstance(rgba, Tensor) else rgba
-        where = locate_target(rgba.reshape(size, size, 4)[..., :3], self.target_colour)
-        if not bool(where.found[0]):
-            return torch.full((2,), float("nan")), False
-        return (where.coords[0] + torch.tensor([x0, y0], dtype=where.coords.dtype)).float(), True
+            return None, (0, 0)  # the whole target outside the view
+        projection = window_projection(self._projection, self.width, self.height, x0, y0, size)
+        return render_rgb(self.client, self._pb, size, size, self._view, projection), (x0, y0)
 
     # -- sensors ------------------------------------------------------------------------------
     def render(self) -> Tensor:
         """A camera frame now: ``(H, W, 3)`` uint8."""
-        _, _, rgba, _, _ = self.client.getCameraImage(self.width, self.height, self._view, self._projection,
-                                                      renderer=self._pb.ER_TINY_RENDERER, flags=self._pb.ER_NO_SEGMENTATION_MASK, **LIGHT)
-        rgba = torch.as_tensor(rgba) if not isinstance(rgba, Tensor) else rgba
-        return rgba.reshape(self.height, self.width, 4)[..., :3]
+        return render_rgb(self.client, self._pb, self.width, self.height, self._view, self._projection)
 
     def read_skin(self) -> Tensor:
         """Every part's taxels now, from the target's contacts with its skin link: ``(T,)`` float32."""
@@ -328,9 +310,7 @@ class MultiJointWorld(HeldTool, BulletWorld):
     def _segmentation(self) -> Tensor:
         if self._segmentation_cache is not None and self._segmentation_cache[0] == self._version:
             return self._segmentation_cache[1]
-        _, _, _, _, mask = self.client.getCameraImage(self.width, self.height, self._view, self._projection, renderer=self._pb.ER_TINY_RENDERER,
-                                                      flags=self._pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, **LIGHT)
-        mask = torch.as_tensor(mask, dtype=torch.int64).reshape(self.height, self.width)
+        mask = render_segmentation(self.client, self._pb, self.width, self.height, self._view, self._projection)
         self._segmentation_cache = (self._version, mask)
         return mask
 
@@ -367,6 +347,80 @@ class MultiJointWorld(HeldTool, BulletWorld):
     def target_distance_to_skin(self, parts=None) -> float:
         """m from the target's centre to the nearest skin of ``parts`` (None: all)."""
         return float(self.nearest_skin_point(self.target_position[None], parts)[0][0])
+
+    # -- the held tool (:attr:`tool`) -----------------------------------------------------------
+    @property
+    def tool_id(self) -> int | None:
+        """The stick's PyBullet body id, None without one."""
+        return self.tool.body_id
+
+    @property
+    def tool_length(self) -> float | None:
+        """The stick's length, m (None without one)."""
+        return self.tool.length
+
+    @property
+    def tool_radius(self) -> float:
+        return self.tool.radius
+
+    @property
+    def tool_colour(self) -> str:
+        return self.tool.colour
+
+    def attach_tool(self, length_m: float = 0.2) -> None:
+        """The hand holds a stick of ``length_m`` m: it starts at the grip (the end-effector frame
+        between the fingertips) and runs along the hand's axis; it is drawn in the camera image."""
+        self.tool.attach(length_m, self._grip)
+        self.scene_changed()
+
+    def detach_tool(self) -> None:
+        """Remove the stick (nothing happens without one)."""
+        if self.tool.detach():
+            self.scene_changed()
+
+    def tool_axis(self) -> tuple[Tensor, Tensor]:
+        """The stick's grip and tip ``(3,)`` m each, world frame (RuntimeError without a tool)."""
+        return self.tool.axis(self._grip)
+
+    def tool_axis_px(self) -> tuple[Tensor, Tensor]:
+        """Where the camera sees the stick's grip and tip: ``(grip_px (2,), tip_px (2,))``."""
+        grip, tip = self.tool_axis()
+        return self.camera.project(grip), self.camera.project(tip)
+
+    def tool_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: where the camera sees the stick (all False without one)."""
+        return self.tool.silhouette(self.segmentation())
+
+    @property
+    def grip_taxel(self) -> int:
+        """The hand band's taxel at the grip (its row nearest the fingers, its column nearest the
+        front), the tactile position the stick is connected to: an index into the tactile vector."""
+        sl, skin = self.parts["hand"], self.skins["hand"]
+        rows = torch.arange(skin.num_taxels) // skin.columns
+        score = (rows == skin.rows - 1).double() * 10 - skin.taxel_phi.double().abs()
+        return sl.start + int(score.argmax())
+
+    def tool_touch_event(self, generator: torch.Generator) -> TouchEvent:
+        """The target touches the stick at a random point along it, on the camera's side: the
+        touch drives the grip taxel (with the contact's pressure), the camera sees the target where it is."""
+        along = float(torch.rand((), generator=generator, dtype=torch.float64))
+        contact, front = self.tool.contact(self._grip, along, torch.tensor(self.camera.position, dtype=torch.float64))
+        self.place_target(contact + (self.target_radius - self.config["touch_depth"]) * front)
+        found = self.client.getClosestPoints(self.target_id, self.tool_id, self.config["contact_tolerance"])
+        hand = self.skins["hand"]
+        pressure = max([hand.pressure(c[8]) for c in found], default=0.0)
+        k = self.grip_taxel - self.parts["hand"].start
+        readings = []
+        for name, skin in self.skins.items():  # in the order of the tactile vector
+            contacts = [(float(skin.taxel_s[k]), float(skin.taxel_phi[k]), pressure)] if name == "hand" else []
+            readings.append(skin.read_contacts(contacts).float())
+        return self.sensed_event(torch.cat(readings), "tool", self.grip_taxel, contact)
+
+    def close(self) -> None:
+        """Disconnect from PyBullet and remove the temporary URDF (idempotent)."""
+        if getattr(self, "tool", None) is not None:
+            self.tool.world_closed()
+        super().close()
 
     def __repr__(self) -> str:
         state = "closed" if self._client is None else f"pose={self.angles_deg.tolist()} deg"

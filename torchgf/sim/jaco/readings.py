@@ -1,25 +1,15 @@
-"""What :class:`torchgf.sim.jaco_world.JacoSkinWorld` returns (sensor readings, ground truth), and
-the checks of its settings where they enter."""
+"""What the JACO worlds return: the one-joint world's sensor readings (:class:`Observation`),
+where it put a touch (:class:`Touch`) and its ground-truth distance to the skin
+(:class:`SkinDistance`), and the three-joint world's touch events (:class:`TouchEvent`)."""
 
 from __future__ import annotations
 
-import math
-import os
-import sys
 from dataclasses import dataclass
-from types import SimpleNamespace
 from typing import NamedTuple
 
-import torch
 from torch import Tensor
 
-from torchgf.functional._numbers import check_number
-from torchgf.robots.sleeve import Sleeve
-from torchgf.vision.color import colour_band
-
-__all__ = ["Observation", "SkinDistance", "Touch", "check_display", "check_world_settings", "make_skin"]
-
-MAX_RATE_HZ = 1e4  # a sensor rate above this has no meaning here (camera 30 Hz, skin 40 Hz)
+__all__ = ["Observation", "SkinDistance", "Touch", "TouchEvent"]
 
 
 @dataclass(frozen=True)
@@ -77,57 +67,28 @@ class SkinDistance(NamedTuple):
     phi: Tensor
 
 
-def vector3(value, name: str) -> Tensor:
-    """``value`` as a finite float64 ``(3,)`` vector, m; ValueError naming ``name`` otherwise."""
-    v = torch.as_tensor(value, dtype=torch.float64).reshape(-1)
-    if v.numel() != 3:
-        raise ValueError(f"{name} must be 3 numbers (x, y, z) in metres, got {value!r}")
-    if not bool(torch.isfinite(v).all()):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
+class TouchEvent(NamedTuple):
+    """One touch of the target on the arm (or on the held tool), as the sensors read it, and the
+    ground truth beside it (the three-joint world's).
 
+    Attributes:
+        touch: ``(T,)`` float32 taxel activations in [0, 1] (the whole tactile vector).
+        window: ``(S, S, 3)`` uint8, the camera's pixels around the target (a window of the frame;
+            vision finds the target in it: :func:`torchgf.vision.color.locate_target_in_window`);
+            None when the target is outside the view.
+        window_origin: ``(x0, y0)`` px, the frame's column and row of the window's top-left pixel.
+        part: the part touched (``"upper_arm"``, ``"forearm"``, ``"hand"``; ``"tool"`` for the stick).
+        taxel: the touched taxel's index in the tactile vector (for the tool: the grip taxel).
+        target_position: ``(3,)`` m, the target's centre; contact_point: ``(3,)`` m, where it
+            touches the skin (or the stick).
+        true_px: ``(2,)`` px, the projection of the target's centre (ground truth).
+    """
 
-def check_world_settings(s: SimpleNamespace) -> None:
-    """Every world setting finite and in range, checked where it enters (a rate of inf or 1e12
-    would make :meth:`JacoSkinWorld.step` meaningless; a NaN noise would poison every reading)."""
-    def number(name, low, high=None, *, low_open=False):
-        check_number(getattr(s, name), name, low=low, high=high, low_open=low_open)
-
-    for name in ("camera_rate_hz", "skin_rate_hz"):
-        number(name, 0.0, MAX_RATE_HZ, low_open=True)
-    for name in ("target_radius", "camera_distance", "full_pressure_depth", "skin_spread_taxels"):
-        number(name, 0.0, low_open=True)
-    for name in ("skin_noise_std", "joint_noise_deg", "contact_tolerance"):
-        number(name, 0.0)
-    number("camera_fov_deg", 0.0, 179.0, low_open=True)
-    for name in ("taxel_rows", "taxel_columns", "image_width", "image_height"):
-        v = getattr(s, name)
-        if isinstance(v, bool) or int(v) != v or v < 1:
-            raise ValueError(f"{name} must be a positive integer, got {v!r}")
-    look = tuple(s.camera_look_at)
-    if len(look) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in look):
-        raise ValueError(f"camera_look_at must be (horizontal, height), two finite numbers in metres, got {s.camera_look_at!r}")
-    if s.skin not in ("taxels", "eit"):
-        raise ValueError(f"skin must be 'taxels' or 'eit', got {s.skin!r}")
-    colour_band(s.target_colour)  # an unknown colour: ValueError listing the known ones
-
-
-def check_display(gui: bool) -> None:
-    """PyBullet's GUI without a display blocks forever (measured): refuse it at once instead."""
-    if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise RuntimeError("gui=True needs a display, and none is set (DISPLAY is empty); use gui=False (headless)")
-
-
-def make_skin(s: SimpleNamespace, radius: float, length: float):
-    """The world's skin for its settings ``s`` on a sleeve of ``radius`` and ``length`` m: the taxel
-    skin, or the EIT sheet (its own noise model and threshold: ``skin_noise_std`` and
-    ``skin_spread_taxels`` are the taxel skin's)."""
-    sleeve = Sleeve(s.taxel_rows, s.taxel_columns, radius, length)
-    common = dict(tolerance=s.contact_tolerance, full_depth=s.full_pressure_depth, rate_hz=s.skin_rate_hz, seed=s.seed)
-    if s.skin == "eit":
-        from torchgf.sim.eit_skin import EITSkin
-
-        return EITSkin(sleeve, **common)
-    from torchgf.sim.skin import Skin
-
-    return Skin(sleeve, spread_taxels=s.skin_spread_taxels, noise_std=s.skin_noise_std, **common)
+    touch: Tensor
+    window: Tensor | None
+    window_origin: tuple[int, int]
+    part: str
+    taxel: int
+    target_position: Tensor
+    contact_point: Tensor
+    true_px: Tensor

@@ -1,10 +1,12 @@
-"""What :class:`torchgf.sim.multi_joint_world.MultiJointWorld` returns, and the checks of its
-settings where they enter."""
+"""The JACO worlds' settings checked where they enter (finite, in range; ValueError naming the
+setting and its value), and the refusal of a GUI without a display."""
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+import os
+import sys
+from types import SimpleNamespace
 
 import torch
 from torch import Tensor
@@ -12,32 +14,50 @@ from torch import Tensor
 from torchgf.functional._numbers import check_number
 from torchgf.vision.color import colour_band
 
-__all__ = ["TouchEvent", "check_multi_joint_settings"]
+__all__ = ["MAX_RATE_HZ", "check_display", "check_multi_joint_settings", "check_world_settings", "vector", "vector3"]
+
+MAX_RATE_HZ = 1e4  # a sensor rate above this has no meaning here (camera 30 Hz, skin 40 Hz)
 
 
-class TouchEvent(NamedTuple):
-    """One touch of the target on the arm (or on the held tool), as the sensors read it.
+def vector3(value, name: str) -> Tensor:
+    """``value`` as a finite float64 ``(3,)`` vector, m; ValueError naming ``name`` otherwise."""
+    v = torch.as_tensor(value, dtype=torch.float64).reshape(-1)
+    if v.numel() != 3:
+        raise ValueError(f"{name} must be 3 numbers (x, y, z) in metres, got {value!r}")
+    if not bool(torch.isfinite(v).all()):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
 
-    Attributes:
-        touch: ``(T,)`` float32 taxel activations in [0, 1] (the whole tactile vector).
-        target_px: ``(2,)`` float32 (x, y) px where vision (HSV band, winner-take-all) finds the
-            target; NaN when it is not seen.
-        seen: whether vision found the target.
-        part: the part touched (``"upper_arm"``, ``"forearm"``, ``"hand"``; ``"tool"`` for the stick).
-        taxel: the touched taxel's index in the tactile vector (for the tool: the grip taxel).
-        target_position: ``(3,)`` m, the target's centre; contact_point: ``(3,)`` m, where it
-            touches the skin (or the stick).
-        true_px: ``(2,)`` px, the projection of the target's centre (ground truth).
-    """
 
-    touch: Tensor
-    target_px: Tensor
-    seen: bool
-    part: str
-    taxel: int
-    target_position: Tensor
-    contact_point: Tensor
-    true_px: Tensor
+def check_world_settings(s: SimpleNamespace) -> None:
+    """Every world setting finite and in range, checked where it enters (a rate of inf or 1e12
+    would make :meth:`JacoSkinWorld.step` meaningless; a NaN noise would poison every reading)."""
+    def number(name, low, high=None, *, low_open=False):
+        check_number(getattr(s, name), name, low=low, high=high, low_open=low_open)
+
+    for name in ("camera_rate_hz", "skin_rate_hz"):
+        number(name, 0.0, MAX_RATE_HZ, low_open=True)
+    for name in ("target_radius", "camera_distance", "full_pressure_depth", "skin_spread_taxels"):
+        number(name, 0.0, low_open=True)
+    for name in ("skin_noise_std", "joint_noise_deg", "contact_tolerance"):
+        number(name, 0.0)
+    number("camera_fov_deg", 0.0, 179.0, low_open=True)
+    for name in ("taxel_rows", "taxel_columns", "image_width", "image_height"):
+        v = getattr(s, name)
+        if isinstance(v, bool) or int(v) != v or v < 1:
+            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    look = tuple(s.camera_look_at)
+    if len(look) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in look):
+        raise ValueError(f"camera_look_at must be (horizontal, height), two finite numbers in metres, got {s.camera_look_at!r}")
+    if s.skin not in ("taxels", "eit"):
+        raise ValueError(f"skin must be 'taxels' or 'eit', got {s.skin!r}")
+    colour_band(s.target_colour)  # an unknown colour: ValueError listing the known ones
+
+
+def check_display(gui: bool) -> None:
+    """PyBullet's GUI without a display blocks forever (measured): refuse it at once instead."""
+    if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError("gui=True needs a display, and none is set (DISPLAY is empty); use gui=False (headless)")
 
 
 def _number(settings: dict, name: str, low: float, high: float | None = None, *, low_open: bool = False) -> None:

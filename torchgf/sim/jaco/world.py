@@ -4,7 +4,7 @@
 protocol (0..100 degrees), a coloured spherical target that protocols place and move, and three
 sensors on simulated time: the camera (160 x 120 at 30 Hz), the skin (taxel activations at 40 Hz)
 and proprioception (joint readings, optional noise), and the ground truth every metric is measured
-against (:mod:`torchgf.sim.jaco_ground_truth`).
+against (:class:`~torchgf.sim.jaco.ground_truth.JacoGroundTruth`, held as :attr:`JacoSkinWorld.ground_truth`).
 
 The world is kinematic: the arm's joints and the target are set, not simulated (nothing falls);
 contacts come from PyBullet's collision detection between the target and the skin's link.
@@ -23,11 +23,13 @@ import torch
 from torch import Tensor
 
 from torchgf.robots.jaco import SKIN_LINK, JacoArm, OneJointProtocol
-from torchgf.robots.sleeve import TAXEL_COLUMNS, TAXEL_ROWS
+from torchgf.robots.sleeve import TAXEL_COLUMNS, TAXEL_ROWS, Sleeve
 from torchgf.sim.bullet_world import BulletWorld
 from torchgf.sim.camera import PinholeCamera
-from torchgf.sim.jaco_ground_truth import LIGHT as _LIGHT, JacoGroundTruth
-from torchgf.sim.jaco_readings import Observation, SkinDistance, Touch, check_display, check_world_settings, make_skin, vector3
+from torchgf.sim.jaco.ground_truth import JacoGroundTruth
+from torchgf.sim.jaco.readings import Observation, SkinDistance, Touch
+from torchgf.sim.jaco.renderer import render_rgb
+from torchgf.sim.jaco.settings import check_display, check_world_settings, vector3
 from torchgf.vision.color import colour_band
 
 __all__ = ["JacoSkinWorld", "Observation", "SkinDistance", "Touch"]
@@ -36,7 +38,7 @@ __all__ = ["JacoSkinWorld", "Observation", "SkinDistance", "Touch"]
 _GROUND_RGBA = (0.55, 0.55, 0.53, 1.0)
 
 
-class JacoSkinWorld(JacoGroundTruth, BulletWorld):
+class JacoSkinWorld(BulletWorld):
     """The JACO arm with its skin, a coloured target and a fixed camera, in PyBullet.
 
     Use it as a context manager or call :meth:`close`. Every setting is a keyword argument
@@ -46,8 +48,8 @@ class JacoSkinWorld(JacoGroundTruth, BulletWorld):
         gui: open PyBullet's GUI instead of DIRECT (headless) mode (refused without a display).
         seed: seeds the skin's and the proprioception's noise.
         urdf: the arm's URDF (path or text); None: the shipped ``urdf/jaco2_skin.urdf``.
-        skin: ``"taxels"`` (:class:`~torchgf.sim.skin.Skin`) or ``"eit"`` (the paper's EIT sheet,
-            :class:`~torchgf.sim.eit_skin.EITSkin`, read as a tactile grid of the same rows x columns).
+        skin: ``"taxels"`` (:class:`~torchgf.sim.jaco.skin.Skin`) or ``"eit"`` (the paper's EIT sheet,
+            :class:`~torchgf.sim.jaco.eit_skin.EITSkin`, read as a tactile grid of the same rows x columns).
         taxel_rows, taxel_columns: the skin's taxel grid along and around the upper arm (the
             sleeve's, :data:`torchgf.robots.sleeve.TAXEL_ROWS` x ``TAXEL_COLUMNS``: 8 x 12).
         skin_spread_taxels: the pressure's spread over neighbouring taxels, in taxel pitches.
@@ -179,8 +181,10 @@ class JacoSkinWorld(JacoGroundTruth, BulletWorld):
         self._frame_tick = 0
         self._skin_tick = 0
         self._held: dict[str, object] = {}
-        self._version = 0
-        self._segmentation_cache: tuple[int, Tensor] | None = None
+        self.ground_truth = JacoGroundTruth(
+            pb, pybullet, self.camera, self.arm, self.skin, arm_id=self.arm_id, target_id=self.target_id,
+            skin_link=self.skin_link, link_index=self._link_index, plane_point=self.plane_point, plane_normal=self.plane_normal,
+        )
         self._q = torch.zeros(6, dtype=torch.float64)
         self.arm_angle_deg = float("nan")
         self.target_position = torch.tensor(self._parking, dtype=torch.float64)
@@ -217,7 +221,7 @@ class JacoSkinWorld(JacoGroundTruth, BulletWorld):
         self.arm_angle_deg = float(angle_deg)
         state = pb.getLinkState(self.arm_id, self.skin_link, computeForwardKinematics=True)
         self._skin_frame = (state[4], pb.getMatrixFromQuaternion(state[5]))  # PyBullet's, for the contacts
-        self._version += 1
+        self.ground_truth.arm_moved(q)
 
     # -- the target ---------------------------------------------------------------------------
     def place_target(self, xyz: Sequence[float] | Tensor) -> None:
@@ -226,14 +230,14 @@ class JacoSkinWorld(JacoGroundTruth, BulletWorld):
         self.client.resetBasePositionAndOrientation(self.target_id, position.tolist(), (0.0, 0.0, 0.0, 1.0))
         self.target_position = position
         self.target_visible = True
-        self._version += 1
+        self.ground_truth.target_moved(position)
 
     def hide_target(self) -> None:
         """Move the target out of the camera's view and out of reach of the arm."""
         self.client.resetBasePositionAndOrientation(self.target_id, self._parking, (0.0, 0.0, 0.0, 1.0))
         self.target_position = torch.tensor(self._parking, dtype=torch.float64)
         self.target_visible = False
-        self._version += 1
+        self.ground_truth.target_moved(self.target_position)
 
     def touch_taxel(self, index: int, depth: float = 2e-3) -> Touch:
         """Place the target so that it presses taxel ``index`` by ``depth`` metres, along the
@@ -266,13 +270,7 @@ class JacoSkinWorld(JacoGroundTruth, BulletWorld):
     def render(self) -> Tensor:
         """A camera frame now: ``(H, W, 3)`` uint8 (no segmentation mask computed); a view of the
         renderer's fresh RGBA buffer (strides ``(4 W, 4, 1)``; ``.contiguous()`` copies it)."""
-        pybullet = self._pb
-        _, _, rgba, _, _ = self.client.getCameraImage(
-            self.camera.width, self.camera.height, self._view, self._projection,
-            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_NO_SEGMENTATION_MASK, **_LIGHT,
-        )
-        rgba = torch.from_numpy(rgba) if not isinstance(rgba, Tensor) else rgba
-        return rgba.reshape(self.camera.height, self.camera.width, 4)[..., :3]
+        return render_rgb(self.client, self._pb, self.camera.width, self.camera.height, self._view, self._projection)
 
     def _contacts(self) -> list[tuple[float, float, float, float]]:
         """The target's contacts with the skin now, as ``(x, y, z, signed distance)`` in the skin
@@ -357,6 +355,88 @@ class JacoSkinWorld(JacoGroundTruth, BulletWorld):
             self._held["frame_time"], self._held["skin_time"], new_frame, new_skin,
         )
 
+    # -- ground truth (:attr:`ground_truth`, a :class:`JacoGroundTruth`) -------------------------
+    @property
+    def motion_plane(self) -> tuple[Tensor, Tensor]:
+        """The plane the protocol moves the arm in: ``(point (3,), unit normal (3,))``."""
+        return self.ground_truth.motion_plane
+
+    @property
+    def joint_positions(self) -> Tensor:
+        """The arm's true joint vector ``(6,)``, radians (float64)."""
+        return self.ground_truth.joint_positions
+
+    def pixel_to_plane(self, pixels: Tensor, offset: float = 0.0) -> Tensor:
+        """The world points seen at ``pixels`` ``(..., 2)`` px on the motion plane, or on the
+        parallel plane ``offset`` metres toward the camera: ``(..., 3)`` m."""
+        return self.ground_truth.pixel_to_plane(pixels, offset)
+
+    def distance_to_skin(self, xyz: Sequence[float] | Tensor) -> SkinDistance:
+        """The distance from points ``(..., 3)`` m to the skin sleeve's surface, and the nearest
+        point of it (:meth:`JacoGroundTruth.distance_to_skin`)."""
+        return self.ground_truth.distance_to_skin(xyz)
+
+    def segmentation(self) -> tuple[Tensor, Tensor]:
+        """The renderer's segmentation now: ``(body id (H, W), link index (H, W))`` int64."""
+        return self.ground_truth.segmentation()
+
+    def arm_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: the pixels where the camera sees the arm (skin included)."""
+        return self.ground_truth.arm_silhouette()
+
+    def skin_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: the pixels where the camera sees the skin sleeve."""
+        return self.ground_truth.skin_silhouette()
+
+    def target_silhouette(self) -> Tensor:
+        """``(H, W)`` bool: the pixels where the camera sees the target (its visible part)."""
+        return self.ground_truth.target_silhouette()
+
+    def link_pose(self, link: str) -> Tensor:
+        """A link's pose now as PyBullet has it (``(4, 4)`` float64, world frame)."""
+        return self.ground_truth.link_pose(link)
+
+    def taxel_positions(self) -> Tensor:
+        """Every taxel's centre now, ``(T, 3)`` m (world frame)."""
+        return self.ground_truth.taxel_positions()
+
+    def taxel_normals(self) -> Tensor:
+        """Every taxel's outward normal now, ``(T, 3)``."""
+        return self.ground_truth.taxel_normals()
+
+    def taxel_pixels(self) -> Tensor:
+        """Where the camera sees every taxel's centre now, ``(T, 2)`` (x, y) px."""
+        return self.ground_truth.taxel_pixels()
+
+    def visible_taxels(self) -> Tensor:
+        """``(T,)`` bool: the taxels on the camera's side of the sleeve (touchable in view)."""
+        return self.ground_truth.visible_taxels()
+
+    def target_pixel(self) -> Tensor:
+        """Where the camera sees the target's centre, ``(2,)`` (x, y) px."""
+        return self.ground_truth.target_pixel()
+
+    def close(self) -> None:
+        """Disconnect from PyBullet and remove the temporary URDF (idempotent)."""
+        if getattr(self, "ground_truth", None) is not None:
+            self.ground_truth.world_closed()
+        super().close()
+
     def __repr__(self) -> str:
         state = "closed" if self._client is None else f"angle={self.arm_angle_deg:g} deg, t={self.time:.3f} s"
         return f"JacoSkinWorld({state}, taxels={self.skin.rows}x{self.skin.columns}, camera={self.camera.width}x{self.camera.height})"
+
+
+def make_skin(s: SimpleNamespace, radius: float, length: float):
+    """The world's skin for its settings ``s`` on a sleeve of ``radius`` and ``length`` m: the taxel
+    skin, or the EIT sheet (its own noise model and threshold: ``skin_noise_std`` and
+    ``skin_spread_taxels`` are the taxel skin's)."""
+    sleeve = Sleeve(s.taxel_rows, s.taxel_columns, radius, length)
+    common = dict(tolerance=s.contact_tolerance, full_depth=s.full_pressure_depth, rate_hz=s.skin_rate_hz, seed=s.seed)
+    if s.skin == "eit":
+        from torchgf.sim.jaco.eit_skin import EITSkin
+
+        return EITSkin(sleeve, **common)
+    from torchgf.sim.jaco.skin import Skin
+
+    return Skin(sleeve, spread_taxels=s.skin_spread_taxels, noise_std=s.skin_noise_std, **common)

@@ -1,24 +1,13 @@
-"""What the Khepera world returns at a step (:class:`KheperaObservation`), and the seeds of its
-independent random streams (:func:`stream_seeds`)."""
+"""What the Khepera world returns at a step: :class:`KheperaObservation` (the robot's senses and
+the ground truth beside them)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 from torch import Tensor
 
-__all__ = ["STREAMS", "KheperaObservation", "stream_seeds"]
-
-STREAMS = ("camera", "ir", "wheel_slip", "light", "start", "exploration")
-
-
-def stream_seeds(seed: int) -> dict[str, int]:
-    """The seeds of the world's independent random streams (:data:`STREAMS`), derived from ``seed``."""
-    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    children = np.random.SeedSequence(int(seed)).spawn(len(STREAMS))
-    return {name: int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for name, c in zip(STREAMS, children)}
+__all__ = ["KheperaObservation"]
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """The Khepera in its arena, in PyBullet (DIRECT mode, TinyRenderer): Strösslin et al. 2002, section 4.
 
-The scene (:mod:`torchgf.sim.khepera_scenes`) is the paper's boarded arena on a table in an office
+The scene (:mod:`torchgf.sim.khepera.scenes`) is the paper's boarded arena on a table in an office
 (``scene="office"``, the default) or a textured arena (``"textured"``), with one rectangular object.
 The robot (our URDF, :class:`torchgf.robots.Khepera`) moves kinematically by its differential
 drive; its wheels slip (``wheel_slip_std``) and its encoders count 600 pulses per turn, so odometry
@@ -17,7 +17,7 @@ from their own random stream (:func:`stream_seeds`), so changing one changes not
 (:mod:`torchgf.sim.recording`); ``replay=path`` plays one back instead of simulating (no
 PyBullet), applying this world's sensor models: it follows the recorded trajectory whatever wheel
 speeds it is given, and refuses a recording of other world settings (the sensors' excepted) or a
-run that diverges from it. :class:`~torchgf.sim.exploration.RandomExploration` is re-exported.
+run that diverges from it. :class:`~torchgf.sim.khepera.exploration.RandomExploration` is re-exported.
 """
 
 from __future__ import annotations
@@ -31,11 +31,12 @@ from torch import Tensor
 
 from torchgf.robots.khepera import Khepera
 from torchgf.sim.image_sensor import ImageSensor
-from torchgf.sim.khepera_scenes import SCENES, build_scene
+from torchgf.sim.khepera.scenes import SCENES, build_scene
 from torchgf.functional._numbers import check_number
 from torchgf.sim._checks import check_int
-from torchgf.sim.exploration import RandomExploration
-from torchgf.sim.khepera_readings import STREAMS, KheperaObservation, stream_seeds
+from torchgf.sim.khepera.exploration import RandomExploration
+from torchgf.sim.khepera.observation import KheperaObservation
+from torchgf.sim.khepera.random_streams import STREAMS, stream_seeds
 from torchgf.sim.recording import (IRRADIANCE_SCALE, OBSERVE, RESET, STEP, Recording, RecordingError,
                                    read_recording, recording_from_events, write_recording)
 

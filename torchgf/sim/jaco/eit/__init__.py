@@ -1,2 +1,2 @@
 """The EIT skin's sheet model (pyeit, imported only to build it); the skin itself is
-:class:`torchgf.sim.eit_skin.EITSkin`."""
+:class:`torchgf.sim.jaco.eit_skin.EITSkin`."""

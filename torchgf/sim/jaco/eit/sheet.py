@@ -186,7 +186,7 @@ def load_sheet_model(width: float, length: float, electrodes: int, mesh_size: fl
             return {name: data[name] for name in FIELDS}
         warnings.warn(f"the EIT sheet cache {path} is unusable ({problem}); rebuilding it", RuntimeWarning, stacklevel=3)
     model = build_sheet_model(width, length, electrodes, mesh_size, regularisation, prior_exponent)
-    from torchgf._io import atomic_torch_save
+    from torchgf.atomic_files import atomic_torch_save
 
     try:
         atomic_torch_save({"key": key, **model}, path)
