@@ -1,9 +1,9 @@
-"""What caps the hand's IoU in exp4 (``python scripts/multi_joint_hand_ceiling.py [--seed 0]``).
+"""What caps the hand's IoU in the multi_joint experiment (``python scripts/multi_joint_hand_ceiling.py [--seed 0]``).
 
-At exp4's held-out poses (the same draws as ``experiment=exp4_multi_joint seed=S``), for each skin
+At the multi_joint experiment's held-out poses (the same draws as ``experiment=multi_joint seed=S``), for each skin
 part: the IoU with its true silhouette of (a) the silhouette itself passed through the body
 schema's denoising (what the denoising alone keeps), (b) the oracle (the denoised sum of the
-teaching fields of a target touching each touchable taxel, exactly: exp4's ``oracle_iou``); and,
+teaching fields of a target touching each touchable taxel, exactly: the multi_joint experiment's ``oracle_iou``); and,
 per pose, how many of the part's taxels face the camera and how far (px) the centroid of the
 touches that vision sees lies from the silhouette's. Prints one line per pose, worst oracle first.
 """
@@ -14,7 +14,7 @@ import argparse
 
 import torch
 
-from torchgf.experiments import exp4_multi_joint as exp4
+from torchgf.experiments import multi_joint
 from torchgf.experiments.metrics import iou
 from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
 
@@ -29,10 +29,10 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--part", default="hand", choices=["upper_arm", "forearm", "hand"])
     args = parser.parse_args(argv)
-    cfg = exp4.Config()
+    cfg = multi_joint.Config()
     with MultiJointWorld(seed=args.seed) as world:
-        model = exp4.make_model(cfg, world, torch.device("cpu"))
-        held_out = torch.Generator().manual_seed(args.seed + 1_000_003)  # as exp4.run
+        model = multi_joint.make_model(cfg, world, torch.device("cpu"))
+        held_out = torch.Generator().manual_seed(args.seed + 1_000_003)  # as multi_joint.run
         poses = torch.stack([world.random_pose(held_out) for _ in range(cfg.n_eval_poses)])
         world.hide_target()
         lift = world.target_radius - world.config["touch_depth"]

@@ -1,4 +1,4 @@
-"""``experiment=exp4_multi_joint`` end to end in its debug size, through the Hydra config tree:
+"""``experiment=multi_joint`` end to end in its debug size, through the Hydra config tree:
 its metrics and figures exist and point the way learning from touch says."""
 
 import json
@@ -14,14 +14,14 @@ from torchgf.resources import config_dir
 pytest.importorskip("pybullet")
 
 
-def test_exp4_debug_learns_every_part_from_touch(tmp_path):
+def test_multi_joint_debug_learns_every_part_from_touch(tmp_path):
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["experiment=exp4_multi_joint", "debug=exp4_multi_joint", "threads=1"])
+        cfg = compose(config_name="config", overrides=["experiment=multi_joint", "debug=multi_joint", "threads=1"])
     metrics = run_experiment(cfg, run_dir=tmp_path)
     saved = json.loads((tmp_path / "metrics.json").read_text())
-    assert saved["experiment"] == "exp4_multi_joint"
+    assert saved["experiment"] == "multi_joint"
     # every event of the stream is a touch that the skin feels and vision sees
     assert metrics["touch_events"] == cfg.experiment.n_events
     for part, curve in metrics["iou_curves"].items():
@@ -38,11 +38,11 @@ def test_exp4_debug_learns_every_part_from_touch(tmp_path):
         assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
 
 
-def test_exp4_refuses_a_bad_setting(tmp_path):
+def test_multi_joint_refuses_a_bad_setting(tmp_path):
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["experiment=exp4_multi_joint", "debug=exp4_multi_joint",
+        cfg = compose(config_name="config", overrides=["experiment=multi_joint", "debug=multi_joint",
                                                        "experiment.n_figure_poses=9"])
     with pytest.raises(ValueError, match="n_figure_poses"):
         run_experiment(cfg, run_dir=tmp_path)

@@ -172,8 +172,8 @@ def test_an_unknown_variant_is_refused(world_and_model):
         U.ToolUse(world_and_model[1], "borrowed")
 
 
-def test_exp5_debug_end_to_end(tmp_path):
-    """``experiment=exp5_tool_use`` in its debug size through the Hydra config tree: both variants
+def test_tool_use_debug_end_to_end(tmp_path):
+    """``experiment=tool_use`` in its debug size through the Hydra config tree: both variants
     measured, and the separate tool map, which never writes the body schema, leaves the bare arm's
     field exactly as it was and can only add reach while the tool is held."""
     import json
@@ -188,10 +188,10 @@ def test_exp5_debug_end_to_end(tmp_path):
     register_configs()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["experiment=exp5_tool_use", "debug=exp5_tool_use", "threads=1"])
+        cfg = compose(config_name="config", overrides=["experiment=tool_use", "debug=tool_use", "threads=1"])
     run_experiment(cfg, run_dir=tmp_path)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert metrics["experiment"] == "exp5_tool_use" and set(metrics["variants"]) == {"shared", "separate"}
+    assert metrics["experiment"] == "tool_use" and set(metrics["variants"]) == {"shared", "separate"}
     for name, variant in metrics["variants"].items():
         curve = variant["tool_curve"]
         assert [c["touches"] for c in curve] == list(range(0, cfg.experiment.n_tool_touches + 1, cfg.experiment.eval_every))

@@ -1,5 +1,5 @@
 # @package _global_
-# A tiny run for tests: `torchgf experiment=exp4_multi_joint debug=exp4_multi_joint`
+# A tiny run for tests: `torchgf experiment=multi_joint debug=multi_joint`
 experiment:
   model:
     units_by_depth: [30, 15, 8]

@@ -1,5 +1,5 @@
 # @package _global_
-# A tiny run for tests: `torchgf experiment=exp5_tool_use debug=exp5_tool_use`
+# A tiny run for tests: `torchgf experiment=tool_use debug=tool_use`
 experiment:
   n_events: 200
   n_tool_touches: 20

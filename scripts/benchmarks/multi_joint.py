@@ -5,7 +5,7 @@ An arm of 1, 2 or 3 joints, each part's place depending on the joints before it 
 on J2, the forearm on J2 and J3, the hand on all three), the taxels of each part as in
 ``TAXELS``, a 120 x 160 image. For each design:
 
-- ``separable`` (:class:`torchgf.models.MultiJointBodySchema` as exp4 runs it: separable image
+- ``separable`` (:class:`torchgf.models.MultiJointBodySchema` as the multi_joint experiment runs it: separable image
   outputs, ``units_by_depth`` (100, 50, 25) allotted to the joints by the parts' image speeds,
   ``IMAGE_PX_PER_DEG``): the weights allocated, a learning step of ``BATCH`` events (half of them
   touches) and the body schema of one pose timed;
@@ -17,7 +17,7 @@ on J2, the forearm on J2 and J3, the hand on all three), the taxels of each part
 Designs over ``ALLOCATE_MB`` are not allocated: their ``weight_mb`` is the analytic size and
 their times are empty. ``events_per_s`` = ``BATCH`` / the learning step's median time.
 
-The world's side of exp4's learning stream (one event: a random pose, a touch, the skin, vision),
+The world's side of the multi_joint experiment's learning stream (one event: a random pose, a touch, the skin, vision),
 ``world_event``: events/s with vision as it runs (:meth:`MultiJointWorld.see_target`, a window
 around the target) and with the full 160 x 120 frame rendered (the design before).
 """
@@ -95,8 +95,8 @@ def run(quick: bool = False) -> list[dict]:
 
 
 def _world_event(repeats: int) -> list[dict]:
-    """exp4's world event per second, vision in a window (as it runs) and on the full frame."""
-    from torchgf.experiments.exp4_multi_joint import record_event
+    """the multi_joint experiment's world event per second, vision in a window (as it runs) and on the full frame."""
+    from torchgf.experiments.multi_joint import record_event
     from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
     from torchgf.vision.color import locate_target
 

@@ -27,8 +27,8 @@ EXPERIMENTS: dict[str, str] = {
     "exp1_body_schema": "torchgf.experiments.exp1_body_schema",
     "exp2_arm_moves": "torchgf.experiments.exp2_arm_moves",
     "exp3_target_moves": "torchgf.experiments.exp3_target_moves",
-    "exp4_multi_joint": "torchgf.experiments.exp4_multi_joint",
-    "exp5_tool_use": "torchgf.experiments.exp5_tool_use",
+    "multi_joint": "torchgf.experiments.multi_joint",
+    "tool_use": "torchgf.experiments.tool_use",
     "gating_light_dark": "torchgf.experiments.gating_light_dark",
 }
 

@@ -1,4 +1,4 @@
-"""``experiment=exp4_multi_joint``: a body schema over three joints (beyond Pugach et al. 2019,
+"""``experiment=multi_joint``: a body schema over three joints (beyond Pugach et al. 2019,
 issue 13), learned from touch, measured against the simulator's ground truth.
 
 The arm moves its shoulder, elbow and wrist in the camera's plane
@@ -47,7 +47,7 @@ ModelConfig = builds(MultiJointBodySchema, populate_full_signature=True, zen_par
 
 @dataclass
 class Config:
-    name: str = "exp4_multi_joint"
+    name: str = "multi_joint"
     world: Any = field(default_factory=WorldConfig)
     model: Any = field(default_factory=ModelConfig)
     n_events: int = 30000  # touch events of the learning stream (the issue's budget)
@@ -127,7 +127,7 @@ def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, tru
     curves = {part: [(0, min(values))] for part, values in part_ious(model, eval_poses, truths).items()}
     angles, touches, pixels, go = [], [], [], []
     touch_events = 0
-    for done in tqdm(range(1, cfg.n_events + 1), desc="exp4 learning stream", leave=False, disable=None):
+    for done in tqdm(range(1, cfg.n_events + 1), desc="multi_joint learning stream", leave=False, disable=None):
         pose, event = record_event(world, generator)
         px, seen = locate_target_in_window(event.window, event.window_origin, world.target_colour)
         felt = bool(event.touch.max() > model.touch_threshold)

@@ -1,4 +1,4 @@
-"""``experiment=exp5_tool_use``: a held tool and the peripersonal space (beyond Pugach et al. 2019,
+"""``experiment=tool_use``: a held tool and the peripersonal space (beyond Pugach et al. 2019,
 after their discussion of Iriki et al. 1996).
 
 The three-joint body schema (:class:`~torchgf.models.MultiJointBodySchema`) is learned from
@@ -27,7 +27,7 @@ import torch
 from hydra_zen import instantiate
 from omegaconf import OmegaConf
 
-from torchgf.experiments import exp4_multi_joint as exp4
+from torchgf.experiments import multi_joint
 from torchgf.experiments import tool_reach as U
 from torchgf.experiments.io import atomic_savefig, atomic_torch_save
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
@@ -37,14 +37,14 @@ log = logging.getLogger("torchgf")
 
 @dataclass
 class Config:
-    name: str = "exp5_tool_use"
-    world: Any = field(default_factory=exp4.WorldConfig)  # exp4's world and model: its body_schema.pt loads here
-    model: Any = field(default_factory=exp4.ModelConfig)
-    n_events: int = 30000  # touch events of the body schema's learning stream (every part, random poses): exp4's budget
+    name: str = "tool_use"
+    world: Any = field(default_factory=multi_joint.WorldConfig)  # the multi_joint experiment's world and model: its body_schema.pt loads here
+    model: Any = field(default_factory=multi_joint.ModelConfig)
+    n_events: int = 30000  # touch events of the body schema's learning stream (every part, random poses): the multi_joint experiment's budget
     batch_size: int = 16  # events per SGD step
-    false_touch_rate: float = 0.01  # sets the touch threshold from the skin's noise, as exp4
-    units_by_image_speed: bool = True  # as exp4's (a loaded body schema must have been learned with the same)
-    body_schema: Optional[str] = None  # a saved body schema (body_schema.pt of an exp4 or exp5 run) instead of learning
+    false_touch_rate: float = 0.01  # sets the touch threshold from the skin's noise, as multi_joint
+    units_by_image_speed: bool = True  # as the multi_joint experiment's (a loaded body schema must have been learned with the same)
+    body_schema: Optional[str] = None  # a saved body schema (body_schema.pt of a multi_joint or tool_use run) instead of learning
     cache_dir: Optional[str] = "~/.cache/torchgf/multi_joint_body_schema"  # learned body schemas by config; null: always learn
     tool_length_m: float = 0.2  # L, the stick's length
     tool_maps: list = field(default_factory=lambda: list(U.TOOL_MAPS))  # the variants run, each from the same learned schema
@@ -73,7 +73,7 @@ def _key(cfg, seed: int) -> str:
 
 def body_schema(cfg, world, seed: int, device, run_dir: Path) -> tuple[MultiJointBodySchema, str]:
     """The learned body schema: from ``cfg.body_schema``, from the cache, or learned here."""
-    model = exp4.make_model(cfg, world, device)
+    model = multi_joint.make_model(cfg, world, device)
     key = _key(cfg, seed)
     cached = Path(cfg.cache_dir).expanduser() / f"{key}.pt" if cfg.cache_dir else None
     source = Path(cfg.body_schema).expanduser() if cfg.body_schema else (cached if cached is not None and cached.is_file() else None)

@@ -1,4 +1,4 @@
-"""The figures of the three-joint body schema (``experiment=exp4_multi_joint``), as functions of
+"""The figures of the three-joint body schema (``experiment=multi_joint``), as functions of
 its results; Figs. 6 and 8 are :mod:`torchgf.plotting.body_schema`'s, titled by pose."""
 
 from __future__ import annotations

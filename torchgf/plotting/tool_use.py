@@ -1,4 +1,4 @@
-"""Figures of exp5_tool_use: the peripersonal field's reach along a held tool, learning curves
+"""Figures of tool_use: the peripersonal field's reach along a held tool, learning curves
 and the fields before, with and after the tool."""
 
 from __future__ import annotations
