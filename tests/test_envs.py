@@ -225,7 +225,7 @@ def test_unknown_reset_options_are_refused(arena):
 # -- the worlds behind the environments -----------------------------------------------------------
 def test_world_settings_pass_through():
     jaco = JacoSkinEnv(world_kwargs={"image_width": 80, "image_height": 60, "taxel_rows": 4})
-    arena = KheperaArenaEnv(world_kwargs={"camera_width": 32, "camera_height": 24})
+    arena = KheperaArenaEnv(world_kwargs={"image_width": 32, "image_height": 24})
     try:
         assert jaco.observation_space["camera"].shape == (60, 80, 3)
         assert jaco.observation_space["skin"].shape == (jaco.world.num_taxels,)

@@ -192,7 +192,7 @@ class TestWorld:
         world.set_light(False)
         dark = world.observe()
         world.set_light(True)
-        assert light.image.shape == (world.camera_height, world.camera_width)
+        assert light.image.shape == (world.image_height, world.image_width)
         assert 0 <= float(light.image.min()) and float(light.image.max()) <= 1
         assert float(dark.image.mean()) == pytest.approx(world.dark_illumination * float(light.image.mean()), abs=1 / 255)
         assert light.brightness == pytest.approx(float(light.image.mean()))
@@ -245,8 +245,8 @@ class TestWorld:
     @pytest.mark.parametrize("setting, value", [
         ("wheel_slip_std", float("inf")), ("wheel_slip_std", -0.1), ("dark_illumination", float("nan")),
         ("light_switch_probability", 1.5), ("object_size", (-0.1, 0.1)), ("object_center", (float("nan"), 0.0)),
-        ("camera_fov", float("nan")), ("dt", float("inf")), ("ir_noise_scale", float("nan")), ("arena_size", 0.05),
-        ("wall_height", 0.01), ("landmarks", -1), ("camera_width", 4), ("seed", -1), ("scene_seed", 1.5)])
+        ("horizontal_fov_deg", float("nan")), ("dt", float("inf")), ("ir_noise_scale", float("nan")), ("arena_size", 0.05),
+        ("wall_height", 0.01), ("landmarks", -1), ("image_width", 4), ("seed", -1), ("scene_seed", 1.5)])
     def test_bad_construction_names_the_setting(self, setting, value):
         from torchgf.sim.khepera.world import KheperaWorld
 

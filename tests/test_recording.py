@@ -139,6 +139,27 @@ def test_another_world_version_is_refused(recorded, tmp_path):
     assert check_recording(path, world_version=WORLD_VERSION) == recording_header(path)
 
 
+def test_a_recording_with_the_earlier_camera_setting_names_replays(recorded, tmp_path):
+    """camera_width / camera_height / camera_fov were renamed image_width / image_height /
+    horizontal_fov_deg: a recording that holds the old names replays the same observations, and
+    one whose old-named value differs is refused under the new name."""
+    from torchgf.sim.khepera.world import RENAMED_SETTINGS, KheperaWorld
+
+    path, live = recorded
+    rec = read_recording(path, world_version=WORLD_VERSION)
+    settings = {next((o for o, n in RENAMED_SETTINGS.items() if n == k), k): v for k, v in rec.settings.items()}
+    assert set(RENAMED_SETTINGS) <= set(settings)
+    old = tmp_path / "old_names.tgfrec"
+    write_recording(old, Recording(arrays=rec.arrays, settings=settings, world_version=WORLD_VERSION))
+    replayed = _drive(KheperaWorld(seed=4, replay=str(old)))
+    for a, b in zip(live, replayed):
+        np.testing.assert_array_equal(a.image.numpy(), b.image.numpy())
+    settings["camera_fov"] = 45.0
+    write_recording(old, Recording(arrays=rec.arrays, settings=settings, world_version=WORLD_VERSION))
+    with pytest.raises(RecordingError, match="horizontal_fov_deg=45.0"):
+        KheperaWorld(seed=4, replay=str(old))
+
+
 def test_write_read_round_trip(tmp_path):
     """Every array and the settings come back bit for bit (independent of any world)."""
     from torchgf.sim.recording import FIELDS, recording_from_events

@@ -18,7 +18,7 @@ Designs over ``ALLOCATE_MB`` are not allocated: their ``weight_mb`` is the analy
 their times are empty. ``events_per_s`` = ``BATCH`` / the learning step's median time.
 
 The world's side of the multi_joint experiment's learning stream (one event: a random pose, a touch, the skin, vision),
-``world_event``: events/s with vision as it runs (:meth:`MultiJointWorld.see_target`, a window
+``world_event``: events/s with vision as it runs (:meth:`MultiJointWorld.target_window`, a window
 around the target) and with the full 160 x 120 frame rendered (the design before).
 """
 
@@ -98,12 +98,12 @@ def _world_event(repeats: int) -> list[dict]:
     """the multi_joint experiment's world event per second, vision in a window (as it runs) and on the full frame."""
     from torchgf.experiments.multi_joint import record_event
     from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
-    from torchgf.vision.color import locate_target
+    from torchgf.vision.color import locate_target, locate_target_in_window
 
     with MultiJointWorld() as world:
         gen = torch.Generator().manual_seed(0)
         event_ms = median_ms(lambda: record_event(world, gen), repeats=20 * repeats)
-        window_ms = median_ms(world.see_target, repeats=20 * repeats)
+        window_ms = median_ms(lambda: locate_target_in_window(*world.target_window(), world.target_colour), repeats=20 * repeats)
         full_ms = median_ms(lambda: locate_target(world.render(), world.target_colour), repeats=20 * repeats)
     return [{"design": "world_event", "n_joints": 3, "units": f"vision in a window ({window_ms:.1f} ms)", "events_per_s": 1e3 / event_ms},
             {"design": "world_event", "n_joints": 3, "units": f"full-frame vision ({full_ms:.1f} ms)",

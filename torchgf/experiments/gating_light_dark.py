@@ -115,7 +115,7 @@ def _check_config(cfg: Config) -> None:
 
 def make_model(cfg: Config, device=None) -> SpatialLearningModel:
     """The model ``cfg.model`` describes, for the camera image size of ``cfg.world``."""
-    return instantiate(cfg.model)(cfg.world.camera_height, cfg.world.camera_width, device=device)
+    return instantiate(cfg.model)(cfg.world.image_height, cfg.world.image_width, device=device)
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -55,7 +55,7 @@ class MultiJointWorld(BulletWorld):
         touch_depth: m by which a touching target presses the skin (or the stick).
         target_colour, target_radius: the target's colour name and radius (m).
         image_width, image_height: the camera's resolution (the paper's 160 x 120).
-        camera_fov_deg: its vertical field of view, degrees.
+        vertical_fov_deg: its vertical field of view, degrees (the axis PyBullet's projection takes).
         camera_distance: m from the arm's plane to the camera, along joint_2's axis (1.4: the
             whole arm at every allowed pose is inside the view with a margin, see the tests).
         camera_look_at: (horizontal offset from the shoulder, height) m, where the optical axis
@@ -75,7 +75,7 @@ class MultiJointWorld(BulletWorld):
         skin_spread_taxels: float = 0.5, skin_noise_std: float = 0.0, contact_tolerance: float = 1e-3,
         full_pressure_depth: float = 1e-3, touch_max_angle_deg: float = 50.0, touch_depth: float = 2e-3,
         target_colour: str = "red", target_radius: float = 0.015, image_width: int = 160, image_height: int = 120,
-        camera_fov_deg: float = 40.0, camera_distance: float = 1.4, camera_look_at: tuple[float, float] = (0.105, 0.675),
+        vertical_fov_deg: float = 40.0, camera_distance: float = 1.4, camera_look_at: tuple[float, float] = (0.105, 0.675),
         tool_radius: float = 0.01, tool_colour: str = "blue",
     ) -> None:
         settings = {k: v for k, v in locals().items() if k != "self"}
@@ -131,7 +131,7 @@ class MultiJointWorld(BulletWorld):
         look_at = self.plane_point + camera_look_at[0] * self.plane_horizontal
         look_at[2] = camera_look_at[1]
         position = look_at + camera_distance * self.plane_normal
-        self.camera = PinholeCamera(image_width, image_height, camera_fov_deg, position.tolist(), look_at.tolist(), (0.0, 0.0, 1.0),
+        self.camera = PinholeCamera(image_width, image_height, vertical_fov_deg, position.tolist(), look_at.tolist(), (0.0, 0.0, 1.0),
                                     dtype=torch.float64)
         self.height, self.width = int(image_height), int(image_width)
         self._view, self._projection = self.camera.view_matrix(), self.camera.projection_matrix()

@@ -41,7 +41,7 @@ def check_world_settings(s: SimpleNamespace) -> None:
         number(name, 0.0, low_open=True)
     for name in ("skin_noise_std", "joint_noise_deg", "contact_tolerance"):
         number(name, 0.0)
-    number("camera_fov_deg", 0.0, 179.0, low_open=True)
+    number("vertical_fov_deg", 0.0, 179.0, low_open=True)
     for name in ("taxel_rows", "taxel_columns", "image_width", "image_height"):
         v = getattr(s, name)
         if isinstance(v, bool) or int(v) != v or v < 1:
@@ -71,7 +71,7 @@ def check_multi_joint_settings(settings: dict) -> None:
     for name in ("skin_noise_std", "contact_tolerance", "touch_depth"):
         _number(settings, name, 0.0)
     _number(settings, "hand_roll_deg", -360.0, 360.0)
-    _number(settings, "camera_fov_deg", 0.0, 179.0, low_open=True)
+    _number(settings, "vertical_fov_deg", 0.0, 179.0, low_open=True)
     _number(settings, "touch_max_angle_deg", 0.0, 90.0, low_open=True)
     if not settings["touch_depth"] < settings["target_radius"]:
         raise ValueError(f"touch_depth must be below target_radius={settings['target_radius']} m, got {settings['touch_depth']}")

@@ -65,7 +65,8 @@ class JacoSkinWorld(BulletWorld):
         target_radius: the spherical target's radius, m (0.015: a small ball, about 2 px in
             radius in the image, so that a touch is seen inside the sleeve's silhouette).
         image_width, image_height: the camera's resolution (the paper: 160 x 120).
-        camera_fov_deg: the camera's vertical field of view, degrees.
+        vertical_fov_deg: the camera's vertical field of view, degrees (the axis PyBullet's
+            projection takes; the horizontal one follows from the aspect ratio).
         camera_distance: m from the arm's motion plane to the camera, along joint_2's axis.
         camera_look_at: (horizontal offset from the shoulder axis in the motion plane, height) m:
             where the optical axis meets the motion plane (image right = +horizontal).
@@ -92,7 +93,7 @@ class JacoSkinWorld(BulletWorld):
         skin_spread_taxels: float = 0.5, skin_noise_std: float = 0.0, skin_rate_hz: float = 40.0,
         contact_tolerance: float = 1e-3, full_pressure_depth: float = 1e-3, joint_noise_deg: float = 0.0,
         protocol: OneJointProtocol | dict | None = None, initial_angle_deg: float = 50.0, target_colour: str = "red",
-        target_radius: float = 0.015, image_width: int = 160, image_height: int = 120, camera_fov_deg: float = 40.0,
+        target_radius: float = 0.015, image_width: int = 160, image_height: int = 120, vertical_fov_deg: float = 40.0,
         camera_distance: float = 1.25, camera_look_at: tuple[float, float] = (-0.04, 0.41), camera_rate_hz: float = 30.0,
     ) -> None:
         config = SimpleNamespace(**{k: v for k, v in locals().items() if k != "self"})
@@ -168,7 +169,7 @@ class JacoSkinWorld(BulletWorld):
         look_at[2] = height
         position = look_at + config.camera_distance * self.plane_normal
         self.camera = PinholeCamera(
-            config.image_width, config.image_height, config.camera_fov_deg, position.tolist(), look_at.tolist(), (0.0, 0.0, 1.0),
+            config.image_width, config.image_height, config.vertical_fov_deg, position.tolist(), look_at.tolist(), (0.0, 0.0, 1.0),
             dtype=torch.float64,
         )
         self._view = self.camera.view_matrix()

@@ -47,6 +47,8 @@ __all__ = ["WORLD_VERSION", "KheperaObservation", "KheperaWorld", "RandomExplora
 WORLD_VERSION = 3  # 3: the camera on the turret's front face, inside the body (2 saw through a touched board)
 #: Settings that act at the sensors (applied at replay): they may differ from a recording's.
 SENSOR_SETTINGS = ("camera_sensor", "dark_illumination", "ir_noise_scale")
+#: The camera settings' earlier names, as recordings made before they were renamed hold them.
+RENAMED_SETTINGS = {"camera_width": "image_width", "camera_height": "image_height", "camera_fov": "horizontal_fov_deg"}
 
 
 class KheperaWorld:
@@ -61,7 +63,8 @@ class KheperaWorld:
         object_center, object_size: the rectangular object's centre ``(x, y)`` and side lengths
             ``(sx, sy)`` (m); ``object_size=(0, 0)`` leaves it out. object_height: its height (m).
         landmarks: pieces of furniture in the office (or grey blocks around the textured arena).
-        camera_width, camera_height: the image size (px); camera_fov: horizontal field of view (deg).
+        image_width, image_height: the image size (px). horizontal_fov_deg: the camera's horizontal
+            field of view, degrees (the axis the Khepera camera's lens is given by).
         dt: the time step (s).
         light_switch_probability: ``P_L``, the probability that the light switches at a step.
         dark_illumination: the fraction of the photons the sensor receives with the light off.
@@ -88,8 +91,8 @@ class KheperaWorld:
     def __init__(self, *, scene: str = "office", arena_size: float = 0.8, wall_height: float = 0.1,
                  wall_thickness: float = 0.02, wall_segments: int = 10,
                  object_center: tuple[float, float] = (0.17, -0.12), object_size: tuple[float, float] = (0.16, 0.10),
-                 object_height: float = 0.08, landmarks: int = 12, camera_width: int = 64, camera_height: int = 48,
-                 camera_fov: float = 60.0, dt: float = 0.2, light_switch_probability: float = 0.0,
+                 object_height: float = 0.08, landmarks: int = 12, image_width: int = 64, image_height: int = 48,
+                 horizontal_fov_deg: float = 60.0, dt: float = 0.2, light_switch_probability: float = 0.0,
                  dark_illumination: float = 0.2, camera_sensor: ImageSensor | None = None,
                  wheel_slip_std: float = 0.005, ir_noise_scale: float = 1.0, ir_rays: int = 3, render: bool = True,
                  scene_seed: int = 0, seed: int = 0, robot: Khepera | None = None, record: bool = False,
@@ -115,9 +118,9 @@ class KheperaWorld:
         wall_segments = check_int("wall_segments", wall_segments, 1)
         landmarks = check_int("landmarks", landmarks, 0)
         self.ir_rays = check_int("ir_rays", ir_rays, 1)
-        self.camera_width = check_int("camera_width", camera_width, 8)
-        self.camera_height = check_int("camera_height", camera_height, 8)
-        self.camera_fov = check_number(camera_fov, "camera_fov", low=0.0, high=179.0, low_open=True)
+        self.image_width = check_int("image_width", image_width, 8)
+        self.image_height = check_int("image_height", image_height, 8)
+        self.horizontal_fov_deg = check_number(horizontal_fov_deg, "horizontal_fov_deg", low=0.0, high=179.0, low_open=True)
         self.dt = check_number(dt, "dt", low=0.0, high=10.0, low_open=True)
         self.light_switch_probability = check_number(light_switch_probability, "light_switch_probability", low=0.0, high=1.0)
         self.dark_illumination = check_number(dark_illumination, "dark_illumination", low=0.0, high=1.0)
@@ -132,8 +135,8 @@ class KheperaWorld:
                          "wall_thickness": self.wall_thickness, "wall_segments": wall_segments,
                          "object_center": list(self.object_center), "object_size": list(self.object_size),
                          "object_height": self.object_height, "landmarks": landmarks,
-                         "camera_width": self.camera_width, "camera_height": self.camera_height,
-                         "camera_fov": self.camera_fov, "dt": self.dt,
+                         "image_width": self.image_width, "image_height": self.image_height,
+                         "horizontal_fov_deg": self.horizontal_fov_deg, "dt": self.dt,
                          "light_switch_probability": self.light_switch_probability,
                          "wheel_slip_std": self.wheel_slip_std, "ir_rays": self.ir_rays, "render": self.render,
                          "scene_seed": check_int("scene_seed", scene_seed, 0), "seed": self.seed,
@@ -169,6 +172,9 @@ class KheperaWorld:
         self._cursor = 0
         if replay is not None:
             self._replay = read_recording(replay, world_version=WORLD_VERSION)
+            for old, new in RENAMED_SETTINGS.items():  # a recording made before the camera settings were renamed
+                if old in self._replay.settings:
+                    self._replay.settings[new] = self._replay.settings.pop(old)
             differ = sorted(k for k in set(self.settings) | set(self._replay.settings)
                             if self.settings.get(k) != self._replay.settings.get(k))
             if differ:
@@ -187,9 +193,9 @@ class KheperaWorld:
         for link in range(-1, p.getNumJoints(self._robot_id, physicsClientId=self.client)):
             # the robot never stops its own rays (they start on its skin)
             p.setCollisionFilterGroupMask(self._robot_id, link, 0, 0, physicsClientId=self.client)
-        vfov = 2 * math.degrees(math.atan(math.tan(math.radians(self.camera_fov) / 2)
-                                          * self.camera_height / self.camera_width))
-        self._projection = p.computeProjectionMatrixFOV(fov=vfov, aspect=self.camera_width / self.camera_height,
+        vfov = 2 * math.degrees(math.atan(math.tan(math.radians(self.horizontal_fov_deg) / 2)
+                                          * self.image_height / self.image_width))
+        self._projection = p.computeProjectionMatrixFOV(fov=vfov, aspect=self.image_width / self.image_height,
                                                         nearVal=0.005, farVal=8.0)
 
     # -- geometry ----------------------------------------------------------------------------------
@@ -240,12 +246,12 @@ class KheperaWorld:
         cx, cy, cz = self._camera_xyz
         eye = [x + c * cx - s * cy, y + s * cx + c * cy, cz]
         view = p.computeViewMatrix(eye, [eye[0] + c, eye[1] + s, cz], [0, 0, 1])
-        _, _, rgba, _, _ = p.getCameraImage(self.camera_width, self.camera_height, view, self._projection,
+        _, _, rgba, _, _ = p.getCameraImage(self.image_width, self.image_height, view, self._projection,
                                             shadow=0, lightDirection=[0.4, 0.6, 1.0], lightAmbientCoeff=0.6,
                                             lightDiffuseCoeff=0.4, lightSpecularCoeff=0.0,
                                             renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
                                             physicsClientId=self.client)
-        rgb = np.asarray(rgba, dtype=np.float32).reshape(self.camera_height, self.camera_width, 4)[..., :3]
+        rgb = np.asarray(rgba, dtype=np.float32).reshape(self.image_height, self.image_width, 4)[..., :3]
         grey = (rgb @ np.array([0.299, 0.587, 0.114], dtype=np.float32)) / 255.0
         return np.round(grey * IRRADIANCE_SCALE).astype(np.uint16)
 
@@ -372,7 +378,7 @@ class KheperaWorld:
         if self._events is None:
             raise RuntimeError("this world does not record: build it with record=True")
         return write_recording(path, recording_from_events(self._events, self.settings, WORLD_VERSION,
-                                                           (self.camera_height, self.camera_width) if self.render else (0, 0)))
+                                                           (self.image_height, self.image_width) if self.render else (0, 0)))
 
     # -- lifetime ----------------------------------------------------------------------------------
     def close(self) -> None:
