@@ -51,7 +51,6 @@ and after learning, the calibrated reward constants.
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -76,6 +75,11 @@ from torchgf.sim.recording import check_recording
 FIXED_WEIGHTINGS = {"vision_only": (1.0, 0.0), "touch_only": (0.0, 1.0), "equal": (0.5, 0.5)}
 
 
+#: The torch CPU threads the runner gives this experiment when the run sets none (``threads=null``):
+#: its tensors are small, and one thread is fastest.
+THREADS = 1
+
+
 @dataclass
 class Config:
     name: str = "gating_light_dark"
@@ -98,7 +102,6 @@ class Config:
     equal_tolerance: float = 0.25  # "about equal": |g_VC - g_TC| <= tolerance * max(g_VC, g_TC)
     error_tolerance_m: float = 0.001  # "no worse": at most this much larger (m)
     figure_steps: int = 400  # evaluation steps shown in Fig. 3a/3b
-    threads: int = 1  # torch CPU threads in this run (small tensors: one thread is fastest)
     progress: bool = True
     # -- recorded sensor streams (torchgf.sim.recording) --
     record: Optional[str] = None  # write the world's noise-free stream to this file
@@ -107,7 +110,7 @@ class Config:
 
 
 def _check_config(cfg: Config) -> None:
-    positive_ints = ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps", "threads")
+    positive_ints = ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps")
     for name in positive_ints:
         if getattr(cfg, name) < 1:
             raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
@@ -122,16 +125,6 @@ def make_model(cfg: Config, device=None) -> SpatialLearningModel:
 def make_world(cfg: Config, seed: int) -> KheperaWorld:
     """The world of ``cfg.world`` with ``seed`` (recording or replaying as ``cfg`` says)."""
     return instantiate(cfg.world)(seed=seed, record=cfg.record is not None, replay=cfg.replay)
-
-
-@contextlib.contextmanager
-def _torch_threads(n: int):
-    old = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(old)
 
 
 #: Rows per :meth:`SpatialLearningModel.step` call over a phase: the fused eq.-3 gather of 64 rows
@@ -280,7 +273,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     from torchgf.plotting import gating as plots
     _check_config(cfg)
     run_dir = Path(run_dir)
-    with _torch_threads(cfg.threads), torch.no_grad():
+    with torch.no_grad():
         gen = torch.Generator(device=device).manual_seed(seed)
         model = make_model(cfg, device)
         stream = sensed_stream(cfg, model, seed)
@@ -309,12 +302,9 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     n = min(cfg.figure_steps, cfg.eval_steps)
     fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=cfg.world.dt, signal=model.quality)
     atomic_savefig(fig, run_dir / "fig3_gates.png", dpi=110)
-    plots.close(fig)
     fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
     atomic_savefig(fig, run_dir / "gate_learning.png", dpi=110)
-    plots.close(fig)
     fig = plots.localisation(metrics["localisation_error_m"], evals["light"], model.place_cells.active_centres.cpu(),
                              arena_size=cfg.world.arena_size, obstacle=(*cfg.world.object_center, *cfg.world.object_size))
     atomic_savefig(fig, run_dir / "localisation.png", dpi=110)
-    plots.close(fig)
     return metrics

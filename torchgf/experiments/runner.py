@@ -179,8 +179,9 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
     identity = run_identity(cfg)
     with RunFolder(run_dir, identity, resume=resume) as folder:
         _write_hydra_record(run_dir, cfg)
-        if threads is None and in_sweep():
-            threads = 1  # parallel jobs share the cores: one thread each avoids oversubscription
+        if threads is None:  # parallel jobs share the cores: one thread each avoids oversubscription;
+            # else the count the experiment runs fastest with, where its module names one (THREADS)
+            threads = 1 if in_sweep() else getattr(module, "THREADS", None)
         if threads is not None:
             torch.set_num_threads(int(threads))
 

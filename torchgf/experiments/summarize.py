@@ -119,10 +119,7 @@ def _short_labels(configs: list[str]) -> dict[str, str]:
 def plot_summary(rows: list[dict], records: list[dict], max_metrics: int = 12):
     """Per metric: the mean across seeds for each configuration (bar), the standard deviation
     (error bar) and each seed's value (dot). Metrics equal in every run are left out."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from torchgf.plotting._canvas import subplots
 
     metrics = sorted({r["metric"] for r in rows})
     values = {m: [rec["metrics"][m] for rec in records if m in rec["metrics"]] for m in metrics}
@@ -131,7 +128,7 @@ def plot_summary(rows: list[dict], records: list[dict], max_metrics: int = 12):
     labels = _short_labels(configs)
     ncols = min(3, max(1, len(varying)))
     nrows = max(1, math.ceil(len(varying) / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 0.5 + (1.0 + 0.35 * len(configs)) * nrows), squeeze=False)
+    fig, axes = subplots(nrows, ncols, figsize=(5.2 * ncols, 0.5 + (1.0 + 0.35 * len(configs)) * nrows), squeeze=False)
     for ax, metric in zip(axes.flat, varying):
         sel = {r["config"]: r for r in rows if r["metric"] == metric}
         ys = list(range(len(configs)))

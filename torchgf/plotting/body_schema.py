@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
+import numpy as np
+import torch
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
+from torchgf.plotting._canvas import figure, get_cmap, subplots
 
 
 def _outline(ax, mask, color="w", lw=0.8):
@@ -19,7 +19,7 @@ def _outline(ax, mask, color="w", lw=0.8):
 
 def body_schema_fields(angles, schema, frames):
     """Fig. 6: HE's output with every taxel active, over the camera frame, at each angle."""
-    fig, axes = plt.subplots(1, len(angles), figsize=(4.2 * len(angles), 3.4), squeeze=False)
+    fig, axes = subplots(1, len(angles), figsize=(4.2 * len(angles), 3.4), squeeze=False)
     for ax, a, field, frame in zip(axes[0], angles, schema, frames):
         ax.imshow(np.asarray(frame), alpha=0.35)
         f = field.clamp_min(0).numpy()
@@ -35,7 +35,7 @@ def body_schema_fields(angles, schema, frames):
 
 def denoised_body_schema(angles, denoised, truths, ious):
     """Fig. 7: the denoised body schema (white) against the true skin silhouette (cyan outline)."""
-    fig, axes = plt.subplots(1, len(angles), figsize=(4.2 * len(angles), 3.4), squeeze=False)
+    fig, axes = subplots(1, len(angles), figsize=(4.2 * len(angles), 3.4), squeeze=False)
     for ax, a, d, t in zip(axes[0], angles, denoised, truths):
         ax.imshow(d.numpy(), cmap="gray", vmin=0, vmax=1)
         _outline(ax, t, "c", 1.0)
@@ -55,7 +55,7 @@ def receptive_field_map(angles, readings, fields, truths):
     arm's receptive field (the Gaussian mask around the denoised body schema)."""
     ncols = 2 if len(angles) > 2 else len(angles)
     nrows = math.ceil(len(angles) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 * ncols, 4.9 * nrows), squeeze=False, layout="constrained")
+    fig, axes = subplots(nrows, ncols, figsize=(6.4 * ncols, 4.9 * nrows), squeeze=False, layout="constrained")
     q = None
     for ax, a, r, f, t in zip(axes.flat, angles, readings, fields, truths):
         ax.imshow(f.numpy(), cmap="Blues", vmin=0, vmax=1)
@@ -90,7 +90,7 @@ def receptive_field_map(angles, readings, fields, truths):
 
 def learning_curves(curves, level):
     """The body schema's IoU (worst of the evaluation angles) against the events of the stream."""
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig, ax = subplots(figsize=(6.5, 4))
     for name, curve in curves.items():
         e, v = zip(*curve)
         style = "-" if name.startswith("touch") else "--"
@@ -105,7 +105,7 @@ def learning_curves(curves, level):
 
 def scene(frame, points, labels, title):
     """A camera frame with labelled points (targets, path starts)."""
-    fig, ax = plt.subplots(figsize=(5.5, 4.3))
+    fig, ax = subplots(figsize=(5.5, 4.3))
     ax.imshow(np.asarray(frame))
     for (x, y), label in zip(points, labels):
         ax.plot(x, y, "o", mfc="none", mec="y", ms=9, mew=1.5)
@@ -120,10 +120,10 @@ def scene(frame, points, labels, title):
 def arrows_over_sweep(frame, target_px, readings, angles, title, px_per_proximity=30.0):
     """Fig. 10: for one target, the orientation arrow at each arm angle, ``px_per_proximity`` px
     long at proximity 1 (no arrow where the target touches the skin or has no orientation)."""
-    fig, ax = plt.subplots(figsize=(6, 4.6))
+    fig, ax = subplots(figsize=(6, 4.6))
     frame = np.asarray(frame)
     ax.imshow(frame, alpha=0.6)
-    cmap = plt.get_cmap("viridis")
+    cmap = get_cmap("viridis")
     for k, a in enumerate(angles):
         p, o = readings.proximity[k], readings.orientation_px[k]
         if not torch.isfinite(p) or p <= 0 or not torch.isfinite(readings.orientation_rad[k]) or bool(readings.touched[k]):
@@ -131,7 +131,7 @@ def arrows_over_sweep(frame, target_px, readings, angles, title, px_per_proximit
         d = o / o.norm().clamp_min(1e-9) * float(p) * px_per_proximity
         ax.arrow(float(target_px[0]), float(target_px[1]), float(d[0]), float(d[1]), color=cmap(k / max(1, len(angles) - 1)),
                  width=0.5, head_width=2.5, length_includes_head=True)
-    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(min(angles), max(angles)))
+    sm = ScalarMappable(cmap=cmap, norm=Normalize(min(angles), max(angles)))
     fig.colorbar(sm, ax=ax, label="arm angle (°)")
     ax.set_xlim(0, frame.shape[1])
     ax.set_ylim(frame.shape[0], 0)
@@ -174,8 +174,8 @@ def proximity_orientation_panels(names, xs, readings, xlabel, title, log_polar=F
     the target (the same angle; radius: the proximity on one scale for every row, or, with
     ``log_polar``, log10 of it from the orientation floor 0.01 to 1, the paper's Fig. 13)."""
     n = len(names)
-    fig = plt.figure(figsize=(13, 3.1 * n), layout="constrained")
-    cmap = plt.get_cmap("viridis")
+    fig = figure(figsize=(13, 3.1 * n), layout="constrained")
+    cmap = get_cmap("viridis")
     x = np.asarray(xs, dtype=float)
     polar_axes = []
     for row, (name, r) in enumerate(zip(names, readings)):
@@ -214,7 +214,7 @@ def proximity_orientation_panels(names, xs, readings, xlabel, title, log_polar=F
         ax.set_title(f"{name}: polar, radius = {'log10 ' if log_polar else ''}proximity", fontsize=9)
         polar_axes.append(ax)
     # the polar points' colours: the arm angle (Fig. 11) or the step (Fig. 13), as the paper's captions say
-    scale = plt.cm.ScalarMappable(norm=plt.Normalize(float(x.min()), float(x.max())), cmap=cmap)
+    scale = ScalarMappable(norm=Normalize(float(x.min()), float(x.max())), cmap=cmap)
     fig.colorbar(scale, ax=polar_axes, shrink=0.5, label=f"colour: {xlabel}")
     fig.suptitle(title)
     return fig
@@ -228,7 +228,7 @@ def field_snapshots(fields, reading, steps, arm_mask, title, arrow_px=12.0):
     lying 0.14 of the way from the target to the arm)."""
     n = len(steps)
     ncols = math.ceil(n / 2)
-    fig, axes = plt.subplots(2, ncols, figsize=(3.3 * ncols, 5.8), squeeze=False, layout="constrained")
+    fig, axes = subplots(2, ncols, figsize=(3.3 * ncols, 5.8), squeeze=False, layout="constrained")
     top = max(float(fields[k].max()) for k in steps) or 1.0
     im = None
     for ax, k in zip(axes.flat, steps):

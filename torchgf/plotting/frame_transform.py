@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from torchgf.plotting._canvas import subplots
 
 
 def plot_frame_transform(*, retina_deg, eye_deg, decoded_head_deg, unit_weights, unit_preferred_deg,
@@ -15,7 +12,7 @@ def plot_frame_transform(*, retina_deg, eye_deg, decoded_head_deg, unit_weights,
     # numpy arrays for matplotlib (it converts tensors through a deprecated __array__ path)
     retina_deg, eye_deg, decoded_head_deg, unit_weights = (
         t.detach().cpu().numpy() for t in (retina_deg, eye_deg, decoded_head_deg, unit_weights))
-    fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
+    fig, axes = subplots(1, 4, figsize=(17, 4.2))
     extent = [float(eye_deg.min()), float(eye_deg.max()), float(retina_deg.min()), float(retina_deg.max())]
 
     ax = axes[0]

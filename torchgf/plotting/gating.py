@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
+import torch
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
+from torchgf.plotting._canvas import get_cmap, subplots
 
 VISION_COLOUR = "tab:blue"
 TOUCH_COLOUR = "tab:red"
 BORDER_COLOUR = "0.85"
-
-
-def close(fig) -> None:
-    plt.close(fig)
 
 
 def _stretches(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -36,7 +31,7 @@ def gates_along_trajectory(gates: torch.Tensor, border: torch.Tensor, *, title: 
     g = np.asarray(gates, dtype=float)
     b = np.asarray(border, dtype=bool)
     t = np.arange(len(g)) * (dt or 1.0)
-    fig, ax = plt.subplots(figsize=(9.5, 3.2))
+    fig, ax = subplots(figsize=(9.5, 3.2))
     for start, stop in _stretches(b):
         ax.axvspan(t[start] - 0.5 * (dt or 1.0), t[stop - 1] + 0.5 * (dt or 1.0), color=BORDER_COLOUR, lw=0)
     ax.step(t, g[:, 0], where="mid", color=VISION_COLOUR, lw=1.3, label="$g^{VC}$ (vision)")
@@ -47,7 +42,7 @@ def gates_along_trajectory(gates: torch.Tensor, border: torch.Tensor, *, title: 
     ax.set_xlabel("time (s)" if dt else "step")
     ax.set_ylabel("gate value")
     handles, labels = ax.get_legend_handles_labels()
-    handles.append(plt.Rectangle((0, 0), 1, 1, color=BORDER_COLOUR))
+    handles.append(Rectangle((0, 0), 1, 1, color=BORDER_COLOUR))
     labels.append("border (obstacle within IR range)")
     ax.legend(handles, labels, loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
     open_mask = ~b
@@ -68,7 +63,7 @@ def gate_learning(reward: torch.Tensor, gates: torch.Tensor, light: torch.Tensor
     w = max(1, min(window, len(q)))
     kernel = np.ones(w) / w
     t = np.arange(len(q))
-    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.2), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(9.5, 5.2), sharex=True)
     for ax in axes:
         for start, stop in _stretches(~on):
             ax.axvspan(start, stop, color="0.9", lw=0)
@@ -90,7 +85,7 @@ def localisation(errors: dict, trajectory: dict, centres: torch.Tensor, *, arena
                  obstacle: tuple[float, float, float, float] | None = None, max_points: int = 400):
     """The localisation error of each weighting and illumination (bars), and the arena with the
     place-cell centres and a stretch of the evaluation trajectory with its decoded positions."""
-    fig, (ax_bar, ax_map) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1.2, 1]})
+    fig, (ax_bar, ax_map) = subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1.2, 1]})
     names = [n for n in ("learned", "vision_only", "touch_only", "equal", "idiothetic", "centre_guess")
              if n in errors["light"]]
     x = np.arange(len(names))
@@ -105,10 +100,10 @@ def localisation(errors: dict, trajectory: dict, centres: torch.Tensor, *, arena
     ax_bar.legend(fontsize=8)
 
     h = arena_size / 2
-    ax_map.add_patch(plt.Rectangle((-h, -h), arena_size, arena_size, fill=False, lw=1.5))
+    ax_map.add_patch(Rectangle((-h, -h), arena_size, arena_size, fill=False, lw=1.5))
     if obstacle is not None and obstacle[2] > 0 and obstacle[3] > 0:
         ox, oy, sx, sy = obstacle
-        ax_map.add_patch(plt.Rectangle((ox - sx / 2, oy - sy / 2), sx, sy, color="0.4"))
+        ax_map.add_patch(Rectangle((ox - sx / 2, oy - sy / 2), sx, sy, color="0.4"))
     c = np.unique(np.asarray(centres, dtype=float).round(5), axis=0)
     ax_map.scatter(c[:, 0], c[:, 1], s=8, color="tab:green", label="place-field centres")
     true = np.asarray(trajectory["true"][:max_points], dtype=float)
@@ -130,7 +125,7 @@ def fig3(light: dict, dark: dict, *, steps: int, dt: float | None = None, signal
     """Fig. 3 as the paper draws it: the gates along a trajectory in good light (a) and at reduced
     light (b), border positions shaded. ``light``/``dark``: evaluation results with ``gates (T, 2)``
     and ``border (T,)``; the first ``steps`` steps are drawn."""
-    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.6), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(9.5, 5.6), sharex=True)
     for ax, res, name in ((axes[0], light, "(a) good illumination"), (axes[1], dark, "(b) reduced illumination")):
         g = np.asarray(res["gates"][:steps], dtype=float)
         b = np.asarray(res["border"][:steps], dtype=bool)
@@ -145,7 +140,7 @@ def fig3(light: dict, dark: dict, *, steps: int, dt: float | None = None, signal
                  if m.any()]
         ax.set_title(f"{name}; " + "; ".join(parts), fontsize=9)
     handles, labels = axes[0].get_legend_handles_labels()
-    handles.append(plt.Rectangle((0, 0), 1, 1, color=BORDER_COLOUR))
+    handles.append(Rectangle((0, 0), 1, 1, color=BORDER_COLOUR))
     labels.append("border (obstacle within IR range)")
     axes[0].legend(handles, labels, loc="upper right", fontsize=8, ncol=3, framealpha=0.9)
     axes[1].set_xlabel("time (s)" if dt else "step")
@@ -159,7 +154,7 @@ def seeds_summary(summary: dict):
     deviation over seeds, one row per quality signal. ``summary[signal][cond][place]`` holds
     ``{"gates": {"vision": (mean, std), "touch": ...}, "errors": {decoder: (mean, std)}, "n": seeds}``."""
     signals = list(summary)
-    fig, axes = plt.subplots(len(signals), 2, figsize=(12, 3.6 * len(signals)), squeeze=False)
+    fig, axes = subplots(len(signals), 2, figsize=(12, 3.6 * len(signals)), squeeze=False)
     cells = [(c, p) for c in ("light", "dark") for p in ("open", "border")]
     for row, signal in enumerate(signals):
         ax_g, ax_e = axes[row]
@@ -192,10 +187,10 @@ def cue_combination(points: list[dict]):
     maximum-likelihood cue combination gives from the inverse variances of the vision-only and
     touch-only localisation errors. ``points``: dicts with ``learned_share``, ``ml_share``,
     ``light`` (fraction), ``ir_noise`` and ``region``."""
-    fig, ax = plt.subplots(figsize=(5.4, 5.0))
+    fig, ax = subplots(figsize=(5.4, 5.0))
     markers = {"open": "o", "border": "s"}
     lights = sorted({p["light"] for p in points})
-    cmap = plt.get_cmap("viridis")
+    cmap = get_cmap("viridis")
     for p in points:
         colour = cmap(lights.index(p["light"]) / max(len(lights) - 1, 1))
         ax.scatter(p["ml_share"], p["learned_share"], marker=markers.get(p["region"], "o"), color=colour,

@@ -3,11 +3,9 @@ its results; Figs. 6 and 8 are :mod:`torchgf.plotting.body_schema`'s, titled by 
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from torchgf.plotting._canvas import subplots
 
 PART_COLOURS = {"upper_arm": "c", "forearm": "y", "hand": "m"}
 
@@ -26,7 +24,7 @@ def denoised_parts(labels, denoised, truths, ious):
     """Fig. 7 per part: one row per pose, one column per part; the denoised body schema of the
     part (white) against its true silhouette (coloured outline), with the IoU."""
     parts = list(denoised)
-    fig, axes = plt.subplots(len(labels), len(parts), figsize=(3.6 * len(parts), 2.9 * len(labels)), squeeze=False)
+    fig, axes = subplots(len(labels), len(parts), figsize=(3.6 * len(parts), 2.9 * len(labels)), squeeze=False)
     for k, label in enumerate(labels):
         for j, part in enumerate(parts):
             ax = axes[k, j]
@@ -42,7 +40,7 @@ def denoised_parts(labels, denoised, truths, ious):
 
 def part_learning_curves(curves, level):
     """Each part's IoU (worst of the held-out poses) against the events of the stream."""
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig, ax = subplots(figsize=(6.5, 4))
     for part, curve in curves.items():
         e, v = zip(*curve)
         ax.plot(e, v, marker=".", color=PART_COLOURS.get(part), label=part.replace("_", " "))

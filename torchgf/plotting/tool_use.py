@@ -3,17 +3,14 @@ and the fields before, with and after the tool."""
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from torchgf.plotting._canvas import subplots
 
 
 def reach_curves(metrics_by_variant: dict, reach_fraction: float):
     """Left: the field's far edge along the tool (in tool lengths, median over the poses) against
     the tool touches; right: after the tool is put down, the bare arm's body schema against the
     pre-tool one (IoU) and the far edge, against the bare-hand touches."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, (ax1, ax2) = subplots(1, 2, figsize=(10, 3.8))
     for k, (variant, m) in enumerate(metrics_by_variant.items()):
         c = f"C{k}"
         t = [r["touches"] for r in m["tool_curve"]]
@@ -42,7 +39,7 @@ def tool_fields(results: dict, truths, level: float, pose: int = 0):
     (after the tool touches) and after it is put down (after the bare-hand touches), the field's
     ``level`` contour in white, the stick from grip to tip in cyan, the true skin outline in red."""
     columns = ("before", "holding", "after")
-    fig, axes = plt.subplots(len(results), 3, figsize=(10, 2.9 * len(results)), squeeze=False)
+    fig, axes = subplots(len(results), 3, figsize=(10, 2.9 * len(results)), squeeze=False)
     for row, (variant, r) in enumerate(results.items()):
         grip, tip = r["grip_px"][pose].numpy(), r["tip_px"][pose].numpy()
         for col, name in enumerate(columns):

@@ -155,22 +155,21 @@ def colour_table(colour: str | ColourBand) -> Tensor:
     Every 8-bit colour is converted as :func:`image_to_tensor` converts a frame (``/ 255`` in
     float32) and by ``kornia.color.rgb_to_hsv``, then tested against the band. Built once per
     colour and process (about 2 s, 16 MB), then a frame's binary field is one look-up per pixel.
+    The colours go through in chunks of 8192, so that every op stays under torch's parallel grain
+    (32768 elements) and runs on one thread whatever the caller's thread setting (library code
+    leaves ``torch.set_num_threads`` to its caller): on a loaded 2-core machine, two threads built
+    the table in chunks of 2**20 several times slower than one (measured).
     """
     import kornia
 
     band = colour_band(colour)
     table = torch.empty(1 << 24, dtype=torch.bool)
-    chunk = 1 << 20
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # measured: one thread is 4x faster than two on a loaded 2-core machine
-    try:
-        for start in range(0, 1 << 24, chunk):
-            codes = torch.arange(start, start + chunk, dtype=torch.int32)
-            channels = torch.stack([codes & 255, (codes >> 8) & 255, codes >> 16]).to(torch.uint8)  # (3, N)
-            rgb = channels.to(torch.float32).mul_(1.0 / 255.0)
-            table[start:start + chunk] = _in_band(kornia.color.rgb_to_hsv(rgb[:, :, None])[:, :, 0], band)
-    finally:
-        torch.set_num_threads(threads)
+    chunk = 1 << 13
+    for start in range(0, 1 << 24, chunk):
+        codes = torch.arange(start, start + chunk, dtype=torch.int32)
+        channels = torch.stack([codes & 255, (codes >> 8) & 255, codes >> 16]).to(torch.uint8)  # (3, N)
+        rgb = channels.to(torch.float32).mul_(1.0 / 255.0)
+        table[start:start + chunk] = _in_band(kornia.color.rgb_to_hsv(rgb[:, :, None])[:, :, 0], band)
     return table
 
 
