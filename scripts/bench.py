@@ -17,7 +17,7 @@ from pathlib import Path
 
 import benchmarks  # scripts/benchmarks, on sys.path as this script's folder
 
-from torchgf.experiments.io import atomic_write_json
+from torchgf.atomic_files import atomic_write_json
 from benchmarks._memory import retain_freed_memory
 
 

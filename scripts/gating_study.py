@@ -38,7 +38,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from torchgf.experiments.io import atomic_savefig, atomic_write_json
+from torchgf.atomic_files import atomic_savefig, atomic_write_json
 
 SIGNAL_KEY = "experiment.model.quality"  # the model's quality-signal setting
 CONDITIONS = ("light", "dark")
@@ -85,7 +85,7 @@ def _mean_std(values: list[float | None]) -> tuple[float | None, float | None]:
     return statistics.fmean(v), (statistics.stdev(v) if len(v) > 1 else 0.0)
 
 
-def summarise_seeds(runs: dict[str, list[dict]]) -> dict:
+def summarize_seeds(runs: dict[str, list[dict]]) -> dict:
     """``runs[signal]``: the metrics of each seed -> mean and std by condition x region."""
     out = {}
     for signal, metrics in runs.items():
@@ -120,7 +120,7 @@ def seeds(args) -> None:
             choice = [f"{SIGNAL_KEY}={signal}"] if has_key else []
             overrides = _stream_overrides(out, seed, [*args.base, *choice])
             runs[signal].append(run_once(out / signal / f"seed{seed}", overrides))
-    summary = summarise_seeds(runs)
+    summary = summarize_seeds(runs)
     atomic_write_json(out / "seeds_summary.json", summary)
     fig = plots.seeds_summary({s: {c: summary[s][c] for c in CONDITIONS} for s in summary})
     atomic_savefig(fig, out / "seeds_summary.png", dpi=110)

@@ -26,7 +26,7 @@ import torch
 from torchgf.experiments import jaco_setup
 from torchgf.experiments import target_reading
 from torchgf.experiments.exp3_target_moves import Config, path_points
-from torchgf.experiments.io import atomic_write_json
+from torchgf.atomic_files import atomic_write_json
 from torchgf.experiments.metrics import angle_between_deg
 from torchgf.functional.fields import contour_segments, half_maximum_region
 from torchgf.nn import GaussianMask2d, WinnerTakeAll

@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from torchgf.experiments.checkpoint import Checkpoint
-from torchgf.experiments.io import atomic_path, atomic_write_json
+from torchgf.atomic_files import atomic_path, atomic_write_json
 
 CLI = [sys.executable, "-m", "torchgf.cli"]
 

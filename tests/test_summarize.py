@@ -1,5 +1,5 @@
 """torchgf-summarize over a sweep with bad files: each bad metrics.json is skipped with a warning
-naming it, and the rest is summarised (checked against the numbers by hand)."""
+naming it, and the rest is summarized (checked against the numbers by hand)."""
 
 import csv
 import json
@@ -39,7 +39,7 @@ def test_collect_skips_each_bad_file_with_a_warning_naming_it(tmp_path):
         assert any(m.startswith(f"skipped {tmp_path / name / 'metrics.json'}: ") and reason in m for m in messages), name
 
 
-def test_summarize_command_summarises_the_rest(tmp_path, capsys):
+def test_summarize_command_summarizes_the_rest(tmp_path, capsys):
     make_sweep(tmp_path)
     assert main([str(tmp_path)]) == 0
     err = capsys.readouterr().err.splitlines()

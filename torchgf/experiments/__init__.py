@@ -16,7 +16,7 @@ The YAML files in ``configs/experiment/`` extend the schema and hold only overri
 plumbing: :mod:`~torchgf.experiments.runner` (settings, seeding, metrics),
 :mod:`~torchgf.experiments.run_folder` (one run per folder, its record ``run_info.json``),
 :mod:`~torchgf.experiments.checkpoint`, :mod:`~torchgf.experiments.progress` (progress that
-does not flood a log), :mod:`~torchgf.experiments.io` (atomic writes) and
+does not flood a log), :mod:`~torchgf.atomic_files` (atomic writes) and
 :mod:`~torchgf.experiments.summarize` (``torchgf-summarize`` over a sweep).
 """
 

@@ -17,7 +17,7 @@ import torch
 
 from torchgf.experiments import body_schema_learning
 from torchgf.experiments import jaco_setup
-from torchgf.experiments.io import atomic_torch_save
+from torchgf.atomic_files import atomic_torch_save
 
 log = logging.getLogger("torchgf")
 

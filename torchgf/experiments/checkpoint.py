@@ -20,7 +20,7 @@ from typing import Any, Mapping
 
 import torch
 
-from torchgf.experiments.io import atomic_torch_save
+from torchgf.atomic_files import atomic_torch_save
 from torchgf.experiments.run_folder import RunRefused, identity_difference
 
 log = logging.getLogger("torchgf")

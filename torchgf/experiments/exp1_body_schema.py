@@ -32,7 +32,7 @@ from torchgf.experiments import jaco_setup
 from torchgf.experiments import run_summary
 from torchgf.experiments import target_reading
 from torchgf.experiments import touch_stream
-from torchgf.experiments.io import atomic_savefig
+from torchgf.atomic_files import atomic_savefig
 from torchgf.experiments.metrics import iou
 
 

@@ -25,7 +25,7 @@ from torchgf.experiments import body_schema_learning
 from torchgf.experiments import jaco_setup
 from torchgf.experiments import run_summary
 from torchgf.experiments import target_reading
-from torchgf.experiments.io import atomic_savefig
+from torchgf.atomic_files import atomic_savefig
 from torchgf.experiments.metrics import angle_between_deg, finite_or_none, spearman
 
 

@@ -24,7 +24,7 @@ from torchgf.experiments import jaco_setup
 from torchgf.experiments import run_summary
 from torchgf.experiments import target_reading
 from torchgf.experiments.exp2_arm_moves import sweep_metrics
-from torchgf.experiments.io import atomic_savefig
+from torchgf.atomic_files import atomic_savefig
 
 
 @dataclass

@@ -28,7 +28,7 @@ import torch
 from hydra_zen import builds, instantiate
 
 from torchgf.experiments.checkpoint import Checkpoint
-from torchgf.experiments.io import atomic_savefig
+from torchgf.atomic_files import atomic_savefig
 from torchgf.experiments.progress import progress
 from torchgf.nn import GainField, PopulationCode
 

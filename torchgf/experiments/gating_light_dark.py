@@ -62,7 +62,7 @@ from torch import Tensor
 from tqdm import tqdm
 
 from torchgf.experiments import sensed_stream as sensed
-from torchgf.experiments.io import atomic_savefig
+from torchgf.atomic_files import atomic_savefig
 from torchgf.experiments.sensed_stream import CHUNK
 from torchgf.functional.place_cells import population_vector
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
@@ -232,7 +232,7 @@ def _mean_or_none(x: Tensor) -> float | None:
     return float(x.mean()) if x.numel() else None
 
 
-def summarise(cfg: Config, evals: dict[str, dict]) -> dict:
+def summarize(cfg: Config, evals: dict[str, dict]) -> dict:
     """The metrics of the two evaluation runs."""
     gates, errors, fractions, region_errors, region_rewards, region_mse = {}, {}, {}, {}, {}, {}
     decoders = ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")
@@ -283,7 +283,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         evals = {cond: evaluate(cfg, model, stream[cond]) for cond in ("light", "dark")}
         pixel_snr = stream["pixel_snr"]
 
-    metrics = summarise(cfg, evals)
+    metrics = summarize(cfg, evals)
     q = learned["reward"]
     tenth = max(len(q) // 10, 1)
     metrics.update({

@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from torchgf.experiments import run_summary
 from torchgf.experiments import target_reading
-from torchgf.experiments.io import atomic_savefig, atomic_torch_save
+from torchgf.atomic_files import atomic_savefig, atomic_torch_save
 from torchgf.experiments.metrics import iou
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.sim.jaco.multi_joint_world import MultiJointWorld

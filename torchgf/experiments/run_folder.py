@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from torchgf.experiments.io import atomic_write_json, atomic_write_text
+from torchgf.atomic_files import atomic_write_json, atomic_write_text
 
 RUN_INFO = "run_info.json"
 LOCK = ".lock"

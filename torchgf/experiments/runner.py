@@ -25,7 +25,7 @@ from typing import Any, Optional
 import torch
 
 from torchgf.experiments.checkpoint import Checkpoint
-from torchgf.experiments.io import atomic_write_json, atomic_write_text
+from torchgf.atomic_files import atomic_write_json, atomic_write_text
 from torchgf.experiments.run_folder import RunFolder, RunRefused, run_identity
 
 log = logging.getLogger("torchgf")

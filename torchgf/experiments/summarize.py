@@ -23,7 +23,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from torchgf.experiments.io import atomic_savefig, atomic_write_text
+from torchgf.atomic_files import atomic_savefig, atomic_write_text
 
 
 def flatten(metrics: dict, prefix: str = "") -> dict[str, float]:

@@ -29,7 +29,7 @@ from omegaconf import OmegaConf
 
 from torchgf.experiments import multi_joint
 from torchgf.experiments import tool_reach as U
-from torchgf.experiments.io import atomic_savefig, atomic_torch_save
+from torchgf.atomic_files import atomic_savefig, atomic_torch_save
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 
 log = logging.getLogger("torchgf")
