@@ -347,6 +347,8 @@ class TestErrors:
         world.close()  # idempotent
         with pytest.raises(RuntimeError, match="the world is closed"):
             world.render()
+        with pytest.raises(RuntimeError, match="the world is closed"):  # the ground truth it holds, too
+            world.skin_silhouette()
 
 
 @contextlib.contextmanager

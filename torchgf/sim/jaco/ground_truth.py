@@ -15,6 +15,7 @@ from torch import Tensor
 
 from torchgf.robots.jaco import JacoArm
 from torchgf.robots.sleeve import sleeve_nearest_points
+from torchgf.sim.bullet_world import WorldPart
 from torchgf.sim.camera import PinholeCamera
 from torchgf.sim.jaco.readings import SkinDistance
 from torchgf.sim.jaco.renderer import render_segmentation
@@ -22,7 +23,7 @@ from torchgf.sim.jaco.renderer import render_segmentation
 __all__ = ["JacoGroundTruth"]
 
 
-class JacoGroundTruth:
+class JacoGroundTruth(WorldPart):
     """What the simulator knows of the one-joint JACO scene, in the world frame.
 
     Args:
@@ -41,7 +42,8 @@ class JacoGroundTruth:
 
     def __init__(self, client, pybullet, camera: PinholeCamera, arm: JacoArm, skin, *, arm_id: int, target_id: int,
                  skin_link: int, link_index: dict[str, int], plane_point: Tensor, plane_normal: Tensor) -> None:
-        self._client, self._pb, self.camera, self.arm, self.skin = client, pybullet, camera, arm, skin
+        super().__init__(client)
+        self._pb, self.camera, self.arm, self.skin = pybullet, camera, arm, skin
         self.arm_id, self.target_id, self.skin_link, self._link_index = arm_id, target_id, skin_link, dict(link_index)
         self.plane_point, self.plane_normal = plane_point, plane_normal
         self._view, self._projection = camera.view_matrix(), camera.projection_matrix()
@@ -49,17 +51,6 @@ class JacoGroundTruth:
         self.target_position = torch.zeros(3, dtype=torch.float64)
         self._version = 0
         self._segmentation_cache: tuple[int, Tensor] | None = None
-
-    @property
-    def client(self):
-        """The world's PyBullet client (RuntimeError once the world is closed)."""
-        if self._client is None:
-            raise RuntimeError("the world is closed")
-        return self._client
-
-    def world_closed(self) -> None:
-        """The world disconnected its client: every later query that renders or asks PyBullet is refused."""
-        self._client = None
 
     def arm_moved(self, q: Tensor) -> None:
         """The arm now stands at joint vector ``q (6,)`` rad."""

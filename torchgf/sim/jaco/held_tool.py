@@ -11,6 +11,7 @@ import math
 import torch
 from torch import Tensor
 
+from torchgf.sim.bullet_world import WorldPart
 from torchgf.vision.color import colour_band
 
 __all__ = ["HeldTool"]
@@ -32,7 +33,7 @@ def _quaternion(rotation: Tensor) -> tuple[float, float, float, float]:
     return (q[0], q[1], q[2], (r[k][j] - r[j][k]) / s)
 
 
-class HeldTool:
+class HeldTool(WorldPart):
     """A stick held at the grip: a PyBullet cylinder of :attr:`radius` m and :attr:`colour`,
     :attr:`length` m long once :meth:`attach` has put it in the hand (None before).
 
@@ -46,21 +47,15 @@ class HeldTool:
     """
 
     def __init__(self, client, *, radius: float, colour: str) -> None:
-        self._client = client
+        super().__init__(client)
         self.radius, self.colour = float(radius), str(colour)
         self.body_id: int | None = None
         self.length: float | None = None
 
-    @property
-    def client(self):
-        """The world's PyBullet client (RuntimeError once the world is closed)."""
-        if self._client is None:
-            raise RuntimeError("the world is closed")
-        return self._client
-
     def world_closed(self) -> None:
         """The world disconnected its client (the stick went with it)."""
-        self._client, self.body_id, self.length = None, None, None
+        super().world_closed()
+        self.body_id, self.length = None, None
 
     def attach(self, length_m: float, grip_pose: Tensor) -> None:
         """Put a stick of ``length_m`` m in (0, 1] into the hand at ``grip_pose`` (replacing any)."""

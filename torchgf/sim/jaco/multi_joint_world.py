@@ -120,6 +120,7 @@ class MultiJointWorld(BulletWorld):
                                             pb.createVisualShape(pybullet.GEOM_SPHERE, radius=target_radius, rgbaColor=(*band.rgb, 1.0),
                                                                  specularColor=(0, 0, 0)))
         self.tool = HeldTool(pb, radius=tool_radius, colour=tool_colour)
+        self._world_parts = (self.tool,)
 
         # the plane of motion: through the shoulder, normal along joint_2's axis toward the camera
         reference = self.arm.part_poses(torch.tensor([[60.0, 60.0, 0.0]], dtype=torch.float64))["upper_arm"][0]
@@ -415,12 +416,6 @@ class MultiJointWorld(BulletWorld):
             contacts = [(float(skin.taxel_s[k]), float(skin.taxel_phi[k]), pressure)] if name == "hand" else []
             readings.append(skin.read_contacts(contacts).float())
         return self.sensed_event(torch.cat(readings), "tool", self.grip_taxel, contact)
-
-    def close(self) -> None:
-        """Disconnect from PyBullet and remove the temporary URDF (idempotent)."""
-        if getattr(self, "tool", None) is not None:
-            self.tool.world_closed()
-        super().close()
 
     def __repr__(self) -> str:
         state = "closed" if self._client is None else f"pose={self.angles_deg.tolist()} deg"

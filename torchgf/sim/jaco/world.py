@@ -186,6 +186,7 @@ class JacoSkinWorld(BulletWorld):
             pb, pybullet, self.camera, self.arm, self.skin, arm_id=self.arm_id, target_id=self.target_id,
             skin_link=self.skin_link, link_index=self._link_index, plane_point=self.plane_point, plane_normal=self.plane_normal,
         )
+        self._world_parts = (self.ground_truth,)
         self._q = torch.zeros(6, dtype=torch.float64)
         self.arm_angle_deg = float("nan")
         self.target_position = torch.tensor(self._parking, dtype=torch.float64)
@@ -416,12 +417,6 @@ class JacoSkinWorld(BulletWorld):
     def target_pixel(self) -> Tensor:
         """Where the camera sees the target's centre, ``(2,)`` (x, y) px."""
         return self.ground_truth.target_pixel()
-
-    def close(self) -> None:
-        """Disconnect from PyBullet and remove the temporary URDF (idempotent)."""
-        if getattr(self, "ground_truth", None) is not None:
-            self.ground_truth.world_closed()
-        super().close()
 
     def __repr__(self) -> str:
         state = "closed" if self._client is None else f"angle={self.arm_angle_deg:g} deg, t={self.time:.3f} s"
