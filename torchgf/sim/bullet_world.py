@@ -29,8 +29,7 @@ class WorldPart:
 class BulletWorld:
     """A world that owns one PyBullet client (``self._client``, a ``BulletClient``), the
     :class:`WorldPart` objects it gave that client to (``self._world_parts``), and, where it wrote
-    one, a
-    temporary URDF file (``self._temporary_urdf``, a path) that :meth:`close` removes."""
+    one, a temporary URDF file (``self._temporary_urdf``, a path) that :meth:`close` removes."""
 
     _client = None
     _world_parts: tuple[WorldPart, ...] = ()
