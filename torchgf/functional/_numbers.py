@@ -1,22 +1,6 @@
-"""The check of a hyper-parameter where it enters: a finite real number in its range."""
+"""Deprecated location: :func:`check_number` lives in :mod:`torchgf._checks`; re-exported here so
+that code written against this path still imports."""
 
-from __future__ import annotations
+from torchgf._checks import check_number
 
-import math
-
-
-def check_number(value: object, name: str, *, low: float | None = None, high: float | None = None,
-                 low_open: bool = False, high_open: bool = False) -> float:
-    """``value`` as a float, or ``ValueError`` naming ``name``, the range and the value.
-
-    (``not lr > 0`` alone lets inf through; NaN fails every comparison, so it is named here.)
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if (low is not None and (value < low or (low_open and value == low))) or \
-            (high is not None and (value > high or (high_open and value == high))):
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        interval = f"{'(' if low_open or low is None else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
-        raise ValueError(f"{name} must lie in {interval}, got {value!r}")
-    return float(value)
+__all__ = ["check_number"]

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_floating, check_tensor
+from torchgf._checks import check_floating, check_tensor
 
 
 class WinnerTakeAllResult(NamedTuple):

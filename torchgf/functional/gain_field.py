@@ -24,7 +24,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from torchgf.functional._checks import check_floating, check_tensor
+from torchgf._checks import check_floating, check_tensor
 
 __all__ = [
     "gain_field",

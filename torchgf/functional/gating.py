@@ -15,7 +15,7 @@ from typing import Optional
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_floating, check_same_device, check_tensor
+from torchgf._checks import check_floating, check_same_device, check_tensor
 from torchgf.functional.place_cells import place_code_spread, population_activity
 
 __all__ = ["GATING_INPUTS", "calibrated_reward_constants", "gating_inputs", "gating_reward",
@@ -49,7 +49,7 @@ def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_s
             raise ValueError(f"spread {tuple(spread.shape)} and activity {tuple(activity.shape)} must have one shape")
         check_floating(spread, "spread")
         check_floating(activity, "activity")
-        check_same_device("spread", spread, "activity", activity)
+        check_same_device(spread, "spread", activity, "activity")
     size = (spread - sigma_opt).square_().mul_(-0.5 / sigma_size**2).exp_().sub_(d_size)
     act = (activity - act_opt).square_().mul_(-0.5 / sigma_act**2).exp_().sub_(d_act)
     return size.mul_(act)

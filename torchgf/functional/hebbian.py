@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from torch import Tensor
 
-from torchgf.functional._checks import check_tensor
+from torchgf._checks import check_tensor
 
 __all__ = ["hebbian_update", "reward_modulated_hebbian_update", "synaptic_weighted_mean", "weighted_mean_rate"]
 

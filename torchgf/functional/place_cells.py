@@ -7,8 +7,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_same_device, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_same_device, check_tensor
+from torchgf._checks import check_number
 
 __all__ = [
     "allothetic_place_rate",
@@ -55,7 +55,7 @@ def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Te
     """
     check_tensor(position, "position", ndim=2, last=2, dims="(B, 2)")
     check_tensor(centres, "centres", ndim=2, last=2, dims="(N, 2)")
-    check_same_device("position", position, "centres", centres)
+    check_same_device(position, "position", centres, "centres")
     check_number(sigma, "sigma", low=0.0, low_open=True)
     d2 = (position[:, None, :].to(centres.dtype) - centres[None]).square().sum(-1)
     return torch.exp(-d2 / (2 * sigma**2))
@@ -66,7 +66,7 @@ def _check_code(activity: Tensor, centres: Tensor) -> None:
     check_tensor(centres, "centres", ndim=2, dims="(N, 2)")
     if activity.shape[1] != centres.shape[0]:
         raise ValueError(f"activity has {activity.shape[1]} cells but centres has {centres.shape[0]}")
-    check_same_device("activity", activity, "centres", centres)
+    check_same_device(activity, "activity", centres, "centres")
 
 
 def place_code_moments(centres: Tensor) -> Tensor:
@@ -98,7 +98,7 @@ def place_code_readout(activity: Tensor, moments: Tensor, *, threshold: float = 
         check_tensor(moments, "moments", ndim=2, last=4, dims=f"({activity.shape[-1]}, 4)")
         if activity.shape[1] != moments.shape[0]:
             raise ValueError(f"activity has {activity.shape[1]} cells but there are {moments.shape[0]} centres")
-        check_same_device("activity", activity, "centres", moments)
+        check_same_device(activity, "activity", moments, "centres")
         if not 0 <= threshold < 1:
             raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
     a = activity.clamp_min(0)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_tensor
+from torchgf._checks import check_tensor
 
 __all__ = ["population_decode", "population_encode"]
 

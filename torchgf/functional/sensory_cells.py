@@ -9,8 +9,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_number
 
 __all__ = ["scale_proximity", "sensory_cell_activity"]
 

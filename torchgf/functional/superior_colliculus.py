@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from torch import Tensor
 
-from torchgf.functional._checks import check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_tensor
+from torchgf._checks import check_number
 
 __all__ = ["multimodal_rate"]
 

@@ -34,8 +34,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_tensor
+from torchgf._checks import check_number
 from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading, ReadoutSettings
 from torchgf.nn import GaussianField2d, PopulationCode
 from torchgf.nn.learning import go_signal_delta

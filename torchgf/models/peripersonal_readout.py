@@ -18,8 +18,8 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_tensor
+from torchgf._checks import check_number
 from torchgf.nn import GaussianField2d, GaussianMask2d, MeanFieldFilter, WinnerTakeAll
 
 

@@ -18,7 +18,7 @@ import torch
 from torch import Tensor
 
 from torchgf.functional import place_cells as F
-from torchgf.functional._checks import check_finite, check_stream, check_tensor
+from torchgf._checks import check_finite, check_stream, check_tensor
 
 __all__ = ["EXPLORE_ROWS", "Exploration"]
 

@@ -15,7 +15,7 @@ from typing import NamedTuple, Optional, Sequence
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_stream, check_tensor
+from torchgf._checks import check_finite, check_stream, check_tensor
 from torchgf.functional.gating import calibrated_reward_constants
 from torchgf.models.spatial_exploration import Exploration
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement

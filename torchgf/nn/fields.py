@@ -7,7 +7,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 from torchgf.functional.fields import (
     MASK_BOUNDARIES,
     WinnerTakeAllResult,

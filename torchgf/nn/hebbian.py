@@ -18,8 +18,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_stream, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_floating, check_stream, check_tensor
+from torchgf._checks import check_number
 from torchgf.functional.hebbian import (hebbian_update, reward_modulated_hebbian_update, synaptic_weighted_mean,
                                        weighted_mean_rate)
 

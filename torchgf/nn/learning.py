@@ -24,8 +24,8 @@ import torch
 from torch import Tensor, nn
 
 import torchgf.functional.learning as F
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_number
 from torchgf.functional.gain_field import outer_product
 from torchgf.nn.gain_field import GainField
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_number
 from torchgf.functional import place_cells as F
 from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
 

@@ -7,7 +7,7 @@ import math
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 from torchgf.functional.population import population_decode, population_encode
 
 _REAL_INTEGERS = (torch.int8, torch.int16, torch.int32, torch.int64, torch.uint8)

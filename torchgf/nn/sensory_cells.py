@@ -13,8 +13,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_number
 from torchgf.functional.sensory_cells import scale_proximity, sensory_cell_activity
 from torchgf.nn.hebbian import GrowingBuffersMixin
 

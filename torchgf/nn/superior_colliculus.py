@@ -18,8 +18,8 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_tensor
+from torchgf._checks import check_number
 from torchgf.functional.superior_colliculus import multimodal_rate
 from torchgf.nn.hebbian import HebbianSynapses
 

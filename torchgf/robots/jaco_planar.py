@@ -40,7 +40,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_finite, check_floating, check_tensor
 from torchgf.robots.jaco import JacoArm
 from torchgf.robots.sleeve import SKIN_LENGTH, SKIN_RADIUS, taxel_grid
 

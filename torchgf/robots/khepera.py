@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf._checks import check_finite, check_tensor
 
 __all__ = ["Khepera", "IR_CURVE_DISTANCES_M", "IR_CURVE_READINGS"]
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 
 __all__ = ["SKIN_LENGTH", "SKIN_RADIUS", "TAXEL_COLUMNS", "TAXEL_ROWS", "Sleeve", "sleeve_nearest_points", "taxel_grid",
            "taxel_surface_coordinates"]

@@ -1,12 +1,13 @@
-"""The worlds' integer settings checked where they enter (numbers: :func:`torchgf.functional._numbers.check_number`)."""
+"""The worlds' integer settings checked where they enter: a re-export of
+:func:`torchgf._checks.check_int` with this module's old argument order ``(name, value, low)``
+(the one checks module, :mod:`torchgf._checks`, takes the value first)."""
 
 from __future__ import annotations
 
+from torchgf._checks import check_int as _check_int
 
 __all__ = ["check_int"]
 
 
 def check_int(name: str, value, low: int) -> int:
-    if isinstance(value, bool) or int(value) != value or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
+    return _check_int(value, name, low=low)

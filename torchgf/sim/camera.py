@@ -28,7 +28,7 @@ from typing import Sequence
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_finite, check_floating, check_tensor
 
 
 def _as_vector3(value: Sequence[float] | Tensor, name: str) -> Tensor:

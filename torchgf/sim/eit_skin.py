@@ -53,7 +53,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_finite, check_floating, check_tensor
 from torchgf.robots.sleeve import Sleeve
 from torchgf.sim.eit import sheet
 from torchgf.sim.skin import SleeveSkin

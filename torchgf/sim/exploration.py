@@ -9,7 +9,7 @@ import torch
 from torch import Tensor
 
 from torchgf.robots.khepera import Khepera
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 
 __all__ = ["RandomExploration"]
 

@@ -12,7 +12,7 @@ import math
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_floating, check_tensor
+from torchgf._checks import check_floating, check_tensor
 
 __all__ = ["CCD_FULL_WELL_ELECTRONS", "CCD_READ_NOISE_ELECTRONS", "ImageSensor", "sensor_response"]
 

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 from torchgf.robots.sleeve import Sleeve
 from torchgf.vision.color import colour_band
 

@@ -32,7 +32,7 @@ from torch import Tensor
 from torchgf.robots.khepera import Khepera
 from torchgf.sim.image_sensor import ImageSensor
 from torchgf.sim.khepera_scenes import SCENES, build_scene
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 from torchgf.sim._checks import check_int
 from torchgf.sim.exploration import RandomExploration
 from torchgf.sim.khepera_readings import STREAMS, KheperaObservation, stream_seeds

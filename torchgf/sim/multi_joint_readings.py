@@ -9,7 +9,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 from torchgf.vision.color import colour_band
 
 __all__ = ["TouchEvent", "check_multi_joint_settings"]

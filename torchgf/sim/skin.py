@@ -20,8 +20,8 @@ from statistics import NormalDist
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_number
 from torchgf.robots.sleeve import Sleeve, taxel_surface_coordinates
 
 

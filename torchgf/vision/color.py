@@ -27,7 +27,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from torchgf.functional._checks import check_finite
+from torchgf._checks import check_finite
 from torchgf.functional.fields import winner_take_all
 
 __all__ = [

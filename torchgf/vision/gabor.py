@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_floating, check_tensor
+from torchgf._checks import check_floating, check_tensor
 
 __all__ = ["GaborFilterBank", "gabor_kernels", "gabor_magnitudes"]
 

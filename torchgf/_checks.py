@@ -1,0 +1,128 @@
+"""The checks torchgf makes where an argument enters: one clear error naming the argument, the
+expected and the actual value.
+
+Every function takes the value first and its name second, ``check_x(value, name, ...)``, as
+``check_tensor(x, "x")`` reads. Two kinds:
+
+- **structure** (cheap, no host sync; what a building block checks at its public entry):
+  :func:`check_tensor`, :func:`check_floating`, :func:`check_same_device`;
+- **values** (where data enters: constructors, sensors, the models' sense/step/sequence entry
+  points, learning rules that write stored weights): :func:`check_number`, :func:`check_int`,
+  :func:`check_finite` and :func:`check_stream` (these read tensors on the host).
+
+Imports only torch.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import torch
+from torch import Tensor
+
+__all__ = ["ArgumentTypeError", "check_finite", "check_floating", "check_int", "check_number", "check_same_device", "check_stream",
+           "check_tensor"]
+
+
+class ArgumentTypeError(TypeError, ValueError):
+    """An argument of the wrong type (None, a str, a complex, a bool or 2.5 where a number or an int
+    belongs). A ``TypeError``, and a ``ValueError`` too: what these checks raised for every bad
+    number before, so that code catching that keeps working."""
+
+
+def check_number(value: object, name: str, *, low: float | None = None, high: float | None = None,
+                 low_open: bool = False, high_open: bool = False) -> float:
+    """``value`` as a float: a real number (not a bool), finite, in ``[low, high]`` (open ends with
+    ``low_open``/``high_open``).
+
+    Raises :class:`ArgumentTypeError` for a value that is not a real number (None, a str, a complex, a bool) and
+    ``ValueError`` for a non-finite or out-of-range one, each naming ``name``, the expected and the
+    actual value. (``not lr > 0`` alone lets inf through; NaN fails every comparison, so it is
+    named here.)
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ArgumentTypeError(f"{name} must be a finite number, got {value!r} (a {type(value).__name__}, "
+                                "not a real int or float)")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if (low is not None and (value < low or (low_open and value == low))) or \
+            (high is not None and (value > high or (high_open and value == high))):
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        interval = f"{'(' if low_open or low is None else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
+        raise ValueError(f"{name} must lie in {interval}, got {value!r}")
+    return float(value)
+
+
+def check_int(value: object, name: str, *, low: int | None = None, high: int | None = None, why: str = "") -> int:
+    """``value`` as an int: an integer (a Python or NumPy int, not a bool and not a float such as
+    2.5 or 3.0) in ``[low, high]``.
+
+    :class:`ArgumentTypeError` for a value that is not an integer, ``ValueError`` for one out of range, each
+    naming ``name``, the range and the value; ``why`` (e.g. ``"(memory)"``) follows the range in
+    the message, the reason for a bound.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ArgumentTypeError(f"{name} must be an int, got {value!r} (a {type(value).__name__})")
+    value = int(value)
+    if (low is not None and value < low) or (high is not None and value > high):
+        if high is None:
+            expected = f">= {low}"
+        elif low is None:
+            expected = f"<= {high}"
+        else:
+            expected = f"in [{low}, {high}]"
+        raise ValueError(f"{name} must be an int {expected}{' ' + why if why else ''}, got {value}")
+    return value
+
+
+def check_tensor(x: object, name: str, *, ndim: int | tuple[int, ...] | None = None, last: int | None = None,
+                 dims: str = "") -> None:
+    """``x`` is a tensor with ``ndim`` dimensions (one of them, for a tuple) and last size ``last``;
+    ``dims`` names the expected shape in the message (``"(B, N)"``)."""
+    if not isinstance(x, Tensor):
+        raise TypeError(f"{name} must be a torch.Tensor, got {type(x).__name__}")
+    if ndim is not None:
+        allowed = (ndim,) if isinstance(ndim, int) else ndim
+        if x.ndim not in allowed:
+            raise ValueError(f"{name} must have shape {dims or f'{ndim} dims'}, got shape {tuple(x.shape)}")
+    if last is not None and x.shape[-1] != last:
+        raise ValueError(f"{name} must have shape {dims or f'(..., {last})'}, got shape {tuple(x.shape)}")
+
+
+def check_floating(x: Tensor, name: str) -> None:
+    """``x`` has a floating-point dtype."""
+    if not x.is_floating_point():
+        raise TypeError(f"{name} must be a floating-point tensor, got dtype {x.dtype}")
+
+
+def check_same_device(a: Tensor, name_a: str, b: Tensor, name_b: str) -> None:
+    """``a`` and ``b`` are on one device."""
+    if a.device != b.device:
+        raise ValueError(f"{name_a} is on {a.device} but {name_b} is on {b.device}; move them to one device")
+
+
+def check_finite(x: Tensor, name: str) -> None:
+    """``ValueError`` if ``x`` holds NaN or inf (a host sync; skipped while tracing for torch.compile)."""
+    if torch.compiler.is_compiling() or not x.is_floating_point() or x.device.type == "meta":
+        return  # traced, integral, or data-less (meta) tensors hold no NaN to look for
+    if not bool(torch.isfinite(x).all()):
+        n_nan = int(torch.isnan(x).sum())
+        n_inf = int(torch.isinf(x).sum())
+        raise ValueError(f"{name} holds non-finite values ({n_nan} NaN, {n_inf} inf) of {x.numel()}")
+
+
+def check_stream(**named: tuple[Tensor | None, tuple[int, ...]]) -> None:
+    """A stream entering a sequence method, checked once: each ``name=(tensor, shape)`` must be a
+    tensor of exactly ``shape`` (``-1`` matches any size), then hold finite values; ``None``
+    tensors are skipped. All shapes are checked before any value (a host sync each)."""
+    for name, (x, shape) in named.items():
+        if x is None:
+            continue
+        check_tensor(x, name, ndim=len(shape), dims=str(shape).replace("-1", "T"))
+        if any(want not in (-1, got) for want, got in zip(shape, x.shape)):
+            raise ValueError(f"{name} must have shape {str(shape).replace('-1', 'T')}, got shape {tuple(x.shape)}")
+    for name, (x, _) in named.items():
+        if x is not None:
+            check_finite(x, name)
