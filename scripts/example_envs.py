@@ -5,7 +5,7 @@
 1. ``torchgf/JacoSkin-v0``: a random sweeping policy (the joint moves one way at a random speed
    between 0.5 and 1 of its maximum and turns at the sweep's ends) touches the target the reset
    placed; each touch ends the episode. At every touch, :class:`torchgf.models.BodySchema` learns
-   (go-signal SGD, :meth:`~torchgf.models.BodySchema.learn`) to predict where the camera sees the
+   (go-signal SGD, :meth:`~torchgf.models.BodySchema.learn_`) to predict where the camera sees the
    touching target from the arm's angle and the tactile vector, the target found in the frame by
    its colour (:func:`torchgf.vision.color.locate_target`). At the end: how far HE's prediction
    for the last touch peaks from where the target was seen (px), and TH's proximity of the
@@ -48,7 +48,7 @@ def jaco(steps: int, seed: int) -> dict:
             if bool(where.found[0]):
                 angle_deg = torch.tensor(observation["arm_angle_deg"], dtype=torch.float32).clamp(0.0, sweep)
                 skin = torch.from_numpy(observation["skin"])[None]
-                model.learn(angle_deg, skin, model.teaching_field(where.coords))
+                model.learn_(angle_deg, skin, model.teaching_field(where.coords))
                 learned += 1
                 last_touch = (angle_deg, skin, where.coords)
         if terminated or truncated:

@@ -43,7 +43,7 @@ def trained_model(n_events=3000, seed=0, mode="sparse"):
         j = torch.randint(T, (50,), generator=gen)
         touch = torch.nn.functional.one_hot(j, T).float()
         seen = taxel_pixels(angle)[torch.arange(50), j]  # where vision finds the touching target
-        model.learn(angle, touch, model.teaching_field(seen))
+        model.learn_(angle, touch, model.teaching_field(seen))
     return model
 
 
@@ -68,7 +68,7 @@ def test_body_schema_recovers_the_arm(model, angle):
 def test_no_touch_no_learning():
     model = BodySchema(T, H, W)
     angle = torch.tensor([30.0, 60.0])
-    model.learn(angle, torch.zeros(2, T), torch.rand(2, H, W))
+    model.learn_(angle, torch.zeros(2, T), torch.rand(2, H, W))
     assert model.arm_in_eye.weight.abs().max() == 0
 
 
@@ -119,7 +119,7 @@ def test_errors():
         m.body_schema(120.0)
     # values are checked where they write weights (learn), not on the forward path (no host sync)
     with pytest.raises(ValueError, match="touch holds non-finite"):
-        m.learn(torch.tensor([10.0]), torch.full((1, T), float("nan")), torch.zeros(1, H, W))
+        m.learn_(torch.tensor([10.0]), torch.full((1, T), float("nan")), torch.zeros(1, H, W))
     assert torch.equal(m.arm_in_eye.weight, torch.zeros_like(m.arm_in_eye.weight))  # nothing was written
     with pytest.raises(ValueError, match=r"seen must have shape \(B=1,\)"):
         m.relate(torch.zeros(1, H, W), torch.zeros(1, 2), seen=torch.ones(2, dtype=torch.bool))

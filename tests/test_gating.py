@@ -76,7 +76,7 @@ class TestRewardModulatedHebbianRule:
         """Finite but huge reward and gate (found by the fuzz test): the step would be NaN."""
         net = GatingNetwork(post="rate")
         before = net.weight.clone()
-        with pytest.raises(FloatingPointError, match="no weight was changed"):
+        with pytest.raises(FloatingPointError, match="refused: no weight was changed"):
             net.learn_(torch.zeros(1, 5), torch.tensor([[0.0, 1e30]]), 1e30)
         assert torch.equal(net.weight, before) and int(net.n_updates) == 0
 
@@ -113,19 +113,24 @@ class TestRewardModulatedHebbianRule:
             net.learn_(x, emitted, 1.0, g, baseline=torch.ones(3, dtype=torch.float64))
 
     @pytest.mark.parametrize("baseline", [True, False])
-    def test_the_unchecked_step_is_the_checked_one(self, baseline):
-        """``check=False`` (a caller that checked its whole stream) skips the checks, not the rule:
-        the same weights, running mean and modulation, bit for bit."""
+    def test_the_sequence_is_the_checked_step_row_by_row(self, baseline):
+        """learn_sequence_ (its stream checked once, the rows unchecked) is T checked learn_ calls:
+        the same weights, running mean, gates and rewards, bit for bit."""
         torch.manual_seed(2)
         a, b = GatingNetwork(baseline_rate=0.3), GatingNetwork(baseline_rate=0.3)
-        for _ in range(3):
-            x = torch.rand(2, 5)
-            g = a(x)
-            emitted = g + 0.05 * torch.randn(2, 2)
-            reward, base = torch.rand(2), (torch.rand(2) if baseline else None)
-            m1 = a.learn_(x, emitted, reward, g, base)
-            m2 = b.learn_(x, emitted, reward, g, base, check=False)
-            assert torch.equal(m1, m2)
+        x = torch.rand(4, 5)
+        rewards, bases = torch.rand(4), torch.rand(4)
+        gen_a, gen_b = torch.Generator().manual_seed(5), torch.Generator().manual_seed(5)
+        steps = []
+        for t in range(4):
+            g = a(x[t:t + 1])
+            emitted = a.explore(g, gen_a)
+            a.learn_(x[t:t + 1], emitted, rewards[t:t + 1], g, bases[t:t + 1] if baseline else None)
+            steps.append((g, emitted))
+        gates, emitted, reward = b.learn_sequence_(
+            x, lambda t, e, g: (rewards[t:t + 1], bases[t:t + 1] if baseline else None), gen_b)
+        assert torch.equal(gates, torch.cat([g for g, _ in steps])) and torch.equal(emitted, torch.cat([e for _, e in steps]))
+        assert torch.equal(reward, rewards)
         for name, value in a.state_dict().items():
             assert torch.equal(value, b.state_dict()[name]), name
         assert not torch.equal(a.weight, GatingNetwork().weight)

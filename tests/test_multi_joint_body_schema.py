@@ -102,7 +102,7 @@ def test_learning_is_the_go_signal_delta_rule_and_writes_only_where_go_is_on(dty
     touch[2, model.slices["forearm"].start] = 1.0  # touched, but its go-signal is off
     target = torch.rand(3, H, W, generator=gen, dtype=dtype)
     go = torch.tensor([1.0, 0.5, 0.0], dtype=dtype)
-    loss = model.learn(angles, touch, target, go)
+    loss = model.learn_(angles, touch, target, go)
     d = separable_marginals(target).double()
     expected_loss = 0.0
     for name, part in model.fields.items():
@@ -134,7 +134,7 @@ def test_no_touch_no_learning():
     random_weights(model, torch.Generator().manual_seed(3))
     before = [p.clone() for p in model.parameters()]
     touch = torch.full((2, model.n_taxels), model.touch_threshold)  # at the threshold: no touch
-    loss = model.learn(torch.tensor([[10.0, 0.0, 0.0], [90.0, 40.0, 80.0]]), touch, torch.rand(2, H, W))
+    loss = model.learn_(torch.tensor([[10.0, 0.0, 0.0], [90.0, 40.0, 80.0]]), touch, torch.rand(2, H, W))
     assert float(loss) == 0.0
     assert all(torch.equal(a, b) for a, b in zip(before, model.parameters()))
 
@@ -149,7 +149,7 @@ def test_separable_marginals_reconstruct_a_gaussian_bump(dtype):
     touch = torch.zeros(1, model.n_taxels, dtype=dtype)
     touch[0, model.slices["hand"].start + 1] = 1.0
     for _ in range(30):  # the error shrinks by (1 - lr) = 0.65 a step: 3e-6 after 30
-        model.learn(angles, touch, bump)
+        model.learn_(angles, touch, bump)
     torch.testing.assert_close(model.arm_field(angles, touch), bump, rtol=1e-3, atol=1e-3)
 
 
@@ -205,10 +205,10 @@ def test_relate_reads_a_touch_and_a_target_as_body_schema_does():
 @pytest.mark.parametrize("call, match", [
     (lambda m: m.body_schema(torch.zeros(2, 2)), r"angles_deg must have shape \(B, J=3\)"),
     (lambda m: m.body_schema(torch.tensor([[150.0, 0.0, 0.0]])), "150"),
-    (lambda m: m.learn(torch.zeros(1, 3), torch.zeros(1, 6), torch.zeros(1, H, W)), r"touch must have shape \(B=1, T=7\)"),
-    (lambda m: m.learn(torch.zeros(1, 3), torch.zeros(1, 7), torch.zeros(1, H, W + 1)), r"target_field must have shape"),
-    (lambda m: m.learn(torch.zeros(1, 3), torch.full((1, 7), float("nan")), torch.zeros(1, H, W)), "touch holds non-finite"),
-    (lambda m: m.learn(torch.zeros(1, 3), torch.zeros(1, 7), torch.zeros(1, H, W), torch.tensor([-1.0])), "go must be >= 0"),
+    (lambda m: m.learn_(torch.zeros(1, 3), torch.zeros(1, 6), torch.zeros(1, H, W)), r"touch must have shape \(B=1, T=7\)"),
+    (lambda m: m.learn_(torch.zeros(1, 3), torch.zeros(1, 7), torch.zeros(1, H, W + 1)), r"target_field must have shape"),
+    (lambda m: m.learn_(torch.zeros(1, 3), torch.full((1, 7), float("nan")), torch.zeros(1, H, W)), "touch holds non-finite"),
+    (lambda m: m.learn_(torch.zeros(1, 3), torch.zeros(1, 7), torch.zeros(1, H, W), torch.tensor([-1.0])), "go must be >= 0"),
     (lambda m: m.body_schema(torch.zeros(1, 3), parts="tail"), "parts must be among"),
 ])
 def test_bad_input_is_refused_by_name(call, match):
@@ -252,7 +252,7 @@ def test_denoise_by_part_keeps_a_part_that_peaks_low():
         touch = torch.zeros(1, model.n_taxels)
         touch[0, model.slices[part].start] = 1.0
         for _ in range(40):
-            model.learn(angles, touch, target)
+            model.learn_(angles, touch, target)
     whole = model.denoise(model.body_schema(angles))
     by_part = model.denoise_by_part(angles)
     hand = model.denoise(model.body_schema(angles, "hand"))

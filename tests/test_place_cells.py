@@ -234,11 +234,11 @@ def test_learning_rows_checks_both_modalities_before_either_learns(bad):
     bad_tc = tc.clone()
     bad_tc[-1, 0] = float("nan")
     with pytest.raises(ValueError, match="tc_rates"):
-        cells.learn_rows_(vc, bad_tc if bad == "nan" else tc[:, :0], post)
+        cells.learn_sequence_(vc, bad_tc if bad == "nan" else tc[:, :0], post)
     assert all(torch.equal(v, cells.state_dict()[k]) for k, v in before.items())
     one = AllotheticPlaceCells(visual_fan_in=2, tactile_fan_in=2)
     one.load_state_dict(cells.state_dict())
-    cells.learn_rows_(vc, tc, post)
+    cells.learn_sequence_(vc, tc, post)
     for t in range(5):
         one.learn_(vc[t:t + 1], tc[t:t + 1], post[t:t + 1])
     assert all(torch.equal(v, cells.state_dict()[k]) for k, v in one.state_dict().items())

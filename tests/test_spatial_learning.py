@@ -30,7 +30,7 @@ def test_model_without_the_simulator_and_state_dict_round_trip():
     model.calibrate_reward(torch.tensor([[0.0, 0.0], [0.2, -0.1]]))
     gen = torch.Generator().manual_seed(0)
     feats, prox, bright = model.sense(torch.rand(2, 48, 64), torch.full((2, 8), 100.0))
-    gates, emitted, reward = model.learning_step(feats, prox, bright, gen)
+    gates, emitted, reward = model.learn_(feats, prox, bright, gen)
     assert gates.shape == emitted.shape == (2, 2) and reward.shape == (2,)
 
     fresh = SpatialLearningModel(48, 64)
@@ -182,10 +182,10 @@ def test_quality_signals():
     pi = population_vector(model.path_integration(position), centres, threshold=model.code_threshold)
     torch.testing.assert_close(q, -(model.decode(code) - pi).norm(dim=-1) / model.path_integration.sigma)
     gen = torch.Generator().manual_seed(0)
-    gates, emitted, reward = model.learning_step(feats, prox, bright, gen, position=position)
+    gates, emitted, reward = model.learn_(feats, prox, bright, gen, position=position)
     assert reward.shape == (2,) and bool((reward <= 0).all())
     with pytest.raises(ValueError, match="odometry position"):
-        model.learning_step(feats, prox, bright, gen)
+        model.learn_(feats, prox, bright, gen)
     with pytest.raises(ValueError, match="quality must be one of"):
         SpatialLearningModel(48, 64, quality="accuracy")
 
@@ -247,9 +247,9 @@ def test_learning_from_one_batched_step_equals_learning_step_by_step():
     torch.manual_seed(3)
     feats, prox, bright = model.sense(torch.rand(6, 48, 64, dtype=torch.float64), torch.rand(6, 8) * 300)
     gen_a, gen_b = torch.Generator().manual_seed(4), torch.Generator().manual_seed(4)
-    steps = [model.learning_step(feats[t:t + 1], prox[t:t + 1], bright[t:t + 1], gen_a) for t in range(6)]
+    steps = [model.learn_(feats[t:t + 1], prox[t:t + 1], bright[t:t + 1], gen_a) for t in range(6)]
     out = batched.step(feats, prox, bright)
-    rows = [batched.learn_from(type(out)(*(x[t:t + 1] for x in out)), gen_b) for t in range(6)]
+    rows = [batched.learn_from_(type(out)(*(x[t:t + 1] for x in out)), gen_b) for t in range(6)]
     for (g, e, q), (g2, e2, q2) in zip(steps, rows):
         for x, y in ((g, g2), (e, e2), (q, q2)):
             torch.testing.assert_close(x, y, rtol=1e-9, atol=1e-12)
@@ -271,12 +271,12 @@ def test_learn_sequence_is_learn_from_row_by_row_bit_for_bit(quality, baseline):
     out = model.step(*model.sense(torch.rand(7, 48, 64), torch.rand(7, 8) * 300))
     position = torch.rand(7, 2) * 0.4 - 0.2
     gen_a, gen_b = torch.Generator().manual_seed(6), torch.Generator().manual_seed(6)
-    rows = [model.learn_from(type(out)(*(x[t:t + 1] for x in out)), gen_a, position[t:t + 1]) for t in range(7)]
-    seq = other.learn_sequence(out, gen_b, position)
+    rows = [model.learn_from_(type(out)(*(x[t:t + 1] for x in out)), gen_a, position[t:t + 1]) for t in range(7)]
+    seq = other.learn_sequence_(out, gen_b, position)
     for want, got in zip((torch.cat(x) for x in zip(*rows)), seq):
         assert torch.equal(want, got)
     assert torch.equal(model.gating.weight, other.gating.weight)
-    assert [x.shape[0] for x in other.learn_sequence(type(out)(*(x[:0] for x in out)), gen_b, position[:0])] == [0, 0, 0]
+    assert [x.shape[0] for x in other.learn_sequence_(type(out)(*(x[:0] for x in out)), gen_b, position[:0])] == [0, 0, 0]
 
 
 def test_exploration_refuses_non_finite_input_at_the_model_and_changes_nothing():
@@ -290,7 +290,7 @@ def test_exploration_refuses_non_finite_input_at_the_model_and_changes_nothing()
         with pytest.raises(ValueError, match=name):
             model.explore_step(args[0], args[1], float(bright), args[2])
     assert all(torch.equal(v, model.state_dict()[k]) for k, v in before.items())
-    model.explore_step(feats, prox, float(bright), torch.tensor([0.1, 0.0]), check=False)
+    model.explore_step(feats, prox, float(bright), torch.tensor([0.1, 0.0]))
     assert not torch.equal(before["place_cells.visual.weight"], model.place_cells.visual.weight)
 
 
@@ -359,7 +359,7 @@ def test_learn_sequence_refuses_non_finite_rows_before_any_weight_moves():
     visual = out.visual_term.clone()
     visual[-1, 0] = float("inf")
     with pytest.raises(ValueError, match="out.visual_term holds non-finite"):
-        model.learn_sequence(out._replace(visual_term=visual), torch.Generator().manual_seed(0))
+        model.learn_sequence_(out._replace(visual_term=visual), torch.Generator().manual_seed(0))
     with pytest.raises(ValueError, match=r"out.tactile_term must have shape \(5, "):
-        model.learn_sequence(out._replace(tactile_term=out.tactile_term[:-1]), torch.Generator().manual_seed(0))
+        model.learn_sequence_(out._replace(tactile_term=out.tactile_term[:-1]), torch.Generator().manual_seed(0))
     assert torch.equal(model.gating.weight, weight) and int(model.gating.n_updates) == 0

@@ -170,20 +170,22 @@ class TestHebbianSynapses:
         b.load_state_dict(a.state_dict())
         return a, b
 
-    def test_learning_reuses_a_gather_and_skips_only_the_value_check(self):
-        """``gathered=`` gives the update the plain call gives; ``check=False`` skips the NaN check
-        (the caller's), never the shape checks."""
+    def test_learning_reuses_a_gather(self):
+        """``gathered=`` gives the update the plain call gives; the shapes are checked always, and
+        a NaN rate is refused (the step's result is looked at) before a weight moves."""
         a, b = self._twin_banks(seed=1, cells=4, presynaptic=6)
         pre, post = torch.rand(2, 6), torch.rand(2, 4)
         gathered = b.gather(pre)
         torch.testing.assert_close(b.gathered_mean(gathered), b.weighted_mean(pre), rtol=0, atol=0)
         a.learn_(pre, post, 0.3)
-        b.learn_(pre, post, 0.3, check=False, gathered=gathered)
+        b.learn_(pre, post, 0.3, gathered=gathered)
         assert torch.equal(a.weight, b.weight) and not torch.equal(a.weight, HebbianSynapses(3).weight)
         with pytest.raises(ValueError, match="non-finite"):
             a.learn_(torch.full((1, 6), float("nan")), torch.rand(1, 4), 0.3)
         with pytest.raises(ValueError, match="post_rates must have shape"):
-            a.learn_(pre, torch.rand(2, 3), 0.3, check=False)
+            a.learn_(pre, torch.rand(2, 3), 0.3, gathered=gathered)
+        with pytest.raises(ValueError, match="gathered must have shape"):
+            a.learn_(pre, post, 0.3, gathered=gathered[:, :2])
 
     def test_learning_row_by_row_is_learn_one_row_at_a_time(self):
         """learn_rows_ gathers once for all rows and checks them once: the weights of T one-row
@@ -192,14 +194,14 @@ class TestHebbianSynapses:
         pre, post = torch.rand(6, 7), torch.rand(6, 5)
         for t in range(6):
             a.learn_(pre[t:t + 1], post[t:t + 1], 0.2)
-        b.learn_rows_(pre, post, 0.2)
+        b.learn_sequence_(pre, post, 0.2)
         assert torch.equal(a.weight, b.weight)
         bad = post.clone()
         bad[-1, 0] = float("nan")
         with pytest.raises(ValueError, match="post_rates holds non-finite"):
-            b.learn_rows_(pre, bad, 0.2)
+            b.learn_sequence_(pre, bad, 0.2)
         with pytest.raises(ValueError, match="post_rates must have shape"):
-            b.learn_rows_(pre, post[:, :4], 0.2)
+            b.learn_sequence_(pre, post[:, :4], 0.2)
         assert torch.equal(a.weight, b.weight)
 
     def test_learning_touches_only_real_synapses(self):
@@ -314,11 +316,9 @@ def test_fused_weighted_means_equal_the_banks_one_by_one():
     got = fused([x, y])
     torch.testing.assert_close(got[0], a.weighted_mean(x))
     torch.testing.assert_close(got[1], b.weighted_mean(y))
-    # unchecked (rates the caller checked): the same numbers; the sizes are still checked
-    for g, w in zip(fused([x, y], check=False), got):
-        torch.testing.assert_close(g, w)
+    # the sizes are checked
     with pytest.raises(ValueError, match="pre_rates"):
-        fused([x[:, :3], y], check=False)
+        fused([x[:, :3], y])
 
 
 # -- issue 15: hyper-parameters finite and in range; learning refuses NaN before a weight moves ----

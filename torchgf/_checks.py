@@ -21,7 +21,8 @@ import numbers
 import torch
 from torch import Tensor
 
-__all__ = ["ArgumentTypeError", "check_finite", "check_floating", "check_int", "check_number", "check_same_device", "check_stream",
+__all__ = ["ArgumentTypeError", "check_finite", "check_floating", "check_int", "check_number", "check_same_device",
+           "check_step_finite", "check_stream",
            "check_tensor"]
 
 
@@ -126,3 +127,21 @@ def check_stream(**named: tuple[Tensor | None, tuple[int, ...]]) -> None:
     for name, (x, _) in named.items():
         if x is not None:
             check_finite(x, name)
+
+
+def check_step_finite(new_weight: Tensor, rule: str, lr: float, inputs: tuple = ()) -> None:
+    """The weights a learning step is about to write, refused before any weight moves if one is
+    not finite (one host sync).
+
+    The inputs named in ``inputs`` (``(name, tensor)`` pairs; ``None`` skipped) are looked at only
+    on that failure, so that the error names a non-finite input (``ValueError``) before it blames
+    the step; otherwise a ``FloatingPointError`` names the ``rule`` and its learning rate ``lr``.
+    """
+    if torch.compiler.is_compiling() or new_weight.device.type == "meta" or bool(torch.isfinite(new_weight).all()):
+        return
+    for name, t in inputs:
+        if isinstance(t, Tensor):
+            check_finite(t, name)
+    bad = int((~torch.isfinite(new_weight)).sum())
+    raise FloatingPointError(f"{rule}: the step at lr={lr:g} would leave {bad} of {new_weight.numel()} weights "
+                             f"non-finite; it was refused: no weight was changed (lower lr, or scale the inputs down)")

@@ -65,7 +65,7 @@ def _time(model: MultiJointBodySchema, n_joints: int, repeats: int) -> tuple[flo
         target = model.teaching_field(torch.rand(BATCH, 2, generator=gen) * torch.tensor([W - 1.0, H - 1.0]))
         batches.append((angles, touch, target))
     it = iter(batches * 10)
-    learn_ms = median_ms(lambda: model.learn(*next(it)), repeats=repeats)
+    learn_ms = median_ms(lambda: model.learn_(*next(it)), repeats=repeats)
     one = batches[0][0][:1]
     schema_ms = median_ms(lambda: model.body_schema(one), repeats=repeats)
     return learn_ms, schema_ms

@@ -97,10 +97,10 @@ def _run(quick: bool) -> list[dict]:
             return model.decode(model.place_code(out, out.gates))
 
         def learning_step(model=model, feats=feats, prox=prox, bright=bright):
-            model.learning_step(feats, prox, bright, gen)
+            model.learn_(feats, prox, bright, gen)
 
         def gabor_step(model=model):
-            model.learning_step(*model.sense(image, ir), gen)
+            model.learn_(*model.sense(image, ir), gen)
 
         cases[("model", n)] = model_step
         cases[("model+learning", n)] = learning_step
@@ -118,7 +118,7 @@ def _run(quick: bool) -> list[dict]:
         def full_step(model=models[100]):
             obs = world.step(policy(state["obs"].ir))
             state["obs"] = obs
-            model.learning_step(*model.sense(obs.image[None], obs.ir[None]), gen)
+            model.learn_(*model.sense(obs.image[None], obs.ir[None]), gen)
 
         cases[("world", None)] = world_step
         cases[("world+model", 100)] = full_step

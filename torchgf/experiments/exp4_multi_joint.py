@@ -134,7 +134,7 @@ def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, tru
         touch_events += int(event.seen and felt)
         if len(angles) == cfg.batch_size or done == cfg.n_events:
             px = torch.stack(pixels).to(device)
-            model.learn(torch.stack(angles).to(device), torch.stack(touches).to(device), model.teaching_field(px),
+            model.learn_(torch.stack(angles).to(device), torch.stack(touches).to(device), model.teaching_field(px),
                         torch.tensor(go, device=device))
             angles, touches, pixels, go = [], [], [], []
         if done % cfg.eval_every == 0 or done == cfg.n_events:

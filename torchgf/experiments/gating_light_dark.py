@@ -28,7 +28,7 @@ through all three phases and senses every observation in batches
 exploration over the whole phase (:meth:`~torchgf.models.SpatialLearningModel.explore_sequence`:
 the sensory cells rated at once between new locations, the synapses learning step by step), gate
 learning with one batched :meth:`~torchgf.models.SpatialLearningModel.step` over the phase and the
-gates learning row by row (:meth:`~torchgf.models.SpatialLearningModel.learn_sequence`), evaluation
+gates learning row by row (:meth:`~torchgf.models.SpatialLearningModel.learn_sequence_`), evaluation
 batched. Each sequence method checks its stream's values once, not at every step.
 
 Recorded streams: ``record=PATH`` writes the world's noise-free stream, ``replay=PATH`` replays it
@@ -175,7 +175,7 @@ def learn_gates(cfg: Config, model: SpatialLearningModel, phase: dict, gen: torc
     rewards, gates = [], []
     with tqdm(total=out.gates.shape[0], desc="gate learning", leave=False, disable=not progress) as bar:
         for i in range(0, out.gates.shape[0], CHUNK):
-            g, _, q = model.learn_sequence(StepOutput(*(x[i:i + CHUNK] for x in out)), gen,
+            g, _, q = model.learn_sequence_(StepOutput(*(x[i:i + CHUNK] for x in out)), gen,
                                            position=positions[i:i + CHUNK])
             rewards.append(q)
             gates.append(g)

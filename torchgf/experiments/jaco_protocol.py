@@ -180,7 +180,7 @@ class UngatedLearner:
         torch.nn.init.zeros_(self.layer.weight)
         self.rule = GoSignalSGD(lr=lr)
 
-    def learn(self, angle, target_px, seen) -> None:
+    def learn_(self, angle, target_px, seen) -> None:
         x = self.model.motor(angle)
         d = self.model.teaching_field(torch.nan_to_num(target_px)).flatten(1)
         self.rule.step(self.layer, x, torch.ones(x.shape[0], 1, device=x.device), d, seen.to(x.dtype))
@@ -233,9 +233,9 @@ def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], d
         go = touched_seen[sl].to(device).float()
         for name, learner in learners.items():
             if isinstance(learner, UngatedLearner):
-                learner.learn(angle, px, stream.seen[sl].to(device))
+                learner.learn_(angle, px, stream.seen[sl].to(device))
             else:
-                learner.learn(angle, skin, learner.teaching_field(torch.nan_to_num(px)), go)
+                learner.learn_(angle, skin, learner.teaching_field(torch.nan_to_num(px)), go)
         done = sl.stop
         if done % settings.eval_every < settings.batch_size or done == n:
             for name, learner in learners.items():

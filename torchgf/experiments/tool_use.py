@@ -110,9 +110,9 @@ class ToolUse:
     def learn_tool_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
         """A batch of tool touches ``(B, J)``, ``(B, T)``, ``(B, 2)``: felt at the grip, seen on the stick."""
         if self.tool is None:
-            return self.model.learn(angles, touch, self.model.teaching_field(target_px))
+            return self.model.learn_(angles, touch, self.model.teaching_field(target_px))
         hand = touch[:, self.model.slices[self.hand]]
-        return self.tool.learn(angles, hand, self.tool.teaching_field(target_px))
+        return self.tool.learn_(angles, hand, self.tool.teaching_field(target_px))
 
     def learn_bare_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
         """A batch of touches of the bare arm: they teach the body schema in either variant."""
@@ -170,7 +170,7 @@ def touch_events(world, n: int, generator: torch.Generator, parts=None, tool: bo
 
 def teacher(model: MultiJointBodySchema):
     """``learn(angles, touch, target_px)`` for ``model``: HE learns the teaching field of where the target was seen."""
-    return lambda angles, touch, px: model.learn(angles, touch, model.teaching_field(px))
+    return lambda angles, touch, px: model.learn_(angles, touch, model.teaching_field(px))
 
 
 def learn_from(learn, rows: list, batch_size: int, device) -> None:

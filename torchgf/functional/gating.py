@@ -26,7 +26,7 @@ GATING_INPUTS = ("mUV", "mUT", "mMM", "rV", "rT")
 
 
 def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_size: float, d_size: float,
-                  act_opt: float, sigma_act: float, d_act: float, check: bool = True) -> Tensor:
+                  act_opt: float, sigma_act: float, d_act: float) -> Tensor:
     r"""Eq. (6): the reward of a place code from its spread ``sigma_pc`` and activity ``act_pc``.
 
     Args:
@@ -37,19 +37,22 @@ def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_s
         d_size: the offset below which the spread bracket turns negative.
         act_opt, sigma_act: the optimal activity and the tolerance around it (> 0 for sigma_act).
         d_act: the offset of the activity bracket.
-        check: ``False`` skips the shape, dtype and device checks, for an internal call whose
-            caller checked them.
     Returns:
         ``(B,)`` rewards ``q``.
     """
-    if check:
-        check_tensor(spread, "spread", ndim=1, dims="(B,)")
-        check_tensor(activity, "activity", ndim=1, dims="(B,)")
-        if spread.shape != activity.shape:
-            raise ValueError(f"spread {tuple(spread.shape)} and activity {tuple(activity.shape)} must have one shape")
-        check_floating(spread, "spread")
-        check_floating(activity, "activity")
-        check_same_device(spread, "spread", activity, "activity")
+    check_tensor(spread, "spread", ndim=1, dims="(B,)")
+    check_tensor(activity, "activity", ndim=1, dims="(B,)")
+    if spread.shape != activity.shape:
+        raise ValueError(f"spread {tuple(spread.shape)} and activity {tuple(activity.shape)} must have one shape")
+    check_floating(spread, "spread")
+    check_floating(activity, "activity")
+    check_same_device(spread, "spread", activity, "activity")
+    return _gating_reward(spread, activity, sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act)
+
+
+def _gating_reward(spread: Tensor, activity: Tensor, sigma_opt: float, sigma_size: float, d_size: float,
+                   act_opt: float, sigma_act: float, d_act: float) -> Tensor:
+    """:func:`gating_reward` without its checks (the kernel a learning loop calls)."""
     size = (spread - sigma_opt).square_().mul_(-0.5 / sigma_size**2).exp_().sub_(d_size)
     act = (activity - act_opt).square_().mul_(-0.5 / sigma_act**2).exp_().sub_(d_act)
     return size.mul_(act)
@@ -114,8 +117,7 @@ def gating_inputs(unimodal_visual: Tensor, unimodal_tactile: Tensor, multimodal:
     return torch.cat(cols, dim=-1)
 
 
-def path_integration_agreement(allothetic_position: Tensor, idiothetic_position: Tensor, scale: float, *,
-                               check: bool = True) -> Tensor:
+def path_integration_agreement(allothetic_position: Tensor, idiothetic_position: Tensor, scale: float) -> Tensor:
     r"""A place-code quality beyond the paper: how well the allothetic code agrees with the
     idiothetic (path-integration) code, ``q = -|x_allo - x_idio| / scale``.
 
@@ -128,11 +130,14 @@ def path_integration_agreement(allothetic_position: Tensor, idiothetic_position:
         allothetic_position: ``(B, 2)`` the allothetic code's population vector (m).
         idiothetic_position: ``(B, 2)`` the idiothetic code's population vector (m).
         scale: the place-field width (m, > 0).
-        check: ``False`` skips the shape checks, for an internal call.
     Returns:
         ``(B,)``, ``<= 0``.
     """
-    if check:
-        check_tensor(allothetic_position, "allothetic_position", ndim=2, last=2, dims="(B, 2)")
-        check_tensor(idiothetic_position, "idiothetic_position", ndim=2, last=2, dims="(B, 2)")
+    check_tensor(allothetic_position, "allothetic_position", ndim=2, last=2, dims="(B, 2)")
+    check_tensor(idiothetic_position, "idiothetic_position", ndim=2, last=2, dims="(B, 2)")
+    return _path_integration_agreement(allothetic_position, idiothetic_position, scale)
+
+
+def _path_integration_agreement(allothetic_position: Tensor, idiothetic_position: Tensor, scale: float) -> Tensor:
+    """:func:`path_integration_agreement` without its checks (the kernel a learning loop calls)."""
     return (allothetic_position - idiothetic_position).norm(dim=-1).div_(-scale)

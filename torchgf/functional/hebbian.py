@@ -16,7 +16,7 @@ from torchgf._checks import check_tensor
 __all__ = ["hebbian_update", "reward_modulated_hebbian_update", "synaptic_weighted_mean", "weighted_mean_rate"]
 
 
-def hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, *, check: bool = True) -> Tensor:
+def hebbian_update(weight: Tensor, pre: Tensor, post: Tensor) -> Tensor:
     r"""Eq. (2) summed over a batch, without the learning rate: ``sum_b r_bi (r_bij - w_ij)``.
 
     The caller applies ``eta / B`` in its in-place update (``w.add_(dw, alpha=eta / B)``: one
@@ -28,39 +28,44 @@ def hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, *, check: bool = T
             read the same K inputs (then computed as one matrix product,
             ``post^T pre - (sum_b post) w``).
         post: ``(B, N)`` the postsynaptic rates (or the part of them a rule credits).
-        check: ``False`` skips the shape checks, for an internal call whose caller checked them
-            (a learning loop applies the rule at every step).
     Returns:
         ``(N, K)``.
     """
-    if check:
-        check_tensor(weight, "weight", ndim=2, dims="(N, K)")
-        check_tensor(post, "post", ndim=2, last=weight.shape[0], dims=f"(B, {weight.shape[0]})")
-        check_tensor(pre, "pre", ndim=(2, 3), dims=f"(B, {weight.shape[1]}) or (B, {weight.shape[0]}, {weight.shape[1]})")
-        if (pre.shape[0] != post.shape[0] or pre.shape[-1] != weight.shape[1]
-                or (pre.ndim == 3 and pre.shape[1] != weight.shape[0])):
-            raise ValueError(f"pre {tuple(pre.shape)}, post {tuple(post.shape)} and weight {tuple(weight.shape)} "
-                             "do not fit")
+    _check_shapes(weight, pre, post)
+    return _hebbian_update(weight, pre, post)
+
+
+def _check_shapes(weight: Tensor, pre: Tensor, post: Tensor) -> None:
+    check_tensor(weight, "weight", ndim=2, dims="(N, K)")
+    check_tensor(post, "post", ndim=2, last=weight.shape[0], dims=f"(B, {weight.shape[0]})")
+    check_tensor(pre, "pre", ndim=(2, 3), dims=f"(B, {weight.shape[1]}) or (B, {weight.shape[0]}, {weight.shape[1]})")
+    if (pre.shape[0] != post.shape[0] or pre.shape[-1] != weight.shape[1]
+            or (pre.ndim == 3 and pre.shape[1] != weight.shape[0])):
+        raise ValueError(f"pre {tuple(pre.shape)}, post {tuple(post.shape)} and weight {tuple(weight.shape)} "
+                         "do not fit")
+
+
+def _hebbian_update(weight: Tensor, pre: Tensor, post: Tensor) -> Tensor:
+    """:func:`hebbian_update` without its shape checks: the kernel torchgf's learning rules call
+    once they have checked their own inputs (a learning loop applies it at every step)."""
     if pre.ndim == 2:
         return (post.T @ pre).sub_(post.sum(0)[:, None] * weight)
     return (post[..., None] * (pre - weight)).sum(0)
 
 
-def reward_modulated_hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, reward: Tensor, *,
-                                    check: bool = True) -> Tensor:
+def reward_modulated_hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, reward: Tensor) -> Tensor:
     r"""Eq. (2) times a reward per sample: :func:`hebbian_update` with ``post_bi * q_b``.
 
     A zero reward changes no weight; a negative one moves the weights away from the input.
 
     Args:
-        weight, pre, post, check: as in :func:`hebbian_update`.
+        weight, pre, post: as in :func:`hebbian_update`.
         reward: ``(B,)`` the rewards ``q_b``.
     Returns:
         ``(N, K)``.
     """
-    if check:
-        check_tensor(reward, "reward", ndim=1, dims=f"({post.shape[0] if post.ndim else 'B'},)")
-    return hebbian_update(weight, pre, post * reward[:, None], check=check)
+    check_tensor(reward, "reward", ndim=1, dims=f"({post.shape[0] if post.ndim else 'B'},)")
+    return hebbian_update(weight, pre, post * reward[:, None])
 
 
 def weighted_mean_rate(pre_rates: Tensor, index: Tensor, weight: Tensor) -> Tensor:

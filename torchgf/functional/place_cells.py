@@ -21,24 +21,27 @@ __all__ = [
 ]
 
 
-def allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tensor, *, check: bool = True) -> Tensor:
+def allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tensor) -> Tensor:
     r"""Eq. (5): ``g_VC * visual_term + g_TC * tactile_term``.
 
     Args:
         visual_term: ``(B, N)`` each place cell's weighted mean view-cell input (eq. 3 form).
         tactile_term: ``(B, N)`` its weighted mean tactile-cell input.
         gates: ``(B, 2)`` or ``(2,)``, the gate values ``(g_VC, g_TC)``.
-        check: ``False`` skips the shape checks, for an internal call whose caller checked them.
     Returns:
         ``(B, N)``.
     """
-    if check:
-        check_tensor(visual_term, "visual_term", ndim=2, dims="(B, N)")
-        check_tensor(tactile_term, "tactile_term", ndim=2, dims="(B, N)")
-        check_tensor(gates, "gates", ndim=(1, 2), last=2, dims="(B, 2) or (2,)")
-        if visual_term.shape != tactile_term.shape:
-            raise ValueError(f"visual_term {tuple(visual_term.shape)} and tactile_term {tuple(tactile_term.shape)} "
-                             "must have the same shape")
+    check_tensor(visual_term, "visual_term", ndim=2, dims="(B, N)")
+    check_tensor(tactile_term, "tactile_term", ndim=2, dims="(B, N)")
+    check_tensor(gates, "gates", ndim=(1, 2), last=2, dims="(B, 2) or (2,)")
+    if visual_term.shape != tactile_term.shape:
+        raise ValueError(f"visual_term {tuple(visual_term.shape)} and tactile_term {tuple(tactile_term.shape)} "
+                         "must have the same shape")
+    return _allothetic_place_rate(visual_term, tactile_term, gates)
+
+
+def _allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tensor) -> Tensor:
+    """:func:`allothetic_place_rate` without its shape checks (the kernel a learning loop calls)."""
     gates = gates if gates.ndim == 2 else gates[None]
     return torch.addcmul(tactile_term * gates[:, 1:], visual_term, gates[:, :1])
 
@@ -75,8 +78,7 @@ def place_code_moments(centres: Tensor) -> Tensor:
     return torch.cat([centres, centres.square().sum(-1, keepdim=True), torch.ones_like(centres[:, :1])], -1)
 
 
-def place_code_readout(activity: Tensor, moments: Tensor, *, threshold: float = 0.0, check: bool = True
-                       ) -> tuple[Tensor, Tensor, Tensor]:
+def place_code_readout(activity: Tensor, moments: Tensor, *, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
     r"""Population vector, spread (``sigma_pc`` of eq. 6) and activity (``act_pc``) in one product.
 
     With ``a_i = max(r_i - threshold * max_k r_k, 0)`` (``r`` clipped at 0): the position
@@ -88,19 +90,21 @@ def place_code_readout(activity: Tensor, moments: Tensor, *, threshold: float = 
         activity: ``(B, N)`` place-cell rates.
         moments: ``(N, 4)`` from :func:`place_code_moments` (a module caches them).
         threshold: in ``[0, 1)``; 0 keeps every cell.
-        check: ``False`` skips the shape, device and threshold checks, for an internal call whose
-            caller checked them (a learning loop rates thousands of codes of one shape).
     Returns:
         ``(position (B, 2) m, spread (B,) m, activity (B,))``.
     """
-    if check:
-        check_tensor(activity, "activity", ndim=2, dims="(B, N)")
-        check_tensor(moments, "moments", ndim=2, last=4, dims=f"({activity.shape[-1]}, 4)")
-        if activity.shape[1] != moments.shape[0]:
-            raise ValueError(f"activity has {activity.shape[1]} cells but there are {moments.shape[0]} centres")
-        check_same_device(activity, "activity", moments, "centres")
-        if not 0 <= threshold < 1:
-            raise ValueError(f"threshold must lie in [0, 1), got {threshold}")
+    check_tensor(activity, "activity", ndim=2, dims="(B, N)")
+    check_tensor(moments, "moments", ndim=2, last=4, dims=f"({activity.shape[-1]}, 4)")
+    if activity.shape[1] != moments.shape[0]:
+        raise ValueError(f"activity has {activity.shape[1]} cells but there are {moments.shape[0]} centres")
+    check_same_device(activity, "activity", moments, "centres")
+    check_number(threshold, "threshold", low=0.0, high=1.0, high_open=True)
+    return _place_code_readout(activity, moments, threshold)
+
+
+def _place_code_readout(activity: Tensor, moments: Tensor, threshold: float) -> tuple[Tensor, Tensor, Tensor]:
+    """:func:`place_code_readout` without its checks (the kernel a learning loop calls: it rates
+    thousands of codes of one shape)."""
     a = activity.clamp_min(0)
     if threshold > 0:
         a = a.sub_(threshold * a.amax(-1, keepdim=True)).clamp_min_(0)
@@ -109,7 +113,7 @@ def place_code_readout(activity: Tensor, moments: Tensor, *, threshold: float = 
     mean = torch.where(total > 0, sums[:, :3] / total, moments[:, :3].mean(0, keepdim=True))
     position = mean[:, :2]
     spread = mean[:, 2].sub(position.square().sum(-1)).clamp_min_(0).sqrt_()
-    return position, spread, population_activity(activity, check=False)
+    return position, spread, _population_activity(activity)
 
 
 def population_vector(activity: Tensor, centres: Tensor, *, threshold: float = 0.0) -> Tensor:
@@ -125,11 +129,13 @@ def place_code_spread(activity: Tensor, centres: Tensor, *, threshold: float = 0
     return spread, position
 
 
-def population_activity(activity: Tensor, *, check: bool = True) -> Tensor:
-    """The mean rate of the population (``act_pc`` of eq. 6): ``(B, N)`` -> ``(B,)`` (``check=False``:
-    no shape check, for an internal call)."""
-    if check:
-        check_tensor(activity, "activity", ndim=2, dims="(B, N)")
+def population_activity(activity: Tensor) -> Tensor:
+    """The mean rate of the population (``act_pc`` of eq. 6): ``(B, N)`` -> ``(B,)``."""
+    check_tensor(activity, "activity", ndim=2, dims="(B, N)")
+    return _population_activity(activity)
+
+
+def _population_activity(activity: Tensor) -> Tensor:
     if activity.shape[1] == 0:
         return activity.new_zeros(activity.shape[0])
     return activity.mean(-1)

@@ -32,6 +32,13 @@ from torchgf.nn import GainField, GaussianField2d, GoSignalSGD, PopulationCode
 __all__ = ["BodySchema", "PeripersonalReading"]
 
 
+def _deprecated(old: str, new: str) -> None:
+    import warnings
+
+    warnings.warn(f"{old} is deprecated and will be removed in the next release; use {new}", DeprecationWarning,
+                  stacklevel=3)
+
+
 class BodySchema(nn.Module):
     """HE, TE and TH of Pugach et al. 2019.
 
@@ -129,12 +136,13 @@ class BodySchema(nn.Module):
         """The desired output D ``(B, H, W)`` for a touched target seen at ``target_px`` ``(B, 2)``."""
         return self.teaching_field_of(target_px.to(self.motor.centers.dtype))
 
-    def learn(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+    def learn_(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
         """One go-signal SGD step of HE toward ``target_field`` ``(B, H, W)`` (e.g.
-        :meth:`teaching_field` of where vision found the touching target).
+        :meth:`teaching_field` of where vision found the touching target), in place.
 
         ``go`` defaults to the touch itself: 1 where any taxel exceeds ``touch_threshold``, else 0
-        (no touch, no learning). Returns the go-weighted error.
+        (no touch, no learning). Returns the go-weighted error. A step that would leave a
+        non-finite weight is refused before any weight moves (:class:`~torchgf.nn.GoSignalSGD`).
         """
         check_finite(touch, "touch")  # sensor data about to write weights: checked once, here
         touch = self._touch(touch)
@@ -144,6 +152,11 @@ class BodySchema(nn.Module):
         x = self.motor(self._angles(angle_deg))
         d = target_field.reshape(target_field.shape[0], -1).to(touch.dtype)
         return self.rule.step(self.arm_in_eye, x, touch, d, go)
+
+    def learn(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+        """Deprecated alias of :meth:`learn_`."""
+        _deprecated("BodySchema.learn", "BodySchema.learn_")
+        return self.learn_(angle_deg, touch, target_field, go)
 
     def body_schema(self, angle_deg: Tensor | float) -> Tensor:
         """The whole arm in the visual field (Fig. 6): HE with every taxel active, ``(B, H, W)``."""

@@ -34,8 +34,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_finite, check_number, check_step_finite, check_tensor
 from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading, ReadoutSettings
 from torchgf.nn import GaussianField2d, PopulationCode
 from torchgf.nn.learning import go_signal_delta
@@ -271,8 +270,8 @@ class MultiJointBodySchema(nn.Module):
         return self.teaching_field_of(target_px.to(self._weight.dtype))
 
     @torch.no_grad()
-    def learn(self, angles_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
-        """One go-signal SGD step of HE toward ``target_field`` ``(B, H, W)`` (e.g.
+    def learn_(self, angles_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+        """One go-signal SGD step of HE, in place, toward ``target_field`` ``(B, H, W)`` (e.g.
         :meth:`teaching_field` of where vision found the touching target), on its separable
         marginals (:func:`separable_marginals`).
 
@@ -282,7 +281,8 @@ class MultiJointBodySchema(nn.Module):
         the sum of its samples' steps, so samples whose codes overlap add up: ``lr`` times the
         number of samples at one code must stay below 2 (the codes are unit length), which
         fine codes and random poses keep (measured: two random poses of the default hand code,
-        25 units per joint over the world's ranges, overlap by 1.7 % on average)."""
+        25 units per joint over the world's ranges, overlap by 1.7 % on average). A step that
+        would leave a non-finite weight is refused before any weight moves."""
         angles = self._angles(angles_deg)
         check_finite(touch, "touch")  # sensor data about to write weights: checked once, here
         touch = self._touch(touch, angles.shape[0])
@@ -310,12 +310,31 @@ class MultiJointBodySchema(nn.Module):
         for name, part in self.fields.items():
             z = z + part(*codes[name], touch[:, self.slices[name]])
         loss, delta = go_signal_delta(z, d, go, self.lr)  # the go-signal delta rule's dE/dZ, as GoSignalSGD's
+        writes = []  # every part's rows computed, written, then checked finite; all put back on a refusal
         for name, part in self.fields.items():
             rows, weights, _, sample = part.bags(*codes[name], touch[:, self.slices[name]])
             if rows.numel():
                 k = codes[name][0].shape[1]
+                touched = rows.unique()
+                writes.append((part.weight, touched, part.weight.index_select(0, touched)))
                 part.weight.index_add_(0, rows, weights[:, None] * delta[sample].repeat_interleave(k, 0), alpha=-self.lr)
+        try:
+            for weight, touched, _ in writes:
+                check_step_finite(weight.index_select(0, touched), "MultiJointBodySchema.learn_ (the go-signal delta rule)",
+                                  self.lr)
+        except FloatingPointError:
+            for weight, touched, before in writes:
+                weight.index_copy_(0, touched, before)
+            raise
         return loss
+
+    def learn(self, angles_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+        """Deprecated alias of :meth:`learn_`."""
+        import warnings
+
+        warnings.warn("MultiJointBodySchema.learn is deprecated and will be removed in the next release; use "
+                      "MultiJointBodySchema.learn_", DeprecationWarning, stacklevel=2)
+        return self.learn_(angles_deg, touch, target_field, go)
 
     def body_schema(self, angles_deg: Tensor, parts=None) -> Tensor:
         """The whole arm (or the named ``parts``) in the visual field: the sum over every taxel

@@ -1,5 +1,6 @@
 """Phase 1 of the Strösslin et al. 2002 model: exploration, which grows the populations of
-:class:`~torchgf.models.SpatialLearningModel` (which inherits :class:`Exploration`).
+:class:`~torchgf.models.SpatialLearningModel`. The model holds an :class:`Exploration` over its
+populations (``model.exploration``) and its exploration methods call it.
 
 At each new location the robot takes snapshots: each creates a view cell, a tactile cell and an
 allothetic place cell, and one idiothetic cell marks the location (:meth:`Exploration.create_place`).
@@ -15,10 +16,10 @@ from __future__ import annotations
 from typing import Callable, Optional
 
 import torch
-from torch import Tensor
+from torch import Tensor, nn
 
-from torchgf.functional import place_cells as F
 from torchgf._checks import check_finite, check_stream, check_tensor
+from torchgf.functional import place_cells as F
 
 __all__ = ["EXPLORE_ROWS", "Exploration"]
 
@@ -28,8 +29,30 @@ EXPLORE_ROWS = 64
 
 
 class Exploration:
-    """The exploration methods :class:`~torchgf.models.SpatialLearningModel` inherits: they grow
-    and teach its populations through their public methods (the class holds no state of its own)."""
+    """The exploration phase over the populations it grows and teaches, through their public
+    methods. It holds no state of its own beyond references to those Modules (it is not a Module,
+    so the populations' state lives once, in the model that owns them).
+
+    Args:
+        view_cells, tactile_cells: the sensory cells (:class:`~torchgf.nn.ViewCells`,
+            :class:`~torchgf.nn.TactileCells`).
+        path_integration: the :class:`~torchgf.nn.IdiotheticPlaceCells`, whose code teaches the
+            allothetic synapses.
+        place_cells: the :class:`~torchgf.nn.AllotheticPlaceCells`.
+        colliculus: the :class:`~torchgf.nn.SuperiorColliculus`.
+    """
+
+    def __init__(self, view_cells: nn.Module, tactile_cells: nn.Module, path_integration: nn.Module,
+                 place_cells: nn.Module, colliculus: nn.Module) -> None:
+        self.view_cells = view_cells
+        self.tactile_cells = tactile_cells
+        self.path_integration = path_integration
+        self.place_cells = place_cells
+        self.colliculus = colliculus
+
+    def _teacher(self, position: Tensor) -> Tensor:
+        """The idiothetic code at ``position`` ``(B, 2)`` (m) over the place cells' field centres."""
+        return F.idiothetic_place_rate(position, self.place_cells.active_centres, self.path_integration.sigma)
 
     @torch.no_grad()
     def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
@@ -43,24 +66,21 @@ class Exploration:
         self.place_cells.create(vc, tc, position)
 
     @torch.no_grad()
-    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor, *,
-                     check: bool = True) -> None:
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
         """Hebbian learning at one exploration step (batch of 1): the allothetic synapses learn
         eq. (2) with the idiothetic code at ``position`` ``(2,)`` (m) as postsynaptic rate, the SC
         creates cells and learns.
 
-        Non-finite ``features``, ``proximity`` or ``position`` are refused before any weight moves,
-        once here (the populations below do not check again); ``check=False`` skips that for a
-        caller that checked the whole stream at once.
+        Sensor data enters here: non-finite ``features``, ``proximity`` or ``position`` are
+        refused before any weight moves (the populations below do not check the values again).
         """
-        if check:
-            for name, x in (("features", features), ("proximity", proximity), ("position", position)):
-                check_finite(x, name)
+        for name, x in (("features", features), ("proximity", proximity), ("position", position)):
+            check_tensor(x, name)
+            check_finite(x, name)
         vc = self.view_cells(features)
         tc = self.tactile_cells(proximity)
-        post = F.idiothetic_place_rate(position[None], self.place_cells.active_centres, self.place_sigma)
-        self.place_cells.learn_(vc, tc, post, check=False)
-        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()), check=False)
+        self.place_cells.learn_(vc, tc, self._teacher(position[None]))
+        self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
 
     @torch.no_grad()
     def explore_sequence(self, features: Tensor, proximity: Tensor, brightness: Tensor, position: Tensor,
@@ -72,8 +92,8 @@ class Exploration:
 
         Between two new locations the sensory cells and the idiothetic code do not change, so their
         rates are computed for the steps in between at once and the allothetic synapses learn from
-        them row by row (:meth:`AllotheticPlaceCells.learn_rows_
-        <torchgf.nn.place_cells.AllotheticPlaceCells.learn_rows_>`); the superior colliculus, which
+        them row by row (:meth:`AllotheticPlaceCells.learn_sequence_
+        <torchgf.nn.place_cells.AllotheticPlaceCells.learn_sequence_>`); the superior colliculus, which
         creates cells at any step, explores one step at a time. The stream is checked once, here.
 
         Args:
@@ -109,9 +129,8 @@ class Exploration:
                 snap += per_place
             vc = self.view_cells(features[a:b])
             tc = self.tactile_cells(proximity[a:b])
-            post = F.idiothetic_place_rate(position[a:b], self.place_cells.active_centres, self.place_sigma)
-            self.place_cells.learn_rows_(vc, tc, post)
+            self.place_cells.learn_sequence_(vc, tc, self._teacher(position[a:b]))
             for i in range(b - a):
-                self.colliculus.explore(vc[i], tc[i], bright[a + i], strongest[a + i], check=False)
+                self.colliculus.explore(vc[i], tc[i], bright[a + i], strongest[a + i])
             if on_steps is not None:
                 on_steps(b - a)

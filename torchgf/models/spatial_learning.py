@@ -15,8 +15,11 @@ from typing import NamedTuple, Optional, Sequence
 import torch
 from torch import Tensor, nn
 
+import warnings
+
 from torchgf._checks import check_finite, check_stream, check_tensor
-from torchgf.functional.gating import calibrated_reward_constants
+from torchgf.functional.gating import _gating_reward, _path_integration_agreement, calibrated_reward_constants
+from torchgf.functional.place_cells import _allothetic_place_rate, _place_code_readout
 from torchgf.models.spatial_exploration import Exploration
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
 from torchgf.nn.hebbian import FusedWeightedMean
@@ -47,11 +50,20 @@ class StepOutput(NamedTuple):
     tactile_term: Tensor
 
 
-class SpatialLearningModel(Exploration, nn.Module):
+def _deprecated(old: str, new: str) -> None:
+    warnings.warn(f"SpatialLearningModel.{old} is deprecated and will be removed in the next release; use "
+                  f"SpatialLearningModel.{new}", DeprecationWarning, stacklevel=3)
+
+
+class SpatialLearningModel(nn.Module):
     r"""View and tactile cells, the superior colliculus, allothetic and idiothetic place cells,
     the gating network and its reward (Fig. 1 of Strösslin et al. 2002). The exploration that
     grows the populations (:meth:`create_place`, :meth:`explore_step`, :meth:`explore_sequence`) is
-    :class:`~torchgf.models.spatial_exploration.Exploration`, which the model inherits.
+    an :class:`~torchgf.models.spatial_exploration.Exploration` the model holds (:attr:`exploration`).
+
+    Learning follows torchgf's verb family (:mod:`torchgf.nn`): :meth:`learn_` is one in-place
+    gate-learning step from sensory data, :meth:`learn_from_` the same step from a :meth:`step`
+    output, :meth:`learn_sequence_` one step per row of a stream.
 
     Choices the paper leaves open, one sentence each with its measured reason:
 
@@ -91,7 +103,7 @@ class SpatialLearningModel(Exploration, nn.Module):
             subtracted) or ``"running"`` (the network's running mean).
         quality: the gate learner's quality signal: ``"place_code"`` (eq. 6, the paper's) or
             ``"path_integration"`` (:func:`~torchgf.functional.gating.path_integration_agreement`
-            with the idiothetic code; :meth:`learning_step` then needs the odometry position).
+            with the idiothetic code; :meth:`learn_` then needs the odometry position).
         sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act: the constants of eq. (6);
             ``None``: calibrated against the idiothetic code by :meth:`calibrate_reward`.
         capacity: cells preallocated per growing population.
@@ -163,12 +175,30 @@ class SpatialLearningModel(Exploration, nn.Module):
             [sc.unimodal_visual.synapses, sc.unimodal_tactile.synapses, self.place_cells.visual,
              self.place_cells.tactile], [0, 1, 0, 1])
         self.unimodal_readout = FusedWeightedMean([sc.multimodal.visual, sc.multimodal.tactile], [0, 1])
+        self.exploration = Exploration(self.view_cells, self.tactile_cells, self.path_integration, self.place_cells,
+                                       self.colliculus)
 
     def reset_state(self) -> None:
         """Forget every cell and reset the gating network (the reward constants stay)."""
         for module in (self.view_cells, self.tactile_cells, self.colliculus, self.place_cells,
                        self.path_integration, self.gating):
             module.reset_state()
+
+    # -- exploration (phase 1): the populations grow ------------------------------------------
+    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
+        """:meth:`Exploration.create_place <torchgf.models.spatial_exploration.Exploration.create_place>`."""
+        self.exploration.create_place(features, proximity, position)
+
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
+        """:meth:`Exploration.explore_step <torchgf.models.spatial_exploration.Exploration.explore_step>`."""
+        self.exploration.explore_step(features, proximity, brightness, position)
+
+    def explore_sequence(self, features: Tensor, proximity: Tensor, brightness: Tensor, position: Tensor,
+                         new_location: Tensor, snapshot_features: Tensor, snapshot_proximity: Tensor, *,
+                         on_steps=None) -> None:
+        """:meth:`Exploration.explore_sequence <torchgf.models.spatial_exploration.Exploration.explore_sequence>`."""
+        self.exploration.explore_sequence(features, proximity, brightness, position, new_location, snapshot_features,
+                                          snapshot_proximity, on_steps=on_steps)
 
     # -- sensing ---------------------------------------------------------------------------------
     def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -206,8 +236,8 @@ class SpatialLearningModel(Exploration, nn.Module):
         self._check_sensory(features, proximity, brightness)
         vc = self.view_cells(features)
         tc = self.tactile_cells(proximity)
-        uv, ut, visual, tactile = self.sensory_readout([vc, tc], check=False)
-        mm = multimodal_rate(*self.unimodal_readout([uv, ut], check=False), self.colliculus.multimodal.k)
+        uv, ut, visual, tactile = self.sensory_readout([vc, tc])
+        mm = multimodal_rate(*self.unimodal_readout([uv, ut]), self.colliculus.multimodal.k)
         inputs = gating_inputs(uv, ut, mm, brightness, proximity)
         return StepOutput(inputs, self.gating(inputs), visual, tactile)
 
@@ -219,38 +249,48 @@ class SpatialLearningModel(Exploration, nn.Module):
         """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
         return self.place_cells.decode(rates, self.code_threshold)
 
-    def code_reward(self, rates: Tensor, *, check: bool = True) -> Tensor:
-        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)`` (``check=False``: no shape checks,
-        for an internal call)."""
-        _, spread, activity = self.place_cells.readout(rates, self.code_threshold, check=check)
-        return self.reward(spread, activity, check=check)
+    def code_reward(self, rates: Tensor) -> Tensor:
+        """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
+        _, spread, activity = self.place_cells.readout(rates, self.code_threshold)
+        return self.reward(spread, activity)
 
-    def code_quality(self, rates: Tensor, position: Tensor | None = None, *, check: bool = True) -> Tensor:
+    def code_quality(self, rates: Tensor, position: Tensor | None = None) -> Tensor:
         """The quality signal ``quality`` of place-cell ``rates`` ``(B, N)``: ``(B,)``.
 
         ``"place_code"``: eq. (6). ``"path_integration"``:
         :func:`~torchgf.functional.gating.path_integration_agreement` of the code's population
         vector with that of the idiothetic code at the odometry ``position`` ``(B, 2)`` (m), in
-        idiothetic field widths. ``check=False`` skips the shape checks, for an internal call.
+        idiothetic field widths.
         """
         if self.quality == "place_code":
-            return self.code_reward(rates, check=check)
+            return self.code_reward(rates)
         if position is None:
             raise ValueError("quality='path_integration' needs the odometry position (B, 2) of each sample")
-        if check:
-            check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
+        check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
+        allothetic = self.place_cells.readout(rates, self.code_threshold)[0]
+        return path_integration_agreement(allothetic, self._idiothetic_position(position, rates.dtype),
+                                          self.path_integration.sigma)
+
+    def _idiothetic_position(self, position: Tensor, dtype: torch.dtype) -> Tensor:
         centres = self.path_integration.active_centres
         idiothetic = F.population_vector(self.path_integration(position.to(centres.device)), centres,
                                          threshold=self.code_threshold)
-        allothetic = self.place_cells.readout(rates, self.code_threshold, check=check)[0]
-        return path_integration_agreement(allothetic, idiothetic.to(rates.dtype), self.path_integration.sigma,
-                                          check=check)
+        return idiothetic.to(dtype)
 
+    def _quality(self, code: Tensor, position: Tensor | None) -> Tensor:
+        """:meth:`code_quality` without its shape checks, for the rows of a checked sequence."""
+        position_code, spread, activity = _place_code_readout(code, self.place_cells.moments, self.code_threshold)
+        if self.quality == "place_code":
+            return _gating_reward(spread, activity, **self.reward.constants)
+        return _path_integration_agreement(position_code, self._idiothetic_position(position, code.dtype),
+                                           self.path_integration.sigma)
+
+    # -- gate learning (phase 2): torchgf's learning verbs -----------------------------------
     @torch.no_grad()
-    def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
-                      generator: torch.Generator | None = None, position: Tensor | None = None
-                      ) -> tuple[Tensor, Tensor, Tensor]:
-        """One gate-learning step: gates + exploration -> place code -> quality -> Hebbian update.
+    def learn_(self, features: Tensor, proximity: Tensor, brightness: Tensor, generator: torch.Generator | None = None,
+               position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """One gate-learning step, in place: gates + exploration -> place code -> quality ->
+        Hebbian update of the gating network.
 
         Args:
             features, proximity, brightness: as in :meth:`step`.
@@ -259,35 +299,43 @@ class SpatialLearningModel(Exploration, nn.Module):
         Returns:
             the noise-free gates ``(B, 2)``, the emitted gates and the quality signals ``(B,)``.
         """
-        return self.learn_from(self.step(features, proximity, brightness), generator, position)
+        return self.learn_from_(self.step(features, proximity, brightness), generator, position)
 
     @torch.no_grad()
-    def learn_from(self, out: StepOutput, generator: torch.Generator | None = None,
-                   position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
-        """The gate-learning half of :meth:`learning_step` for a :meth:`step` output ``out``.
+    def learn_from_(self, out: StepOutput, generator: torch.Generator | None = None,
+                    position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """The gate-learning half of :meth:`learn_` for a :meth:`step` output ``out``.
 
         While the gates learn nothing else does, so ``out`` may come from one batched :meth:`step`
         over a whole stream, sliced per time step: its gates are recomputed here from its inputs with
-        the current weights (the gates must learn one step at a time; :meth:`learn_sequence` does that).
+        the current weights (the gates must learn one step at a time; :meth:`learn_sequence_` does that).
         """
-        if not self.unperturbed_baseline:
-            return self._learn_rows(out.inputs, out.visual_term, out.tactile_term, position, generator)
-        # rate both codes in one read-out: exploration's rows, then the noise-free ones
-        return self._learn_rows(out.inputs, out.visual_term.repeat(2, 1), out.tactile_term.repeat(2, 1),
-                                None if position is None else position.repeat(2, 1), generator)
+        gates = self.gating(out.inputs)
+        emitted = self.gating.explore(gates, generator)
+        if self.unperturbed_baseline:  # rate both codes in one read-out: exploration's rows, then the noise-free ones
+            b = emitted.shape[0]
+            code = F.allothetic_place_rate(out.visual_term.repeat(2, 1), out.tactile_term.repeat(2, 1),
+                                           torch.cat([emitted, gates]))
+            both = self.code_quality(code, None if position is None else position.repeat(2, 1))
+            reward, baseline = both[:b], both[b:]
+        else:
+            code = F.allothetic_place_rate(out.visual_term, out.tactile_term, emitted)
+            reward, baseline = self.code_quality(code, position), None
+        self.gating.learn_(out.inputs, emitted, reward, gates, baseline)
+        return gates, emitted, reward
 
     @torch.no_grad()
-    def learn_sequence(self, out: StepOutput, generator: torch.Generator | None = None,
-                       position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
-        """:meth:`learn_from` for each row of ``out`` in turn, ``(T, ...)``, one update per row
+    def learn_sequence_(self, out: StepOutput, generator: torch.Generator | None = None,
+                        position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`learn_from_` for each row of ``out`` in turn, ``(T, ...)``, one update per row
         (``position``: ``(T, 2)``, m); returns the stacked gates ``(T, 2)``, emitted gates and
         quality signals ``(T,)``.
 
-        The same updates as calling :meth:`learn_from` row by row, bit for bit. The sequence is
-        checked once here (shapes, devices, finite values), so the rows run unchecked: with finite
-        inputs every row's update is finite (the gates are clamped, both quality signals bounded),
-        so no row syncs to look for an overflow. The rows that the unperturbed baseline rates twice
-        are laid out once for the whole sequence.
+        The same updates as calling :meth:`learn_from_` row by row, bit for bit
+        (:meth:`GatingNetwork.learn_sequence_ <torchgf.nn.gating.GatingNetwork.learn_sequence_>`).
+        The sequence is checked once here (shapes, devices, finite values), so the rows run
+        unchecked; a sequence that would leave a non-finite weight is refused as a whole. The rows
+        that the unperturbed baseline rates twice are laid out once for the whole sequence.
         """
         inputs, visual, tactile = out.inputs, out.visual_term, out.tactile_term
         t_steps, n = inputs.shape[0] if inputs.ndim else -1, self.place_cells.n_cells
@@ -300,35 +348,43 @@ class SpatialLearningModel(Exploration, nn.Module):
             if term.dtype != dtype or term.device != inputs.device:
                 raise ValueError(f"{name} must be {dtype} on {inputs.device}, got {term.dtype} on {term.device}")
         self.gating(inputs[:1])  # the device and dtype of the inputs, checked by the network
-        inputs = inputs.to(dtype)
+        if t_steps == 0:
+            return tuple(out.gates[:0] for _ in range(2)) + (out.gates.new_zeros(0),)
+        k = 2 if self.unperturbed_baseline else 1
         if self.unperturbed_baseline:  # row t of the sequence at rows 2t and 2t + 1
             visual, tactile = visual.repeat_interleave(2, 0), tactile.repeat_interleave(2, 0)
             position = None if position is None else position.repeat_interleave(2, 0)
-        k = 2 if self.unperturbed_baseline else 1
-        rows = [self._learn_rows(inputs[t:t + 1], visual[k * t:k * t + k], tactile[k * t:k * t + k],
-                                 None if position is None else position[k * t:k * t + k], generator, check=False)
-                for t in range(t_steps)]
-        return tuple(torch.cat(x) for x in zip(*rows)) if rows else tuple(out.gates[:0] for _ in range(2)) + (
-            out.gates.new_zeros(0),)
 
-    def _learn_rows(self, inputs: Tensor, visual_term: Tensor, tactile_term: Tensor, position: Tensor | None,
-                    generator: torch.Generator | None, check: bool = True) -> tuple[Tensor, Tensor, Tensor]:
-        """One update from ``inputs`` ``(B, 5)``; the terms (and positions) hold the B rows twice,
-        exploration's then the noise-free ones, with the unperturbed baseline, else once.
-        ``check=False``: the rows were checked for the whole sequence (:meth:`learn_sequence`)."""
-        gates = self.gating(inputs)
-        emitted = self.gating.explore(gates, generator)
-        if self.unperturbed_baseline:
-            b = emitted.shape[0]
-            code = F.allothetic_place_rate(visual_term, tactile_term, torch.cat([emitted, gates]), check=check)
-            both = self.code_quality(code, position, check=check)
-            reward, baseline = both[:b], both[b:]
-        else:
-            code = F.allothetic_place_rate(visual_term, tactile_term, emitted, check=check)
-            reward = self.code_quality(code, position, check=check)
-            baseline = None
-        self.gating.learn_(inputs, emitted, reward, gates, baseline, check=check)
-        return gates, emitted, reward
+        def rate(t: int, emitted: Tensor, gates: Tensor) -> tuple[Tensor, Tensor | None]:
+            rows = slice(k * t, k * t + k)
+            pos = None if position is None else position[rows]
+            if self.unperturbed_baseline:
+                both = self._quality(_allothetic_place_rate(visual[rows], tactile[rows], torch.cat([emitted, gates])),
+                                     pos)
+                return both[:1], both[1:]
+            return self._quality(_allothetic_place_rate(visual[rows], tactile[rows], emitted), pos), None
+
+        return self.gating.learn_sequence_(inputs.to(dtype), rate, generator)
+
+    # -- deprecated names (one release) ----------------------------------------------------------
+    def learning_step(self, features: Tensor, proximity: Tensor, brightness: Tensor,
+                      generator: torch.Generator | None = None, position: Tensor | None = None
+                      ) -> tuple[Tensor, Tensor, Tensor]:
+        """Deprecated alias of :meth:`learn_`."""
+        _deprecated("learning_step", "learn_")
+        return self.learn_(features, proximity, brightness, generator, position)
+
+    def learn_from(self, out: StepOutput, generator: torch.Generator | None = None,
+                   position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """Deprecated alias of :meth:`learn_from_`."""
+        _deprecated("learn_from", "learn_from_")
+        return self.learn_from_(out, generator, position)
+
+    def learn_sequence(self, out: StepOutput, generator: torch.Generator | None = None,
+                       position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """Deprecated alias of :meth:`learn_sequence_`."""
+        _deprecated("learn_sequence", "learn_sequence_")
+        return self.learn_sequence_(out, generator, position)
 
     # -- calibration of eq. (6) ------------------------------------------------------------------
     @torch.no_grad()

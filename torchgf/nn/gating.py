@@ -13,10 +13,9 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_floating, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_finite, check_floating, check_number, check_step_finite, check_tensor
 from torchgf.functional.gating import GATING_INPUTS, gating_inputs, gating_reward, path_integration_agreement
-from torchgf.functional.hebbian import reward_modulated_hebbian_update
+from torchgf.functional.hebbian import _hebbian_update
 
 __all__ = [  # the functions are re-exported from torchgf.functional.gating
     "GATING_INPUTS",
@@ -51,10 +50,14 @@ class PlaceCodeReward(nn.Module):
         self.sigma_act = check_number(sigma_act, "sigma_act", low=0.0, low_open=True)
         self.d_act = check_number(d_act, "d_act")
 
-    def forward(self, spread: Tensor, activity: Tensor, *, check: bool = True) -> Tensor:
-        return gating_reward(spread, activity, sigma_opt=self.sigma_opt, sigma_size=self.sigma_size,
-                             d_size=self.d_size, act_opt=self.act_opt, sigma_act=self.sigma_act, d_act=self.d_act,
-                             check=check)
+    @property
+    def constants(self) -> dict:
+        """The six constants, as :func:`gating_reward` takes them."""
+        return {"sigma_opt": self.sigma_opt, "sigma_size": self.sigma_size, "d_size": self.d_size,
+                "act_opt": self.act_opt, "sigma_act": self.sigma_act, "d_act": self.d_act}
+
+    def forward(self, spread: Tensor, activity: Tensor) -> Tensor:
+        return gating_reward(spread, activity, **self.constants)
 
     def extra_repr(self) -> str:
         return (f"sigma_opt={self.sigma_opt:g}, sigma_size={self.sigma_size:g}, d_size={self.d_size:g}, "
@@ -140,7 +143,10 @@ class GatingNetwork(nn.Module):
         if inputs.device != self.weight.device:
             raise ValueError(f"inputs is on {inputs.device} but the gating network is on {self.weight.device}")
         check_floating(inputs, "inputs")
-        return (inputs.to(self.weight.dtype) @ self.weight.T).mul_(self.gain).clamp_(0.0, self.max_gate)
+        return self._gates(inputs.to(self.weight.dtype))
+
+    def _gates(self, inputs: Tensor) -> Tensor:
+        return (inputs @ self.weight.T).mul_(self.gain).clamp_(0.0, self.max_gate)
 
     def explore(self, gates: Tensor, generator: torch.Generator | None = None) -> Tensor:
         """The gates with exploratory Gaussian noise (std ``exploration_std``), clipped to ``[0, max_gate]``."""
@@ -149,8 +155,10 @@ class GatingNetwork(nn.Module):
 
     @torch.no_grad()
     def learn_(self, inputs: Tensor, emitted: Tensor, reward: Tensor | float, gates: Tensor | None = None,
-               baseline: Tensor | None = None, *, check: bool = True) -> Tensor:
-        """One reward-modulated Hebbian step (eq. 2 times ``q``), averaged over the batch.
+               baseline: Tensor | None = None) -> Tensor:
+        """One reward-modulated Hebbian step (eq. 2 times ``q``), averaged over the batch; a step
+        that would leave a non-finite weight (a non-finite input, or an overflowing ``lr``) is
+        refused before any weight moves.
 
         Args:
             inputs: ``(B, 5)`` the presynaptic rates.
@@ -161,37 +169,84 @@ class GatingNetwork(nn.Module):
             baseline: ``(B,)`` the reward the noise-free gates earn for the same input (the
                 place code without exploration); given, it is subtracted instead of the running
                 mean (which then does not change).
-            check: ``False`` skips every check, the non-finite refusal included, for a caller
-                that checked its whole stream once (:meth:`SpatialLearningModel.learn_sequence
-                <torchgf.models.SpatialLearningModel.learn_sequence>`); ``reward`` and ``baseline``
-                must then be ``(B,)`` tensors of the weights' dtype and device.
         Returns:
             ``(B,)`` the reward after the baseline was subtracted (what modulated the update).
         """
-        w = self.weight
-        if check:
-            inputs, emitted, reward, gates, baseline = self._checked(inputs, emitted, reward, gates, baseline)
+        inputs, emitted, reward, gates, baseline = self._checked(inputs, emitted, reward, gates, baseline)
+        if gates is None and self.post == "fluctuation":
+            gates = self(inputs)
+        modulation, new = self._step(inputs, emitted, reward, gates, baseline)
+        check_step_finite(new, "GatingNetwork.learn_ (eq. 2 times the reward)", self.lr,
+                          (("inputs", inputs), ("emitted", emitted), ("reward", reward), ("gates", gates),
+                           ("baseline", baseline)))
+        self._commit(new, reward, baseline)
+        return modulation
+
+    def _step(self, inputs: Tensor, emitted: Tensor, reward: Tensor, gates: Tensor | None,
+              baseline: Tensor | None) -> tuple[Tensor, Tensor]:
+        """The modulation and the weights after one step, computed, not written."""
         if baseline is not None:
             modulation = reward - baseline
         elif self.baseline_rate > 0:
             modulation = reward - self.reward_baseline
         else:
             modulation = reward
-        post = emitted - (self(inputs) if gates is None else gates) if self.post == "fluctuation" else emitted
-        delta = reward_modulated_hebbian_update(w, inputs, post, modulation, check=check)
-        # one host sync refuses every non-finite input and an overflowing step before any weight moves
-        if check and not bool(torch.isfinite(delta).all()):
-            for name, t in (("inputs", inputs), ("emitted", emitted), ("reward", reward), ("gates", gates),
-                            ("baseline", baseline)):
-                if t is not None:
-                    check_finite(t, name)
-            raise FloatingPointError("the gating update overflows (reward x gate fluctuation x input is not finite); "
-                                     "no weight was changed: scale the reward or the gates down")
-        w.add_(delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
+        post = emitted - gates if self.post == "fluctuation" else emitted
+        delta = _hebbian_update(self.weight, inputs, post * modulation[:, None])
+        new = torch.add(self.weight, delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
+        return modulation, new
+
+    def _commit(self, new: Tensor, reward: Tensor, baseline: Tensor | None) -> None:
+        self.weight.copy_(new)
         if self.baseline_rate > 0 and baseline is None:
             self.reward_baseline.lerp_(reward.mean(), self.baseline_rate)
         self.n_updates.add_(1)
-        return modulation
+
+    @torch.no_grad()
+    def learn_sequence_(self, inputs: Tensor, rate, generator: torch.Generator | None = None
+                        ) -> tuple[Tensor, Tensor, Tensor]:
+        """One step per row of ``inputs`` ``(T, 5)``, in turn: the gates ``(1, 2)`` from the current
+        weights, exploration (:meth:`explore`), then ``rate(t, emitted, gates) -> (reward, baseline)``
+        (each ``(1,)``; ``baseline`` may be ``None``) rates the place code those gates give, and the
+        step of :meth:`learn_` follows, bit for bit.
+
+        ``inputs`` is checked once (shape, dtype, device, finite), the rows run unchecked; a
+        sequence that would leave a non-finite weight is refused as a whole (no weight, baseline
+        or step count moves; the weights are looked at once, at the end: the clamp turns an
+        overflow into the bound, and a NaN stays NaN).
+
+        Returns:
+            the stacked gates ``(T, 2)``, emitted gates ``(T, 2)`` and rewards ``(T,)``.
+        """
+        check_tensor(inputs, "inputs", ndim=2, last=self.n_inputs, dims=f"(T, {self.n_inputs})")
+        if inputs.device != self.weight.device:
+            raise ValueError(f"inputs is on {inputs.device} but the gating network is on {self.weight.device}")
+        check_floating(inputs, "inputs")
+        check_finite(inputs, "inputs")
+        inputs = inputs.to(self.weight.dtype)
+        saved = self.weight.clone(), self.reward_baseline.clone(), self.n_updates.clone()
+        gates_, emitted_, rewards = [], [], []
+        for t in range(inputs.shape[0]):
+            x = inputs[t:t + 1]
+            gates = self._gates(x)
+            emitted = self.explore(gates, generator)
+            reward, baseline = rate(t, emitted, gates)
+            _, new = self._step(x, emitted, reward, gates, baseline)
+            self._commit(new, reward, baseline)
+            gates_.append(gates)
+            emitted_.append(emitted)
+            rewards.append(reward)
+        if not bool(torch.isfinite(self.weight).all()):
+            self.weight.copy_(saved[0])
+            self.reward_baseline.copy_(saved[1])
+            self.n_updates.copy_(saved[2])
+            raise FloatingPointError(f"GatingNetwork.learn_sequence_ (eq. 2 times the reward): the sequence at "
+                                     f"lr={self.lr:g} would leave non-finite weights; it was refused: no weight "
+                                     f"was changed (lower lr, or scale the rewards down)")
+        if not rewards:
+            empty = inputs.new_zeros(0, self.n_outputs)
+            return empty, empty.clone(), inputs.new_zeros(0)
+        return torch.cat(gates_), torch.cat(emitted_), torch.cat(rewards)
 
     def _checked(self, inputs, emitted, reward, gates, baseline):
         """:meth:`learn_`'s arguments checked and in the weights' dtype, the reward one per sample."""

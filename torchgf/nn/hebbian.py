@@ -18,19 +18,49 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_floating, check_stream, check_tensor
-from torchgf._checks import check_number
-from torchgf.functional.hebbian import (hebbian_update, reward_modulated_hebbian_update, synaptic_weighted_mean,
-                                       weighted_mean_rate)
+import contextlib
+
+from torchgf._checks import check_finite, check_floating, check_number, check_step_finite, check_tensor
+from torchgf.functional.hebbian import (_hebbian_update, hebbian_update, reward_modulated_hebbian_update,
+                                       synaptic_weighted_mean, weighted_mean_rate)
 
 __all__ = [
     "FusedWeightedMean",
     "GrowingBuffersMixin",
     "HebbianSynapses",
+    "all_or_nothing",
     "hebbian_update",
     "reward_modulated_hebbian_update",
     "weighted_mean_rate",
 ]
+
+
+def _deprecated(old: str, new: str) -> None:
+    import warnings
+
+    warnings.warn(f"{old} is deprecated and will be removed in the next release; use {new}", DeprecationWarning,
+                  stacklevel=3)
+
+
+@contextlib.contextmanager
+def all_or_nothing(banks, inputs: tuple = ()):
+    """Learning steps (and cell creations) on several synapse ``banks`` as one: if any of them
+    raises (a step refused for a non-finite weight, a bad shape), every bank is put back as it was
+    before the block (its cells, synapses and weights), and a non-finite tensor among ``inputs``
+    (``(name, tensor)`` pairs, looked at only then) is named in a ``ValueError``."""
+    saved = [(bank, bank._n, bank._n_pre, {name: getattr(bank, name).clone() for name in bank._state_buffers})
+             for bank in banks]
+    try:
+        yield
+    except Exception:
+        for bank, n, n_pre, buffers in saved:
+            for name, buf in buffers.items():
+                setattr(bank, name, buf)
+            bank._n, bank._n_pre = n, n_pre
+        for name, t in inputs:
+            if isinstance(t, Tensor):
+                check_finite(t, name)
+        raise
 
 
 def _grow_rows(t: Tensor, rows: int, fill: float | bool | int = 0) -> Tensor:
@@ -115,6 +145,7 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
     """
 
     _growing = ("pre_index", "weight", "mask")
+    _state_buffers = ("pre_index", "weight", "mask", "n_active")
 
     def __init__(self, fan_in: int, capacity: int = 64, *, min_rate: float = 0.0, device=None, dtype=None) -> None:
         super().__init__()
@@ -203,18 +234,28 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             raise ValueError(f"{name} must have at least {self._n_pre} presynaptic cells (the synapses reach "
                              f"cell {self._n_pre - 1}), got shape {tuple(pre_rates.shape)}")
 
-    def check_rows(self, pre_rates: Tensor, post_rates: Tensor, lr: float, name: str = "pre_rates") -> None:
-        """What :meth:`learn_rows_` checks: the learning rate, ``(T, M)`` presynaptic rates this
-        bank can read, ``(T, N)`` postsynaptic rates, all finite."""
-        check_number(lr, "lr", low=0.0)
+    def check_rows(self, pre_rates: Tensor, post_rates: Tensor, lr: float, name: str = "pre_rates") -> float:
+        """What a learning step checks before it computes: the learning rate (returned as a float),
+        ``(B, M)`` presynaptic rates this bank can read and ``(B, N)`` postsynaptic rates (shapes,
+        dtypes and devices: no host sync; the values are judged by the step's result,
+        :func:`~torchgf._checks.check_step_finite`)."""
+        lr = check_number(lr, "lr", low=0.0)
         self.check_pre(pre_rates, name)
-        check_stream(**{name: (pre_rates, (-1, -1)), "post_rates": (post_rates, (pre_rates.shape[0], self._n))})
+        n = self._n
+        check_tensor(post_rates, "post_rates", ndim=2, dims=f"({pre_rates.shape[0]}, {n})")
+        if post_rates.shape != (pre_rates.shape[0], n):
+            raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
+        if post_rates.device != self.weight.device:
+            raise ValueError(f"post_rates is on {post_rates.device} but the synapses are on {self.weight.device}")
+        check_floating(post_rates, "post_rates")
+        return lr
 
-    def gather(self, pre_rates: Tensor, *, check: bool = True) -> Tensor:
-        """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 weight on unused slots;
-        ``check=False``: no shape check, for an internal call whose caller checked the rates)."""
-        if check:
-            self.check_pre(pre_rates)
+    def gather(self, pre_rates: Tensor) -> Tensor:
+        """The presynaptic rate at every synapse: ``(B, M)`` -> ``(B, N, K)`` (0 weight on unused slots)."""
+        self.check_pre(pre_rates)
+        return self._gather(pre_rates)
+
+    def _gather(self, pre_rates: Tensor) -> Tensor:
         n = self._n
         return pre_rates.index_select(1, self.pre_index[:n].reshape(-1)).view(pre_rates.shape[0], n, self.fan_in)
 
@@ -229,50 +270,57 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         return synaptic_weighted_mean(gathered, self.weight[: self._n])
 
     @torch.no_grad()
-    def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, check: bool = True,
-               gathered: Tensor | None = None) -> None:
-        """Apply eq. (2) in place, averaged over the batch; non-finite rates are refused before any
-        weight moves.
+    def learn_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, gathered: Tensor | None = None) -> None:
+        """Apply eq. (2) in place, averaged over the batch; a step that would leave a non-finite
+        weight (a non-finite rate, or an overflowing ``lr``) is refused before any weight moves.
 
         Args:
             pre_rates: ``(B, M)`` presynaptic rates.
             post_rates: ``(B, N)`` postsynaptic rates.
             lr: the learning rate ``eta`` (finite, >= 0).
-            check: ``False`` skips the value check of the rates, for a caller that checked what
-                they come from once at its own entry (the superior colliculus, the place cells).
             gathered: ``self.gather(pre_rates)`` when the caller has it already.
         """
         n = self._n
-        check_number(lr, "lr", low=0.0)
         if n == 0:
+            check_number(lr, "lr", low=0.0)
             return
-        check_tensor(post_rates, "post_rates", ndim=2, dims="(B, N)")
-        if post_rates.shape[1] != n or post_rates.shape[0] != pre_rates.shape[0]:
-            raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
-        if check:
-            check_finite(post_rates, "post_rates")
-            check_finite(pre_rates, "pre_rates")
-        pre = self.gather(pre_rates) if gathered is None else gathered  # (B, N, K)
+        lr = self.check_rows(pre_rates, post_rates, lr)
+        if gathered is None:
+            pre = self._gather(pre_rates)  # (B, N, K)
+        else:
+            pre = gathered
+            if pre.shape != (pre_rates.shape[0], n, self.fan_in):
+                raise ValueError(f"gathered must have shape ({pre_rates.shape[0]}, {n}, {self.fan_in}), got "
+                                 f"{tuple(pre.shape)}")
         w = self.weight[:n]
-        # shapes checked above; a caller's own gather is checked by the rule
-        dw = hebbian_update(w, pre, post_rates.to(w.dtype), check=gathered is not None).mul_(self.mask[:n])
-        w.add_(dw, alpha=lr / pre_rates.shape[0])
+        dw = _hebbian_update(w, pre, post_rates.to(w.dtype)).mul_(self.mask[:n])
+        new = torch.add(w, dw, alpha=lr / pre_rates.shape[0])
+        check_step_finite(new, "HebbianSynapses.learn_ (eq. 2)", lr, (("pre_rates", pre_rates), ("post_rates", post_rates)))
+        w.copy_(new)
 
     @torch.no_grad()
-    def learn_rows_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, check: bool = True) -> None:
+    def learn_sequence_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, name: str = "pre_rates") -> None:
         """Eq. (2) for each row of ``(T, M)`` presynaptic and ``(T, N)`` postsynaptic rates in turn:
         what T calls of :meth:`learn_` with one row each do, bit for bit, with the rows checked
-        once and the rates at the synapses gathered once for all of them (``check=False``: no
-        checks, for a caller that checked the rates, :meth:`check_rows`)."""
+        once and the rates at the synapses gathered once for all of them. A sequence that would
+        leave a non-finite weight is refused before any weight moves (``name`` names the
+        presynaptic rates in the error)."""
         n = self._n
-        if check:
-            self.check_rows(pre_rates, post_rates, lr)
+        lr = self.check_rows(pre_rates, post_rates, lr, name)
         if n == 0:
             return
         w, mask = self.weight[:n], self.mask[:n]
-        pre, post = self.gather(pre_rates, check=False), post_rates.to(w.dtype)
+        pre, post = self._gather(pre_rates), post_rates.to(w.dtype)
+        new = w.clone()
         for t in range(pre.shape[0]):
-            w.add_(hebbian_update(w, pre[t:t + 1], post[t:t + 1], check=False).mul_(mask), alpha=lr)
+            new.add_(_hebbian_update(new, pre[t:t + 1], post[t:t + 1]).mul_(mask), alpha=lr)
+        check_step_finite(new, "HebbianSynapses.learn_sequence_ (eq. 2)", lr, ((name, pre_rates), ("post_rates", post_rates)))
+        w.copy_(new)
+
+    def learn_rows_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
+        """Deprecated alias of :meth:`learn_sequence_`."""
+        _deprecated("HebbianSynapses.learn_rows_", "HebbianSynapses.learn_sequence_")
+        self.learn_sequence_(pre_rates, post_rates, lr)
 
     def extra_repr(self) -> str:
         return f"fan_in={self.fan_in}, n_cells={self._n}, capacity={self.capacity}, min_rate={self.min_rate}"
@@ -321,15 +369,9 @@ class FusedWeightedMean:
         self._weight = torch.cat(weight)
         self._rows = [b.n_cells for b in self.banks]
 
-    def __call__(self, pre_rates: list[Tensor], *, check: bool = True) -> list[Tensor]:
-        """``check=False`` skips the per-bank dtype and device checks of the rates (for a caller
-        whose rates come from inputs it checked already); the sizes are checked always."""
+    def __call__(self, pre_rates: list[Tensor]) -> list[Tensor]:
         for bank, src in zip(self.banks, self.sources):
-            if check:
-                bank.check_pre(pre_rates[src], f"pre_rates[{src}]")
-            elif pre_rates[src].ndim != 2 or pre_rates[src].shape[1] < bank.n_presynaptic:
-                raise ValueError(f"pre_rates[{src}] must have shape (B, >= {bank.n_presynaptic}), "
-                                 f"got {tuple(pre_rates[src].shape)}")
+            bank.check_pre(pre_rates[src], f"pre_rates[{src}]")
         sizes = [p.shape[1] for p in pre_rates]
         key = (tuple(sizes), tuple((b.n_cells, b.weight.data_ptr(), b.weight._version) for b in self.banks))
         if key != self._key:

@@ -24,8 +24,7 @@ import torch
 from torch import Tensor, nn
 
 import torchgf.functional.learning as F
-from torchgf._checks import check_finite, check_floating, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_finite, check_floating, check_number, check_step_finite, check_tensor
 from torchgf.functional.gain_field import outer_product
 from torchgf.nn.gain_field import GainField
 
@@ -80,7 +79,9 @@ def go_signal_sgd_step(layer: nn.Module, input1: Tensor, input2: Tensor, target:
     """One go-signal SGD step on ``layer`` (in place). Returns the go-weighted error E (a 0-dim tensor).
 
     Parameters with ``requires_grad=False`` are left as they are, on every path. The go-signals
-    and the kept samples' targets are checked finite, and the error before any weight moves.
+    and the kept samples' targets are checked finite, and the error before any weight moves; a
+    step that would leave a non-finite weight (an ``lr`` that overflows the update) is refused
+    before any weight moves, with a ``FloatingPointError`` naming the rule and ``lr``.
 
     Args:
         layer: a :class:`~torchgf.nn.GainField`, or any Module ``layer(input1, input2) -> (B, out)``.
@@ -114,22 +115,37 @@ def _delta_rule_step(layer: GainField, x: Tensor, y: Tensor, d: Tensor, g: Tenso
     z = layer(x, y)
     _check_target(z, d)
     loss, delta = go_signal_delta(z, d, g, lr)  # dE/dZ, (B', out)
+    writes = []  # every write computed and checked before the first one is made
     if layer.weight_ijk.requires_grad:
-        _apply_rows(layer.weight_rows(), x, y, delta, lr, sparse)
+        writes.append(_rows_update(layer.weight_rows(), x, y, delta, lr, sparse))
     if layer.bias is not None and layer.bias.requires_grad:
-        layer.bias.sub_(lr * delta.sum(0))
+        step = lr * delta.sum(0)
+        new_bias = layer.bias.sub(step)
+        check_step_finite(new_bias, _RULE, lr)
+        writes.append(lambda: layer.bias.copy_(new_bias))
+    for write in writes:
+        write()
     return loss
 
 
-def _apply_rows(rows: Tensor, x: Tensor, y: Tensor, delta: Tensor, lr: float, sparse: bool) -> None:
-    """The delta rule on the weight's rows ``(in1*in2, out)``, in place: ``-lr p^T delta``."""
+_RULE = "GoSignalSGD (the go-signal delta rule)"
+
+
+def _rows_update(rows: Tensor, x: Tensor, y: Tensor, delta: Tensor, lr: float, sparse: bool):
+    """The delta rule on the weight's rows ``(in1*in2, out)``, ``-lr p^T delta``, computed and
+    checked finite; returns the write that applies it in place."""
     p = outer_product(x, y)  # (B', in1*in2)
     if not sparse:
-        rows.addmm_(p.t(), delta, alpha=-lr)
-        return
+        new = torch.addmm(rows, p.t(), delta, alpha=-lr)
+        check_step_finite(new, _RULE, lr)
+        return lambda: rows.copy_(new)
     touched = (p != 0).any(0).nonzero(as_tuple=True)[0]  # the slices read in the forward pass
-    if touched.numel():
-        rows.index_add_(0, touched, p[:, touched].t() @ delta, alpha=-lr)
+    if not touched.numel():
+        return lambda: None
+    update = p[:, touched].t() @ delta
+    # the touched rows as they would be (unique indices: one add each); checked, then written
+    check_step_finite(rows.index_select(0, touched).add_(update, alpha=-lr), _RULE, lr)
+    return lambda: rows.index_add_(0, touched, update, alpha=-lr)
 
 
 def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float) -> Tensor:
@@ -142,9 +158,13 @@ def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor,
             return loss
         grads = torch.autograd.grad(loss, params, allow_unused=True)
     with torch.no_grad():
-        for p, grad in zip(params, grads):
-            if grad is not None:
-                p.add_(grad, alpha=-lr)
+        new = [None if grad is None else p.add(grad, alpha=-lr) for p, grad in zip(params, grads)]
+        for value in new:
+            if value is not None:
+                check_step_finite(value, _RULE, lr)
+        for p, value in zip(params, new):
+            if value is not None:
+                p.copy_(value)
     return loss.detach()
 
 

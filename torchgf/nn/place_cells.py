@@ -25,7 +25,7 @@ from torch import Tensor, nn
 from torchgf._checks import check_finite, check_floating, check_tensor
 from torchgf._checks import check_number
 from torchgf.functional import place_cells as F
-from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
+from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses, _deprecated, all_or_nothing
 
 __all__ = ["AllotheticPlaceCells", "IdiotheticPlaceCells"]  # the functions: torchgf.functional.place_cells
 
@@ -152,22 +152,26 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         check_tensor(tc_rates, "tc_rates", ndim=2, dims="(B, N_tc)")
         return self.visual.weighted_mean(vc_rates), self.tactile.weighted_mean(tc_rates)
 
-    def readout(self, rates: Tensor, threshold: float = 0.0, *, check: bool = True) -> tuple[Tensor, Tensor, Tensor]:
-        """Population vector, spread and activity of place-cell ``rates`` ``(B, N)``
-        (:func:`~torchgf.functional.place_cells.place_code_readout` with the cached moments;
-        ``check=False``: no shape checks, for an internal call whose caller checked them).
-
-        Returns:
-            ``(position (B, 2), spread (B,), activity (B,))``.
-        """
-        if check:
-            check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
+    @property
+    def moments(self) -> Tensor:
+        """``(N, 4)``: :func:`~torchgf.functional.place_cells.place_code_moments` of the field
+        centres, cached until the centres change (what :meth:`readout` sums)."""
         c = self.centres
         key = (self.n_cells, c.data_ptr(), c._version, c.dtype, c.device)
         if getattr(self, "_moments_key", None) != key:
             self._moments_cache = F.place_code_moments(c[: self.n_cells])
             self._moments_key = key
-        return F.place_code_readout(rates, self._moments_cache, threshold=threshold, check=check)
+        return self._moments_cache
+
+    def readout(self, rates: Tensor, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
+        """Population vector, spread and activity of place-cell ``rates`` ``(B, N)``
+        (:func:`~torchgf.functional.place_cells.place_code_readout` with the cached :attr:`moments`).
+
+        Returns:
+            ``(position (B, 2), spread (B,), activity (B,))``.
+        """
+        check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
+        return F.place_code_readout(rates, self.moments, threshold=threshold)
 
     def decode(self, rates: Tensor, threshold: float = 0.0) -> Tensor:
         """The population vector alone (:meth:`readout`'s first output), ``(B, 2)`` (m)."""
@@ -208,27 +212,35 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         return rows
 
     @torch.no_grad()
-    def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor, *, check: bool = True) -> None:
+    def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
         """Eq. (2) on both synapse groups, with ``post_rates`` ``(B, N)`` as postsynaptic activity
-        (during exploration: the idiothetic place code). Non-finite rates are refused before any
-        weight moves (once, here; ``check=False`` skips that for a caller that checked them)."""
+        (during exploration: the idiothetic place code). A step that would leave a non-finite
+        weight in either group is refused before any weight of either moves."""
         for name, rates in (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)):
             check_tensor(rates, name, ndim=2, dims="(B, N)")
-            if check:
-                check_finite(rates, name)
-        self.visual.learn_(vc_rates, post_rates, self.lr, check=False)
-        self.tactile.learn_(tc_rates, post_rates, self.lr, check=False)
+        with all_or_nothing((self.visual, self.tactile),
+                            (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates))):
+            self.visual.learn_(vc_rates, post_rates, self.lr)
+            self.tactile.learn_(tc_rates, post_rates, self.lr)
 
     @torch.no_grad()
-    def learn_rows_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
+    def learn_sequence_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
         """:meth:`learn_` for each row of ``(T, N_vc)``, ``(T, N_tc)`` and ``(T, N)`` rates in turn, bit
         for bit, the rows checked and gathered once
-        (:meth:`HebbianSynapses.learn_rows_ <torchgf.nn.hebbian.HebbianSynapses.learn_rows_>`);
-        both modalities are checked before either learns."""
+        (:meth:`HebbianSynapses.learn_sequence_ <torchgf.nn.hebbian.HebbianSynapses.learn_sequence_>`);
+        both modalities are checked before either learns, and a sequence that would leave a
+        non-finite weight in either is refused before any weight of either moves."""
         self.visual.check_rows(vc_rates, post_rates, self.lr, "vc_rates")
         self.tactile.check_rows(tc_rates, post_rates, self.lr, "tc_rates")
-        self.visual.learn_rows_(vc_rates, post_rates, self.lr, check=False)
-        self.tactile.learn_rows_(tc_rates, post_rates, self.lr, check=False)
+        with all_or_nothing((self.visual, self.tactile),
+                            (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates))):
+            self.visual.learn_sequence_(vc_rates, post_rates, self.lr, name="vc_rates")
+            self.tactile.learn_sequence_(tc_rates, post_rates, self.lr, name="tc_rates")
+
+    def learn_rows_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
+        """Deprecated alias of :meth:`learn_sequence_`."""
+        _deprecated("AllotheticPlaceCells.learn_rows_", "AllotheticPlaceCells.learn_sequence_")
+        self.learn_sequence_(vc_rates, tc_rates, post_rates)
 
     def extra_repr(self) -> str:
         return f"lr={self.lr}, n_cells={self.n_cells}"

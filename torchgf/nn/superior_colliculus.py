@@ -18,10 +18,9 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_number, check_tensor
 from torchgf.functional.superior_colliculus import multimodal_rate
-from torchgf.nn.hebbian import HebbianSynapses
+from torchgf.nn.hebbian import HebbianSynapses, all_or_nothing
 
 __all__ = [  # multimodal_rate is re-exported from torchgf.functional.superior_colliculus
     "MultimodalCells",
@@ -66,17 +65,16 @@ class UnimodalCells(nn.Module):
         """Create a cell linked to the most active sensory cells of ``sensory_rates`` ``(M,)``."""
         return self.synapses.connect(sensory_rates)
 
-    def learn_(self, sensory_rates: Tensor, lr: float, *, check: bool = True) -> Tensor:
+    def learn_(self, sensory_rates: Tensor, lr: float) -> Tensor:
         """Eq. (2) with the cells' own rates as postsynaptic activity; returns those rates ``(B, N)``
-        (non-finite rates are refused before any weight moves; ``check=False`` skips that for a
-        caller that checked them)."""
+        (a step that would leave a non-finite weight, from a non-finite rate or an overflowing
+        ``lr``, is refused before any weight moves)."""
         check_tensor(sensory_rates, "sensory_rates", ndim=2, dims="(B, M)")
-        if check:
-            check_finite(sensory_rates, "sensory_rates")
         synapses = self.synapses
         gathered = synapses.gather(sensory_rates)  # read once, for the rates and for the rule
         rates = synapses.gathered_mean(gathered)
-        synapses.learn_(sensory_rates, rates, lr, check=False, gathered=gathered)
+        with all_or_nothing((), (("sensory_rates", sensory_rates),)):
+            synapses.learn_(sensory_rates, rates, lr, gathered=gathered)
         return rates
 
 
@@ -119,20 +117,18 @@ class MultimodalCells(nn.Module):
         assert i == j
         return i
 
-    def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float, *, check: bool = True) -> Tensor:
-        """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity
-        (non-finite rates are refused before any weight moves; ``check=False`` skips that for a
-        caller that checked them)."""
+    def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float) -> Tensor:
+        """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity; a step
+        that would leave a non-finite weight in either group is refused before any weight of
+        either moves."""
         check_tensor(uv_rates, "uv_rates", ndim=2, dims="(B, N_uv)")
         check_tensor(ut_rates, "ut_rates", ndim=2, dims="(B, N_ut)")
-        if check:
-            check_finite(uv_rates, "uv_rates")
-            check_finite(ut_rates, "ut_rates")
         visual, tactile = self.visual, self.tactile
         uv_at_synapses, ut_at_synapses = visual.gather(uv_rates), tactile.gather(ut_rates)
         rates = multimodal_rate(visual.gathered_mean(uv_at_synapses), tactile.gathered_mean(ut_at_synapses), self.k)
-        visual.learn_(uv_rates, rates, lr, check=False, gathered=uv_at_synapses)
-        tactile.learn_(ut_rates, rates, lr, check=False, gathered=ut_at_synapses)
+        with all_or_nothing((visual, tactile), (("uv_rates", uv_rates), ("ut_rates", ut_rates))):
+            visual.learn_(uv_rates, rates, lr, gathered=uv_at_synapses)
+            tactile.learn_(ut_rates, rates, lr, gathered=ut_at_synapses)
         return rates
 
 
@@ -195,8 +191,7 @@ class SuperiorColliculus(nn.Module):
         return SuperiorColliculusActivity(uv, ut, self.multimodal(uv, ut))
 
     @torch.no_grad()
-    def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float, *,
-                check: bool = True) -> bool:
+    def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float) -> bool:
         """One exploration step for one sample: create cells on strong simultaneous input, then learn.
 
         Args:
@@ -204,8 +199,11 @@ class SuperiorColliculus(nn.Module):
             tc_rates: ``(N_tc,)`` tactile-cell rates.
             visual_strength: the visual input strength (mean image brightness, ``[0, 1]``).
             tactile_strength: the tactile input strength (largest scaled proximity, ``[0, 1]``).
-            check: ``False`` skips the value check of the rates (the one check of this step: the
-                populations below do not check again), for a caller that checked their source.
+
+        A learning step that would leave a non-finite weight (from a non-finite rate, or an
+        overflowing ``lr``) is refused before any weight of the three populations moves; the
+        rates' values are not read otherwise (no host sync beyond that of the step's result).
+
         Returns:
             whether new UV, UT and MM cells were created.
         """
@@ -214,24 +212,24 @@ class SuperiorColliculus(nn.Module):
         # device, dtype and width of both before any weight moves (the visual cells learn first)
         self.unimodal_visual.synapses.check_pre(vc_rates[None], "vc_rates")
         self.unimodal_tactile.synapses.check_pre(tc_rates[None], "tc_rates")
-        if check:
-            check_finite(vc_rates, "vc_rates")
-            check_finite(tc_rates, "tc_rates")
-        created = False
-        if (visual_strength > self.visual_threshold and tactile_strength > self.tactile_threshold
-                and vc_rates.numel() and tc_rates.numel()):
-            act = self(vc_rates[None], tc_rates[None])
-            if act.multimodal.shape[1] == 0 or float(act.multimodal.max()) < self.novelty_threshold:
-                self.unimodal_visual.create(vc_rates)
-                self.unimodal_tactile.create(tc_rates)
-                uv = self.unimodal_visual(vc_rates[None])[0]
-                ut = self.unimodal_tactile(tc_rates[None])[0]
-                self.multimodal.create(uv, ut)
-                created = True
-        if self.multimodal.n_cells:
-            uv = self.unimodal_visual.learn_(vc_rates[None], self.lr, check=False)
-            ut = self.unimodal_tactile.learn_(tc_rates[None], self.lr, check=False)
-            self.multimodal.learn_(uv, ut, self.lr, check=False)
+        banks = (self.unimodal_visual.synapses, self.unimodal_tactile.synapses, self.multimodal.visual,
+                 self.multimodal.tactile)
+        with all_or_nothing(banks, (("vc_rates", vc_rates), ("tc_rates", tc_rates))):
+            created = False
+            if (visual_strength > self.visual_threshold and tactile_strength > self.tactile_threshold
+                    and vc_rates.numel() and tc_rates.numel()):
+                act = self(vc_rates[None], tc_rates[None])
+                if act.multimodal.shape[1] == 0 or float(act.multimodal.max()) < self.novelty_threshold:
+                    self.unimodal_visual.create(vc_rates)
+                    self.unimodal_tactile.create(tc_rates)
+                    uv = self.unimodal_visual(vc_rates[None])[0]
+                    ut = self.unimodal_tactile(tc_rates[None])[0]
+                    self.multimodal.create(uv, ut)
+                    created = True
+            if self.multimodal.n_cells:
+                uv = self.unimodal_visual.learn_(vc_rates[None], self.lr)
+                ut = self.unimodal_tactile.learn_(tc_rates[None], self.lr)
+                self.multimodal.learn_(uv, ut, self.lr)
         return created
 
     def extra_repr(self) -> str:
