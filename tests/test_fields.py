@@ -26,7 +26,7 @@ class TestGaussianField2d:
         for bad in (0.0, float("inf"), float("nan"), -1.0):
             with pytest.raises(ValueError, match=r"sigma \(pixels\) must (be a finite number|lie in \(0, inf\))"):
                 GaussianField2d(4, 4, bad)
-        with pytest.raises(ValueError, match="height must be an int >= 1"):
+        with pytest.raises(ValueError, match="height must be an int"):
             GaussianField2d(0, 4, 1.0)
 
 

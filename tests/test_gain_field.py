@@ -375,7 +375,7 @@ class TestGainFieldErrors:
             GainField(5, 4, 3, **kwargs)
 
     def test_bad_sizes(self):
-        with pytest.raises(ValueError, match="out_features must be a positive int"):
+        with pytest.raises(ValueError, match="out_features must be an int"):
             GainField(5, 4, 0)
 
 

@@ -52,8 +52,11 @@ def test_out_of_range_clamp_and_error():
 def test_bad_arguments():
     with pytest.raises(ValueError, match="high must be > low"):
         PopulationCode(10, low=1.0, high=1.0)
-    for n in (1, 2, 3.0, True):
+    for n in (1, 2):
         with pytest.raises(ValueError, match=r"n_units must be an int >= 3 \(the peak decoding reads three units\)"):
+            PopulationCode(n)
+    for n in (3.0, True):
+        with pytest.raises(TypeError, match=r"n_units must be an int, got"):
             PopulationCode(n)
     for name, kwargs in (("low", {"low": float("-inf")}), ("high", {"high": float("nan")}), ("sigma", {"sigma": float("inf")}),
                          ("truncate", {"truncate": float("nan")})):

@@ -21,7 +21,8 @@ import numbers
 import torch
 from torch import Tensor
 
-__all__ = ["ArgumentTypeError", "check_finite", "check_floating", "check_int", "check_number", "check_same_device",
+__all__ = ["MAX_CAPACITY", "MAX_CODE_UNITS", "MAX_FAN_IN", "MAX_FEATURES", "MAX_GAIN_FIELD_WEIGHTS", "MAX_IMAGE_SIDE",
+           "ArgumentTypeError", "check_finite", "check_floating", "check_int", "check_number", "check_same_device", "check_size",
            "check_step_finite", "check_stream",
            "check_tensor"]
 
@@ -145,3 +146,27 @@ def check_step_finite(new_weight: Tensor, rule: str, lr: float, inputs: tuple = 
     bad = int((~torch.isfinite(new_weight)).sum())
     raise FloatingPointError(f"{rule}: the step at lr={lr:g} would leave {bad} of {new_weight.numel()} weights "
                              f"non-finite; it was refused: no weight was changed (lower lr, or scale the inputs down)")
+
+
+# -- upper limits on sizes, each with the memory it bounds ------------------------------------------
+#: The longest side of an image or a field (px): a 4096 x 4096 float32 field is 64 MiB per sample
+#: (a body schema's gain field has one output per pixel); 20000 x 20000 ran out of memory.
+MAX_IMAGE_SIDE = 4096
+#: The most units of a population code: ``encode`` writes ``B x N`` floats (a batch of 1024
+#: values at 65536 units is 256 MiB in float32).
+MAX_CODE_UNITS = 65536
+#: The most cells a growing population preallocates (``capacity``): its synapse buffers are
+#: ``capacity x fan_in`` x 13 bytes (262144 x 256 is 872 MiB).
+MAX_CAPACITY = 262144
+#: The most synapses one cell has (``fan_in``): its read-out gathers ``B x N x fan_in`` rates.
+MAX_FAN_IN = 256
+#: The most inputs a sensory cell stores (``n_inputs``): its buffer is ``capacity x n_inputs``.
+MAX_FEATURES = 1 << 20
+#: The most weights a dense gain-field layer holds (``in1 x in2 x out``): 2**30 float32 are 4 GiB.
+MAX_GAIN_FIELD_WEIGHTS = 1 << 30
+
+
+def check_size(value: object, name: str, high: int, *, low: int = 1, unit: str = "") -> int:
+    """:func:`check_int` for a size with an upper limit that keeps memory bounded: the message
+    names the limit and why (``unit``, e.g. ``"px"``)."""
+    return check_int(value, name, low=low, high=high, why=f"({unit + ', ' if unit else ''}the limit keeps memory bounded)")

@@ -54,23 +54,36 @@ def population_decode(activity: Tensor, centers: Tensor, *, method: str = "peak"
     ``method="mean"``: the centre of mass of the activities (robust to noise, biased toward the
     middle near the edges).
 
+    A code that stands for no value decodes to NaN (no host sync: the check is elementwise): one
+    with no activity (no unit above 0) or with a non-finite unit (a NaN unit would otherwise be
+    skipped by the peak's argmax and decode to a finite value).
+
     Args:
         activity: ``(N,)``, ``(B, N)`` or ``(B, D, N)`` non-negative activities.
         centers: ``(N,)`` evenly spaced preferred values.
     Returns:
-        ``activity.shape[:-1]``.
+        ``activity.shape[:-1]``; NaN where the code holds no activity or a non-finite unit.
     """
     check_tensor(activity, "activity", ndim=(1, 2, 3), dims="(N,), (B, N) or (B, D, N)")
     n = centers.shape[0]
     if activity.shape[-1] != n:
         raise ValueError(f"activity must have {n} units in its last dim, got shape {tuple(activity.shape)}")
-    if method == "mean":
-        total = activity.sum(-1).clamp_min(torch.finfo(activity.dtype).tiny)
-        return (activity * centers).sum(-1) / total
-    if method != "peak":
+    if method not in ("peak", "mean"):
         raise ValueError(f"method must be 'peak' or 'mean', got {method!r}")
-    if n < 3:
+    if method == "peak" and n < 3:
         raise ValueError(f"method='peak' needs at least 3 units, the code has {n}")
+    decoded = _mean_decode(activity, centers) if method == "mean" else _peak_decode(activity, centers)
+    meaningful = (activity.amax(-1) > 0) & torch.isfinite(activity).all(-1)
+    return torch.where(meaningful, decoded, torch.full_like(decoded, float("nan")))
+
+
+def _mean_decode(activity: Tensor, centers: Tensor) -> Tensor:
+    total = activity.sum(-1).clamp_min(torch.finfo(activity.dtype).tiny)
+    return (activity * centers).sum(-1) / total
+
+
+def _peak_decode(activity: Tensor, centers: Tensor) -> Tensor:
+    n = centers.shape[0]
     k = activity.argmax(-1).clamp(1, n - 2)  # the middle of three units
     idx = torch.stack([k - 1, k, k + 1], dim=-1)
     tiny = torch.finfo(activity.dtype).tiny

@@ -25,7 +25,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_tensor
+from torchgf._checks import MAX_CODE_UNITS, MAX_IMAGE_SIDE, check_finite, check_int, check_number, check_size, check_tensor
 from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading, ReadoutSettings
 from torchgf.nn import GainField, GaussianField2d, GoSignalSGD, PopulationCode
 
@@ -75,13 +75,18 @@ class BodySchema(nn.Module):
                  teaching_sigma_px: float = 2.0, touch_threshold: float = 0.05,
                  readout: ReadoutSettings = ReadoutSettings(), device=None, dtype=None) -> None:
         super().__init__()
-        if n_taxels < 1:
-            raise ValueError(f"n_taxels must be >= 1, got {n_taxels}")
-        if not 0 <= touch_threshold < 1:
-            raise ValueError(f"touch_threshold must lie in [0, 1), got {touch_threshold}")
-        if isinstance(n_motor_units, bool) or not isinstance(n_motor_units, int) or n_motor_units < 3:
+        check_size(n_taxels, "n_taxels", MAX_CODE_UNITS)  # a skin's taxels: the tactile vector's size
+        check_size(height, "height", MAX_IMAGE_SIDE, unit="px")
+        check_size(width, "width", MAX_IMAGE_SIDE, unit="px")
+        check_number(touch_threshold, "touch_threshold", low=0.0, high=1.0, high_open=True)
+        if check_int(n_motor_units, "n_motor_units") < 3:
             raise ValueError(f"n_motor_units must be an int >= 3 (the motor code's peak decoding reads three "
                              f"units), got {n_motor_units!r}")
+        for name, value in (("motor_low_deg", motor_low_deg), ("motor_high_deg", motor_high_deg),
+                            ("motor_sigma_units", motor_sigma_units), ("lr", lr)):
+            check_number(value, name)
+        if mode == "factored":
+            check_size(rank, "rank", MAX_CODE_UNITS)
         self.n_taxels, self.height, self.width = int(n_taxels), int(height), int(width)
         spacing = (motor_high_deg - motor_low_deg) / (n_motor_units - 1)
         self.motor = PopulationCode(n_motor_units, low=motor_low_deg, high=motor_high_deg,

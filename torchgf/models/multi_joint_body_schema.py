@@ -34,7 +34,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_number, check_step_finite, check_tensor
+from torchgf._checks import (MAX_CODE_UNITS, MAX_IMAGE_SIDE, check_finite, check_number, check_size,
+                             check_step_finite, check_tensor)
 from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading, ReadoutSettings
 from torchgf.nn import GaussianField2d, PopulationCode
 from torchgf.nn.learning import go_signal_delta
@@ -182,12 +183,13 @@ class MultiJointBodySchema(nn.Module):
         ranges = [tuple(r) for r in joint_ranges_deg]
         if any(len(r) != 2 or not r[1] > r[0] for r in ranges):
             raise ValueError(f"joint_ranges_deg must be ((low, high), ...) with high > low, got {joint_ranges_deg!r}")
-        units = [int(u) for u in units_by_depth]
+        units = [check_size(u, f"units_by_depth[{i}]", MAX_CODE_UNITS, low=0) for i, u in enumerate(units_by_depth)]
         if any(u < 3 for u in units):
             raise ValueError(f"units_by_depth must be ints >= 3 (a code's peak decoding reads three units), got {units_by_depth!r}")
-        if not 0 <= touch_threshold < 1:
-            raise ValueError(f"touch_threshold must lie in [0, 1), got {touch_threshold}")
+        check_number(touch_threshold, "touch_threshold", low=0.0, high=1.0, high_open=True)
         check_number(lr, "lr", low=0.0, low_open=True)
+        check_size(height, "height", MAX_IMAGE_SIDE, unit="px")
+        check_size(width, "width", MAX_IMAGE_SIDE, unit="px")
         self.height, self.width, self.n_joints = int(height), int(width), len(ranges)
         self.fields = nn.ModuleDict()
         self.slices: dict[str, slice] = {}

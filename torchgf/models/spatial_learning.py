@@ -17,7 +17,7 @@ from torch import Tensor, nn
 
 import warnings
 
-from torchgf._checks import check_finite, check_stream, check_tensor
+from torchgf._checks import MAX_CAPACITY, MAX_IMAGE_SIDE, check_finite, check_number, check_size, check_stream, check_tensor
 from torchgf.functional.gating import _gating_reward, _path_integration_agreement, calibrated_reward_constants
 from torchgf.functional.place_cells import _allothetic_place_rate, _place_code_readout
 from torchgf.models.spatial_exploration import Exploration
@@ -143,8 +143,11 @@ class SpatialLearningModel(nn.Module):
                  sigma_act: Optional[float] = None, d_act: float = _default(PlaceCodeReward, "d_act"),
                  capacity: int = 256, device=None) -> None:
         super().__init__()
-        if not 0 <= code_threshold < 1:
-            raise ValueError(f"code_threshold must lie in [0, 1), got {code_threshold}")
+        check_size(image_height, "image_height", MAX_IMAGE_SIDE, unit="px")
+        check_size(image_width, "image_width", MAX_IMAGE_SIDE, unit="px")
+        check_size(capacity, "capacity", MAX_CAPACITY)
+        check_number(place_sigma, "place_sigma", low=0.0, low_open=True)
+        check_number(code_threshold, "code_threshold", low=0.0, high=1.0, high_open=True)
         if gate_baseline not in ("unperturbed", "running"):
             raise ValueError(f"gate_baseline must be 'unperturbed' or 'running', got {gate_baseline!r}")
         if quality not in QUALITY_SIGNALS:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_number
+from torchgf._checks import MAX_IMAGE_SIDE, check_number, check_size
 from torchgf.functional.fields import (
     MASK_BOUNDARIES,
     WinnerTakeAllResult,
@@ -24,9 +24,7 @@ def _positive(name: str, value: float, unit: str = "") -> float:
 
 
 def _size(name: str, value: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be an int >= 1, got {value!r}")
-    return value
+    return check_size(value, name, MAX_IMAGE_SIDE, unit="px")
 
 
 class GaussianField2d(nn.Module):
@@ -175,7 +173,8 @@ class MeanFieldFilter(nn.Module):
 
     def __init__(self, kernel_size: int, threshold: float | None = 0.5) -> None:
         super().__init__()
-        if isinstance(kernel_size, bool) or not isinstance(kernel_size, int) or kernel_size < 1 or kernel_size % 2 == 0:
+        check_size(kernel_size, "kernel_size", MAX_IMAGE_SIDE, unit="px")
+        if kernel_size % 2 == 0:
             raise ValueError(f"kernel_size must be an odd positive integer, got {kernel_size!r}")
         if threshold is not None:
             check_number(threshold, "threshold")
@@ -210,7 +209,9 @@ class GaussianMask2d(nn.Module):
         if boundary not in MASK_BOUNDARIES:
             raise ValueError(f"boundary must be one of {MASK_BOUNDARIES}, got {boundary!r}")
         check_number(contour_blur, "contour_blur (pixels)", low=0.0)
-        self.sigma, self.normalize = float(sigma), bool(normalize)
+        if not isinstance(normalize, bool):
+            raise TypeError(f"normalize must be a bool, got {normalize!r} (a {type(normalize).__name__})")
+        self.sigma, self.normalize = float(sigma), normalize
         self.boundary, self.contour_blur = boundary, float(contour_blur)
 
     def forward(self, field: Tensor) -> Tensor:

@@ -7,6 +7,8 @@ import math
 import torch
 from torch import Tensor, nn
 
+from torchgf._checks import MAX_CODE_UNITS, MAX_GAIN_FIELD_WEIGHTS, check_size
+
 from torchgf.functional.gain_field import (
     gain_field,
     gain_field_diagonal,
@@ -104,19 +106,26 @@ class GainField(nn.Module):
         factory_kwargs = {"device": device, "dtype": dtype}
         super().__init__()
         for name, value in (("in1_features", in1_features), ("in2_features", in2_features), ("out_features", out_features)):
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"{name} must be a positive int, got {value!r}")
+            check_size(value, name, MAX_GAIN_FIELD_WEIGHTS)
+        if not isinstance(bias, bool):
+            raise TypeError(f"bias must be a bool, got {bias!r} (a {type(bias).__name__})")
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if mode == "factored":
-            if not isinstance(rank, int) or isinstance(rank, bool) or rank < 1:
-                raise ValueError(f"mode='factored' needs rank, a positive int, got {rank!r}")
+            if rank is None:
+                raise ValueError("mode='factored' needs rank, a positive int, got None")
+            check_size(rank, "rank", MAX_CODE_UNITS)
         elif rank is not None:
             raise ValueError(f"rank is only used by mode='factored', got rank={rank!r} with mode={mode!r}")
         if mode == "diagonal" and in1_features != in2_features:
             raise ValueError(f"mode='diagonal' needs in1_features == in2_features, got {in1_features} and {in2_features}")
         if not isinstance(accumulate_grad_in_place, bool):
             raise TypeError(f"accumulate_grad_in_place must be a bool, got {accumulate_grad_in_place!r}")
+        n_weights = in1_features * (in2_features if mode != "diagonal" else 1) * out_features
+        if mode != "factored" and n_weights > MAX_GAIN_FIELD_WEIGHTS:
+            raise ValueError(f"in1_features x in2_features x out_features = {n_weights} weights is over the limit of "
+                             f"{MAX_GAIN_FIELD_WEIGHTS} (4 GiB in float32; the limit keeps memory bounded): use "
+                             f"mode='factored' or smaller sizes")
         if accumulate_grad_in_place and mode != "full":
             raise ValueError(f"accumulate_grad_in_place is only used by mode='full', got mode={mode!r}")
         self.in1_features = in1_features

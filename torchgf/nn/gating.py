@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_floating, check_number, check_step_finite, check_tensor
+from torchgf._checks import check_finite, check_floating, check_number, check_size, check_step_finite, check_tensor
 from torchgf.functional.gating import GATING_INPUTS, gating_inputs, gating_reward, path_integration_agreement
 from torchgf.functional.hebbian import _hebbian_update
 
@@ -111,8 +111,9 @@ class GatingNetwork(nn.Module):
                  baseline_rate: float = 0.05, min_weight: float = -5.0, max_weight: float = 5.0,
                  device=None, dtype=None) -> None:
         super().__init__()
-        if n_inputs < 1 or n_outputs < 1:
-            raise ValueError(f"n_inputs and n_outputs must be >= 1, got {n_inputs} and {n_outputs}")
+        # the gating network's sizes: a handful of neurons (5 -> 2 in the paper); 1024 bounds the weight
+        check_size(n_inputs, "n_inputs", 1024)
+        check_size(n_outputs, "n_outputs", 1024)
         if post not in ("rate", "fluctuation"):
             raise ValueError(f"post must be 'rate' or 'fluctuation', got {post!r}")
         self.n_inputs = int(n_inputs)

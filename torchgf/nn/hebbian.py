@@ -20,7 +20,8 @@ from torch import Tensor, nn
 
 import contextlib
 
-from torchgf._checks import check_finite, check_floating, check_number, check_step_finite, check_tensor
+from torchgf._checks import (MAX_CAPACITY, MAX_FAN_IN, check_finite, check_floating, check_number, check_size,
+                             check_step_finite, check_tensor)
 from torchgf.functional.hebbian import (_hebbian_update, hebbian_update, reward_modulated_hebbian_update,
                                        synaptic_weighted_mean, weighted_mean_rate)
 
@@ -44,23 +45,37 @@ def _deprecated(old: str, new: str) -> None:
 
 @contextlib.contextmanager
 def all_or_nothing(banks, inputs: tuple = ()):
-    """Learning steps (and cell creations) on several synapse ``banks`` as one: if any of them
+    """Cell creations and learning steps on several synapse ``banks`` as one: if any of them
     raises (a step refused for a non-finite weight, a bad shape), every bank is put back as it was
     before the block (its cells, synapses and weights), and a non-finite tensor among ``inputs``
     (``(name, tensor)`` pairs, looked at only then) is named in a ``ValueError``."""
-    saved = [(bank, bank._n, bank._n_pre, {name: getattr(bank, name).clone() for name in bank._state_buffers})
-             for bank in banks]
+    # a new cell writes rows past the old count (of the same buffers, or of grown copies, which
+    # leave the old ones as they were); only the old rows' weights can move, so only they are copied
+    saved = [(bank, bank._n, bank._n_pre, [getattr(bank, name) for name in bank._growing],
+              bank.weight[: bank._n].clone()) for bank in banks]
     try:
         yield
     except Exception:
-        for bank, n, n_pre, buffers in saved:
-            for name, buf in buffers.items():
-                setattr(bank, name, buf)
-            bank._n, bank._n_pre = n, n_pre
+        with torch.no_grad():
+            for bank, n, n_pre, buffers, weight in saved:
+                for name, buf in zip(bank._growing, buffers):
+                    buf[n:].zero_()
+                    setattr(bank, name, buf)
+                bank.weight[:n].copy_(weight)
+                bank.n_active.fill_(n)
+                bank._n, bank._n_pre = n, n_pre
         for name, t in inputs:
             if isinstance(t, Tensor):
                 check_finite(t, name)
         raise
+
+
+def check_steps_finite(steps, rule: str, lr: float, inputs: tuple = ()) -> None:
+    """:func:`~torchgf._checks.check_step_finite` of several banks' new weights with one host sync."""
+    steps = [s for s in steps if s is not None]
+    if steps and not bool(torch.stack([torch.isfinite(s).all() for s in steps]).all()):
+        for s in steps:
+            check_step_finite(s, rule, lr, inputs)
 
 
 def _grow_rows(t: Tensor, rows: int, fill: float | bool | int = 0) -> Tensor:
@@ -145,14 +160,11 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
     """
 
     _growing = ("pre_index", "weight", "mask")
-    _state_buffers = ("pre_index", "weight", "mask", "n_active")
 
     def __init__(self, fan_in: int, capacity: int = 64, *, min_rate: float = 0.0, device=None, dtype=None) -> None:
         super().__init__()
-        if fan_in < 1:
-            raise ValueError(f"fan_in must be >= 1, got {fan_in}")
-        if capacity < 1:
-            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        check_size(fan_in, "fan_in", MAX_FAN_IN)
+        check_size(capacity, "capacity", MAX_CAPACITY)
         self.fan_in = int(fan_in)
         self.min_rate = check_number(min_rate, "min_rate")
         factory = {"device": device}
@@ -280,10 +292,17 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
             lr: the learning rate ``eta`` (finite, >= 0).
             gathered: ``self.gather(pre_rates)`` when the caller has it already.
         """
+        new = self._step(pre_rates, post_rates, lr, gathered)
+        if new is not None:
+            check_step_finite(new, "HebbianSynapses.learn_ (eq. 2)", lr, (("pre_rates", pre_rates), ("post_rates", post_rates)))
+            self._write(new)
+
+    def _step(self, pre_rates: Tensor, post_rates: Tensor, lr: float, gathered: Tensor | None = None) -> Tensor | None:
+        """:meth:`learn_`'s weights after the step ``(N, K)``, computed and not written (None: no cell)."""
         n = self._n
         if n == 0:
             check_number(lr, "lr", low=0.0)
-            return
+            return None
         lr = self.check_rows(pre_rates, post_rates, lr)
         if gathered is None:
             pre = self._gather(pre_rates)  # (B, N, K)
@@ -294,9 +313,10 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
                                  f"{tuple(pre.shape)}")
         w = self.weight[:n]
         dw = _hebbian_update(w, pre, post_rates.to(w.dtype)).mul_(self.mask[:n])
-        new = torch.add(w, dw, alpha=lr / pre_rates.shape[0])
-        check_step_finite(new, "HebbianSynapses.learn_ (eq. 2)", lr, (("pre_rates", pre_rates), ("post_rates", post_rates)))
-        w.copy_(new)
+        return torch.add(w, dw, alpha=lr / pre_rates.shape[0])
+
+    def _write(self, new: Tensor) -> None:
+        self.weight[: new.shape[0]].copy_(new)
 
     @torch.no_grad()
     def learn_sequence_(self, pre_rates: Tensor, post_rates: Tensor, lr: float, *, name: str = "pre_rates") -> None:
@@ -305,17 +325,23 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         once and the rates at the synapses gathered once for all of them. A sequence that would
         leave a non-finite weight is refused before any weight moves (``name`` names the
         presynaptic rates in the error)."""
+        new = self._sequence(pre_rates, post_rates, lr, name)
+        if new is not None:
+            check_step_finite(new, "HebbianSynapses.learn_sequence_ (eq. 2)", lr,
+                              ((name, pre_rates), ("post_rates", post_rates)))
+            self._write(new)
+
+    def _sequence(self, pre_rates: Tensor, post_rates: Tensor, lr: float, name: str) -> Tensor | None:
         n = self._n
         lr = self.check_rows(pre_rates, post_rates, lr, name)
         if n == 0:
-            return
-        w, mask = self.weight[:n], self.mask[:n]
-        pre, post = self._gather(pre_rates), post_rates.to(w.dtype)
-        new = w.clone()
+            return None
+        mask = self.mask[:n]
+        pre, post = self._gather(pre_rates), post_rates.to(self.weight.dtype)
+        new = self.weight[:n].clone()
         for t in range(pre.shape[0]):
             new.add_(_hebbian_update(new, pre[t:t + 1], post[t:t + 1]).mul_(mask), alpha=lr)
-        check_step_finite(new, "HebbianSynapses.learn_sequence_ (eq. 2)", lr, ((name, pre_rates), ("post_rates", post_rates)))
-        w.copy_(new)
+        return new
 
     def learn_rows_(self, pre_rates: Tensor, post_rates: Tensor, lr: float) -> None:
         """Deprecated alias of :meth:`learn_sequence_`."""

@@ -23,9 +23,9 @@ import torch
 from torch import Tensor, nn
 
 from torchgf._checks import check_finite, check_floating, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import MAX_CAPACITY, check_number, check_size
 from torchgf.functional import place_cells as F
-from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses, _deprecated, all_or_nothing
+from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses, _deprecated, check_steps_finite
 
 __all__ = ["AllotheticPlaceCells", "IdiotheticPlaceCells"]  # the functions: torchgf.functional.place_cells
 
@@ -54,6 +54,7 @@ class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         self.sigma = check_number(sigma, "sigma", low=0.0, low_open=True)
         self.creation_threshold = check_number(creation_threshold, "creation_threshold", low=0.0, high=1.0,
                                                low_open=True, high_open=True)
+        check_size(capacity, "capacity", MAX_CAPACITY)
         self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))
         self.register_buffer("n_active", torch.zeros((), dtype=torch.long, device=device))
         self._n = 0
@@ -218,10 +219,12 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         weight in either group is refused before any weight of either moves."""
         for name, rates in (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)):
             check_tensor(rates, name, ndim=2, dims="(B, N)")
-        with all_or_nothing((self.visual, self.tactile),
-                            (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates))):
-            self.visual.learn_(vc_rates, post_rates, self.lr)
-            self.tactile.learn_(tc_rates, post_rates, self.lr)
+        steps = self.visual._step(vc_rates, post_rates, self.lr), self.tactile._step(tc_rates, post_rates, self.lr)
+        check_steps_finite(steps, "AllotheticPlaceCells.learn_ (eq. 2)", self.lr,
+                           (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)))
+        for bank, new in zip((self.visual, self.tactile), steps):
+            if new is not None:
+                bank._write(new)
 
     @torch.no_grad()
     def learn_sequence_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
@@ -232,10 +235,13 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         non-finite weight in either is refused before any weight of either moves."""
         self.visual.check_rows(vc_rates, post_rates, self.lr, "vc_rates")
         self.tactile.check_rows(tc_rates, post_rates, self.lr, "tc_rates")
-        with all_or_nothing((self.visual, self.tactile),
-                            (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates))):
-            self.visual.learn_sequence_(vc_rates, post_rates, self.lr, name="vc_rates")
-            self.tactile.learn_sequence_(tc_rates, post_rates, self.lr, name="tc_rates")
+        steps = (self.visual._sequence(vc_rates, post_rates, self.lr, "vc_rates"),
+                 self.tactile._sequence(tc_rates, post_rates, self.lr, "tc_rates"))
+        check_steps_finite(steps, "AllotheticPlaceCells.learn_sequence_ (eq. 2)", self.lr,
+                           (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)))
+        for bank, new in zip((self.visual, self.tactile), steps):
+            if new is not None:
+                bank._write(new)
 
     def learn_rows_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
         """Deprecated alias of :meth:`learn_sequence_`."""

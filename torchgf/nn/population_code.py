@@ -7,7 +7,7 @@ import math
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_number
+from torchgf._checks import MAX_CODE_UNITS, check_int, check_number, check_size
 from torchgf.functional.population import population_decode, population_encode
 
 _REAL_INTEGERS = (torch.int8, torch.int16, torch.int32, torch.int64, torch.uint8)
@@ -50,8 +50,10 @@ class PopulationCode(nn.Module):
     def __init__(self, n_units: int = 100, low: float = 0.0, high: float = 1.0, sigma: float | None = None,
                  *, out_of_range: str = "clamp", truncate: float | None = None, device=None, dtype=None) -> None:
         super().__init__()
-        if isinstance(n_units, bool) or not isinstance(n_units, int) or n_units < 3:
+        check_int(n_units, "n_units")
+        if n_units < 3:
             raise ValueError(f"n_units must be an int >= 3 (the peak decoding reads three units), got {n_units!r}")
+        check_size(n_units, "n_units", MAX_CODE_UNITS)
         low, high = check_number(low, "low"), check_number(high, "high")
         if not high > low:
             raise ValueError(f"high must be > low, got low={low}, high={high}")
@@ -90,7 +92,9 @@ class PopulationCode(nn.Module):
                                  high=self.high, out_of_range=self.out_of_range, truncate=self.truncate)
 
     def decode(self, activity: Tensor, method: str = "peak") -> Tensor:
-        """Activities ``(N,)``, ``(B, N)`` or ``(B, D, N)`` -> values ``activity.shape[:-1]``."""
+        """Activities ``(N,)``, ``(B, N)`` or ``(B, D, N)`` -> values ``activity.shape[:-1]``; NaN for
+        a code with no activity (no unit above 0) or with a non-finite unit
+        (:func:`~torchgf.functional.population.population_decode`)."""
         self._same_device(activity, "activity")
         return population_decode(activity, self.centers, method=method)
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import MAX_CAPACITY, MAX_FEATURES, check_finite, check_floating, check_size, check_tensor
 from torchgf._checks import check_number
 from torchgf.functional.sensory_cells import scale_proximity, sensory_cell_activity
 from torchgf.nn.hebbian import GrowingBuffersMixin
@@ -54,10 +54,8 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
 
     def __init__(self, n_inputs: int, sigma: float, capacity: int = 64, *, device=None, dtype=None) -> None:
         super().__init__()
-        if n_inputs < 1:
-            raise ValueError(f"n_inputs must be >= 1, got {n_inputs}")
-        if capacity < 1:
-            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        check_size(n_inputs, "n_inputs", MAX_FEATURES)
+        check_size(capacity, "capacity", MAX_CAPACITY)
         if dtype is not None and dtype not in (torch.float32, torch.float64):
             raise TypeError(f"dtype must be torch.float32 or torch.float64 (torch.cdist has no {dtype} kernel), "
                             f"got {dtype}")

@@ -18,9 +18,9 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_number, check_tensor
+from torchgf._checks import MAX_CAPACITY, MAX_FAN_IN, check_number, check_size, check_tensor
 from torchgf.functional.superior_colliculus import multimodal_rate
-from torchgf.nn.hebbian import HebbianSynapses, all_or_nothing
+from torchgf.nn.hebbian import HebbianSynapses, all_or_nothing, check_steps_finite
 
 __all__ = [  # multimodal_rate is re-exported from torchgf.functional.superior_colliculus
     "MultimodalCells",
@@ -70,12 +70,18 @@ class UnimodalCells(nn.Module):
         (a step that would leave a non-finite weight, from a non-finite rate or an overflowing
         ``lr``, is refused before any weight moves)."""
         check_tensor(sensory_rates, "sensory_rates", ndim=2, dims="(B, M)")
+        rates, new = self._step(sensory_rates, lr)
+        check_steps_finite([new], "UnimodalCells.learn_ (eq. 2)", lr, (("sensory_rates", sensory_rates),))
+        if new is not None:
+            self.synapses._write(new)
+        return rates
+
+    def _step(self, sensory_rates: Tensor, lr: float) -> tuple[Tensor, Tensor | None]:
+        """The cells' rates and their synapses' weights after the step, computed, not written."""
         synapses = self.synapses
         gathered = synapses.gather(sensory_rates)  # read once, for the rates and for the rule
         rates = synapses.gathered_mean(gathered)
-        with all_or_nothing((), (("sensory_rates", sensory_rates),)):
-            synapses.learn_(sensory_rates, rates, lr, gathered=gathered)
-        return rates
+        return rates, synapses._step(sensory_rates, rates, lr, gathered)
 
 
 class MultimodalCells(nn.Module):
@@ -123,13 +129,22 @@ class MultimodalCells(nn.Module):
         either moves."""
         check_tensor(uv_rates, "uv_rates", ndim=2, dims="(B, N_uv)")
         check_tensor(ut_rates, "ut_rates", ndim=2, dims="(B, N_ut)")
+        rates, steps = self._step(uv_rates, ut_rates, lr)
+        check_steps_finite(steps, "MultimodalCells.learn_ (eq. 2)", lr, (("uv_rates", uv_rates), ("ut_rates", ut_rates)))
+        self._write(steps)
+        return rates
+
+    def _step(self, uv_rates: Tensor, ut_rates: Tensor, lr: float) -> tuple[Tensor, tuple]:
+        """The cells' rates and both synapse groups' weights after the step, computed, not written."""
         visual, tactile = self.visual, self.tactile
         uv_at_synapses, ut_at_synapses = visual.gather(uv_rates), tactile.gather(ut_rates)
         rates = multimodal_rate(visual.gathered_mean(uv_at_synapses), tactile.gathered_mean(ut_at_synapses), self.k)
-        with all_or_nothing((visual, tactile), (("uv_rates", uv_rates), ("ut_rates", ut_rates))):
-            visual.learn_(uv_rates, rates, lr, gathered=uv_at_synapses)
-            tactile.learn_(ut_rates, rates, lr, gathered=ut_at_synapses)
-        return rates
+        return rates, (visual._step(uv_rates, rates, lr, uv_at_synapses), tactile._step(ut_rates, rates, lr, ut_at_synapses))
+
+    def _write(self, steps: tuple) -> None:
+        for bank, new in zip((self.visual, self.tactile), steps):
+            if new is not None:
+                bank._write(new)
 
 
 class SuperiorColliculusActivity(NamedTuple):
@@ -169,6 +184,9 @@ class SuperiorColliculus(nn.Module):
                  k: float = 3.0, unimodal_fan_in: int = 8, multimodal_fan_in: int = 4, lr: float = 0.05,
                  capacity: int = 32, *, device=None, dtype=None) -> None:
         super().__init__()
+        for name, value in (("unimodal_fan_in", unimodal_fan_in), ("multimodal_fan_in", multimodal_fan_in)):
+            check_size(value, name, MAX_FAN_IN)
+        check_size(capacity, "capacity", MAX_CAPACITY)
         for name, value in (("visual_threshold", visual_threshold), ("tactile_threshold", tactile_threshold),
                             ("novelty_threshold", novelty_threshold)):
             check_number(value, name, low=0.0, high=1.0)
@@ -212,25 +230,39 @@ class SuperiorColliculus(nn.Module):
         # device, dtype and width of both before any weight moves (the visual cells learn first)
         self.unimodal_visual.synapses.check_pre(vc_rates[None], "vc_rates")
         self.unimodal_tactile.synapses.check_pre(tc_rates[None], "tc_rates")
+        inputs = (("vc_rates", vc_rates), ("tc_rates", tc_rates))
+        created = False
+        if (visual_strength > self.visual_threshold and tactile_strength > self.tactile_threshold
+                and vc_rates.numel() and tc_rates.numel()):
+            act = self(vc_rates[None], tc_rates[None])
+            if act.multimodal.shape[1] == 0 or float(act.multimodal.max()) < self.novelty_threshold:
+                created = True
+        if not created:
+            self._learn(vc_rates, tc_rates, inputs)
+            return False
         banks = (self.unimodal_visual.synapses, self.unimodal_tactile.synapses, self.multimodal.visual,
                  self.multimodal.tactile)
-        with all_or_nothing(banks, (("vc_rates", vc_rates), ("tc_rates", tc_rates))):
-            created = False
-            if (visual_strength > self.visual_threshold and tactile_strength > self.tactile_threshold
-                    and vc_rates.numel() and tc_rates.numel()):
-                act = self(vc_rates[None], tc_rates[None])
-                if act.multimodal.shape[1] == 0 or float(act.multimodal.max()) < self.novelty_threshold:
-                    self.unimodal_visual.create(vc_rates)
-                    self.unimodal_tactile.create(tc_rates)
-                    uv = self.unimodal_visual(vc_rates[None])[0]
-                    ut = self.unimodal_tactile(tc_rates[None])[0]
-                    self.multimodal.create(uv, ut)
-                    created = True
-            if self.multimodal.n_cells:
-                uv = self.unimodal_visual.learn_(vc_rates[None], self.lr)
-                ut = self.unimodal_tactile.learn_(tc_rates[None], self.lr)
-                self.multimodal.learn_(uv, ut, self.lr)
-        return created
+        with all_or_nothing(banks, inputs):  # the new cells go too if their first step is refused
+            self.unimodal_visual.create(vc_rates)
+            self.unimodal_tactile.create(tc_rates)
+            uv = self.unimodal_visual(vc_rates[None])[0]
+            ut = self.unimodal_tactile(tc_rates[None])[0]
+            self.multimodal.create(uv, ut)
+            self._learn(vc_rates, tc_rates, inputs)
+        return True
+
+    def _learn(self, vc_rates: Tensor, tc_rates: Tensor, inputs: tuple) -> None:
+        """Eq. (2) on the four synapse groups, their steps computed, checked finite at once, then written."""
+        if not self.multimodal.n_cells:
+            return
+        uv, uv_step = self.unimodal_visual._step(vc_rates[None], self.lr)
+        ut, ut_step = self.unimodal_tactile._step(tc_rates[None], self.lr)
+        _, mm_steps = self.multimodal._step(uv, ut, self.lr)
+        check_steps_finite([uv_step, ut_step, *mm_steps], "SuperiorColliculus.explore (eq. 2)", self.lr, inputs)
+        for cells, new in ((self.unimodal_visual, uv_step), (self.unimodal_tactile, ut_step)):
+            if new is not None:
+                cells.synapses._write(new)
+        self.multimodal._write(mm_steps)
 
     def extra_repr(self) -> str:
         return (f"visual_threshold={self.visual_threshold}, tactile_threshold={self.tactile_threshold}, "

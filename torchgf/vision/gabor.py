@@ -20,7 +20,13 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from torchgf._checks import check_floating, check_tensor
+from torchgf._checks import MAX_IMAGE_SIDE, check_floating, check_number, check_size, check_tensor
+
+#: The longest kernel side (px): a 1025 x 1025 kernel pair is 8 MiB per filter in float32, and the
+#: convolution costs k^2 per grid point (the default bank's kernels are 25 px).
+MAX_KERNEL_SIDE = 1025
+#: The most orientations per wavelength (one per degree of the half circle they cover).
+MAX_ORIENTATIONS = 180
 
 __all__ = ["GaborFilterBank", "gabor_kernels", "gabor_magnitudes"]
 
@@ -38,16 +44,23 @@ def gabor_kernels(wavelengths: tuple[float, ...] | list[float], n_orientations: 
     Returns:
         ``(F, 2, k, k)`` with ``F = len(wavelengths) * n_orientations``, wavelength-major.
     """
-    wavelengths = [float(w) for w in wavelengths]
+    if isinstance(wavelengths, (str, bytes)) or not hasattr(wavelengths, "__iter__"):
+        raise TypeError(f"wavelengths must be a sequence of numbers (px), got {wavelengths!r} "
+                        f"(a {type(wavelengths).__name__})")
+    wavelengths = [check_number(w, f"wavelengths[{i}]") for i, w in enumerate(wavelengths)]
     if not wavelengths or any(not w > 2 for w in wavelengths):
         raise ValueError(f"wavelengths must be a non-empty list of values > 2 px, got {wavelengths}")
-    if n_orientations < 1:
-        raise ValueError(f"n_orientations must be >= 1, got {n_orientations}")
-    if not sigma_factor > 0 or not gamma > 0:
-        raise ValueError(f"sigma_factor and gamma must be > 0, got {sigma_factor} and {gamma}")
+    check_size(n_orientations, "n_orientations", MAX_ORIENTATIONS)
+    check_number(sigma_factor, "sigma_factor", low=0.0, low_open=True)
+    check_number(gamma, "gamma", low=0.0, low_open=True)
     sigma_max = sigma_factor * max(wavelengths)
     if size is None:
         size = 2 * math.ceil(3 * sigma_max) + 1
+        if size > MAX_KERNEL_SIDE:
+            raise ValueError(f"the kernel side 2 ceil(3 sigma_factor max(wavelengths)) + 1 = {size} px is over the limit "
+                             f"of {MAX_KERNEL_SIDE} px (the limit keeps memory bounded): shorter wavelengths or a "
+                             f"smaller sigma_factor")
+    check_size(size, "size", MAX_KERNEL_SIDE, unit="px")
     if size < 3 or size % 2 == 0:
         raise ValueError(f"size must be an odd number >= 3, got {size}")
     dtype = dtype or torch.get_default_dtype()
@@ -148,17 +161,15 @@ class GaborFilterBank(nn.Module):
                  pool: int = 4, *, sigma_factor: float = 0.5, gamma: float = 1.0, size: int | None = None, device=None,
                  dtype=None) -> None:
         super().__init__()
-        self.wavelengths = tuple(float(w) for w in wavelengths)
-        self.n_orientations = int(n_orientations)
-        self.stride = int(stride)
-        self.pool = int(pool)
-        if self.stride < 1 or self.pool < 1:
-            raise ValueError(f"stride and pool must be >= 1, got {stride} and {pool}")
-        self.sigma_factor = float(sigma_factor)
-        self.gamma = float(gamma)
-        self.register_buffer("kernels", gabor_kernels(self.wavelengths, self.n_orientations,
+        self.stride = check_size(stride, "stride", MAX_IMAGE_SIDE, unit="px")
+        self.pool = check_size(pool, "pool", MAX_IMAGE_SIDE, unit="grid points")
+        self.n_orientations = check_size(n_orientations, "n_orientations", MAX_ORIENTATIONS)
+        self.register_buffer("kernels", gabor_kernels(wavelengths, self.n_orientations,
                                                       sigma_factor=sigma_factor, gamma=gamma, size=size,
                                                       device=device, dtype=dtype))
+        self.wavelengths = tuple(float(w) for w in wavelengths)
+        self.sigma_factor = float(sigma_factor)
+        self.gamma = float(gamma)
 
     @property
     def n_filters(self) -> int:
