@@ -237,7 +237,7 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         return first if pre_rates.ndim == 1 else list(range(first, needed))
 
     def check_pre(self, pre_rates: Tensor, name: str = "pre_rates") -> None:
-        """Shape, dtype and device of presynaptic rates ``(B, M)`` (no value check: no host sync)."""
+        """Shape, dtype and device of presynaptic rates ``(B, M)`` (no value is read: no host sync)."""
         check_tensor(pre_rates, name, ndim=2, dims="(B, M)")
         if pre_rates.device != self.weight.device:
             raise ValueError(f"{name} is on {pre_rates.device} but the synapses are on {self.weight.device}; move one of them")

@@ -23,7 +23,7 @@ import torch
 from torch import Tensor, nn
 
 from torchgf._checks import check_finite, check_floating, check_tensor
-from torchgf._checks import MAX_CAPACITY, check_number, check_size
+from torchgf._checks import MAX_CAPACITY, MAX_FAN_IN, check_number, check_size
 from torchgf.functional import place_cells as F
 from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses, _deprecated, check_steps_finite
 
@@ -127,6 +127,8 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
                  capacity: int = 128, *, device=None, dtype=None) -> None:
         super().__init__()
         self.lr = check_number(lr, "lr", low=0.0)
+        check_size(visual_fan_in, "visual_fan_in", MAX_FAN_IN)
+        check_size(tactile_fan_in, "tactile_fan_in", MAX_FAN_IN)
         self.visual = HebbianSynapses(visual_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
         self.tactile = HebbianSynapses(tactile_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
         self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))

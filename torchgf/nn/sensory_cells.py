@@ -134,7 +134,7 @@ class ViewCells(SensoryCells):
     """
 
     def __init__(self, n_features: int, sigma: float = 0.003, capacity: int = 64, *, device=None, dtype=None) -> None:
-        super().__init__(n_features, sigma, capacity, device=device, dtype=dtype)
+        super().__init__(check_size(n_features, "n_features", MAX_FEATURES), sigma, capacity, device=device, dtype=dtype)
 
 
 class TactileCells(SensoryCells):
@@ -149,7 +149,8 @@ class TactileCells(SensoryCells):
     """
 
     def __init__(self, sigma: float = 0.005, n_sensors: int = 8, capacity: int = 64, *, device=None, dtype=None) -> None:
-        super().__init__(n_sensors, sigma, capacity, device=device, dtype=dtype)
+        # the Khepera has 8; 1024 bounds the stored rows' width
+        super().__init__(check_size(n_sensors, "n_sensors", 1024), sigma, capacity, device=device, dtype=dtype)
 
     def _check_values(self, x: Tensor, name: str) -> None:
         super()._check_values(x, name)

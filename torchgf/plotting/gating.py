@@ -188,7 +188,7 @@ def seeds_summary(summary: dict):
 
 
 def cue_combination(points: list[dict]):
-    """The normative check: the learned vision share ``g_V / (g_V + g_T)`` against the share that
+    """The normative test: the learned vision share ``g_V / (g_V + g_T)`` against the share that
     maximum-likelihood cue combination gives from the inverse variances of the vision-only and
     touch-only localisation errors. ``points``: dicts with ``learned_share``, ``ml_share``,
     ``light`` (fraction), ``ir_noise`` and ``region``."""

@@ -96,7 +96,7 @@ def project_points(points: Tensor, intrinsic: Tensor, extrinsic: Tensor) -> Tens
 
     Returns:
         ``(..., 2)`` pixel coordinates (x = column, y = row). Points behind the camera give
-        meaningless values; check :func:`camera_depth` ``> 0`` where that can happen.
+        meaningless values; test :func:`camera_depth` ``> 0`` where that can happen.
     """
     check_tensor(points, "points", last=3, dims="(..., 3)")
     check_floating(points, "points")

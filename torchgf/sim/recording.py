@@ -155,7 +155,7 @@ def _check_header(path: Path, header: dict, offset: int, file_size: int, world_v
 
 
 def check_recording(path: str | Path, *, world_version: int) -> dict:
-    """The header of the recording at ``path`` after every check :func:`read_recording` makes
+    """The header of the recording at ``path`` after every check that :func:`read_recording` makes
     except the payload's hash (format and world version, truncation), without reading the
     payload: for a caller that replays a stream derived from the recording and keyed by its hash."""
     path = Path(path)
