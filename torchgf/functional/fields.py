@@ -15,7 +15,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from torchgf._checks import check_floating, check_tensor
+from torchgf._checks import MAX_IMAGE_SIDE, check_floating, check_number, check_size, check_tensor
 
 
 class WinnerTakeAllResult(NamedTuple):
@@ -47,6 +47,10 @@ def gaussian_field2d(coords: Tensor, height: int, width: int, sigma: float | Ten
     """
     check_tensor(coords, "coords", ndim=2, last=2, dims="(B, 2)")
     check_floating(coords, "coords")
+    check_size(height, "height", MAX_IMAGE_SIDE, unit="px")
+    check_size(width, "width", MAX_IMAGE_SIDE, unit="px")
+    if not isinstance(sigma, Tensor):
+        check_number(sigma, "sigma (pixels)")
     if isinstance(sigma, Tensor):
         if sigma.device.type != "meta" and bool((sigma <= 0).any()):
             raise ValueError(f"sigma must be > 0 pixels, got {sigma}")
@@ -86,6 +90,7 @@ def winner_take_all(field: Tensor, *, mode: str = "hard", temperature: float = 1
         value = flat.gather(1, index[:, None]).squeeze(1)
         return WinnerTakeAllResult(winners, coords, value)
     if mode == "soft":
+        check_number(temperature, "temperature")
         if not temperature > 0:
             raise ValueError(f"temperature must be > 0, got {temperature}")
         weights = torch.softmax(flat / temperature, dim=1)
@@ -111,7 +116,10 @@ def mean_field_filter(field: Tensor, kernel_size: int, threshold: float | None =
 
     check_tensor(field, "field", ndim=3, dims="(B, H, W)")
     check_floating(field, "field")
-    if kernel_size < 1 or kernel_size % 2 == 0:
+    check_size(kernel_size, "kernel_size", MAX_IMAGE_SIDE, unit="px")
+    if threshold is not None:
+        check_number(threshold, "threshold")
+    if kernel_size % 2 == 0:
         raise ValueError(f"kernel_size must be an odd positive integer, got {kernel_size}")
     if min(field.shape[1:]) < kernel_size // 2 + 1:
         raise ValueError(f"the field {tuple(field.shape[1:])} is too small for a {kernel_size} mean filter")

@@ -15,7 +15,7 @@ from typing import Optional
 import torch
 from torch import Tensor
 
-from torchgf._checks import check_floating, check_same_device, check_tensor
+from torchgf._checks import check_floating, check_number, check_same_device, check_tensor
 from torchgf.functional.place_cells import place_code_spread, population_activity
 
 __all__ = ["GATING_INPUTS", "calibrated_reward_constants", "gating_inputs", "gating_reward",
@@ -47,6 +47,9 @@ def gating_reward(spread: Tensor, activity: Tensor, *, sigma_opt: float, sigma_s
     check_floating(spread, "spread")
     check_floating(activity, "activity")
     check_same_device(spread, "spread", activity, "activity")
+    for name, value in (("sigma_opt", sigma_opt), ("sigma_size", sigma_size), ("d_size", d_size), ("act_opt", act_opt),
+                        ("sigma_act", sigma_act), ("d_act", d_act)):
+        check_number(value, name)
     return _gating_reward(spread, activity, sigma_opt, sigma_size, d_size, act_opt, sigma_act, d_act)
 
 
@@ -135,6 +138,7 @@ def path_integration_agreement(allothetic_position: Tensor, idiothetic_position:
     """
     check_tensor(allothetic_position, "allothetic_position", ndim=2, last=2, dims="(B, 2)")
     check_tensor(idiothetic_position, "idiothetic_position", ndim=2, last=2, dims="(B, 2)")
+    check_number(scale, "scale", low=0.0, low_open=True)
     return _path_integration_agreement(allothetic_position, idiothetic_position, scale)
 
 

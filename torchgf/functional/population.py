@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf._checks import check_tensor
+from torchgf._checks import check_number, check_tensor
 
 __all__ = ["population_decode", "population_encode"]
 
@@ -29,6 +29,10 @@ def population_encode(values: Tensor, centers: Tensor, sigma: float, *, low: flo
         ``(*values.shape, N)``.
     """
     check_tensor(values, "values", ndim=(0, 1, 2), dims="(), (B,) or (B, D)")
+    check_number(sigma, "sigma")
+    low, high = check_number(low, "low"), check_number(high, "high")
+    if truncate is not None:
+        check_number(truncate, "truncate")
     if not sigma > 0:
         raise ValueError(f"sigma must be > 0, got {sigma}")
     if out_of_range == "error":

@@ -50,5 +50,6 @@ def scale_proximity(readings: Tensor, max_reading: float = 1023.0) -> Tensor:
     """
     check_tensor(readings, "readings")
     check_floating(readings, "readings")
+    check_number(max_reading, "max_reading", low=0.0, low_open=True)
     check_finite(readings, "readings")
     return (readings / max_reading).clamp(0.0, 1.0)

@@ -104,6 +104,8 @@ def gabor_magnitudes(images: Tensor, kernels: Tensor, stride: int, pool: int = 1
     check_tensor(kernels, "kernels", ndim=4, dims="(F, 2, k, k)")
     if kernels.shape[1] != 2 or kernels.shape[2] != kernels.shape[3]:
         raise ValueError(f"kernels must have shape (F, 2, k, k), got {tuple(kernels.shape)}")
+    check_size(stride, "stride", MAX_IMAGE_SIDE, unit="px")
+    check_size(pool, "pool", MAX_IMAGE_SIDE, unit="grid points")
     if images.ndim == 3:
         images = images[:, None]
     if images.shape[1] != 1:
