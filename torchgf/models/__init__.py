@@ -1,4 +1,5 @@
-"""The papers' models, composed of torchgf.nn modules."""
+"""The papers' models, composed of torchgf.nn modules. Their learning methods follow torchgf's
+learning verbs (``learn_``, ``learn_sequence_``, ``learn_from_``; :mod:`torchgf.nn`)."""
 
 from torchgf.models.body_schema import BodySchema, PeripersonalReading
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
