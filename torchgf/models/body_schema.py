@@ -25,11 +25,18 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
+from torchgf._checks import MAX_CODE_UNITS, MAX_IMAGE_SIDE, check_finite, check_int, check_number, check_size, check_tensor
 from torchgf.models.peripersonal_readout import PeripersonalReadout, PeripersonalReading, ReadoutSettings
 from torchgf.nn import GainField, GaussianField2d, GoSignalSGD, PopulationCode
 
 __all__ = ["BodySchema", "PeripersonalReading"]
+
+
+def _deprecated(old: str, new: str) -> None:
+    import warnings
+
+    warnings.warn(f"{old} is deprecated and will be removed in the next release; use {new}", DeprecationWarning,
+                  stacklevel=3)
 
 
 class BodySchema(nn.Module):
@@ -68,13 +75,18 @@ class BodySchema(nn.Module):
                  teaching_sigma_px: float = 2.0, touch_threshold: float = 0.05,
                  readout: ReadoutSettings = ReadoutSettings(), device=None, dtype=None) -> None:
         super().__init__()
-        if n_taxels < 1:
-            raise ValueError(f"n_taxels must be >= 1, got {n_taxels}")
-        if not 0 <= touch_threshold < 1:
-            raise ValueError(f"touch_threshold must lie in [0, 1), got {touch_threshold}")
-        if isinstance(n_motor_units, bool) or not isinstance(n_motor_units, int) or n_motor_units < 3:
+        check_size(n_taxels, "n_taxels", MAX_CODE_UNITS)  # a skin's taxels: the tactile vector's size
+        check_size(height, "height", MAX_IMAGE_SIDE, unit="px")
+        check_size(width, "width", MAX_IMAGE_SIDE, unit="px")
+        check_number(touch_threshold, "touch_threshold", low=0.0, high=1.0, high_open=True)
+        if check_int(n_motor_units, "n_motor_units") < 3:
             raise ValueError(f"n_motor_units must be an int >= 3 (the motor code's peak decoding reads three "
                              f"units), got {n_motor_units!r}")
+        for name, value in (("motor_low_deg", motor_low_deg), ("motor_high_deg", motor_high_deg),
+                            ("motor_sigma_units", motor_sigma_units), ("lr", lr)):
+            check_number(value, name)
+        if mode == "factored":
+            check_size(rank, "rank", MAX_CODE_UNITS)
         self.n_taxels, self.height, self.width = int(n_taxels), int(height), int(width)
         spacing = (motor_high_deg - motor_low_deg) / (n_motor_units - 1)
         self.motor = PopulationCode(n_motor_units, low=motor_low_deg, high=motor_high_deg,
@@ -129,12 +141,13 @@ class BodySchema(nn.Module):
         """The desired output D ``(B, H, W)`` for a touched target seen at ``target_px`` ``(B, 2)``."""
         return self.teaching_field_of(target_px.to(self.motor.centers.dtype))
 
-    def learn(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+    def learn_(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
         """One go-signal SGD step of HE toward ``target_field`` ``(B, H, W)`` (e.g.
-        :meth:`teaching_field` of where vision found the touching target).
+        :meth:`teaching_field` of where vision found the touching target), in place.
 
         ``go`` defaults to the touch itself: 1 where any taxel exceeds ``touch_threshold``, else 0
-        (no touch, no learning). Returns the go-weighted error.
+        (no touch, no learning). Returns the go-weighted error. A step that would leave a
+        non-finite weight is refused before any weight moves (:class:`~torchgf.nn.GoSignalSGD`).
         """
         check_finite(touch, "touch")  # sensor data about to write weights: checked once, here
         touch = self._touch(touch)
@@ -144,6 +157,11 @@ class BodySchema(nn.Module):
         x = self.motor(self._angles(angle_deg))
         d = target_field.reshape(target_field.shape[0], -1).to(touch.dtype)
         return self.rule.step(self.arm_in_eye, x, touch, d, go)
+
+    def learn(self, angle_deg: Tensor, touch: Tensor, target_field: Tensor, go: Tensor | None = None) -> Tensor:
+        """Deprecated alias of :meth:`learn_`."""
+        _deprecated("BodySchema.learn", "BodySchema.learn_")
+        return self.learn_(angle_deg, touch, target_field, go)
 
     def body_schema(self, angle_deg: Tensor | float) -> Tensor:
         """The whole arm in the visual field (Fig. 6): HE with every taxel active, ``(B, H, W)``."""

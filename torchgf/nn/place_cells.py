@@ -22,10 +22,10 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import MAX_CAPACITY, MAX_FAN_IN, check_number, check_size
 from torchgf.functional import place_cells as F
-from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses
+from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses, _deprecated, check_steps_finite
 
 __all__ = ["AllotheticPlaceCells", "IdiotheticPlaceCells"]  # the functions: torchgf.functional.place_cells
 
@@ -54,6 +54,7 @@ class IdiotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         self.sigma = check_number(sigma, "sigma", low=0.0, low_open=True)
         self.creation_threshold = check_number(creation_threshold, "creation_threshold", low=0.0, high=1.0,
                                                low_open=True, high_open=True)
+        check_size(capacity, "capacity", MAX_CAPACITY)
         self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))
         self.register_buffer("n_active", torch.zeros((), dtype=torch.long, device=device))
         self._n = 0
@@ -126,6 +127,8 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
                  capacity: int = 128, *, device=None, dtype=None) -> None:
         super().__init__()
         self.lr = check_number(lr, "lr", low=0.0)
+        check_size(visual_fan_in, "visual_fan_in", MAX_FAN_IN)
+        check_size(tactile_fan_in, "tactile_fan_in", MAX_FAN_IN)
         self.visual = HebbianSynapses(visual_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
         self.tactile = HebbianSynapses(tactile_fan_in, capacity, min_rate=min_rate, device=device, dtype=dtype)
         self.register_buffer("centres", torch.zeros(capacity, 2, device=device, dtype=dtype))
@@ -152,22 +155,26 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         check_tensor(tc_rates, "tc_rates", ndim=2, dims="(B, N_tc)")
         return self.visual.weighted_mean(vc_rates), self.tactile.weighted_mean(tc_rates)
 
-    def readout(self, rates: Tensor, threshold: float = 0.0, *, check: bool = True) -> tuple[Tensor, Tensor, Tensor]:
-        """Population vector, spread and activity of place-cell ``rates`` ``(B, N)``
-        (:func:`~torchgf.functional.place_cells.place_code_readout` with the cached moments;
-        ``check=False``: no shape checks, for an internal call whose caller checked them).
-
-        Returns:
-            ``(position (B, 2), spread (B,), activity (B,))``.
-        """
-        if check:
-            check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
+    @property
+    def moments(self) -> Tensor:
+        """``(N, 4)``: :func:`~torchgf.functional.place_cells.place_code_moments` of the field
+        centres, cached until the centres change (what :meth:`readout` sums)."""
         c = self.centres
         key = (self.n_cells, c.data_ptr(), c._version, c.dtype, c.device)
         if getattr(self, "_moments_key", None) != key:
             self._moments_cache = F.place_code_moments(c[: self.n_cells])
             self._moments_key = key
-        return F.place_code_readout(rates, self._moments_cache, threshold=threshold, check=check)
+        return self._moments_cache
+
+    def readout(self, rates: Tensor, threshold: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
+        """Population vector, spread and activity of place-cell ``rates`` ``(B, N)``
+        (:func:`~torchgf.functional.place_cells.place_code_readout` with the cached :attr:`moments`).
+
+        Returns:
+            ``(position (B, 2), spread (B,), activity (B,))``.
+        """
+        check_tensor(rates, "rates", ndim=2, last=self.n_cells, dims=f"(B, {self.n_cells})")
+        return F.place_code_readout(rates, self.moments, threshold=threshold)
 
     def decode(self, rates: Tensor, threshold: float = 0.0) -> Tensor:
         """The population vector alone (:meth:`readout`'s first output), ``(B, 2)`` (m)."""
@@ -208,27 +215,40 @@ class AllotheticPlaceCells(GrowingBuffersMixin, nn.Module):
         return rows
 
     @torch.no_grad()
-    def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor, *, check: bool = True) -> None:
+    def learn_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
         """Eq. (2) on both synapse groups, with ``post_rates`` ``(B, N)`` as postsynaptic activity
-        (during exploration: the idiothetic place code). Non-finite rates are refused before any
-        weight moves (once, here; ``check=False`` skips that for a caller that checked them)."""
+        (during exploration: the idiothetic place code). A step that would leave a non-finite
+        weight in either group is refused before any weight of either moves."""
         for name, rates in (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)):
             check_tensor(rates, name, ndim=2, dims="(B, N)")
-            if check:
-                check_finite(rates, name)
-        self.visual.learn_(vc_rates, post_rates, self.lr, check=False)
-        self.tactile.learn_(tc_rates, post_rates, self.lr, check=False)
+        steps = self.visual._step(vc_rates, post_rates, self.lr), self.tactile._step(tc_rates, post_rates, self.lr)
+        check_steps_finite(steps, "AllotheticPlaceCells.learn_ (eq. 2)", self.lr,
+                           (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)))
+        for bank, new in zip((self.visual, self.tactile), steps):
+            if new is not None:
+                bank._write(new)
 
     @torch.no_grad()
-    def learn_rows_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
+    def learn_sequence_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
         """:meth:`learn_` for each row of ``(T, N_vc)``, ``(T, N_tc)`` and ``(T, N)`` rates in turn, bit
         for bit, the rows checked and gathered once
-        (:meth:`HebbianSynapses.learn_rows_ <torchgf.nn.hebbian.HebbianSynapses.learn_rows_>`);
-        both modalities are checked before either learns."""
+        (:meth:`HebbianSynapses.learn_sequence_ <torchgf.nn.hebbian.HebbianSynapses.learn_sequence_>`);
+        both modalities are checked before either learns, and a sequence that would leave a
+        non-finite weight in either is refused before any weight of either moves."""
         self.visual.check_rows(vc_rates, post_rates, self.lr, "vc_rates")
         self.tactile.check_rows(tc_rates, post_rates, self.lr, "tc_rates")
-        self.visual.learn_rows_(vc_rates, post_rates, self.lr, check=False)
-        self.tactile.learn_rows_(tc_rates, post_rates, self.lr, check=False)
+        steps = (self.visual._sequence(vc_rates, post_rates, self.lr, "vc_rates"),
+                 self.tactile._sequence(tc_rates, post_rates, self.lr, "tc_rates"))
+        check_steps_finite(steps, "AllotheticPlaceCells.learn_sequence_ (eq. 2)", self.lr,
+                           (("vc_rates", vc_rates), ("tc_rates", tc_rates), ("post_rates", post_rates)))
+        for bank, new in zip((self.visual, self.tactile), steps):
+            if new is not None:
+                bank._write(new)
+
+    def learn_rows_(self, vc_rates: Tensor, tc_rates: Tensor, post_rates: Tensor) -> None:
+        """Deprecated alias of :meth:`learn_sequence_`."""
+        _deprecated("AllotheticPlaceCells.learn_rows_", "AllotheticPlaceCells.learn_sequence_")
+        self.learn_sequence_(vc_rates, tc_rates, post_rates)
 
     def extra_repr(self) -> str:
         return f"lr={self.lr}, n_cells={self.n_cells}"

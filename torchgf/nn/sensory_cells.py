@@ -13,8 +13,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import MAX_CAPACITY, MAX_FEATURES, check_finite, check_floating, check_size, check_tensor
+from torchgf._checks import check_number
 from torchgf.functional.sensory_cells import scale_proximity, sensory_cell_activity
 from torchgf.nn.hebbian import GrowingBuffersMixin
 
@@ -54,10 +54,8 @@ class SensoryCells(GrowingBuffersMixin, nn.Module):
 
     def __init__(self, n_inputs: int, sigma: float, capacity: int = 64, *, device=None, dtype=None) -> None:
         super().__init__()
-        if n_inputs < 1:
-            raise ValueError(f"n_inputs must be >= 1, got {n_inputs}")
-        if capacity < 1:
-            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        check_size(n_inputs, "n_inputs", MAX_FEATURES)
+        check_size(capacity, "capacity", MAX_CAPACITY)
         if dtype is not None and dtype not in (torch.float32, torch.float64):
             raise TypeError(f"dtype must be torch.float32 or torch.float64 (torch.cdist has no {dtype} kernel), "
                             f"got {dtype}")
@@ -136,7 +134,7 @@ class ViewCells(SensoryCells):
     """
 
     def __init__(self, n_features: int, sigma: float = 0.003, capacity: int = 64, *, device=None, dtype=None) -> None:
-        super().__init__(n_features, sigma, capacity, device=device, dtype=dtype)
+        super().__init__(check_size(n_features, "n_features", MAX_FEATURES), sigma, capacity, device=device, dtype=dtype)
 
 
 class TactileCells(SensoryCells):
@@ -151,7 +149,8 @@ class TactileCells(SensoryCells):
     """
 
     def __init__(self, sigma: float = 0.005, n_sensors: int = 8, capacity: int = 64, *, device=None, dtype=None) -> None:
-        super().__init__(n_sensors, sigma, capacity, device=device, dtype=dtype)
+        # the Khepera has 8; 1024 bounds the stored rows' width
+        super().__init__(check_size(n_sensors, "n_sensors", 1024), sigma, capacity, device=device, dtype=dtype)
 
     def _check_values(self, x: Tensor, name: str) -> None:
         super()._check_values(x, name)

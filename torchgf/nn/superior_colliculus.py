@@ -18,10 +18,9 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_tensor
-from torchgf.functional._numbers import check_number
+from torchgf._checks import MAX_CAPACITY, MAX_FAN_IN, check_number, check_size, check_tensor
 from torchgf.functional.superior_colliculus import multimodal_rate
-from torchgf.nn.hebbian import HebbianSynapses
+from torchgf.nn.hebbian import HebbianSynapses, all_or_nothing, check_steps_finite
 
 __all__ = [  # multimodal_rate is re-exported from torchgf.functional.superior_colliculus
     "MultimodalCells",
@@ -66,18 +65,23 @@ class UnimodalCells(nn.Module):
         """Create a cell linked to the most active sensory cells of ``sensory_rates`` ``(M,)``."""
         return self.synapses.connect(sensory_rates)
 
-    def learn_(self, sensory_rates: Tensor, lr: float, *, check: bool = True) -> Tensor:
+    def learn_(self, sensory_rates: Tensor, lr: float) -> Tensor:
         """Eq. (2) with the cells' own rates as postsynaptic activity; returns those rates ``(B, N)``
-        (non-finite rates are refused before any weight moves; ``check=False`` skips that for a
-        caller that checked them)."""
+        (a step that would leave a non-finite weight, from a non-finite rate or an overflowing
+        ``lr``, is refused before any weight moves)."""
         check_tensor(sensory_rates, "sensory_rates", ndim=2, dims="(B, M)")
-        if check:
-            check_finite(sensory_rates, "sensory_rates")
+        rates, new = self._step(sensory_rates, lr)
+        check_steps_finite([new], "UnimodalCells.learn_ (eq. 2)", lr, (("sensory_rates", sensory_rates),))
+        if new is not None:
+            self.synapses._write(new)
+        return rates
+
+    def _step(self, sensory_rates: Tensor, lr: float) -> tuple[Tensor, Tensor | None]:
+        """The cells' rates and their synapses' weights after the step, computed, not written."""
         synapses = self.synapses
         gathered = synapses.gather(sensory_rates)  # read once, for the rates and for the rule
         rates = synapses.gathered_mean(gathered)
-        synapses.learn_(sensory_rates, rates, lr, check=False, gathered=gathered)
-        return rates
+        return rates, synapses._step(sensory_rates, rates, lr, gathered)
 
 
 class MultimodalCells(nn.Module):
@@ -119,21 +123,28 @@ class MultimodalCells(nn.Module):
         assert i == j
         return i
 
-    def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float, *, check: bool = True) -> Tensor:
-        """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity
-        (non-finite rates are refused before any weight moves; ``check=False`` skips that for a
-        caller that checked them)."""
+    def learn_(self, uv_rates: Tensor, ut_rates: Tensor, lr: float) -> Tensor:
+        """Eq. (2) on both synapse groups with the cells' rates as postsynaptic activity; a step
+        that would leave a non-finite weight in either group is refused before any weight of
+        either moves."""
         check_tensor(uv_rates, "uv_rates", ndim=2, dims="(B, N_uv)")
         check_tensor(ut_rates, "ut_rates", ndim=2, dims="(B, N_ut)")
-        if check:
-            check_finite(uv_rates, "uv_rates")
-            check_finite(ut_rates, "ut_rates")
+        rates, steps = self._step(uv_rates, ut_rates, lr)
+        check_steps_finite(steps, "MultimodalCells.learn_ (eq. 2)", lr, (("uv_rates", uv_rates), ("ut_rates", ut_rates)))
+        self._write(steps)
+        return rates
+
+    def _step(self, uv_rates: Tensor, ut_rates: Tensor, lr: float) -> tuple[Tensor, tuple]:
+        """The cells' rates and both synapse groups' weights after the step, computed, not written."""
         visual, tactile = self.visual, self.tactile
         uv_at_synapses, ut_at_synapses = visual.gather(uv_rates), tactile.gather(ut_rates)
         rates = multimodal_rate(visual.gathered_mean(uv_at_synapses), tactile.gathered_mean(ut_at_synapses), self.k)
-        visual.learn_(uv_rates, rates, lr, check=False, gathered=uv_at_synapses)
-        tactile.learn_(ut_rates, rates, lr, check=False, gathered=ut_at_synapses)
-        return rates
+        return rates, (visual._step(uv_rates, rates, lr, uv_at_synapses), tactile._step(ut_rates, rates, lr, ut_at_synapses))
+
+    def _write(self, steps: tuple) -> None:
+        for bank, new in zip((self.visual, self.tactile), steps):
+            if new is not None:
+                bank._write(new)
 
 
 class SuperiorColliculusActivity(NamedTuple):
@@ -173,6 +184,9 @@ class SuperiorColliculus(nn.Module):
                  k: float = 3.0, unimodal_fan_in: int = 8, multimodal_fan_in: int = 4, lr: float = 0.05,
                  capacity: int = 32, *, device=None, dtype=None) -> None:
         super().__init__()
+        for name, value in (("unimodal_fan_in", unimodal_fan_in), ("multimodal_fan_in", multimodal_fan_in)):
+            check_size(value, name, MAX_FAN_IN)
+        check_size(capacity, "capacity", MAX_CAPACITY)
         for name, value in (("visual_threshold", visual_threshold), ("tactile_threshold", tactile_threshold),
                             ("novelty_threshold", novelty_threshold)):
             check_number(value, name, low=0.0, high=1.0)
@@ -195,8 +209,7 @@ class SuperiorColliculus(nn.Module):
         return SuperiorColliculusActivity(uv, ut, self.multimodal(uv, ut))
 
     @torch.no_grad()
-    def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float, *,
-                check: bool = True) -> bool:
+    def explore(self, vc_rates: Tensor, tc_rates: Tensor, visual_strength: float, tactile_strength: float) -> bool:
         """One exploration step for one sample: create cells on strong simultaneous input, then learn.
 
         Args:
@@ -204,8 +217,11 @@ class SuperiorColliculus(nn.Module):
             tc_rates: ``(N_tc,)`` tactile-cell rates.
             visual_strength: the visual input strength (mean image brightness, ``[0, 1]``).
             tactile_strength: the tactile input strength (largest scaled proximity, ``[0, 1]``).
-            check: ``False`` skips the value check of the rates (the one check of this step: the
-                populations below do not check again), for a caller that checked their source.
+
+        A learning step that would leave a non-finite weight (from a non-finite rate, or an
+        overflowing ``lr``) is refused before any weight of the three populations moves; the
+        rates' values are not read otherwise (no host sync beyond that of the step's result).
+
         Returns:
             whether new UV, UT and MM cells were created.
         """
@@ -214,25 +230,39 @@ class SuperiorColliculus(nn.Module):
         # device, dtype and width of both before any weight moves (the visual cells learn first)
         self.unimodal_visual.synapses.check_pre(vc_rates[None], "vc_rates")
         self.unimodal_tactile.synapses.check_pre(tc_rates[None], "tc_rates")
-        if check:
-            check_finite(vc_rates, "vc_rates")
-            check_finite(tc_rates, "tc_rates")
+        inputs = (("vc_rates", vc_rates), ("tc_rates", tc_rates))
         created = False
         if (visual_strength > self.visual_threshold and tactile_strength > self.tactile_threshold
                 and vc_rates.numel() and tc_rates.numel()):
             act = self(vc_rates[None], tc_rates[None])
             if act.multimodal.shape[1] == 0 or float(act.multimodal.max()) < self.novelty_threshold:
-                self.unimodal_visual.create(vc_rates)
-                self.unimodal_tactile.create(tc_rates)
-                uv = self.unimodal_visual(vc_rates[None])[0]
-                ut = self.unimodal_tactile(tc_rates[None])[0]
-                self.multimodal.create(uv, ut)
                 created = True
-        if self.multimodal.n_cells:
-            uv = self.unimodal_visual.learn_(vc_rates[None], self.lr, check=False)
-            ut = self.unimodal_tactile.learn_(tc_rates[None], self.lr, check=False)
-            self.multimodal.learn_(uv, ut, self.lr, check=False)
-        return created
+        if not created:
+            self._learn(vc_rates, tc_rates, inputs)
+            return False
+        banks = (self.unimodal_visual.synapses, self.unimodal_tactile.synapses, self.multimodal.visual,
+                 self.multimodal.tactile)
+        with all_or_nothing(banks, inputs):  # the new cells go too if their first step is refused
+            self.unimodal_visual.create(vc_rates)
+            self.unimodal_tactile.create(tc_rates)
+            uv = self.unimodal_visual(vc_rates[None])[0]
+            ut = self.unimodal_tactile(tc_rates[None])[0]
+            self.multimodal.create(uv, ut)
+            self._learn(vc_rates, tc_rates, inputs)
+        return True
+
+    def _learn(self, vc_rates: Tensor, tc_rates: Tensor, inputs: tuple) -> None:
+        """Eq. (2) on the four synapse groups, their steps computed, checked finite at once, then written."""
+        if not self.multimodal.n_cells:
+            return
+        uv, uv_step = self.unimodal_visual._step(vc_rates[None], self.lr)
+        ut, ut_step = self.unimodal_tactile._step(tc_rates[None], self.lr)
+        _, mm_steps = self.multimodal._step(uv, ut, self.lr)
+        check_steps_finite([uv_step, ut_step, *mm_steps], "SuperiorColliculus.explore (eq. 2)", self.lr, inputs)
+        for cells, new in ((self.unimodal_visual, uv_step), (self.unimodal_tactile, ut_step)):
+            if new is not None:
+                cells.synapses._write(new)
+        self.multimodal._write(mm_steps)
 
     def extra_repr(self) -> str:
         return (f"visual_threshold={self.visual_threshold}, tactile_threshold={self.tactile_threshold}, "

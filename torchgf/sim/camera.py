@@ -28,7 +28,7 @@ from typing import Sequence
 import torch
 from torch import Tensor, nn
 
-from torchgf.functional._checks import check_finite, check_floating, check_tensor
+from torchgf._checks import check_finite, check_floating, check_tensor
 
 
 def _as_vector3(value: Sequence[float] | Tensor, name: str) -> Tensor:
@@ -96,7 +96,7 @@ def project_points(points: Tensor, intrinsic: Tensor, extrinsic: Tensor) -> Tens
 
     Returns:
         ``(..., 2)`` pixel coordinates (x = column, y = row). Points behind the camera give
-        meaningless values; check :func:`camera_depth` ``> 0`` where that can happen.
+        meaningless values; test :func:`camera_depth` ``> 0`` where that can happen.
     """
     check_tensor(points, "points", last=3, dims="(..., 3)")
     check_floating(points, "points")

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import torch
 from torch import Tensor
 
-from torchgf.functional._numbers import check_number
+from torchgf._checks import check_number
 from torchgf.vision.color import colour_band
 
 __all__ = ["MAX_RATE_HZ", "check_display", "check_multi_joint_settings", "check_world_settings", "vector", "vector3"]
