@@ -90,10 +90,15 @@ def test_resume_under_another_config_or_seed_is_refused_naming_the_keys(interrup
 
 
 def _edit(run_dir, change):
+    """Change the checkpoint and seal it again (a new content hash): what the checks after the
+    artifact's own (kind, hash, finite values) see."""
+    from torchgf.artifacts import ARTIFACT, save_artifact
+
     path = run_dir / "checkpoint.pt"
     state = torch.load(path, weights_only=True)
+    header = state.pop(ARTIFACT)
     change(state)
-    torch.save(state, path)
+    save_artifact(path, state, kind=header["kind"], key=header["key"])
 
 
 def _other_model(state):
@@ -118,6 +123,44 @@ def test_a_checkpoint_that_does_not_fit_is_refused_by_name(interrupted, tmp_path
     with pytest.raises(RunRefused, match="cannot resume from") as info:
         run_experiment(compose_cfg(BASE + ["resume=true"]), run_dir)
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def _flip_exponent_byte(path):
+    """Flip the high (sign and exponent) byte of the first float32 weight in the archive's data."""
+    state = torch.load(path, weights_only=True)
+    first = bytes(state["model"]["weight"].untyped_storage())[:64]  # the stored weights' first bytes
+    data = bytearray(path.read_bytes())
+    at = data.find(first)
+    assert at > 0 and data.find(first, at + 1) < 0
+    data[at + 3] ^= 0x40  # the exponent's top bit of the first weight: x -> about x * 2**128 or x / 2**128
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("damage", ["scaled", "nan_resealed", "exponent_byte"])
+def test_a_damaged_or_non_finite_checkpoint_is_refused_in_one_line(interrupted, tmp_path, damage):
+    """torch.load does not check the archive's CRC: the content hash in the header does."""
+    from torchgf.artifacts import ARTIFACT, save_artifact
+
+    run_dir = copy_of(interrupted, tmp_path)
+    path = run_dir / "checkpoint.pt"
+    if damage == "exponent_byte":
+        _flip_exponent_byte(path)
+        message = "does not match its SHA-256"
+    else:
+        state = torch.load(path, weights_only=True)
+        if damage == "scaled":  # edited and saved with torch.save: the header's hash is stale
+            state["model"]["weight"].mul_(1.5)
+            torch.save(state, path)
+            message = "does not match its SHA-256"
+        else:  # sealed again with a NaN weight: the hash matches, the value is refused
+            header = state.pop(ARTIFACT)
+            state["model"]["weight"][(0,) * state["model"]["weight"].ndim] = float("nan")
+            torch.save({**state, ARTIFACT: {**header, "sha256": __import__("torchgf.artifacts").artifacts.content_hash(state)}}, path)
+            message = "model.weight (1 NaN, 0 inf"
+    with pytest.raises(RunRefused, match="cannot resume from") as info:
+        run_experiment(compose_cfg(BASE + ["resume=true"]), run_dir)
+    assert message in str(info.value) and "\n" not in str(info.value)
+    assert not (run_dir / "metrics.json").exists()
 
 
 def test_a_finished_run_is_not_resumed_or_rerun(interrupted, tmp_path):

@@ -1,26 +1,26 @@
-"""The learned body schema as an artifact: every learning run saves HE (the BodySchema's
-state_dict, loadable with ``torch.load(..., weights_only=True)``, written atomically), and the
-body-schema experiments reuse it: from a given file, or from a cache keyed by a hash of
-everything the learning depends on (world, model, learning settings, seed, torchgf's version),
-so that Experiments 2 and 3 learn HE once per config instead of once per run.
+"""The learned body schema as an artifact (:mod:`torchgf.artifacts`): every learning run saves HE
+(the BodySchema's state_dict, loadable with ``torch.load(..., weights_only=True)``, written
+atomically, with its key and content hash), and the body-schema experiments reuse it: from a
+given file, or from a cache keyed by :func:`torchgf.artifacts.cache_key` of everything the
+learning depends on (world, model, learning settings, seed, torchgf's version), so that
+Experiments 2 and 3 learn HE once per config instead of once per run. A cache file of another
+key, altered, or holding a non-finite weight is ignored with one warning line and learned again;
+a given file that fails a check is refused in one line.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import logging
 from pathlib import Path
 
-import torch
-
+from torchgf.artifacts import ArtifactError, cache_file, cache_key, load_artifact, load_cached, save_artifact, save_cached
 from torchgf.experiments import jaco_protocol as P
-from torchgf.experiments.io import atomic_torch_save
 
 log = logging.getLogger("torchgf")
 
 FILE_NAME = "body_schema.pt"
+KIND = "body_schema"
 # the learning settings that change the learned (gated) HE; the comparisons and evaluations do not
 _LEARNING_KEYS = ("n_events", "p_touch", "batch_size", "touch_max_phi_deg", "touch_threshold", "false_touch_rate")
 # the model's settings that only read the learned HE (denoising, mask, TE, TH) and leave it as it was learned:
@@ -43,38 +43,50 @@ def learning_key(cfg, seed: int) -> str:
     vision = getattr(cfg, "vision", None)  # the locator finds the touched target HE learns to predict
     record = {"world": _plain(cfg.world), "model": model, "seed": int(seed), "torchgf": __version__,
               "learning": {k: learning[k] for k in _LEARNING_KEYS}, "vision": None if vision is None else _plain(vision)}
-    text = json.dumps(record, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
+    return cache_key(KIND, record)
+
+
+def body_schema_payload(learned: dict) -> dict:
+    """What is saved of the gated model of ``learned`` (a :func:`jaco_protocol.learn_body_schema`
+    dict): ``{"state_dict", "n_taxels", "height", "width", "touch_events", "false_touch_rate"}``."""
+    model = learned["model"]
+    return {"state_dict": model.state_dict(), "n_taxels": model.n_taxels, "height": model.height,
+            "width": model.width, "touch_events": int(learned["touch_events"]),
+            "false_touch_rate": learned.get("false_touch_rate")}
 
 
 def save_body_schema(path: str | Path, learned: dict, key: str) -> Path:
-    """Save the gated model of ``learned`` (a :func:`jaco_protocol.learn_body_schema` dict):
-    ``{"state_dict", "key", "n_taxels", "height", "width", "touch_events", "false_touch_rate"}``."""
-    model = learned["model"]
-    state = {"state_dict": model.state_dict(), "key": key, "n_taxels": model.n_taxels, "height": model.height,
-             "width": model.width, "touch_events": int(learned["touch_events"]),
-             "false_touch_rate": learned.get("false_touch_rate")}
-    return atomic_torch_save(state, path)
+    """Save :func:`body_schema_payload` of ``learned`` with its ``key`` (an artifact)."""
+    return save_artifact(path, body_schema_payload(learned), kind=KIND, key=key)
 
 
-def load_body_schema(path: str | Path, model) -> dict:
-    """Load a saved body schema into ``model`` (built for the same world); returns the saved record.
-    A file of another size or a foreign object is refused by name."""
-    path = Path(path).expanduser()
-    try:
-        state = torch.load(path, map_location=model.motor.centers.device, weights_only=True)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"body_schema={str(path)!r}: no such file (a body_schema.pt written by a learning run)") from None
-    except Exception as exc:
-        raise ValueError(f"body_schema={str(path)!r} is not a saved body schema: {exc}") from exc
-    if not isinstance(state, dict) or "state_dict" not in state:
-        raise ValueError(f"body_schema={str(path)!r} is not a saved body schema (no 'state_dict' in it)")
+def apply_body_schema(state: dict, model, source: str) -> dict:
+    """Load a saved body schema's ``state`` into ``model`` (built for the same world); returns
+    ``state``. A record of another size is refused by name (``source``)."""
+    if "state_dict" not in state:
+        raise ArtifactError(f"{source} is not a saved body schema (no 'state_dict' in it)")
     sizes = tuple(state.get(k) for k in ("n_taxels", "height", "width"))
     if sizes != (model.n_taxels, model.height, model.width):
-        raise ValueError(f"body_schema={str(path)!r} was learned for (taxels, height, width) = {sizes}, "
-                         f"this world has {(model.n_taxels, model.height, model.width)}")
-    model.load_state_dict(state["state_dict"])
+        raise ArtifactError(f"{source} was learned for (taxels, height, width) = {sizes}, "
+                            f"this world has {(model.n_taxels, model.height, model.width)}")
+    try:
+        model.load_state_dict(state["state_dict"])
+    except (RuntimeError, KeyError, TypeError) as exc:
+        first = str(exc).strip().splitlines()
+        raise ArtifactError(f"{source} does not fit this model: {first[0] if first else type(exc).__name__}") from None
     return state
+
+
+def load_body_schema(path: str | Path, model, key: str | None = None) -> dict:
+    """Load a saved body schema into ``model`` (built for the same world); returns the saved record.
+    A missing file, a file that fails the artifact's checks (:func:`torchgf.artifacts.load_artifact`)
+    or one of another size is refused in one line; one learned for another config than ``key``
+    is used, with a warning naming it."""
+    state, header = load_artifact(path, kind=KIND, name="body_schema", map_location=model.motor.centers.device)
+    if key is not None and header["key"] != key:
+        log.warning("body_schema=%r was learned for another config than this run's (key %s, this run's %s): "
+                    "using it as given", str(path), header["key"], key)
+    return apply_body_schema(state, model, f"body_schema={str(path)!r}")
 
 
 def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angles_deg=(), *, body_schema=None,
@@ -88,22 +100,35 @@ def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angl
     here, and {angle: true skin silhouette}).
     """
     key = learning_key(cfg, seed)
-    cached = Path(cache_dir).expanduser() / f"{key}.pt" if cache_dir else None
-    source = body_schema if body_schema else (cached if cached is not None and cached.is_file() and not always_learn else None)
+    cached = cache_file(cache_dir, key) if cache_dir else None
+    state = source = None
+    if body_schema:
+        source = body_schema
+    elif cached is not None and not always_learn:
+        state = load_cached(cached, kind=KIND, key=key)
+        source = cached if state is not None else None
     if source is None:
         learned, truths = P.learn_in_world(world, cfg, seed, device, extra_angles_deg)
-        if cached is not None:
-            save_body_schema(cached, learned, key)
     else:
         angles = sorted({float(a) for a in cfg.learning.eval_angles_deg} | {float(a) for a in extra_angles_deg})
         truths = P.true_skin_silhouettes(world, angles)
         model = P.make_model(cfg.model, world, cfg.learning, device)
-        state = load_body_schema(source, model)
+        if state is None:
+            state = load_body_schema(source, model, key)
+        else:
+            try:
+                apply_body_schema(state, model, f"the cached body schema {source}")
+            except ArtifactError as exc:  # a cache of this key that no longer fits: learn again
+                log.warning("ignored a cached body schema: %s; rebuilding it", exc)
+                return learned_body_schema(world, cfg, seed, device, run_dir, extra_angles_deg, cache_dir=cache_dir,
+                                           always_learn=True)
         log.info("body schema loaded from %s (not learned again)", source)
         eval_truths = {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg}
         learned = {"model": model, "curves": None, "final_iou": {"touch_gated": P.schema_iou(model, eval_truths)},
                    "touch_events": state.get("touch_events"), "false_touch_rate": state.get("false_touch_rate")}
-    save_body_schema(Path(run_dir) / FILE_NAME, learned, key)
+    save_body_schema(Path(run_dir) / FILE_NAME, learned, key)  # the run's own copy first: a cache may fail
+    if source is None and cached is not None:
+        save_cached(cached, body_schema_payload(learned), kind=KIND, key=key)
     world.hide_target()
     world.reseed(seed)
     return learned, truths

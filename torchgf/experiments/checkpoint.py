@@ -10,6 +10,10 @@ refuses, in one line, a checkpoint of another identity or version (naming the di
 one whose step lies outside the schedule, one missing an entry or holding an entry of the wrong
 type; :meth:`restore` refuses a state_dict that does not fit, naming the entry. Otherwise the
 loop restarts after the last saved step and ends with the same metrics as an uninterrupted run.
+
+A checkpoint is an artifact (:mod:`torchgf.artifacts`): its header holds the key of the run's
+identity and the SHA-256 of its content, so a damaged or edited checkpoint (a flipped byte, a
+scaled weight) or one holding a NaN is refused in one line before anything is restored from it.
 """
 
 from __future__ import annotations
@@ -20,12 +24,13 @@ from typing import Any, Mapping
 
 import torch
 
-from torchgf.experiments.io import atomic_torch_save
+from torchgf.artifacts import ArtifactError, cache_key, load_artifact, save_artifact
 from torchgf.experiments.run_folder import RunRefused, identity_difference
 
 log = logging.getLogger("torchgf")
 
-FORMAT = 1  # bumped when the recorded fields change
+FORMAT = 2  # bumped when the recorded fields change (2: an artifact with its key and content hash)
+KIND = "checkpoint"
 _RESERVED = ("format", "identity", "torchgf_version", "step", "total_steps")
 
 
@@ -72,11 +77,10 @@ class Checkpoint:
         if not self.resume or not self.path.is_file():
             return None
         try:
-            state = torch.load(self.path, map_location="cpu", weights_only=True)
-        except Exception as exc:  # a checkpoint from elsewhere, or a foreign object in it
-            raise self._refuse(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
-        if not isinstance(state, dict):
-            raise self._refuse(f"it holds a {type(state).__name__}, not a checkpoint's dict")
+            state, _ = load_artifact(self.path, kind=KIND)
+        except (ArtifactError, OSError) as exc:  # a checkpoint from elsewhere, damaged, edited or not finite
+            why = str(exc).removeprefix(str(self.path)).lstrip(": ")
+            raise self._refuse(why if why.startswith(("its ", "state")) else f"it {why}") from None
         missing = [k for k in _RESERVED if k not in state]
         if missing:
             raise self._refuse(f"it lacks {', '.join(missing)} (not a checkpoint of this torchgf)")
@@ -120,7 +124,7 @@ class Checkpoint:
             raise ValueError(f"checkpoint state may not use the reserved keys {clash}")
         record = {"format": FORMAT, "identity": self.identity, "torchgf_version": _version(),
                   "step": int(step), "total_steps": self.total_steps}
-        atomic_torch_save({**record, **state}, self.path)
+        save_artifact(self.path, {**record, **state}, kind=KIND, key=cache_key(KIND, self.identity))
         return True
 
     def remove(self) -> None:

@@ -30,13 +30,18 @@ from hydra_zen import builds, instantiate
 from tqdm import tqdm
 
 from torchgf.experiments import jaco_protocol as P
-from torchgf.experiments.io import atomic_savefig, atomic_torch_save
+from torchgf.artifacts import cache_key, save_artifact
+from torchgf.experiments.io import atomic_savefig
 from torchgf.experiments.metrics import iou
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.sim.multi_joint_world import MultiJointWorld
 
 # which joints each part's place in the image depends on: the joints before it
 PART_JOINTS = {"upper_arm": (0,), "forearm": (0, 1), "hand": (0, 1, 2)}
+
+#: The learned body schema's artifact (:mod:`torchgf.artifacts`), which ``exp5_tool_use`` loads.
+KIND = "multi_joint_body_schema"
+FILE_NAME = "body_schema.pt"
 
 WorldConfig = builds(MultiJointWorld, populate_full_signature=True, zen_exclude=("seed",))
 ModelConfig = builds(MultiJointBodySchema, populate_full_signature=True, zen_partial=True,
@@ -68,6 +73,30 @@ def make_model(cfg: Config, world: MultiJointWorld, device) -> MultiJointBodySch
     threshold = max(skin.touch_threshold(cfg.false_touch_rate) for skin in world.skins.values())
     return instantiate(cfg.model)(parts, world.height, world.width, joint_ranges_deg=world.joint_ranges_deg,
                                   touch_threshold=threshold, device=device)
+
+
+def learning_key(cfg, seed: int, procedure: str = "exp4_multi_joint") -> str:
+    """The cache key of a learned three-joint body schema: the world, the model, the learning
+    stream's settings, the seed, torchgf's version, and the ``procedure`` that learned it."""
+    from omegaconf import OmegaConf
+
+    from torchgf import __version__
+
+    def plain(node):
+        return OmegaConf.to_container(node if OmegaConf.is_config(node) else OmegaConf.structured(node), resolve=True)
+
+    record = {"world": plain(cfg.world), "model": plain(cfg.model), "n_events": cfg.n_events,
+              "batch_size": cfg.batch_size, "false_touch_rate": cfg.false_touch_rate,
+              "units_by_image_speed": cfg.units_by_image_speed, "seed": int(seed), "torchgf": __version__,
+              "procedure": procedure}
+    return cache_key(KIND, record)
+
+
+def body_schema_payload(model: MultiJointBodySchema, world: MultiJointWorld, touch_events: int | None) -> dict:
+    """What is saved of a learned three-joint body schema: its state_dict, the parts' taxel
+    ranges, the image size and the touch events it learned from."""
+    return {"state_dict": model.state_dict(), "parts": {n: [sl.start, sl.stop] for n, sl in world.parts.items()},
+            "height": model.height, "width": model.width, "touch_events": touch_events}
 
 
 def _check(cfg: Config) -> None:
@@ -196,9 +225,8 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         oracle = oracle_ious(world, model, eval_poses, truths, device)
 
         learned = learn(cfg, world, model, generator, poses, truths, device)
-        atomic_torch_save({"state_dict": model.state_dict(), "parts": {n: [sl.start, sl.stop] for n, sl in world.parts.items()},
-                           "height": model.height, "width": model.width, "touch_events": learned["touch_events"]},
-                          Path(run_dir) / "body_schema.pt")
+        save_artifact(Path(run_dir) / FILE_NAME, body_schema_payload(model, world, learned["touch_events"]), kind=KIND,
+                      key=learning_key(cfg, seed))
         final = part_ious(model, poses, truths)
 
         shown = poses[:cfg.n_figure_poses]

@@ -15,8 +15,6 @@ and ``separate`` (a tool map of its own).
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import time
 from dataclasses import dataclass, field
@@ -25,11 +23,11 @@ from typing import Any, Optional
 
 import torch
 from hydra_zen import instantiate
-from omegaconf import OmegaConf
 
 from torchgf.experiments import exp4_multi_joint as exp4
 from torchgf.experiments import tool_use as U
-from torchgf.experiments.io import atomic_savefig, atomic_torch_save
+from torchgf.artifacts import ArtifactError, cache_file, load_artifact, load_cached, save_artifact, save_cached
+from torchgf.experiments.io import atomic_savefig
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 
 log = logging.getLogger("torchgf")
@@ -57,41 +55,55 @@ class Config:
     reach_fraction: float = 0.9  # the target: the field reaches within 0.1 L of the tip
 
 
-def _plain(node) -> dict:
-    return OmegaConf.to_container(node if OmegaConf.is_config(node) else OmegaConf.structured(node), resolve=True)
-
-
 def _key(cfg, seed: int) -> str:
-    """A hex digest of what the learned body schema depends on."""
-    from torchgf import __version__
+    """The cache key (:func:`torchgf.artifacts.cache_key`) of what the learned body schema depends on."""
+    return exp4.learning_key(cfg, seed, procedure="exp5_tool_use")
 
-    record = {"world": _plain(cfg.world), "model": _plain(cfg.model), "n_events": cfg.n_events, "batch_size": cfg.batch_size,
-              "false_touch_rate": cfg.false_touch_rate,
-              "units_by_image_speed": cfg.units_by_image_speed, "seed": int(seed), "torchgf": __version__}
-    return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:20]
+
+def _apply(model, state: dict, source: str) -> None:
+    try:
+        model.load_state_dict(state["state_dict"])
+    except (RuntimeError, KeyError, TypeError) as exc:
+        first = str(exc).strip().splitlines()
+        raise ArtifactError(f"{source} does not fit this model: {first[0] if first else type(exc).__name__}") from None
 
 
 def body_schema(cfg, world, seed: int, device, run_dir: Path) -> tuple[MultiJointBodySchema, str]:
-    """The learned body schema: from ``cfg.body_schema``, from the cache, or learned here."""
+    """The learned body schema: from ``cfg.body_schema`` (refused in one line if it fails a check,
+    used with a warning if it was learned for another config), from the cache (ignored with a
+    warning if it fails a check), or learned here; saved into ``run_dir`` before the cache."""
     model = exp4.make_model(cfg, world, device)
     key = _key(cfg, seed)
-    cached = Path(cfg.cache_dir).expanduser() / f"{key}.pt" if cfg.cache_dir else None
-    source = Path(cfg.body_schema).expanduser() if cfg.body_schema else (cached if cached is not None and cached.is_file() else None)
-    if source is not None:
-        try:
-            state = torch.load(source, map_location=device, weights_only=True)
-            model.load_state_dict(state["state_dict"] if "state_dict" in state else state)
-        except FileNotFoundError:
-            raise FileNotFoundError(f"body_schema={str(source)!r}: no such file") from None
+    cached = cache_file(cfg.cache_dir, key) if cfg.cache_dir else None
+    state = None
+    if cfg.body_schema:
+        source = Path(cfg.body_schema).expanduser()
+        state, header = load_artifact(source, kind=exp4.KIND, name="experiment.body_schema", map_location=device)
+        if header["key"] != key:
+            log.warning("experiment.body_schema=%r was learned for another config than this run's (key %s, this "
+                        "run's %s): using it as given", str(source), header["key"], key)
+        _apply(model, state, f"experiment.body_schema={str(source)!r}")
+    elif cached is not None:
+        state = load_cached(cached, kind=exp4.KIND, key=key, map_location=device)
+        source = cached
+        if state is not None:
+            try:
+                _apply(model, state, f"the cached body schema {cached}")
+            except ArtifactError as exc:
+                log.warning("ignored a cached body schema: %s; rebuilding it", exc)
+                state = None
+                model = exp4.make_model(cfg, world, device)
+    if state is not None:
         origin = f"loaded from {source}"
     else:
         generator = torch.Generator().manual_seed(seed)
         rows = U.touch_events(world, cfg.n_events, generator)
         U.learn_from(U.teacher(model), rows, cfg.batch_size, device)
         origin = f"learned from {cfg.n_events} touch events"
-        if cached is not None:
-            atomic_torch_save({"state_dict": model.state_dict(), "key": key}, cached)
-    atomic_torch_save({"state_dict": model.state_dict(), "key": key}, Path(run_dir) / "body_schema.pt")
+    payload = exp4.body_schema_payload(model, world, touch_events=None)
+    save_artifact(Path(run_dir) / exp4.FILE_NAME, payload, kind=exp4.KIND, key=key)
+    if state is None and cached is not None:
+        save_cached(cached, payload, kind=exp4.KIND, key=key)
     log.info("body schema %s", origin)
     return model, origin
 

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import json
 import math
 import sys
 from pathlib import Path
@@ -38,7 +37,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from torchgf._io import atomic_torch_save
+from torchgf.artifacts import cache_key, load_cached, save_cached
 from torchgf.sim.recording import recording_header
 
 __all__ = ["CHUNK", "cache_path", "collect", "load_cache", "save_cache"]
@@ -48,6 +47,7 @@ __all__ = ["CHUNK", "cache_path", "collect", "load_cache", "save_cache"]
 CHUNK = 256
 #: Bumped when the layout of a cached stream changes.
 CACHE_VERSION = 1
+KIND = "sensed_stream"
 #: The modules whose code computes a sensed stream (their source is part of the cache key).
 _SOURCES = ("torchgf.sim.khepera_world", "torchgf.sim.khepera_readings", "torchgf.sim.image_sensor",
             "torchgf.robots.khepera", "torchgf.vision.gabor", "torchgf.functional.sensory_cells", __name__)
@@ -146,22 +146,21 @@ def cache_path(recording: str | Path, *, seed: int, settings: dict, model) -> Pa
            "image_features": model.view_cells.n_inputs, "dtype": str(model.gabor.kernels.dtype),
            "place_sigma": model.path_integration.sigma,
            "place_creation_threshold": model.path_integration.creation_threshold, "sources": _source_digest()}
-    name = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:32]
-    return Path(f"{recording}.sensed") / f"{name}.pt"
+    return Path(f"{recording}.sensed") / f"{cache_key(KIND, key)}.pt"
 
 
-def save_cache(path: Path, stream: dict) -> Path:
-    """Write ``stream`` to ``path`` atomically."""
-    return atomic_torch_save({"version": CACHE_VERSION, "stream": stream}, path)
+def save_cache(path: Path, stream: dict) -> bool:
+    """Write ``stream`` to ``path`` atomically, keyed by the file's name (:func:`cache_path`); a
+    cache that cannot be written is left out with a warning (returns False)."""
+    return save_cached(path, {"version": CACHE_VERSION, "stream": stream}, kind=KIND, key=Path(path).stem)
 
 
 def load_cache(path: Path) -> dict | None:
-    """The cached stream at ``path``, or None when there is none (or it cannot be read: it is then
-    sensed again and rewritten)."""
-    if not path.is_file():
+    """The cached stream at ``path``, or None when there is none (or it fails a check of
+    :func:`torchgf.artifacts.load_artifact`: it is then sensed again and rewritten)."""
+    data = load_cached(path, kind=KIND, key=Path(path).stem)
+    if data is None:
         return None
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception:  # a damaged cache is not an error: the stream is sensed again
+    if data.get("version") != CACHE_VERSION or not isinstance(data.get("stream"), dict):
         return None
-    return data["stream"] if isinstance(data, dict) and data.get("version") == CACHE_VERSION else None
+    return data["stream"]

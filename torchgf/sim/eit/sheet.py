@@ -11,15 +11,16 @@ is symmetric under both of the sheet's mirror axes), numbered counter-clockwise.
 adjacent-measurement protocol's reference voltages and Jacobian on the empty (unit-conductivity)
 sheet, and the one-step Gauss-Newton reconstruction matrix (pyeit's ``JAC``, Kotre's
 regularisation ``lambda * diag(J^T J)^p``). :func:`load_sheet_model` returns it from the cache
-(``$XDG_CACHE_HOME/torchgf/eit`` or ``~/.cache/torchgf/eit``), keyed by a hash of every setting
-that shapes it and the pyeit version, validated on load and rebuilt (with a warning) if the file
-is corrupt or belongs to other settings. pyeit is imported only here, and only to build.
+(``$XDG_CACHE_HOME/torchgf/eit`` or ``~/.cache/torchgf/eit``), keyed by
+:func:`torchgf.artifacts.cache_key` of every setting that shapes it and the pyeit version; the
+file is an artifact (its key and the SHA-256 of its content in its header), verified on load and
+rebuilt (with one warning) if it is corrupt, altered, not finite or belongs to other settings.
+pyeit is imported only here, and only to build.
 """
 
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import math
 import os
@@ -30,6 +31,7 @@ import torch
 from torch import Tensor
 
 FORMAT_VERSION = 1
+KIND = "eit_sheet"
 FIELDS = ("nodes", "elements", "electrodes", "sensitivity", "reference_voltages", "reconstruction")
 
 
@@ -136,8 +138,11 @@ def default_cache_dir() -> Path:
 
 
 def cache_path(key: str, cache_dir: str | os.PathLike | None = None) -> Path:
-    digest = hashlib.sha256(key.encode()).hexdigest()[:20]
-    return Path(cache_dir if cache_dir is not None else default_cache_dir()) / f"sheet_{digest}.pt"
+    """The cache file of the settings ``key`` (:func:`settings_key`)."""
+    from torchgf.artifacts import cache_file, cache_key
+
+    return cache_file(cache_dir if cache_dir is not None else default_cache_dir(), cache_key(KIND, {"settings": key}),
+                      prefix="sheet_")
 
 
 def validate_sheet_model(data: object, key: str, electrodes: int) -> str | None:
@@ -174,24 +179,24 @@ def load_sheet_model(width: float, length: float, electrodes: int, mesh_size: fl
                      prior_exponent: float, cache_dir: str | os.PathLike | None = None) -> dict[str, Tensor]:
     """The sheet model of :func:`build_sheet_model`, from the cache if a valid file is there, else
     built and written to it atomically (a corrupt or foreign file is rebuilt, with a warning)."""
+    from torchgf.artifacts import ArtifactError, load_artifact, save_cached
+
     key = settings_key(width, length, electrodes, mesh_size, regularisation, prior_exponent)
     path = cache_path(key, cache_dir)
-    if path.exists():
+    artifact_key = path.stem.removeprefix("sheet_")
+    if os.path.lexists(path):
         try:
-            data = torch.load(path, map_location="cpu", weights_only=True)
+            data = load_artifact(path, kind=KIND, key=artifact_key)[0]
             problem = validate_sheet_model(data, key, electrodes)
-        except Exception as error:  # a truncated or foreign file: torch.load's errors vary by damage
-            problem = f"it cannot be read ({type(error).__name__}: {error})"
+        except (ArtifactError, OSError) as error:  # truncated, foreign, altered, not finite, another key
+            problem = str(error).removeprefix(str(path)).lstrip(": ")
         if problem is None:
             return {name: data[name] for name in FIELDS}
         warnings.warn(f"the EIT sheet cache {path} is unusable ({problem}); rebuilding it", RuntimeWarning, stacklevel=3)
     model = build_sheet_model(width, length, electrodes, mesh_size, regularisation, prior_exponent)
-    from torchgf._io import atomic_torch_save
-
-    try:
-        atomic_torch_save({"key": key, **model}, path)
-    except OSError as error:  # a read-only or missing home: the model is built, only not kept
-        warnings.warn(f"could not write the EIT sheet cache {path} ({error}); it will be rebuilt next time", RuntimeWarning, stacklevel=3)
+    # a read-only or missing home: the model is built, only not kept
+    save_cached(path, {"key": key, **model}, kind=KIND, key=artifact_key,
+                warn=lambda message: warnings.warn(f"{message} (the EIT sheet)", RuntimeWarning, stacklevel=4))
     return model
 
 
