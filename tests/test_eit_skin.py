@@ -307,7 +307,8 @@ class TestCache:
             paths.add(sheet.cache_path(sheet.settings_key(**{**base, name: value})))
         assert len(paths) == 7
 
-    @pytest.mark.parametrize("damage", ["truncated", "other settings", "not a dict", "bad shapes", "nan"])
+    @pytest.mark.parametrize("damage", ["truncated", "other settings", "not a dict", "bad shapes", "nan", "scaled",
+                                        "copied from other settings"])
     def test_unusable_cache_is_rebuilt_with_a_warning(self, tmp_path, cache_dir, damage, monkeypatch):
         key = sheet.settings_key(2 * math.pi * SKIN_RADIUS, 0.32, 16, MESH, 0.01, 0.5)
         good = torch.load(sheet.cache_path(key, cache_dir), weights_only=True)
@@ -317,8 +318,17 @@ class TestCache:
         else:
             bad = {"other settings": {**good, "key": key.replace("0.03", "0.031")}, "not a dict": [1, 2],
                    "bad shapes": {**good, "sensitivity": good["sensitivity"][:-1]},
-                   "nan": {**good, "reconstruction": good["reconstruction"] * float("nan")}}[damage]
-            torch.save(bad, path)
+                   "nan": {**good, "reconstruction": good["reconstruction"] * float("nan")},
+                   "scaled": {**good, "reconstruction": good["reconstruction"] * 1.5},  # finite, right shapes
+                   "copied from other settings": None}[damage]
+            if bad is None:  # a valid cache file of other settings, copied over this one's name
+                from torchgf.artifacts import save_artifact
+
+                other = sheet.settings_key(2 * math.pi * SKIN_RADIUS, 0.32, 16, MESH, 0.02, 0.5)
+                save_artifact(path, {**{n: good[n] for n in sheet.FIELDS}, "key": other}, kind=sheet.KIND,
+                              key=sheet.cache_path(other).stem.removeprefix("sheet_"))
+            else:
+                torch.save(bad, path)
         builds = []
         monkeypatch.setattr(sheet, "build_sheet_model", lambda *a: builds.append(a) or {n: good[n] for n in sheet.FIELDS})
         with pytest.warns(RuntimeWarning, match="unusable"):
