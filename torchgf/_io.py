@@ -14,7 +14,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["atomic_path", "atomic_save", "atomic_savefig", "atomic_torch_save", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_save", "atomic_savefig", "atomic_torch_save", "atomic_write_text",
+           "check_readable_file", "check_writable_file", "check_writable_folder", "same_file"]
 
 
 @contextlib.contextmanager
@@ -69,3 +70,66 @@ def atomic_torch_save(obj: Any, path: str | os.PathLike) -> Path:
     import torch
 
     return atomic_save(path, lambda tmp: torch.save(obj, tmp))
+
+
+def _nearest_existing(path: Path) -> Path:
+    for candidate in (path, *path.parents):
+        if os.path.lexists(candidate):
+            return candidate
+    return Path(".")
+
+
+def check_writable_folder(path: str | os.PathLike, name: str) -> Path:
+    """``path`` (``~`` expanded) if it is a folder that can be written, or one that can be made
+    (its nearest existing ancestor is a writable folder); else ``ValueError`` naming ``name``.
+    Nothing is created."""
+    path = Path(path).expanduser()
+    existing = _nearest_existing(path)
+    if not existing.is_dir():
+        what = "is not a folder" if existing == path else f"cannot be made: {existing} is not a folder"
+        raise ValueError(f"{name} {str(path)!r} {what}")
+    try:  # a probe, not os.access: root passes os.access everywhere, and /proc or a read-only mount refuse writes
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        what = "is not writable" if existing == path else f"cannot be made: {existing} is not writable"
+        raise ValueError(f"{name} {str(path)!r} {what} ({exc.strerror or exc})") from None
+    return path
+
+
+def check_writable_file(path: str | os.PathLike, name: str, *, overwrite: bool = True) -> Path:
+    """``path`` if a file can be written there (atomically: its folder is writable); an existing
+    folder, a non-regular file, or (``overwrite=False``) an existing file is refused by ``name``."""
+    path = Path(path).expanduser()
+    if os.path.lexists(path):
+        if path.is_dir():
+            raise ValueError(f"{name} {str(path)!r} is a folder, not a file")
+        if not path.is_file():
+            raise ValueError(f"{name} {str(path)!r} exists and is not a regular file")
+        if not overwrite:
+            raise FileExistsError(f"{name} {str(path)!r} exists")
+    check_writable_folder(path.parent, f"the folder of {name}")
+    return path
+
+
+def check_readable_file(path: str | os.PathLike, name: str) -> Path:
+    """``path`` if it is an existing regular file that can be read, else a one-line error naming ``name``."""
+    path = Path(path).expanduser()
+    if not os.path.lexists(path) or (path.is_symlink() and not path.exists()):
+        raise FileNotFoundError(f"{name} {str(path)!r}: no such file")
+    if not path.is_file():
+        raise ValueError(f"{name} {str(path)!r} is not a regular file")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"{name} {str(path)!r} is not readable")
+    return path
+
+
+def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """Whether ``a`` and ``b`` name the same file (after ``~``, links and ``..``; an existing pair by inode)."""
+    pa, pb = Path(a).expanduser(), Path(b).expanduser()
+    try:
+        if pa.exists() and pb.exists():
+            return os.path.samefile(pa, pb)
+    except OSError:
+        pass
+    return pa.resolve() == pb.resolve()

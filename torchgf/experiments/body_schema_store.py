@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from pathlib import Path
 
 from torchgf.artifacts import ArtifactError, cache_file, cache_key, load_artifact, load_cached, save_artifact, save_cached
@@ -132,6 +133,45 @@ def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angl
     world.hide_target()
     world.reseed(seed)
     return learned, truths
+
+
+def check_config(cfg, run_dir: Path | None = None, *, learning_only: bool = False) -> None:
+    """Refuse a bad body-schema experiment config (Experiments 1-3) before the run starts: the
+    learning settings by name, the world built (and closed), the model built for it on the
+    ``meta`` device, the target locator run on a blank image, the touchable taxels found, and the
+    paths (``body_schema`` a readable file outside the run folder, ``cache_dir`` writable)."""
+    import torch
+
+    from torchgf.experiments.config_checks import (built, check_cache_dir, check_fraction, check_input_file,
+                                                   check_ints, check_numbers)
+
+    learning = cfg.learning
+    prefix = "experiment.learning."
+    check_ints(learning, ("n_events", "batch_size", "eval_every"), prefix=prefix)
+    check_fraction(learning, ("p_touch",), prefix=prefix)
+    check_numbers(learning, ("false_touch_rate",), low=0.0, high=1.0, low_open=True, prefix=prefix)
+    check_numbers(learning, ("touch_max_phi_deg",), low=0.0, high=180.0, low_open=True, prefix=prefix)
+    check_numbers(learning, ("factored_lr",), low=0.0, low_open=True, prefix=prefix)
+    if learning.touch_threshold is not None:
+        check_numbers(learning, ("touch_threshold",), low=0.0, low_open=True, prefix=prefix)
+    for name in ("eval_angles_deg", "ungated_lrs"):
+        values = list(getattr(learning, name))
+        if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
+            raise ValueError(f"{prefix}{name} must be a non-empty list of finite numbers, got {values!r}")
+    if min(learning.ungated_lrs) <= 0:
+        raise ValueError(f"{prefix}ungated_lrs must be learning rates > 0, got {list(learning.ungated_lrs)!r}")
+    check_cache_dir(cfg.cache_dir, "experiment.cache_dir")
+    if not learning_only:
+        check_input_file(getattr(cfg, "body_schema", None), "experiment.body_schema", run_dir)
+    world = built("experiment.world", P.make_world, cfg.world, 0)
+    try:
+        built("experiment.model", P.make_model, cfg.model, world, learning, torch.device("meta"))
+        built("experiment.learning.touch_max_phi_deg", P.touchable_taxels, world, learning.touch_max_phi_deg)
+        height, width = world.image_size
+        locate = built("experiment.vision", P.make_locator, cfg.vision)
+        built("experiment.vision", locate, torch.zeros(height, width, 3, dtype=torch.uint8), world.target_colour)
+    finally:
+        world.close()
 
 
 def refuse_resume(name: str, checkpoint) -> None:

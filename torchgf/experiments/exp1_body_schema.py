@@ -44,6 +44,17 @@ class Config:
     iou_level: float = 0.7
 
 
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts (:func:`body_schema_store.check_config`)."""
+    from torchgf.experiments.config_checks import check_ints, check_numbers
+
+    store.check_config(cfg, run_dir, learning_only=True)
+    check_ints(cfg, ("map_step_px",))
+    check_numbers(cfg, ("iou_level",), low=0.0, high=1.0, low_open=True)
+    if not cfg.angles_deg:
+        raise ValueError("experiment.angles_deg must name at least one arm angle")
+
+
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     from torchgf.plotting import body_schema as plots
 

@@ -67,6 +67,18 @@ def sweep_metrics(name: str, angles, r: P.TargetReading) -> dict:
     return out
 
 
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts (:func:`body_schema_store.check_config`)."""
+    from torchgf.experiments.config_checks import check_numbers
+
+    store.check_config(cfg, run_dir)
+    check_numbers(cfg, ("sweep_step_deg",), low=0.0, high=100.0, low_open=True)
+    if not cfg.targets:
+        raise ValueError("experiment.targets must name at least one target")
+    for t in cfg.targets:
+        t if isinstance(t, PolarTarget) else PolarTarget(**t)
+
+
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     from torchgf.plotting import body_schema as plots
 

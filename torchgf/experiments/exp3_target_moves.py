@@ -62,6 +62,18 @@ def path_points(world, path: TargetPath, arm_angle_deg: float, steps: int) -> to
     return start[None] * (1 - t) + end[None] * t
 
 
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts (:func:`body_schema_store.check_config`)."""
+    from torchgf.experiments.config_checks import check_ints
+
+    store.check_config(cfg, run_dir)
+    check_ints(cfg, ("steps",), low=2)
+    if not cfg.paths:
+        raise ValueError("experiment.paths must hold at least one path")
+    for t in cfg.paths:
+        t if isinstance(t, TargetPath) else TargetPath(**t)
+
+
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device, checkpoint: Checkpoint | None = None) -> dict:
     from torchgf.plotting import body_schema as plots
 

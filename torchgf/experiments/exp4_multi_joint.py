@@ -110,6 +110,27 @@ def _check(cfg: Config) -> None:
         raise ValueError(f"experiment.iou_level must lie in (0, 1], got {cfg.iou_level}")
 
 
+def check_world_and_model(cfg, make_model_for=None) -> None:
+    """Build the world of ``cfg.world`` (and close it) and the model for it on the ``meta`` device:
+    a bad world or model setting is refused by the node's name before the run starts."""
+    from torchgf.experiments.config_checks import built
+
+    world = built("experiment.world", instantiate, cfg.world, seed=0)
+    try:
+        built("experiment.model", make_model_for or make_model, cfg, world, torch.device("meta"))
+    finally:
+        world.close()
+
+
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts: the settings by name, the world and the model built."""
+    from torchgf.experiments.config_checks import check_numbers
+
+    _check(cfg)
+    check_numbers(cfg, ("false_touch_rate",), low=0.0, high=1.0, low_open=True)
+    check_world_and_model(cfg)
+
+
 def part_ious(model: MultiJointBodySchema, poses: torch.Tensor, truths: dict[str, torch.Tensor]) -> dict[str, list[float]]:
     """IoU of each part's denoised body schema with its true silhouette at each pose."""
     out = {}

@@ -108,16 +108,33 @@ def body_schema(cfg, world, seed: int, device, run_dir: Path) -> tuple[MultiJoin
     return model, origin
 
 
+def _check_settings(cfg: Config) -> None:
+    from torchgf.experiments.config_checks import check_ints, check_numbers
+
+    unknown = [v for v in cfg.tool_maps if v not in U.TOOL_MAPS]
+    if unknown or not cfg.tool_maps:
+        raise ValueError(f"experiment.tool_maps must be a non-empty list of {U.TOOL_MAPS}, got {list(cfg.tool_maps)}")
+    check_ints(cfg, ("n_events", "n_tool_touches", "n_bare_touches", "eval_every", "n_eval_poses", "batch_size"))
+    check_numbers(cfg, ("false_touch_rate", "level", "reach_fraction"), low=0.0, high=1.0, low_open=True)
+    check_numbers(cfg, ("tool_length_m",), low=0.0, high=2.0, low_open=True)
+
+
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts: the settings by name, the paths (``body_schema``
+    a readable file outside the run folder, ``cache_dir`` writable), the world and the model built."""
+    from torchgf.experiments.config_checks import check_cache_dir, check_input_file
+
+    _check_settings(cfg)
+    check_cache_dir(cfg.cache_dir, "experiment.cache_dir")
+    check_input_file(cfg.body_schema, "experiment.body_schema", run_dir)
+    exp4.check_world_and_model(cfg)
+
+
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     from torchgf.plotting import tool_use as plots
 
     started = time.monotonic()
-    unknown = [v for v in cfg.tool_maps if v not in U.TOOL_MAPS]
-    if unknown or not cfg.tool_maps:
-        raise ValueError(f"tool_maps must be a non-empty list of {U.TOOL_MAPS}, got {list(cfg.tool_maps)}")
-    for name in ("n_tool_touches", "n_bare_touches", "eval_every", "n_eval_poses", "batch_size"):
-        if int(getattr(cfg, name)) < 1:
-            raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
+    _check_settings(cfg)
     world = instantiate(cfg.world, seed=seed)
     try:
         model, origin = body_schema(cfg, world, seed, device, run_dir)

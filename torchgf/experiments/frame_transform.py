@@ -93,6 +93,21 @@ def _summary(err: torch.Tensor) -> dict:
     }
 
 
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts: the sizes and ranges by name, and the layer, the
+    codes and the optimizer built (the layer and codes on the ``meta`` device: no memory)."""
+    from torchgf.experiments.config_checks import built, check_ints, check_numbers
+
+    check_ints(cfg, ("n_train", "n_test", "epochs", "batch_size"))
+    check_ints(cfg, ("n_retina", "n_eye", "n_head"), low=2)
+    check_numbers(cfg, ("retina_range_deg", "eye_range_deg", "tuning_width"), low=0.0, low_open=True)
+    meta = torch.device("meta")
+    built("experiment.population_code", _codes, cfg, meta, torch.float32)
+    built("experiment.layer", lambda: instantiate(cfg.layer)(cfg.n_retina, cfg.n_eye, cfg.n_head, device=meta,
+                                                               dtype=torch.float32))
+    built("experiment.optimizer", lambda: instantiate(cfg.optimizer)([torch.nn.Parameter(torch.zeros(1))]))
+
+
 CHECKPOINT_ENTRIES = {"model": dict, "optimizer": dict, "generator": torch.Tensor, "losses": list}
 
 

@@ -103,14 +103,39 @@ class Config:
     # -- recorded sensor streams (torchgf.sim.recording) --
     record: Optional[str] = None  # write the world's noise-free stream to this file
     replay: Optional[str] = None  # replay this recording instead of simulating (sensor models applied anew)
+    overwrite_record: bool = False  # let record= replace an existing file (never the replayed one)
     sensed_cache: bool = True  # keep the sensed stream beside the recording (torchgf.experiments.sensed_stream)
 
 
 def _check_config(cfg: Config) -> None:
-    positive_ints = ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps", "threads")
-    for name in positive_ints:
-        if getattr(cfg, name) < 1:
-            raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
+    from torchgf.experiments.config_checks import check_fraction, check_ints, check_numbers
+
+    check_ints(cfg, ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps", "threads"))
+    check_fraction(cfg, ("light_switch_probability",))
+    check_numbers(cfg, ("equal_tolerance", "error_tolerance_m"), low=0.0)
+
+
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts: the settings by name; ``replay`` an existing
+    recording of this world version (its header and size checked, the payload not read);
+    ``record`` a writable file that is not the replayed one and, unless ``overwrite_record``, does
+    not exist yet; the world (without a replay), the camera sensor, the model and the exploration built."""
+    from torchgf.experiments.config_checks import built, check_input_file, check_output_file
+    from torchgf.robots.khepera import Khepera
+
+    _check_config(cfg)
+    replay = check_input_file(cfg.replay, "experiment.replay", run_dir)
+    if replay is not None:
+        check_recording(replay, world_version=WORLD_VERSION)
+    check_output_file(cfg.record, "experiment.record", overwrite=bool(cfg.overwrite_record),
+                      overwrite_option="experiment.overwrite_record", inputs={"experiment.replay": cfg.replay})
+    if replay is None:
+        built("experiment.world", lambda: instantiate(cfg.world)(seed=0)).close()
+    else:
+        built("experiment.world.camera_sensor", instantiate, cfg.world.camera_sensor)
+    robot = Khepera()
+    built("experiment.model", make_model, cfg)
+    built("experiment.exploration", lambda: instantiate(cfg.exploration)(robot, seed=0))
 
 
 def make_model(cfg: Config, device=None) -> SpatialLearningModel:

@@ -12,7 +12,13 @@
   run of another identity (the differing keys named), or an interrupted run with a checkpoint
   when ``resume`` is off (so its progress is not thrown away by accident);
 - on :meth:`finish` it marks the run complete and records its wall time beside ``metrics.json``
-  (never inside it: metrics.json's bytes stay identical across reruns).
+  (never inside it: metrics.json's bytes stay identical across reruns);
+- a run that fails after it began (an exception) is recorded with status ``"failed"`` and its
+  error line; a failed run does not tie the folder to its identity, so a corrected rerun (another
+  config) may use the folder (a checkpoint it left is still never thrown away unasked).
+
+:func:`check_folder` makes the same checks without the lock and without writing: the runner calls
+it before the run starts, so that a refused run leaves no folder behind.
 
 A run's *identity* is the flat ``{dotted key: value}`` of everything that decides its results:
 the composed experiment config, the seed, the device and the thread count (a multithreaded sum
@@ -80,6 +86,38 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
+def check_folder(path: str | Path, identity: dict[str, Any], *, resume: bool = False,
+                 checkpoint_name: str = "checkpoint.pt") -> None:
+    """Refuse (:class:`RunRefused`) a folder that holds a finished run, a run of another identity
+    (unless that run failed), an unreadable record, or an interrupted run with a checkpoint when
+    ``resume`` is off; reads only (an absent folder passes)."""
+    path = Path(path)
+    info_path, metrics_path = path / RUN_INFO, path / "metrics.json"
+    if os.path.lexists(path) and not path.is_dir():
+        raise RunRefused(f"run folder {path} is not a folder: choose another hydra.run.dir")
+    if metrics_path.exists():
+        raise RunRefused(f"run folder {path} holds a finished run (metrics.json): choose another "
+                         "hydra.run.dir, or delete the folder to run it again")
+    if not info_path.exists():
+        return
+    try:
+        info = json.loads(info_path.read_text())
+        saved = info["identity"]
+        if not isinstance(saved, dict):
+            raise TypeError("identity is not a mapping")
+    except (ValueError, KeyError, TypeError, OSError) as exc:
+        raise RunRefused(f"run folder {path} holds an unreadable {RUN_INFO} ({exc}): "
+                         "choose another hydra.run.dir") from None
+    differences = identity_difference(saved, identity)
+    if differences and info.get("status") != "failed":
+        raise RunRefused(f"run folder {path} holds a run of another config ({'; '.join(differences)}): "
+                         "choose another hydra.run.dir")
+    if not resume and (path / checkpoint_name).exists():
+        which = "a failed run" if info.get("status") == "failed" else "an interrupted run"
+        raise RunRefused(f"run folder {path} holds {which}{'' if differences else ' of this config'} with a "
+                         f"checkpoint: pass resume=true to continue it, or delete {checkpoint_name} to start afresh")
+
+
 class RunFolder:
     """Own ``path`` for one run (a context manager); see the module docstring for the rules.
 
@@ -133,27 +171,7 @@ class RunFolder:
         return self
 
     def _check(self) -> None:
-        info_path, metrics_path = self.path / RUN_INFO, self.path / "metrics.json"
-        if metrics_path.exists():
-            raise RunRefused(f"run folder {self.path} holds a finished run (metrics.json): choose another "
-                             "hydra.run.dir, or delete the folder to run it again")
-        if not info_path.exists():
-            return
-        try:
-            info = json.loads(info_path.read_text())
-            saved = info["identity"]
-            if not isinstance(saved, dict):
-                raise TypeError("identity is not a mapping")
-        except (ValueError, KeyError, TypeError) as exc:
-            raise RunRefused(f"run folder {self.path} holds an unreadable {RUN_INFO} ({exc}): "
-                             "choose another hydra.run.dir") from None
-        differences = identity_difference(saved, self.identity)
-        if differences:
-            raise RunRefused(f"run folder {self.path} holds a run of another config ({'; '.join(differences)}): "
-                             "choose another hydra.run.dir")
-        if not self.resume and (self.path / self.checkpoint_name).exists():
-            raise RunRefused(f"run folder {self.path} holds an interrupted run of this config with a checkpoint: "
-                             f"pass resume=true to continue it, or delete {self.checkpoint_name} to start afresh")
+        check_folder(self.path, self.identity, resume=self.resume, checkpoint_name=self.checkpoint_name)
 
     def _write_info(self) -> None:
         atomic_write_json(self.path / RUN_INFO, self.info)
@@ -172,7 +190,12 @@ class RunFolder:
 
     def __exit__(self, kind: Any, value: Any, traceback: Any) -> None:
         try:
-            if kind is not None and issubclass(kind, RunRefused):  # refused before it began (e.g. its
+            if kind is not None and issubclass(kind, Exception) and not issubclass(kind, RunRefused) and self.info:
+                lines = str(value).strip().splitlines()  # failed after it began: recorded, the identity not held
+                self.info.update(status="failed", finished_utc=_now(),
+                                 error=f"{kind.__name__}: {lines[0] if lines else ''}".rstrip(": "))
+                self._write_info()
+            elif kind is not None and issubclass(kind, RunRefused):  # refused before it began (e.g. its
                 info_path = self.path / RUN_INFO                    # checkpoint): the folder's record stays
                 if self._previous is None:
                     info_path.unlink(missing_ok=True)

@@ -1,11 +1,21 @@
-"""Runs one composed Hydra config: checks the run settings, owns the run folder, seeds, calls the
-experiment, writes ``metrics.json`` atomically, logs a summary and records the wall time.
+"""Runs one composed Hydra config: checks the whole config before anything is written
+(:func:`prepare`), owns the run folder, seeds, calls the experiment, writes ``metrics.json``
+atomically, logs a summary and records the wall time.
+
+:func:`prepare` refuses, in one line (:class:`RunRefused`) and before the run folder is claimed
+or created: an unknown key (one added with ``+`` that no experiment reads), a value the
+experiment's :func:`check` refuses (every constructor it runs is instantiated, or dry-run on the
+``meta`` device, and every path it reads or writes is checked for existence, type and
+writability), an empty run folder, and a run folder that holds a finished run or a run of another
+config. The ``torchgf`` command calls it from a Hydra callback before Hydra creates the folder.
 
 The interface an experiment module offers the runner:
 
 - ``Config`` and ``run(cfg, run_dir, *, seed, device[, checkpoint]) -> dict`` (required); the
   runner passes a :class:`~torchgf.experiments.checkpoint.Checkpoint` when ``run`` takes a
   ``checkpoint`` parameter, and refuses ``resume=true`` for one that does not;
+- ``check(cfg, run_dir)`` (optional): refuse a bad experiment config (``ValueError``,
+  ``TypeError``, ``FileNotFoundError``, one line each) without running anything long;
 - ``summary(metrics) -> dict[str, Any]`` (optional): the key metrics logged at the end of the
   run, one line each; without it the top-level numbers and strings of the metrics are logged.
 """
@@ -18,6 +28,7 @@ import logging
 import math
 import os
 import random
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
@@ -26,7 +37,7 @@ import torch
 
 from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.experiments.io import atomic_write_json, atomic_write_text
-from torchgf.experiments.run_folder import RunFolder, RunRefused, run_identity
+from torchgf.experiments.run_folder import RunFolder, RunRefused, check_folder, run_identity
 
 log = logging.getLogger("torchgf")
 
@@ -118,6 +129,115 @@ def check_run_settings(cfg: Any) -> tuple[int, torch.device, Optional[int], int]
     return int(seed), device, threads, int(every)
 
 
+#: The exceptions an experiment's ``check`` or a constructor raises for a bad value: refused in one line.
+REFUSALS = (ValueError, TypeError, LookupError, OSError, ImportError)
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else type(exc).__name__
+
+
+def unknown_keys(node: Any, schema: Any, prefix: str = "") -> list[str]:
+    """The dotted keys of ``node`` (a DictConfig) that ``schema`` (its structured schema) lacks."""
+    from omegaconf import DictConfig
+
+    out = []
+    for key in node.keys():
+        if key not in schema:
+            out.append(f"{prefix}{key}")
+        else:
+            child, schema_child = node._get_node(key), schema._get_node(key)
+            if isinstance(child, DictConfig) and isinstance(schema_child, DictConfig) and not child._is_missing() \
+                    and not schema_child._is_none() and not schema_child._is_missing():
+                out.extend(unknown_keys(child, schema_child, f"{prefix}{key}."))
+    return out
+
+
+def check_run_dir(run_dir: Any) -> Path:
+    """The run folder as a Path; an empty one (the current folder) or one that cannot be made and
+    written is refused. Nothing is created."""
+    if run_dir is None or not str(run_dir).strip():
+        raise RunRefused("hydra.run.dir is empty: give the run its own folder (an empty one would write into "
+                         "the current folder)")
+    path = Path(str(run_dir)).expanduser()
+    from torchgf._io import check_writable_folder
+
+    try:
+        check_writable_folder(path, "the run folder (hydra.run.dir)")
+    except (ValueError, OSError) as exc:
+        raise RunRefused(_first_line(exc)) from None
+    return path
+
+
+_CHECKED: set[str] = set()  # configs whose experiment check passed in this process (the callback's, then the run's)
+
+
+@dataclass
+class Prepared:
+    """A config :func:`prepare` accepted: what the run needs."""
+
+    name: str
+    module: Any
+    exp_cfg: Any
+    seed: int
+    device: torch.device
+    threads: Optional[int]
+    every: int
+    resume: bool
+    takes_checkpoint: bool
+    identity: dict
+
+
+def prepare(cfg: Any, run_dir: str | Path | None = None) -> Prepared:
+    """Check the whole config before anything is written; see the module docstring.
+
+    Raises:
+        RunRefused: one line naming the setting at fault.
+    """
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments import EXPERIMENTS
+
+    extra = [k for k in cfg.keys() if k not in RunConfig.__dataclass_fields__ and k != "hydra"]
+    if extra:
+        raise RunRefused(f"unknown setting(s) {', '.join(extra)}: no experiment reads them (known: "
+                         f"{', '.join(RunConfig.__dataclass_fields__)})")
+    if cfg.experiment is None:
+        raise RunRefused("no experiment selected: pass experiment=<name>, one of " + ", ".join(EXPERIMENTS))
+    name = cfg.experiment.get("name")
+    if name not in EXPERIMENTS:
+        raise RunRefused(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
+    seed, device, threads, every = check_run_settings(cfg)
+    module = importlib.import_module(EXPERIMENTS[name])
+    unknown = unknown_keys(cfg.experiment, OmegaConf.structured(module.Config), "experiment.")
+    if unknown:
+        raise RunRefused(f"unknown setting(s) {', '.join(unknown)}: experiment {name} does not read them "
+                         f"(`torchgf experiment={name} --cfg job` lists its settings)")
+    takes_checkpoint = "checkpoint" in inspect.signature(module.run).parameters
+    resume = bool(cfg.resume)
+    if resume and not takes_checkpoint:
+        raise RunRefused(f"experiment {name} keeps no checkpoint, so it cannot resume: drop resume=true")
+    try:
+        exp_cfg = OmegaConf.to_object(cfg.experiment)
+        identity = run_identity(cfg)
+    except Exception as exc:  # omegaconf's validation and interpolation errors
+        raise RunRefused(f"experiment {name}: {_first_line(exc)}") from None
+    if run_dir is not None:
+        run_dir = check_run_dir(run_dir)
+        check_folder(run_dir, identity, resume=resume)
+    memo = json.dumps({"identity": identity, "run_dir": str(run_dir)}, sort_keys=True, default=str)
+    if hasattr(module, "check") and memo not in _CHECKED:
+        try:
+            module.check(exp_cfg, run_dir)
+        except RunRefused:
+            raise
+        except REFUSALS as exc:
+            raise RunRefused(f"experiment {name}: {_first_line(exc)}") from None
+        _CHECKED.add(memo)
+    return Prepared(name, module, exp_cfg, seed, device, threads, every, resume, takes_checkpoint, identity)
+
+
 def _write_hydra_record(run_dir: Path, cfg: Any) -> None:
     """Hydra's ``.hydra/{config,hydra,overrides}.yaml``, written once the folder is ours
     (``hydra.output_subdir`` is null in ``configs/config.yaml``, so Hydra does not write them
@@ -142,6 +262,19 @@ def summary_of(module: Any, metrics: dict) -> dict[str, Any]:
             if k not in ("experiment", "seed") and isinstance(v, (int, float, str)) and not isinstance(v, bool)}
 
 
+def _remove_if_only(folder: Path, log_name: str) -> None:
+    """Remove ``folder`` if it holds nothing but Hydra's job log (a job refused before it began:
+    Hydra made the folder, the run leaves none behind)."""
+    try:
+        entries = [p.name for p in folder.iterdir()]
+        if set(entries) <= {log_name}:
+            for entry in entries:
+                (folder / entry).unlink()
+            folder.rmdir()
+    except OSError:
+        pass
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, float) and math.isfinite(value):
         return f"{value:.4g}"
@@ -157,26 +290,26 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
     """
     from omegaconf import OmegaConf
 
-    from torchgf.experiments import EXPERIMENTS
-
-    if cfg.experiment is None:
-        raise RunRefused("no experiment selected: pass experiment=<name>, one of " + ", ".join(EXPERIMENTS))
-    name = cfg.experiment.name
-    if name not in EXPERIMENTS:
-        raise RunRefused(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}")
-    seed, device, threads, every = check_run_settings(cfg)
-    module = importlib.import_module(EXPERIMENTS[name])
-    takes_checkpoint = "checkpoint" in inspect.signature(module.run).parameters
-    resume = bool(cfg.resume)
-    if resume and not takes_checkpoint:
-        raise RunRefused(f"experiment {name} keeps no checkpoint, so it cannot resume: drop resume=true")
-
+    created_by_hydra = None
     if run_dir is None:
         from hydra.core.hydra_config import HydraConfig
 
-        run_dir = HydraConfig.get().runtime.output_dir
+        hydra_cfg = HydraConfig.get()
+        if not str(hydra_cfg.run.dir if not in_sweep() else hydra_cfg.sweep.dir).strip():
+            raise RunRefused("hydra.run.dir is empty: give the run its own folder (an empty one would write "
+                             "into the current folder)")
+        run_dir = hydra_cfg.runtime.output_dir
+        created_by_hydra = f"{hydra_cfg.job.name}.log"
+    try:
+        prepared = prepare(cfg, run_dir)
+    except RunRefused:
+        if created_by_hydra is not None:
+            _remove_if_only(Path(run_dir), created_by_hydra)
+        raise
+    name, module, exp_cfg, seed, device = prepared.name, prepared.module, prepared.exp_cfg, prepared.seed, prepared.device
+    threads, every, resume, identity = prepared.threads, prepared.every, prepared.resume, prepared.identity
+    takes_checkpoint = prepared.takes_checkpoint
     run_dir = Path(run_dir)
-    identity = run_identity(cfg)
     with RunFolder(run_dir, identity, resume=resume) as folder:
         _write_hydra_record(run_dir, cfg)
         if threads is None and in_sweep():
@@ -185,7 +318,6 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
             torch.set_num_threads(int(threads))
 
         atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-        exp_cfg = OmegaConf.to_object(cfg.experiment)
         seed_everything(seed)
         log.info("experiment %s, seed %d, device %s, writing to %s", name, seed, device, run_dir)
         kwargs: dict[str, Any] = {"seed": seed, "device": device}

@@ -216,9 +216,14 @@ class PinholeCamera(nn.Module):
         device=None,
     ) -> None:
         super().__init__()
-        if int(width) != width or int(height) != height:
-            raise TypeError(f"width and height must be integers, got {width!r} x {height!r}")
-        self.width, self.height, self.fov_deg = int(width), int(height), float(fov_deg)
+        from torchgf.functional._numbers import check_number
+        from torchgf.sim._checks import MAX_IMAGE_SIDE, check_int
+
+        why = "an image's memory stays bounded"
+        self.width = check_int("width", width, 1, MAX_IMAGE_SIDE, why)
+        self.height = check_int("height", height, 1, MAX_IMAGE_SIDE, why)
+        self.fov_deg = check_number(fov_deg, "fov_deg")  # its range: intrinsics_from_fov
+        near, far = check_number(near, "near", low=0.0, low_open=True), check_number(far, "far", low=0.0, low_open=True)
         if not 0.0 < near < far:
             raise ValueError(f"the clipping planes must satisfy 0 < near < far, got near={near}, far={far}")
         self.near, self.far = float(near), float(far)

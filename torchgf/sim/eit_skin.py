@@ -63,6 +63,16 @@ __all__ = ["EITReading", "EITSkin", "READOUTS"]
 READOUTS = ("localised", "cells")
 
 
+#: The most electrodes on the sheet (the protocol's measurements grow as their square).
+MAX_ELECTRODES = 64
+#: Elements per m^2 at a mesh size of 1 m: distmesh's near-equilateral triangles of side h cover
+#: about 2 / (sqrt(3) h^2) of them per unit area, and the mesh is a little finer at the corners.
+MESH_ELEMENTS_PER_AREA = 2.3
+#: The most elements of the sheet's mesh: pyeit's distmesh and the dense (measurements x elements)
+#: Jacobian and reconstruction matrix grow faster than the element count (the default mesh has about 1 300).
+MAX_MESH_ELEMENTS = 20000
+
+
 class EITReading(NamedTuple):
     """One batch of EIT skin readings: ``voltages (B, M)`` (M = 208 for 16 electrodes, unit
     current, in the units of the empty sheet's voltages), ``image (B, E)`` the reconstructed
@@ -146,14 +156,30 @@ class EITSkin(SleeveSkin):
         width = 2 * math.pi * self.radius
         positive = {"contact_radius": contact_radius, "contrast": contrast, "regularisation": regularisation}
         for name, value in positive.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r} ({type(value).__name__})")
+        for name, value in positive.items():
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if not (isinstance(noise_std, (int, float)) and math.isfinite(noise_std) and noise_std >= 0):
             raise ValueError(f"noise_std must be a finite number >= 0 (relative to the rms voltage), got {noise_std!r}")
-        if int(electrodes) != electrodes or electrodes < 4:
-            raise ValueError(f"electrodes must be an integer >= 4, got {electrodes!r}")
-        if not (isinstance(mesh_size, (int, float)) and 0 < mesh_size <= min(width, self.length) / 4):
-            raise ValueError(f"mesh_size must be in (0, {min(width, self.length) / 4:.4f}] m (a quarter of the sheet's short side), got {mesh_size!r}")
+        from torchgf.functional._numbers import check_number
+        from torchgf.sim._checks import ArgumentTypeError, check_int
+
+        check_int("electrodes", electrodes, 4, MAX_ELECTRODES, "the Jacobian has electrodes x (electrodes - 3) rows")
+        check_number(mesh_size, "mesh_size (m)", low=0.0, high=min(width, self.length) / 4, low_open=True)
+        elements = MESH_ELEMENTS_PER_AREA * width * self.length / mesh_size ** 2
+        if elements > MAX_MESH_ELEMENTS:
+            smallest = math.sqrt(MESH_ELEMENTS_PER_AREA * width * self.length / MAX_MESH_ELEMENTS)
+            raise ValueError(f"mesh_size must be >= {smallest:.4f} m on this {width:.3f} x {self.length:.3f} m sheet (about "
+                             f"{elements:.0f} elements; at most {MAX_MESH_ELEMENTS}: pyeit's mesher and the dense Jacobian "
+                             f"grow faster than the element count), got {mesh_size!r}")
+        for name, value in (("prior_exponent", prior_exponent), ("false_touch_rate", false_touch_rate)):
+            check_number(value, name)
+        if touch_threshold is not None:
+            check_number(touch_threshold, "touch_threshold")
+        if not isinstance(readout, str):
+            raise ArgumentTypeError(f"readout must be one of {READOUTS}, got {readout!r} ({type(readout).__name__})")
         if not 0 <= prior_exponent <= 1:
             raise ValueError(f"prior_exponent must be in [0, 1], got {prior_exponent!r}")
         if not 0 < false_touch_rate < 1:

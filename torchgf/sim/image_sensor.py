@@ -26,18 +26,20 @@ CCD_READ_NOISE_ELECTRONS = 30.0
 
 def _check_sensor_settings(full_well_electrons: float, read_noise_electrons: float, gain: float,
                            max_auto_gain: float | None, auto_gain_target: float, bits: int) -> None:
-    if not (math.isfinite(full_well_electrons) and full_well_electrons >= 1.0):
-        raise ValueError(f"full_well_electrons must be a finite number >= 1, got {full_well_electrons}")
-    if not (math.isfinite(read_noise_electrons) and read_noise_electrons >= 0.0):
-        raise ValueError(f"read_noise_electrons must be finite and >= 0, got {read_noise_electrons}")
-    if not (math.isfinite(gain) and gain > 0.0):
-        raise ValueError(f"gain must be finite and > 0, got {gain}")
-    if max_auto_gain is not None and not (max_auto_gain >= 1.0):  # inf allowed: an uncapped automatic gain
-        raise ValueError(f"max_auto_gain must be None (fixed gain) or >= 1 (inf: uncapped), got {max_auto_gain}")
-    if not (math.isfinite(auto_gain_target) and 0.0 < auto_gain_target <= 1.0):
-        raise ValueError(f"auto_gain_target must lie in (0, 1], got {auto_gain_target}")
-    if int(bits) != bits or not 1 <= bits <= 16:
-        raise ValueError(f"bits must be an integer in [1, 16], got {bits}")
+    from torchgf.functional._numbers import check_number
+    from torchgf.sim._checks import ArgumentTypeError, check_int
+
+    check_number(full_well_electrons, "full_well_electrons", low=1.0, high=1e9)
+    check_number(read_noise_electrons, "read_noise_electrons", low=0.0, high=1e9)
+    check_number(gain, "gain", low=0.0, high=1e6, low_open=True)
+    if max_auto_gain is not None:  # inf allowed: an uncapped automatic gain
+        if isinstance(max_auto_gain, bool) or not isinstance(max_auto_gain, (int, float)):
+            raise ArgumentTypeError(f"max_auto_gain must be None (fixed gain) or a number >= 1 (inf: uncapped), got "
+                                    f"{max_auto_gain!r} ({type(max_auto_gain).__name__})")
+        if not max_auto_gain >= 1.0:
+            raise ValueError(f"max_auto_gain must be None (fixed gain) or >= 1 (inf: uncapped), got {max_auto_gain}")
+    check_number(auto_gain_target, "auto_gain_target", low=0.0, high=1.0, low_open=True)
+    check_int("bits", bits, 1, 16, "the ADC's levels are counted in float")
 
 
 def sensor_response(irradiance: Tensor, illumination: float = 1.0, generator: torch.Generator | None = None, *,

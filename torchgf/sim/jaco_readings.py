@@ -100,10 +100,17 @@ def check_world_settings(s: SimpleNamespace) -> None:
     for name in ("skin_noise_std", "joint_noise_deg", "contact_tolerance"):
         number(name, 0.0)
     number("camera_fov_deg", 0.0, 179.0, low_open=True)
-    for name in ("taxel_rows", "taxel_columns", "image_width", "image_height"):
-        v = getattr(s, name)
-        if isinstance(v, bool) or int(v) != v or v < 1:
-            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    from torchgf.sim._checks import MAX_IMAGE_SIDE, MAX_TAXELS, check_int
+
+    check_int("seed", s.seed, 0)
+    number("initial_angle_deg", -360.0, 360.0)
+    for name in ("image_width", "image_height"):
+        check_int(name, getattr(s, name), 1, MAX_IMAGE_SIDE, "the rendered image's and the model's memory stay bounded")
+    for name in ("taxel_rows", "taxel_columns"):
+        check_int(name, getattr(s, name), 1, MAX_TAXELS)
+    if s.taxel_rows * s.taxel_columns > MAX_TAXELS:
+        raise ValueError(f"taxel_rows x taxel_columns must be <= {MAX_TAXELS} taxels (the skin's and the body schema's "
+                         f"memory grow with them), got {s.taxel_rows} x {s.taxel_columns}")
     look = tuple(s.camera_look_at)
     if len(look) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in look):
         raise ValueError(f"camera_look_at must be (horizontal, height), two finite numbers in metres, got {s.camera_look_at!r}")

@@ -29,11 +29,12 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from torchgf._io import same_file as _same_file
 from torchgf.robots.khepera import Khepera
 from torchgf.sim.image_sensor import ImageSensor
 from torchgf.sim.khepera_scenes import SCENES, build_scene
 from torchgf.functional._numbers import check_number
-from torchgf.sim._checks import check_int
+from torchgf.sim._checks import MAX_IMAGE_SIDE, ArgumentTypeError, WorldStateError, check_bool, check_int, check_pair
 from torchgf.sim.exploration import RandomExploration
 from torchgf.sim.khepera_readings import STREAMS, KheperaObservation, stream_seeds
 from torchgf.sim.recording import (IRRADIANCE_SCALE, OBSERVE, RESET, STEP, Recording, RecordingError,
@@ -46,6 +47,14 @@ __all__ = ["WORLD_VERSION", "KheperaObservation", "KheperaWorld", "RandomExplora
 WORLD_VERSION = 3  # 3: the camera on the turret's front face, inside the body (2 saw through a touched board)
 #: Settings that act at the sensors (applied at replay): they may differ from a recording's.
 SENSOR_SETTINGS = ("camera_sensor", "dark_illumination", "ir_noise_scale")
+#: The most rays per IR sensor: one batch casts all 8 sensors' rays, and PyBullet's
+#: ``rayTestBatch`` takes at most 16 384 rays.
+MAX_IR_RAYS = 2048
+#: The most wall segments and landmarks: each is a PyBullet body (memory and build time grow with them).
+MAX_SCENE_BODIES = 1000
+#: The largest heading offset of an extra observation (rad): a turn on the spot of at most one
+#: revolution either way.
+MAX_HEADING_OFFSET = 2 * math.pi
 
 
 class KheperaWorld:
@@ -93,8 +102,13 @@ class KheperaWorld:
                  wheel_slip_std: float = 0.005, ir_noise_scale: float = 1.0, ir_rays: int = 3, render: bool = True,
                  scene_seed: int = 0, seed: int = 0, robot: Khepera | None = None, record: bool = False,
                  replay: str | None = None) -> None:
-        if scene not in SCENES:
+        if not isinstance(scene, str) or scene not in SCENES:
             raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
+        if robot is not None and not isinstance(robot, Khepera):
+            raise ArgumentTypeError(f"robot must be a Khepera or None, got {type(robot).__name__}")
+        if replay is not None and (not isinstance(replay, (str, Path)) or not str(replay).strip()):
+            raise ArgumentTypeError(f"replay must be a path to a recording or None, got {replay!r}")
+        record = check_bool("record", record)
         self.robot = robot if robot is not None else Khepera()
         r = self.robot.body_radius
         self.arena_size = check_number(arena_size, "arena_size", low=4 * r, high=10.0, low_open=True)
@@ -102,8 +116,7 @@ class KheperaWorld:
         self.wall_height = check_number(wall_height, "wall_height", low=self.robot.sensor_height, high=5.0, low_open=True)
         self.wall_thickness = check_number(wall_thickness, "wall_thickness", low=0.0, high=1.0, low_open=True)
         self.object_height = check_number(object_height, "object_height", low=0.0, high=5.0, low_open=True)
-        if len(object_center) != 2 or len(object_size) != 2:
-            raise ValueError(f"object_center and object_size must be (x, y) pairs, got {object_center}, {object_size}")
+        object_center, object_size = check_pair("object_center", object_center), check_pair("object_size", object_size)
         self.object_center = tuple(check_number(v, "object_center", low=-self.half, high=self.half) for v in object_center)
         self.object_size = tuple(check_number(v, "object_size", low=0.0, high=self.arena_size) for v in object_size)
         self.has_object = self.object_size[0] > 0 and self.object_size[1] > 0
@@ -111,11 +124,13 @@ class KheperaWorld:
         if self.has_object and (abs(ox) + sx / 2 >= self.half or abs(oy) + sy / 2 >= self.half):
             raise ValueError(f"the object (centre {object_center}, size {object_size}) must lie inside the "
                              f"arena (half side {self.half} m)")
-        wall_segments = check_int("wall_segments", wall_segments, 1)
-        landmarks = check_int("landmarks", landmarks, 0)
-        self.ir_rays = check_int("ir_rays", ir_rays, 1)
-        self.camera_width = check_int("camera_width", camera_width, 8)
-        self.camera_height = check_int("camera_height", camera_height, 8)
+        bodies = "each is a PyBullet body"
+        wall_segments = check_int("wall_segments", wall_segments, 1, MAX_SCENE_BODIES, bodies)
+        landmarks = check_int("landmarks", landmarks, 0, MAX_SCENE_BODIES, bodies)
+        self.ir_rays = check_int("ir_rays", ir_rays, 1, MAX_IR_RAYS, "8 sensors' rays in one PyBullet batch of at most 16 384")
+        side = "PyBullet returns 4 numbers per pixel: the image's memory stays bounded"
+        self.camera_width = check_int("camera_width", camera_width, 8, MAX_IMAGE_SIDE, side)
+        self.camera_height = check_int("camera_height", camera_height, 8, MAX_IMAGE_SIDE, side)
         self.camera_fov = check_number(camera_fov, "camera_fov", low=0.0, high=179.0, low_open=True)
         self.dt = check_number(dt, "dt", low=0.0, high=10.0, low_open=True)
         self.light_switch_probability = check_number(light_switch_probability, "light_switch_probability", low=0.0, high=1.0)
@@ -124,9 +139,9 @@ class KheperaWorld:
         self.ir_noise_scale = check_number(ir_noise_scale, "ir_noise_scale", low=0.0, high=4.0)
         self.camera_sensor = camera_sensor if camera_sensor is not None else ImageSensor()
         if not isinstance(self.camera_sensor, ImageSensor):
-            raise TypeError(f"camera_sensor must be an ImageSensor or None, got {type(camera_sensor).__name__}")
-        self.render = bool(render)
-        self.seed = int(seed)
+            raise ArgumentTypeError(f"camera_sensor must be an ImageSensor or None, got {type(camera_sensor).__name__}")
+        self.render = check_bool("render", render)
+        self.seed = check_int("seed", seed, 0)
         self.settings = {"scene": scene, "arena_size": self.arena_size, "wall_height": self.wall_height,
                          "wall_thickness": self.wall_thickness, "wall_segments": wall_segments,
                          "object_center": list(self.object_center), "object_size": list(self.object_size),
@@ -163,8 +178,11 @@ class KheperaWorld:
         self.n_collisions = 0
         self.last_irradiance: Tensor | None = None
         self._events: list | None = [] if record else None
-        self._closed = True
+        self._closed = True  # the PyBullet client's (a replay has none)
+        self._open = True  # the world's: False after close()
+        self._was_reset = False
         self._replay: Recording | None = None
+        self._replay_path = None if replay is None else Path(replay)
         self._cursor = 0
         if replay is not None:
             self._replay = read_recording(replay, world_version=WORLD_VERSION)
@@ -284,10 +302,23 @@ class KheperaWorld:
                                   pose=torch.from_numpy(pose.astype(np.float32)), light_on=self.light_on,
                                   obstacle_distance=self.obstacle_distance(pose[:2].tolist()), collided=collided)
 
+    def _require(self, method: str, reset: bool = True) -> None:
+        """A :class:`~torchgf.sim._checks.WorldStateError` naming ``method`` after :meth:`close`
+        (or, with ``reset``, before the first :meth:`reset`)."""
+        if not self._open:
+            raise WorldStateError(f"KheperaWorld.{method}() after close(): build a new world")
+        if reset and not self._was_reset:
+            raise WorldStateError(f"KheperaWorld.{method}() before reset(): call reset() first")
+
     def observe(self, heading_offset: float = 0.0) -> KheperaObservation:
-        """What the robot senses now; ``heading_offset`` (rad) turns it on the spot first (for
-        snapshots in several directions; the odometry turns along)."""
-        return self._sense(OBSERVE, float(heading_offset), False)
+        """What the robot senses now; ``heading_offset`` (rad, finite, within one revolution
+        either way) turns it on the spot first (for snapshots in several directions; the odometry
+        turns along)."""
+        self._require("observe")
+        if isinstance(heading_offset, torch.Tensor) and heading_offset.numel() == 1:
+            heading_offset = heading_offset.item()
+        offset = check_number(heading_offset, "heading_offset", low=-MAX_HEADING_OFFSET, high=MAX_HEADING_OFFSET)
+        return self._sense(OBSERVE, offset, False)
 
     # -- acting ------------------------------------------------------------------------------------
     def set_light(self, on: bool) -> None:
@@ -296,6 +327,17 @@ class KheperaWorld:
     def reset(self, pose=None) -> KheperaObservation:
         """Put the robot at ``pose`` ``(x, y, theta)`` (default: a random free pose) and calibrate the
         odometry there (a replay starts where the recording did)."""
+        self._require("reset", reset=False)
+        if pose is not None and self._replay is None:
+            try:
+                pose = np.array(pose.detach().cpu() if isinstance(pose, torch.Tensor) else pose, dtype=np.float64).reshape(-1)
+            except (TypeError, ValueError):
+                raise ArgumentTypeError(f"pose must be a finite (x, y, theta) in m, m, rad, got {pose!r}") from None
+            if pose.shape != (3,) or not np.isfinite(pose).all():
+                raise ValueError(f"pose must be a finite (x, y, theta), got {pose.tolist()}")
+            if self.obstacle_distance(pose[:2].tolist()) < 0:
+                raise ValueError(f"pose {pose[:2].tolist()} puts the robot inside a wall or the object")
+        self._was_reset = True
         self._wheel_rotation = np.zeros(2)
         self._pulses = np.zeros(2)
         self.step_count = 0
@@ -303,11 +345,6 @@ class KheperaWorld:
             return self._sense(RESET, 0.0, False)
         if pose is None:
             pose = self.random_free_pose()
-        pose = np.array(pose, dtype=np.float64).reshape(-1)
-        if pose.shape != (3,) or not np.isfinite(pose).all():
-            raise ValueError(f"pose must be a finite (x, y, theta), got {pose.tolist()}")
-        if self.obstacle_distance(pose[:2].tolist()) < 0:
-            raise ValueError(f"pose {pose[:2].tolist()} puts the robot inside a wall or the object")
         self._pose = pose.copy()
         self._odometry = pose.copy()
         self._place_robot()
@@ -323,9 +360,15 @@ class KheperaWorld:
 
         The light first switches with probability ``light_switch_probability``.
         """
+        self._require("step")
         if isinstance(wheel_speeds, torch.Tensor):
             wheel_speeds = wheel_speeds.detach().cpu()
-        speeds = np.asarray(wheel_speeds, dtype=np.float64).reshape(-1)
+        try:
+            if (wheel_speeds.is_complex() if isinstance(wheel_speeds, torch.Tensor) else np.iscomplexobj(wheel_speeds)):
+                raise TypeError("complex speeds")  # numpy would drop the imaginary part
+            speeds = np.asarray(wheel_speeds, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ArgumentTypeError(f"wheel_speeds must be two real speeds (left, right) in m/s, got {wheel_speeds!r}") from None
         if speeds.shape != (2,) or not math.isfinite(float(speeds.sum())):
             raise ValueError(f"wheel_speeds must be two finite speeds (left, right) in m/s, got {wheel_speeds}")
         self.step_count += 1
@@ -370,11 +413,16 @@ class KheperaWorld:
         """Write the noise-free stream recorded since construction (``record=True``) to ``path``."""
         if self._events is None:
             raise RuntimeError("this world does not record: build it with record=True")
+        if self._replay_path is not None and _same_file(path, self._replay_path):
+            raise ValueError(f"cannot write the recording to {str(path)!r}: it is the recording this world replays "
+                             "(it would be replaced by the replay's own stream)")
         return write_recording(path, recording_from_events(self._events, self.settings, WORLD_VERSION,
                                                            (self.camera_height, self.camera_width) if self.render else (0, 0)))
 
     # -- lifetime ----------------------------------------------------------------------------------
     def close(self) -> None:
+        """Disconnect from PyBullet (idempotent); the world refuses every later call by name."""
+        self._open = False
         if not self._closed:
             self._p.disconnect(physicsClientId=self.client)
             self._closed = True

@@ -55,10 +55,10 @@ def check_multi_joint_settings(settings: dict) -> None:
     _number(settings, "touch_max_angle_deg", 0.0, 90.0, low_open=True)
     if not settings["touch_depth"] < settings["target_radius"]:
         raise ValueError(f"touch_depth must be below target_radius={settings['target_radius']} m, got {settings['touch_depth']}")
+    from torchgf.sim._checks import MAX_IMAGE_SIDE, check_int
+
     for name in ("image_width", "image_height"):
-        v = settings[name]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 8:
-            raise ValueError(f"{name} must be an integer >= 8 pixels, got {v!r}")
+        check_int(name, settings[name], 8, MAX_IMAGE_SIDE, "the rendered image's and the model's memory stay bounded")
     look = tuple(settings["camera_look_at"])
     if len(look) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in look):
         raise ValueError(f"camera_look_at must be (horizontal, height), two finite numbers in metres, got {settings['camera_look_at']!r}")

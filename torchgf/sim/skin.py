@@ -123,7 +123,16 @@ class SleeveSkin(nn.Module):
         super().__init__()
         if not isinstance(sleeve, Sleeve):
             raise TypeError(f"sleeve must be a torchgf.robots.sleeve.Sleeve (e.g. Sleeve(rows=8, columns=12)), got {sleeve!r}")
-        check_number(rate_hz, "rate_hz (Hz)", low=0.0, low_open=True)
+        from torchgf.sim._checks import MAX_TAXELS, check_int
+
+        check_number(rate_hz, "rate_hz (Hz)", low=0.0, high=1e6, low_open=True)
+        check_number(tolerance, "tolerance (m)", low=0.0, high=1.0)
+        check_number(full_depth, "full_depth (m)", low=0.0, high=1.0, low_open=True)
+        if seed is not None:
+            check_int("seed", seed, 0)
+        if sleeve.rows * sleeve.columns > MAX_TAXELS:
+            raise ValueError(f"the sleeve's rows x columns must be <= {MAX_TAXELS} taxels (per-taxel tensors stay "
+                             f"bounded), got {sleeve.rows} x {sleeve.columns}")
         contact_pressure(torch.zeros(1), tolerance, full_depth)  # validates the contact model
         s, phi = taxel_surface_coordinates(sleeve.rows, sleeve.columns, sleeve.length)
         self.sleeve = sleeve
@@ -191,10 +200,8 @@ class Skin(SleeveSkin):
         seed: int | None = 0,
     ) -> None:
         super().__init__(sleeve, tolerance, full_depth, rate_hz, seed)
-        if not spread_taxels > 0:
-            raise ValueError(f"spread_taxels must be > 0 taxel pitches, got {spread_taxels}")
-        if not noise_std >= 0:
-            raise ValueError(f"noise_std must be >= 0, got {noise_std}")
+        check_number(spread_taxels, "spread_taxels (taxel pitches)", low=0.0, high=1e3, low_open=True)
+        check_number(noise_std, "noise_std", low=0.0, high=1e3)
         self.spread_taxels, self.noise_std = float(spread_taxels), float(noise_std)
         self.sigma_along = self.spread_taxels * self.length / self.rows
         self.sigma_around = self.spread_taxels * 2 * math.pi * self.radius / self.columns
