@@ -147,7 +147,7 @@ BAD_URDFS = {
     ),
     "a missing file:// mesh": (
         _break('<geometry><cylinder radius="0.04" length="0.157"/></geometry>', '<geometry><mesh filename="file:///nowhere/base.stl"/></geometry>'),
-        r"refers to a missing file '/nowhere/base.stl'",
+        r"refers to 'file:///nowhere/base.stl', which lies outside the URDF's folder",
     ),
     "not a robot": ("<world name='w'/>", r"root element must be <robot>"),
     "empty": ("   ", r"the URDF is empty"),
@@ -181,3 +181,54 @@ class TestErrors:
     def test_wrong_type(self):
         with pytest.raises(TypeError, match="path_or_text"):
             load_urdf(42)
+
+
+class TestMeshConfinement:
+    """Absolute, ../ and file:// mesh paths outside the URDF's folder and torchgf's packaged
+    resources are refused unless the caller allows their folder (issue 25, item 8)."""
+
+    MESH = '<geometry><cylinder radius="0.04" length="0.157"/></geometry>'
+
+    def _urdf(self, folder, filename):
+        path = folder / "arm.urdf"
+        path.write_text(_break(self.MESH, f'<geometry><mesh filename="{filename}"/></geometry>'))
+        return path
+
+    @pytest.fixture
+    def layout(self, tmp_path):
+        (tmp_path / "robot" / "meshes").mkdir(parents=True)
+        (tmp_path / "robot" / "meshes" / "base.stl").write_text("solid s\nendsolid s\n")
+        (tmp_path / "elsewhere").mkdir()
+        (tmp_path / "elsewhere" / "base.stl").write_text("solid s\nendsolid s\n")
+        return tmp_path
+
+    @pytest.mark.parametrize("kind", ["absolute", "dotdot", "file_uri", "symlink"])
+    def test_a_mesh_outside_is_refused_unless_allowed(self, layout, kind):
+        outside = layout / "elsewhere" / "base.stl"
+        robot = layout / "robot"
+        if kind == "symlink":  # inside by name, outside once the link is followed
+            (robot / "meshes" / "link.stl").symlink_to(outside)
+        filename = {"absolute": str(outside), "dotdot": "../elsewhere/base.stl", "file_uri": f"file://{outside}",
+                    "symlink": "meshes/link.stl"}[kind]
+        urdf = self._urdf(robot, filename)
+        with pytest.raises(URDFError, match="lies outside the URDF's folder and torchgf's packaged resources"):
+            load_urdf(urdf)
+        load_urdf(urdf, allowed_mesh_dirs=[layout / "elsewhere"])  # asked for: loaded
+
+    def test_a_mesh_inside_is_loaded(self, layout):
+        robot = layout / "robot"
+        for filename in ("meshes/base.stl", str(robot / "meshes" / "base.stl"), f"file://{robot / 'meshes' / 'base.stl'}",
+                         "meshes/../meshes/base.stl"):
+            load_urdf(self._urdf(robot, filename))
+
+    def test_text_may_not_climb_out(self):
+        with pytest.raises(URDFError, match=r"may not climb out of its folder"):
+            load_urdf(_break(self.MESH, '<geometry><mesh filename="../../etc/base.stl"/></geometry>'))
+        with pytest.raises(URDFError, match="lies outside"):
+            load_urdf(_break(self.MESH, '<geometry><mesh filename="/etc/hostname"/></geometry>'))
+
+    def test_the_allow_list_is_a_list_of_folders(self, layout):
+        with pytest.raises(TypeError, match="allowed_mesh_dirs must be a list of folders"):
+            load_urdf(self._urdf(layout / "robot", "meshes/base.stl"), allowed_mesh_dirs=str(layout))
+        with pytest.raises(TypeError, match="allowed_mesh_dirs must hold folder paths"):
+            load_urdf(self._urdf(layout / "robot", "meshes/base.stl"), allowed_mesh_dirs=[None])

@@ -6,6 +6,11 @@ present, one root, a tree, a ``<limit>`` with ``lower < upper`` on every revolut
 joint, effort and velocity on every limit, positive masses, mesh files that exist (no
 ``package://`` URIs), the links and joints the caller requires) and returns a :class:`yourdfpy.URDF`. Any problem raises
 :class:`URDFError` (a ``ValueError``) whose message names the element at fault.
+
+Mesh files are confined: an absolute, ``../`` or ``file://`` mesh path must lead (after links are
+resolved) into the URDF's own folder or torchgf's packaged resources (:func:`torchgf.resources.urdf_dir`),
+unless the caller names further folders in ``allowed_mesh_dirs``; a URDF from elsewhere cannot make
+the simulator open any file on the machine.
 """
 
 from __future__ import annotations
@@ -69,10 +74,22 @@ def _vector(element, attribute: str, where: str, source: str) -> None:
         raise URDFError(f"{source}: {where} needs {attribute} as 3 finite numbers, got {raw!r}")
 
 
-def _check_mesh(filename: str, where: str, source: str, base_dir: Path | None) -> None:
+def _packaged_dirs() -> list[Path]:
+    try:
+        from torchgf.resources import urdf_dir
+
+        return [urdf_dir()]
+    except FileNotFoundError:  # an incomplete installation: no packaged folder to allow
+        return []
+
+
+def _check_mesh(filename: str, where: str, source: str, base_dir: Path | None,
+                allowed: tuple[Path, ...] = ()) -> None:
     """A mesh is a file path (relative to the URDF's folder) or a ``file://`` URI to an existing
-    file; ``package://`` and other URIs are refused, since pytorch-kinematics cannot resolve them
+    file inside the URDF's folder, torchgf's packaged resources or an ``allowed`` folder;
+    ``package://`` and other URIs are refused, since pytorch-kinematics cannot resolve them
     (it asserts later, far from the URDF)."""
+    given = filename
     if "://" in filename:
         scheme, _, rest = filename.partition("://")
         if scheme != "file":
@@ -82,8 +99,16 @@ def _check_mesh(filename: str, where: str, source: str, base_dir: Path | None) -
         if not Path(filename).is_absolute():
             raise URDFError(f"{source}: {where} refers to {'file://' + filename!r}: a file:// URI needs an absolute path")
     if base_dir is None and not Path(filename).is_absolute():
+        if ".." in Path(filename).parts:
+            raise URDFError(f"{source}: {where} refers to {filename!r}: a relative mesh path in URDF text may not "
+                            "climb out of its folder (..)")
         return  # URDF text: a relative mesh path has no folder to be checked against
     mesh_path = Path(filename) if Path(filename).is_absolute() else base_dir / filename
+    resolved = mesh_path.resolve()
+    roots = [r.resolve() for r in ((base_dir,) if base_dir is not None else ()) + tuple(_packaged_dirs()) + tuple(allowed)]
+    if not any(resolved.is_relative_to(root) for root in roots):
+        raise URDFError(f"{source}: {where} refers to {given!r}, which lies outside the URDF's folder and "
+                        f"torchgf's packaged resources: pass allowed_mesh_dirs=[...] to load meshes from elsewhere")
     if not mesh_path.is_file():
         raise URDFError(f"{source}: {where} refers to a missing file {str(mesh_path)!r}")
 
@@ -98,7 +123,7 @@ def _unique_name(element, seen, source: str) -> str:
     return name
 
 
-def _check_structure(root, source: str, base_dir: Path | None) -> None:
+def _check_structure(root, source: str, base_dir: Path | None, allowed: tuple[Path, ...] = ()) -> None:
     if root.tag != "robot":
         raise URDFError(f"{source}: the root element must be <robot>, got <{root.tag}>")
     if not root.get("name"):
@@ -139,7 +164,7 @@ def _check_structure(root, source: str, base_dir: Path | None) -> None:
                     filename = shape.get("filename")
                     if not filename:
                         raise URDFError(f"{source}: {where} has no filename")
-                    _check_mesh(filename, where, source, base_dir)
+                    _check_mesh(filename, where, source, base_dir, allowed)
                 else:
                     raise URDFError(f"{source}: {where}: unknown geometry <{shape.tag}>")
                 origin = element.find("origin")
@@ -221,6 +246,7 @@ def load_urdf(
     *,
     required_links: Iterable[str] = (),
     required_joints: Iterable[str] = (),
+    allowed_mesh_dirs: Iterable[str | Path] | None = None,
 ):
     """Load a URDF with yourdfpy and validate it.
 
@@ -228,6 +254,8 @@ def load_urdf(
         path_or_text: a file path, or the URDF text (``str``/``bytes`` starting with ``<``).
         required_links, required_joints: names that must be present (e.g. the links a robot
             class relies on); a missing one is an error naming it.
+        allowed_mesh_dirs: folders, beyond the URDF's own and torchgf's packaged resources, that
+            mesh files may lie in (None: no others).
 
     Returns:
         a ``yourdfpy.URDF`` (scene graph built, meshes not loaded), for ``link_fk`` and friends.
@@ -239,6 +267,15 @@ def load_urdf(
     from lxml import etree
     import yourdfpy
 
+    if allowed_mesh_dirs is None:
+        allowed: tuple[Path, ...] = ()
+    else:
+        if isinstance(allowed_mesh_dirs, (str, Path)):
+            raise TypeError(f"allowed_mesh_dirs must be a list of folders, got the single {type(allowed_mesh_dirs).__name__} "
+                            f"{str(allowed_mesh_dirs)!r}: pass [{str(allowed_mesh_dirs)!r}]")
+        allowed = tuple(Path(d).expanduser() for d in allowed_mesh_dirs if isinstance(d, (str, Path)))
+        if len(allowed) != len(list(allowed_mesh_dirs)):
+            raise TypeError(f"allowed_mesh_dirs must hold folder paths (str or Path), got {list(allowed_mesh_dirs)!r}")
     text, source = read_urdf_text(path_or_text)
     base_dir = None if source == "<URDF text>" else Path(source).resolve().parent
     if not text.strip():
@@ -247,7 +284,7 @@ def load_urdf(
         root = etree.fromstring(text.encode("utf-8"), parser=etree.XMLParser(remove_blank_text=True, remove_comments=True))
     except etree.XMLSyntaxError as error:
         raise URDFError(f"{source}: malformed XML: {error}") from None
-    _check_structure(root, source, base_dir)
+    _check_structure(root, source, base_dir, allowed)
 
     link_names = {link.get("name") for link in root.findall("link")}
     joint_names = {joint.get("name") for joint in root.findall("joint")}
