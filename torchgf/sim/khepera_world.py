@@ -364,7 +364,8 @@ class KheperaWorld:
         if isinstance(wheel_speeds, torch.Tensor):
             wheel_speeds = wheel_speeds.detach().cpu()
         try:
-            if (wheel_speeds.is_complex() if isinstance(wheel_speeds, torch.Tensor) else np.iscomplexobj(wheel_speeds)):
+            if wheel_speeds is None or isinstance(wheel_speeds, (str, bytes)) or \
+                    (wheel_speeds.is_complex() if isinstance(wheel_speeds, torch.Tensor) else np.iscomplexobj(wheel_speeds)):
                 raise TypeError("complex speeds")  # numpy would drop the imaginary part
             speeds = np.asarray(wheel_speeds, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):
