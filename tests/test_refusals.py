@@ -201,3 +201,34 @@ def test_a_world_never_writes_its_recording_over_the_one_it_replays(recording):
     with pytest.raises(ValueError, match="the recording this world replays"):
         world.save_recording(Path(str(recording)))
     assert recording.read_bytes() == before
+
+
+def test_a_full_disk_at_the_cache_keeps_the_artifact_in_the_run_folder(tmp_path, monkeypatch, caplog):
+    """The learned schema is written into the run folder first; a cache that cannot be written
+    (ENOSPC here) costs one warning, and the run finishes."""
+    import errno
+    import logging
+
+    import torch
+
+    import torchgf._io as io
+    import torchgf.artifacts as artifacts
+    from torchgf.experiments import run_experiment
+
+    cache = tmp_path / "cache"
+    original = io.atomic_torch_save
+
+    def full_disk(obj, path):
+        if Path(path).parent == cache:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return original(obj, path)
+
+    monkeypatch.setattr(artifacts, "atomic_torch_save", full_disk)
+    with caplog.at_level(logging.WARNING, logger="torchgf"):
+        metrics = run_experiment(compose_cfg(debug("exp5_tool_use", f"experiment.cache_dir={cache}",
+                                                   "experiment.tool_maps=[shared]")), tmp_path / "run")
+    assert metrics["body_schema"].startswith("learned from")
+    assert any("could not write the cached" in r.getMessage() and "No space left" in r.getMessage() for r in caplog.records)
+    saved = torch.load(tmp_path / "run" / "body_schema.pt", weights_only=True)
+    assert "state_dict" in saved and saved["artifact"]["kind"] == "multi_joint_body_schema"
+    assert json.loads((tmp_path / "run" / "run_info.json").read_text())["status"] == "complete"
