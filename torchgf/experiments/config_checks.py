@@ -19,9 +19,14 @@ def built(name: str, make, *args: Any, **kwargs: Any) -> Any:
     is re-raised as one line naming the node (``experiment.model: mode must be ...``)."""
     try:
         return make(*args, **kwargs)
-    except (ValueError, TypeError, LookupError) as exc:
+    except (ValueError, TypeError, LookupError, RuntimeError) as exc:  # RuntimeError: e.g. a GUI without a display
         lines = str(exc).strip().splitlines()
-        raise type(exc)(f"{name}: {lines[0] if lines else type(exc).__name__}") from None
+        message = f"{name}: {lines[0] if lines else type(exc).__name__}"
+        try:
+            named = type(exc)(message)
+        except Exception:  # an exception type that takes other arguments
+            named = ValueError(message)
+        raise named from None
 
 
 def _is_int(value: Any) -> bool:

@@ -130,7 +130,7 @@ def check_run_settings(cfg: Any) -> tuple[int, torch.device, Optional[int], int]
 
 
 #: The exceptions an experiment's ``check`` or a constructor raises for a bad value: refused in one line.
-REFUSALS = (ValueError, TypeError, LookupError, OSError, ImportError)
+REFUSALS = (ValueError, TypeError, LookupError, OSError, ImportError, RuntimeError)
 
 
 def _first_line(exc: BaseException) -> str:
@@ -233,6 +233,8 @@ def prepare(cfg: Any, run_dir: str | Path | None = None) -> Prepared:
         except RunRefused:
             raise
         except REFUSALS as exc:
+            if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                raise
             raise RunRefused(f"experiment {name}: {_first_line(exc)}") from None
         _CHECKED.add(memo)
     return Prepared(name, module, exp_cfg, seed, device, threads, every, resume, takes_checkpoint, identity)
