@@ -9,7 +9,9 @@
 - :mod:`torchgf.sim`: the PyBullet worlds, camera and skin (imports pybullet);
 - :mod:`torchgf.vision`: colour segmentation and winner-take-all target localisation (kornia);
 - :mod:`torchgf.models`: the papers' models composed of the modules (the body schema);
-- :mod:`torchgf.experiments`: the Hydra experiments, run with the ``torchgf`` command.
+- :mod:`torchgf.experiments`: the Hydra experiments, run with the ``torchgf`` command;
+- :mod:`torchgf.artifacts`: the artifact store (learned body schemas, checkpoints, caches saved
+  with their key and content hash, verified on load).
 """
 
 from torchgf import functional, nn

@@ -149,7 +149,7 @@ def unknown_keys(node: Any, schema: Any, prefix: str = "") -> list[str]:
         else:
             child, schema_child = node._get_node(key), schema._get_node(key)
             if isinstance(child, DictConfig) and isinstance(schema_child, DictConfig) and not child._is_missing() \
-                    and not schema_child._is_none() and not schema_child._is_missing():
+                    and not child._is_none() and not schema_child._is_none() and not schema_child._is_missing():
                 out.extend(unknown_keys(child, schema_child, f"{prefix}{key}."))
     return out
 
