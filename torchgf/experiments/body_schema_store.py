@@ -161,12 +161,18 @@ def check_config(cfg, run_dir: Path | None = None, *, learning_only: bool = Fals
     if min(learning.ungated_lrs) <= 0:
         raise ValueError(f"{prefix}ungated_lrs must be learning rates > 0, got {list(learning.ungated_lrs)!r}")
     check_cache_dir(cfg.cache_dir, "experiment.cache_dir")
-    if not learning_only:
-        check_input_file(getattr(cfg, "body_schema", None), "experiment.body_schema", run_dir)
+    given = None if learning_only else check_input_file(getattr(cfg, "body_schema", None), "experiment.body_schema", run_dir)
     world = built("experiment.world", P.make_world, cfg.world, 0)
     try:
         built("experiment.model", P.make_model, cfg.model, world, learning, torch.device("meta"))
-        built("experiment.learning.touch_max_phi_deg", P.touchable_taxels, world, learning.touch_max_phi_deg)
+        if given is not None:  # the schema is loaded, not learned: it must be an intact one of this world's sizes
+            state, _ = load_artifact(given, kind=KIND, name="body_schema")
+            sizes, expected = tuple(state.get(k) for k in ("n_taxels", "height", "width")), (world.num_taxels, *world.image_size)
+            if sizes != expected:
+                raise ValueError(f"body_schema={str(given)!r} was learned for (taxels, height, width) = {sizes}, "
+                                 f"this world has {expected}")
+        else:
+            built("experiment.learning.touch_max_phi_deg", P.touchable_taxels, world, learning.touch_max_phi_deg)
         height, width = world.image_size
         locate = built("experiment.vision", P.make_locator, cfg.vision)
         built("experiment.vision", locate, torch.zeros(height, width, 3, dtype=torch.uint8), world.target_colour)
