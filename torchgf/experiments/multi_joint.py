@@ -31,7 +31,8 @@ from tqdm import tqdm
 
 from torchgf.experiments import run_summary
 from torchgf.experiments import target_reading
-from torchgf.atomic_files import atomic_savefig, atomic_torch_save
+from torchgf.artifacts import cache_key, save_artifact
+from torchgf.atomic_files import atomic_savefig
 from torchgf.experiments.metrics import iou
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
@@ -39,6 +40,10 @@ from torchgf.vision.color import locate_target, locate_target_in_window
 
 # which joints each part's place in the image depends on: the joints before it
 PART_JOINTS = {"upper_arm": (0,), "forearm": (0, 1), "hand": (0, 1, 2)}
+
+#: The learned body schema's artifact (:mod:`torchgf.artifacts`), which ``tool_use`` loads.
+KIND = "multi_joint_body_schema"
+FILE_NAME = "body_schema.pt"
 
 WorldConfig = builds(MultiJointWorld, populate_full_signature=True, zen_exclude=("seed",))
 ModelConfig = builds(MultiJointBodySchema, populate_full_signature=True, zen_partial=True,
@@ -72,6 +77,30 @@ def make_model(cfg: Config, world: MultiJointWorld, device) -> MultiJointBodySch
                                   touch_threshold=threshold, device=device)
 
 
+def learning_key(cfg, seed: int, procedure: str = "multi_joint") -> str:
+    """The cache key of a learned three-joint body schema: the world, the model, the learning
+    stream's settings, the seed, torchgf's version, and the ``procedure`` that learned it."""
+    from omegaconf import OmegaConf
+
+    from torchgf import __version__
+
+    def plain(node):
+        return OmegaConf.to_container(node if OmegaConf.is_config(node) else OmegaConf.structured(node), resolve=True)
+
+    record = {"world": plain(cfg.world), "model": plain(cfg.model), "n_events": cfg.n_events,
+              "batch_size": cfg.batch_size, "false_touch_rate": cfg.false_touch_rate,
+              "units_by_image_speed": cfg.units_by_image_speed, "seed": int(seed), "torchgf": __version__,
+              "procedure": procedure}
+    return cache_key(KIND, record)
+
+
+def body_schema_payload(model: MultiJointBodySchema, world: MultiJointWorld, touch_events: int | None) -> dict:
+    """What is saved of a learned three-joint body schema: its state_dict, the parts' taxel
+    ranges, the image size and the touch events it learned from."""
+    return {"state_dict": model.state_dict(), "parts": {n: [sl.start, sl.stop] for n, sl in world.parts.items()},
+            "height": model.height, "width": model.width, "touch_events": touch_events}
+
+
 def _check(cfg: Config) -> None:
     for name in ("n_events", "batch_size", "eval_every", "n_eval_poses", "n_figure_poses", "map_step_px"):
         v = getattr(cfg, name)
@@ -81,6 +110,27 @@ def _check(cfg: Config) -> None:
         raise ValueError(f"experiment.n_figure_poses must be <= n_eval_poses={cfg.n_eval_poses}, got {cfg.n_figure_poses}")
     if not 0 < cfg.iou_level <= 1:
         raise ValueError(f"experiment.iou_level must lie in (0, 1], got {cfg.iou_level}")
+
+
+def check_world_and_model(cfg, make_model_for=None) -> None:
+    """Build the world of ``cfg.world`` (and close it) and the model for it on the ``meta`` device:
+    a bad world or model setting is refused by the node's name before the run starts."""
+    from torchgf.experiments.config_checks import built
+
+    world = built("experiment.world", instantiate, cfg.world, seed=0)
+    try:
+        built("experiment.model", make_model_for or make_model, cfg, world, torch.device("meta"))
+    finally:
+        world.close()
+
+
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts: the settings by name, the world and the model built."""
+    from torchgf.experiments.config_checks import check_numbers
+
+    _check(cfg)
+    check_numbers(cfg, ("false_touch_rate",), low=0.0, high=1.0, low_open=True)
+    check_world_and_model(cfg)
 
 
 def part_ious(model: MultiJointBodySchema, poses: torch.Tensor, truths: dict[str, torch.Tensor]) -> dict[str, list[float]]:
@@ -198,9 +248,8 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         oracle = oracle_ious(world, model, eval_poses, truths, device)
 
         learned = learn(cfg, world, model, generator, poses, truths, device)
-        atomic_torch_save({"state_dict": model.state_dict(), "parts": {n: [sl.start, sl.stop] for n, sl in world.parts.items()},
-                           "height": model.height, "width": model.width, "touch_events": learned["touch_events"]},
-                          Path(run_dir) / "body_schema.pt")
+        save_artifact(Path(run_dir) / FILE_NAME, body_schema_payload(model, world, learned["touch_events"]), kind=KIND,
+                      key=learning_key(cfg, seed))
         final = part_ious(model, poses, truths)
 
         shown = poses[:cfg.n_figure_poses]

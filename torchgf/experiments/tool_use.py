@@ -15,8 +15,6 @@ and ``separate`` (a tool map of its own).
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import time
 from dataclasses import dataclass, field
@@ -25,11 +23,11 @@ from typing import Any, Optional
 
 import torch
 from hydra_zen import instantiate
-from omegaconf import OmegaConf
 
 from torchgf.experiments import multi_joint
 from torchgf.experiments import tool_reach as U
-from torchgf.atomic_files import atomic_savefig, atomic_torch_save
+from torchgf.artifacts import ArtifactError, cache_file, load_artifact, load_cached, save_artifact, save_cached
+from torchgf.atomic_files import atomic_savefig
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 
 log = logging.getLogger("torchgf")
@@ -57,55 +55,86 @@ class Config:
     reach_fraction: float = 0.9  # the target: the field reaches within 0.1 L of the tip
 
 
-def _plain(node) -> dict:
-    return OmegaConf.to_container(node if OmegaConf.is_config(node) else OmegaConf.structured(node), resolve=True)
-
-
 def _key(cfg, seed: int) -> str:
-    """A hex digest of what the learned body schema depends on."""
-    from torchgf import __version__
+    """The cache key (:func:`torchgf.artifacts.cache_key`) of what the learned body schema depends on."""
+    return multi_joint.learning_key(cfg, seed, procedure="tool_use")
 
-    record = {"world": _plain(cfg.world), "model": _plain(cfg.model), "n_events": cfg.n_events, "batch_size": cfg.batch_size,
-              "false_touch_rate": cfg.false_touch_rate,
-              "units_by_image_speed": cfg.units_by_image_speed, "seed": int(seed), "torchgf": __version__}
-    return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:20]
+
+def _apply(model, state: dict, source: str) -> None:
+    try:
+        model.load_state_dict(state["state_dict"])
+    except (RuntimeError, KeyError, TypeError) as exc:
+        first = str(exc).strip().splitlines()
+        raise ArtifactError(f"{source} does not fit this model: {first[0] if first else type(exc).__name__}") from None
 
 
 def body_schema(cfg, world, seed: int, device, run_dir: Path) -> tuple[MultiJointBodySchema, str]:
-    """The learned body schema: from ``cfg.body_schema``, from the cache, or learned here."""
+    """The learned body schema: from ``cfg.body_schema`` (refused in one line if it fails a check,
+    used with a warning if it was learned for another config), from the cache (ignored with a
+    warning if it fails a check), or learned here; saved into ``run_dir`` before the cache."""
     model = multi_joint.make_model(cfg, world, device)
     key = _key(cfg, seed)
-    cached = Path(cfg.cache_dir).expanduser() / f"{key}.pt" if cfg.cache_dir else None
-    source = Path(cfg.body_schema).expanduser() if cfg.body_schema else (cached if cached is not None and cached.is_file() else None)
-    if source is not None:
-        try:
-            state = torch.load(source, map_location=device, weights_only=True)
-            model.load_state_dict(state["state_dict"] if "state_dict" in state else state)
-        except FileNotFoundError:
-            raise FileNotFoundError(f"body_schema={str(source)!r}: no such file") from None
+    cached = cache_file(cfg.cache_dir, key) if cfg.cache_dir else None
+    state = None
+    if cfg.body_schema:
+        source = Path(cfg.body_schema).expanduser()
+        state, header = load_artifact(source, kind=multi_joint.KIND, name="experiment.body_schema", map_location=device)
+        if header["key"] != key:
+            log.warning("experiment.body_schema=%r was learned for another config than this run's (key %s, this "
+                        "run's %s): using it as given", str(source), header["key"], key)
+        _apply(model, state, f"experiment.body_schema={str(source)!r}")
+    elif cached is not None:
+        state = load_cached(cached, kind=multi_joint.KIND, key=key, map_location=device)
+        source = cached
+        if state is not None:
+            try:
+                _apply(model, state, f"the cached body schema {cached}")
+            except ArtifactError as exc:
+                log.warning("ignored a cached body schema: %s; rebuilding it", exc)
+                state = None
+                model = multi_joint.make_model(cfg, world, device)
+    if state is not None:
         origin = f"loaded from {source}"
     else:
         generator = torch.Generator().manual_seed(seed)
         rows = U.touch_events(world, cfg.n_events, generator)
         U.learn_from(U.teacher(model), rows, cfg.batch_size, device)
         origin = f"learned from {cfg.n_events} touch events"
-        if cached is not None:
-            atomic_torch_save({"state_dict": model.state_dict(), "key": key}, cached)
-    atomic_torch_save({"state_dict": model.state_dict(), "key": key}, Path(run_dir) / "body_schema.pt")
+    payload = multi_joint.body_schema_payload(model, world, touch_events=None)
+    save_artifact(Path(run_dir) / multi_joint.FILE_NAME, payload, kind=multi_joint.KIND, key=key)
+    if state is None and cached is not None:
+        save_cached(cached, payload, kind=multi_joint.KIND, key=key)
     log.info("body schema %s", origin)
     return model, origin
+
+
+def _check_settings(cfg: Config) -> None:
+    from torchgf.experiments.config_checks import check_ints, check_numbers
+
+    unknown = [v for v in cfg.tool_maps if v not in U.TOOL_MAPS]
+    if unknown or not cfg.tool_maps:
+        raise ValueError(f"experiment.tool_maps must be a non-empty list of {U.TOOL_MAPS}, got {list(cfg.tool_maps)}")
+    check_ints(cfg, ("n_events", "n_tool_touches", "n_bare_touches", "eval_every", "n_eval_poses", "batch_size"))
+    check_numbers(cfg, ("false_touch_rate", "level", "reach_fraction"), low=0.0, high=1.0, low_open=True)
+    check_numbers(cfg, ("tool_length_m",), low=0.0, high=2.0, low_open=True)
+
+
+def check(cfg: Config, run_dir: Path | None = None) -> None:
+    """Refuse a bad config before the run starts: the settings by name, the paths (``body_schema``
+    a readable file outside the run folder, ``cache_dir`` writable), the world and the model built."""
+    from torchgf.experiments.config_checks import check_cache_dir, check_input_file
+
+    _check_settings(cfg)
+    check_cache_dir(cfg.cache_dir, "experiment.cache_dir")
+    check_input_file(cfg.body_schema, "experiment.body_schema", run_dir)
+    multi_joint.check_world_and_model(cfg)
 
 
 def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     from torchgf.plotting import tool_use as plots
 
     started = time.monotonic()
-    unknown = [v for v in cfg.tool_maps if v not in U.TOOL_MAPS]
-    if unknown or not cfg.tool_maps:
-        raise ValueError(f"tool_maps must be a non-empty list of {U.TOOL_MAPS}, got {list(cfg.tool_maps)}")
-    for name in ("n_tool_touches", "n_bare_touches", "eval_every", "n_eval_poses", "batch_size"):
-        if int(getattr(cfg, name)) < 1:
-            raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
+    _check_settings(cfg)
     world = instantiate(cfg.world, seed=seed)
     try:
         model, origin = body_schema(cfg, world, seed, device, run_dir)
