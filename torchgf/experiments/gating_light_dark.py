@@ -113,7 +113,7 @@ class Config:
 def _check_config(cfg: Config) -> None:
     from torchgf.experiments.config_checks import check_fraction, check_ints, check_numbers
 
-    check_ints(cfg, ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps", "threads"))
+    check_ints(cfg, ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps"))
     check_fraction(cfg, ("light_switch_probability",))
     check_numbers(cfg, ("equal_tolerance", "error_tolerance_m"), low=0.0)
 

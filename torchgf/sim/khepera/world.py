@@ -48,6 +48,8 @@ __all__ = ["WORLD_VERSION", "KheperaObservation", "KheperaWorld", "RandomExplora
 WORLD_VERSION = 3  # 3: the camera on the turret's front face, inside the body (2 saw through a touched board)
 #: Settings that act at the sensors (applied at replay): they may differ from a recording's.
 SENSOR_SETTINGS = ("camera_sensor", "dark_illumination", "ir_noise_scale")
+#: The camera settings' earlier names, as recordings made before they were renamed hold them.
+RENAMED_SETTINGS = {"camera_width": "image_width", "camera_height": "image_height", "camera_fov": "horizontal_fov_deg"}
 #: The most rays per IR sensor: one batch casts all 8 sensors' rays, and PyBullet's
 #: ``rayTestBatch`` takes at most 16 384 rays.
 MAX_IR_RAYS = 2048
