@@ -127,7 +127,7 @@ def test_errors():
 
 @pytest.mark.parametrize("n", [0, 1, 2, 2.5, True])
 def test_a_motor_code_too_small_to_decode_is_refused_by_name(n):
-    with pytest.raises(ValueError, match=r"n_motor_units must be an int( >= 3)?, got"):
+    with pytest.raises(ValueError, match=r"n_motor_units must be an int( >= 3 \(the motor code's peak decoding reads three units\))?, got"):
         BodySchema(T, H, W, n_motor_units=n)
 
 
