@@ -150,7 +150,12 @@ BAD_ACTIONS = [
     (np.zeros(3, np.float32), ValueError, "shape"),
     (np.zeros((1, 2), np.float32), ValueError, "shape"),
     ("left", TypeError, "action"),
-    (None, ValueError, "shape"),
+    (None, TypeError, "real numbers"),
+    (np.array([0.5 + 0.5j, 0.0]), TypeError, "complex"),  # the imaginary part is not dropped
+    ([0.5j, 0.0], TypeError, "complex"),
+    (np.array(["0.5", "0.1"]), TypeError, "real numbers"),  # numbers as text are not numbers
+    (np.array([True, False]), TypeError, "bool"),
+    ([[0.1], [0.2, 0.3]], TypeError, "real numbers"),
 ]
 
 
@@ -209,12 +214,83 @@ def test_jaco_bad_settings_are_refused(kwargs, words):
 @pytest.mark.parametrize("kwargs, words", [
     ({"world_kwargs": {"seed": 1}}, "reset"),
     ({"world_kwargs": {"render": False}}, "render"),
+    ({"observation": "ir", "world_kwargs": {"render": True}}, "render"),
     ({"max_wheel_speed": -0.1}, "max_wheel_speed"),
     ({"max_wheel_speed": 2.0}, "max_wheel_speed"),
+    ({"max_wheel_speed": math.inf}, "max_wheel_speed"),
+    ({"render_size": 10**5}, "4096"),
+    ({"render_size": 8}, "render_size"),
+    ({"observation": "lidar"}, "observation"),
 ])
 def test_arena_bad_settings_are_refused(kwargs, words):
     with pytest.raises(ValueError, match=words):
         KheperaArenaEnv(**kwargs)
+
+
+@pytest.mark.parametrize("cls, kwargs, words", [
+    (KheperaArenaEnv, {"render_size": 2.5}, "render_size must be an int"),
+    (KheperaArenaEnv, {"render_size": 240.0}, "render_size must be an int"),
+    (KheperaArenaEnv, {"render_size": "240"}, "render_size"),
+    (KheperaArenaEnv, {"render_size": None}, "render_size"),
+    (KheperaArenaEnv, {"render_size": True}, "render_size"),
+    (KheperaArenaEnv, {"max_wheel_speed": 0.05 + 0j}, "max_wheel_speed"),
+    (KheperaArenaEnv, {"max_wheel_speed": "0.05"}, "max_wheel_speed"),
+    (KheperaArenaEnv, {"max_wheel_speed": None}, "max_wheel_speed"),
+    (KheperaArenaEnv, {"observation": None}, "observation"),
+    (KheperaArenaEnv, {"world_kwargs": "office"}, "world_kwargs"),
+    (JacoSkinEnv, {"dt": "0.03"}, "dt"),
+    (JacoSkinEnv, {"dt": None}, "dt"),
+    (JacoSkinEnv, {"max_joint_speed_deg": 36 + 1j}, "max_joint_speed_deg"),
+    (JacoSkinEnv, {"target_control": "yes"}, "target_control"),
+    (JacoSkinEnv, {"world_kwargs": ["image_width"]}, "world_kwargs"),
+])
+def test_wrong_types_are_named_before_any_world_is_built(cls, kwargs, words):
+    with pytest.raises(TypeError, match=words):
+        cls(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"dt": 1e6}, r"dt must be a finite number in \(0.0, 10.0\]"),
+    ({"max_target_speed": 1e9}, "max_target_speed"),
+])
+def test_jaco_sizes_past_their_limit_are_refused(kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        JacoSkinEnv(**kwargs)
+
+
+@pytest.mark.parametrize("env_id", IDS + ["torchgf/KheperaArenaIR-v0"])
+def test_a_closed_env_refuses_every_call_by_name(env_id):
+    env = gymnasium.make(env_id).unwrapped
+    env.reset(seed=0)
+    action = env.action_space.sample()
+    env.close()
+    for call in (lambda: env.step(action), lambda: env.reset(seed=1), env.render):
+        with pytest.raises(RuntimeError, match=r"after close\(\)"):
+            call()
+    env.close()  # closing twice stays fine
+
+
+@pytest.mark.parametrize("cls", [JacoSkinEnv, KheperaArenaEnv])
+def test_a_step_before_reset_is_refused_by_name(cls):
+    env = cls()
+    try:
+        with pytest.raises(RuntimeError, match=r"step\(\) before reset\(\)"):
+            env.step(env.action_space.sample())
+        env.reset(seed=0)
+        env.step(env.action_space.sample())
+    finally:
+        env.close()
+
+
+def test_observations_stay_in_their_space_under_a_large_joint_noise():
+    env = JacoSkinEnv(world_kwargs={"joint_noise_deg": 1e4}, reward=None)
+    try:
+        observations = [env.reset(seed=0)[0]] + [env.step(np.array([1.0], np.float32))[0] for _ in range(3)]
+        assert any(np.abs(o["joint_angles"]).max() == np.float32(2 * math.pi) for o in observations)  # it saturated
+        for observation in observations:
+            assert env.observation_space.contains(observation)
+    finally:
+        env.close()
 
 
 def test_unknown_reset_options_are_refused(arena):
@@ -473,11 +549,128 @@ def test_the_benchmark_records(scripts_on_path, monkeypatch):
     monkeypatch.setattr(bench, "ENVS", {"KheperaArena": bench.ENVS["KheperaArena"]})
     monkeypatch.setattr(bench, "NUM_ENVS", 2)
     monkeypatch.setattr(bench, "QUICK_STEPS", (3, 1))
+    monkeypatch.setattr(bench, "IR_NUM_ENVS", 3)
     records = bench.run(quick=True)
-    assert {(r["case"], r["num_envs"]) for r in records} == {("camera", 1), ("env", 1), ("sync", 2), ("async", 2)}
+    assert {(r["env"], r["case"], r["num_envs"]) for r in records} == {
+        ("KheperaArena", "camera", 1), ("KheperaArena", "env", 1), ("KheperaArena", "sync", 2),
+        ("KheperaArena", "async", 2), ("KheperaArenaIR", "env", 1), ("KheperaArenaIR", "sync", 3),
+        ("KheperaArenaIR", "vector", 3)}
     for r in records:
         assert set(bench.columns) <= r.keys()
         assert r["env_steps_per_s"] > 0 and math.isfinite(r["ms_per_step"])
     text = bench.summary(records)
-    cpu_ms = next(r["cpu_ms_per_step"] for r in records if r["case"] == "env")
+    cpu_ms = next(r["cpu_ms_per_step"] for r in records if r["case"] == "env" and r["env"] == "KheperaArena")
     assert f"KheperaArena, one environment: {cpu_ms:.2f} ms CPU per step = {1e3 / cpu_ms:.0f} steps/s on a free core" in text
+    ir = {r["case"]: r for r in records if r["env"] == "KheperaArenaIR"}
+    ratio = ir["sync"]["cpu_ms_per_step"] / ir["vector"]["cpu_ms_per_step"]
+    assert f"= {ratio:.1f}x (target >= 5x" in text
+
+
+# -- the arena without its camera, and its native vector environment ---------------------------------------
+IR_ID = "torchgf/KheperaArenaIR-v0"
+
+
+def test_the_ir_arena_passes_check_env_and_renders_no_frame():
+    env = gymnasium.make(IR_ID)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check_env(env.unwrapped)
+        assert [str(w.message) for w in caught] == []
+        assert sorted(env.observation_space) == ["ir", "odometry"]
+        assert env.unwrapped.world.render is False
+        observation, info = env.reset(seed=0)
+        assert env.observation_space.contains(observation) and info["brightness"] == 0.0
+    finally:
+        env.close()
+
+
+def test_the_ir_observation_is_the_camera_observation_without_its_frame():
+    """The camera has its own noise stream: leaving it out changes no IR reading, no odometry, no pose."""
+    camera, ir = KheperaArenaEnv(), KheperaArenaEnv(observation="ir")
+    try:
+        camera.action_space.seed(5)
+        actions = [camera.action_space.sample() for _ in range(40)]
+        a, b = trajectory(camera, 7, actions), trajectory(ir, 7, actions)
+        for x, y in zip(a, b):
+            assert x[0].pop("camera").shape == (48, 64)
+            x[-1].pop("brightness"), y[-1].pop("brightness")
+            assert_same(x, y)
+    finally:
+        camera.close()
+        ir.close()
+
+
+def _run_vector(env, seeds, actions, options=None):
+    out = [env.reset(seed=seeds, options=options)]
+    out += [env.step(a) for a in actions]
+    return out
+
+
+@pytest.mark.parametrize("world_kwargs", [{}, {"light_switch_probability": 0.2, "ir_rays": 1, "scene": "textured"}])
+def test_the_vector_env_robots_run_the_single_envs_episodes(world_kwargs):
+    """The reference: Gymnasium's SyncVectorEnv of single environments (each its own PyBullet client,
+    TimeLimit and next-step autoreset), with the same seeds and actions, bit for bit: observations,
+    rewards, terminations, truncations and infos, across truncations and autoresets."""
+    seeds = [0, 3, 11, 12, 40]
+    steps = 25
+    vector = gymnasium.make_vec(IR_ID, len(seeds), max_episode_steps=steps, world_kwargs=world_kwargs)
+    sync = gymnasium.make_vec(IR_ID, len(seeds), vectorization_mode="sync", max_episode_steps=steps,
+                              world_kwargs=world_kwargs)
+    try:
+        assert type(vector).__name__ == "KheperaArenaVectorEnv"
+        assert vector.observation_space == sync.observation_space and vector.action_space == sync.action_space
+        rng = np.random.default_rng(1)
+        actions = [rng.uniform(-1, 1, (len(seeds), 2)).astype(np.float32) for _ in range(2 * steps + 10)]
+        actions[5][:] = 1.0  # full speed ahead for a while: some robots reach a wall
+        for a in actions[6:20]:
+            a[:] = 1.0
+        got, expected = _run_vector(vector, seeds, actions), _run_vector(sync, seeds, actions)
+        assert_same(got, expected)
+        collided = np.stack([g[-1]["collided"] for g in got[1:]])
+        truncated = np.stack([g[3] for g in got[1:]])
+        assert collided.any() and truncated.any()  # the test went through collisions and autoresets
+        assert max(g[0]["ir"].max() for g in got[1:]) > 100  # and IR readings of walls
+        # a second, unseeded reset continues each robot's streams as a single env does
+        assert_same(_run_vector(vector, None, actions[:5]), _run_vector(sync, None, actions[:5]))
+    finally:
+        vector.close()
+        sync.close()
+
+
+def test_the_vector_env_reset_options_set_each_pose_and_the_light():
+    vector = gymnasium.make_vec(IR_ID, 2)
+    try:
+        poses = np.array([[0.1, 0.2, 0.3], [-0.2, 0.1, -1.0]])
+        _, info = vector.reset(seed=0, options={"pose": poses, "light_on": False})
+        assert np.allclose(info["pose"], poses, atol=1e-7) and not info["light_on"].any()
+        with pytest.raises(ValueError, match="inside a wall"):
+            vector.reset(options={"pose": [[0.17, -0.12, 0.0], [0.0, 0.0, 0.0]]})
+        with pytest.raises(ValueError, match="unknown reset options"):
+            vector.reset(options={"lights": False})
+    finally:
+        vector.close()
+
+
+def test_the_vector_env_refuses_bad_calls_by_name():
+    from torchgf.envs import KheperaArenaVectorEnv
+
+    for kwargs, error, words in [({"num_envs": 2.5}, TypeError, "num_envs"), ({"num_envs": "4"}, TypeError, "num_envs"),
+                                 ({"num_envs": 0}, ValueError, "num_envs"), ({"num_envs": 10**6}, ValueError, "4096"),
+                                 ({"num_envs": 2, "observation": "camera"}, ValueError, "'ir'"),
+                                 ({"num_envs": 2, "max_episode_steps": 2.0}, TypeError, "max_episode_steps")]:
+        with pytest.raises(error, match=words):
+            KheperaArenaVectorEnv(**kwargs)
+    vector = KheperaArenaVectorEnv(2)
+    with pytest.raises(RuntimeError, match="before reset"):
+        vector.step(np.zeros((2, 2), np.float32))
+    vector.reset(seed=0)
+    for action, error, words in [(np.zeros(2), ValueError, "shape"), (np.full((2, 2), 0.5j), TypeError, "complex"),
+                                 (np.full((2, 2), 1.5), ValueError, "action space")]:
+        with pytest.raises(error, match=words):
+            vector.step(action)
+    vector.close()
+    with pytest.raises(RuntimeError, match=r"after close\(\)"):
+        vector.step(np.zeros((2, 2), np.float32))
+    with pytest.raises(RuntimeError, match=r"after close\(\)"):
+        vector.reset(seed=0)

@@ -1,5 +1,8 @@
 """The Gymnasium environments' speed: steps/s of ``torchgf/JacoSkin-v0`` (camera on) and
-``torchgf/KheperaArena-v0``, one environment and four (``SyncVectorEnv``, ``AsyncVectorEnv``).
+``torchgf/KheperaArena-v0``, one environment and four (``SyncVectorEnv``, ``AsyncVectorEnv``);
+and ``torchgf/KheperaArenaIR-v0`` (no camera): one environment, 16 single environments in one
+process (``SyncVectorEnv``) and the native vector environment of 16 robots in one PyBullet client
+(``KheperaArenaVectorEnv``).
 
 Cases, for each environment (random actions from the seeded action space, no task reward so that
 no episode ends inside the timing):
@@ -9,7 +12,9 @@ no episode ends inside the timing):
 - ``env``: ``env.step`` of one environment (built with ``gymnasium.make``, its wrappers included);
 - ``sync``: a ``SyncVectorEnv`` of ``num_envs`` environments (one process, each with its own
   PyBullet client);
-- ``async``: an ``AsyncVectorEnv`` of ``num_envs`` environments (a worker process each).
+- ``async``: an ``AsyncVectorEnv`` of ``num_envs`` environments (a worker process each);
+- ``KheperaArenaIR``: ``env`` (one), ``sync`` (16 single environments, one process, one core) and
+  ``vector`` (``gymnasium.make_vec``'s native vector environment of 16 robots).
 
 Records: ``{"env", "case", "num_envs", "env_steps_per_s", "ms_per_step", "cpu_ms_per_step",
 "load_before", "load_after"}``: ``env_steps_per_s`` counts every sub-environment's step
@@ -17,7 +22,9 @@ Records: ``{"env", "case", "num_envs", "env_steps_per_s", "ms_per_step", "cpu_ms
 ``cpu_ms_per_step`` this process's CPU time per step (for ``async`` the workers' time is not in
 it); the loads are the machine's 1-minute load average before and after the case (these machines
 are shared: a load above the core count slows every case). The summary checks the targets,
-JacoSkin >= 90 steps/s and KheperaArena >= 200 steps/s (one environment), on CPU time per step.
+JacoSkin >= 90 steps/s and KheperaArena >= 200 steps/s (one environment), KheperaArenaIR >= 1000
+steps/s (one environment), and the vector environment of 16 robots >= 5x the aggregate steps/s of
+16 single environments, on CPU time per step.
 """
 
 from __future__ import annotations
@@ -29,8 +36,9 @@ import time
 columns = ["env", "case", "num_envs", "env_steps_per_s", "ms_per_step", "cpu_ms_per_step", "load_before", "load_after"]
 
 ENVS = {"JacoSkin": ("torchgf/JacoSkin-v0", {"reward": None}), "KheperaArena": ("torchgf/KheperaArena-v0", {})}
-TARGETS = {"JacoSkin": 90.0, "KheperaArena": 200.0}
+TARGETS = {"JacoSkin": 90.0, "KheperaArena": 200.0, "KheperaArenaIR": 1000.0}
 NUM_ENVS = 4
+IR_ID, IR_NUM_ENVS, VECTOR_TARGET = "torchgf/KheperaArenaIR-v0", 16, 5.0
 QUICK_STEPS, FULL_STEPS = (30, 5), (300, 20)  # (timed steps, warm-up steps) per case
 
 
@@ -99,8 +107,37 @@ def run(quick: bool = False) -> list[dict]:
                 records.append({"env": name, "case": case, "num_envs": num_envs,
                                 "env_steps_per_s": num_envs * 1e3 / ms, "ms_per_step": ms, "cpu_ms_per_step": cpu_ms,
                                 "load_before": load_before, "load_after": os.getloadavg()[0]})
+        records += _ir_cases(n, warmup)
     finally:
         torch.set_num_threads(threads)
+    return records
+
+
+def _ir_cases(n: int, warmup: int) -> list[dict]:
+    """One ``KheperaArenaIR`` environment, ``IR_NUM_ENVS`` of them in one process, and the native
+    vector environment of as many robots, on the same seeded random actions."""
+    import gymnasium
+    import numpy as np
+
+    records = []
+    builds = {
+        "env": lambda: (gymnasium.make(IR_ID), 1),
+        "sync": lambda: (gymnasium.make_vec(IR_ID, IR_NUM_ENVS, vectorization_mode="sync"), IR_NUM_ENVS),
+        "vector": lambda: (gymnasium.make_vec(IR_ID, IR_NUM_ENVS), IR_NUM_ENVS),
+    }
+    for case, build in builds.items():
+        load_before = os.getloadavg()[0]
+        env, num_envs = build()
+        try:
+            env.reset(seed=0)
+            env.action_space.seed(0)
+            it = iter([env.action_space.sample() for _ in range(4 * (n + warmup))])
+            ms, cpu_ms = _time(lambda: env.step(next(it)), 4 * n, 4 * warmup)  # short steps: 4x as many
+        finally:
+            env.close()
+        records.append({"env": "KheperaArenaIR", "case": case, "num_envs": num_envs,
+                        "env_steps_per_s": num_envs * 1e3 / ms, "ms_per_step": ms, "cpu_ms_per_step": cpu_ms,
+                        "load_before": load_before, "load_after": os.getloadavg()[0]})
     return records
 
 
@@ -121,4 +158,12 @@ def summary(records: list[dict]) -> str:
             share = camera[0]["cpu_ms_per_step"] / single[0]["cpu_ms_per_step"]
             lines.append(f"  the camera render is {share:.0%} of a step's CPU time ({camera[0]['cpu_ms_per_step']:.2f} of "
                          f"{single[0]['cpu_ms_per_step']:.2f} ms)")
+    by_case = {r["case"]: r for r in records if r["env"] == "KheperaArenaIR"}
+    if "sync" in by_case and "vector" in by_case:
+        sync, vector = by_case["sync"], by_case["vector"]
+        ratio = sync["cpu_ms_per_step"] / vector["cpu_ms_per_step"]  # the same number of robot-steps per step
+        lines.append(f"KheperaArenaIR, {vector['num_envs']} robots: the vector environment {vector['cpu_ms_per_step']:.2f} ms "
+                     f"CPU per step against {sync['cpu_ms_per_step']:.2f} ms for {sync['num_envs']} single environments "
+                     f"in one process = {ratio:.1f}x (target >= {VECTOR_TARGET:.0f}x: "
+                     f"{'met' if ratio >= VECTOR_TARGET else 'NOT met'}); load {vector['load_before']:.1f}")
     return "\n".join(lines)

@@ -9,24 +9,56 @@ checks on a handful of numbers (no device, no host synchronisation).
 from __future__ import annotations
 
 import functools
+import math
 import os
 import sys
 
 import numpy as np
 import torch
 
-__all__ = ["check_action", "world_seed", "HumanWindow", "display_available", "render_modes_here", "one_torch_thread",
-           "ClosesWorld"]
+__all__ = ["check_action", "check_int_argument", "check_number_argument", "world_seed", "HumanWindow",
+           "display_available", "render_modes_here", "one_torch_thread", "ClosesWorld", "MAX_RENDER_SIDE"]
+
+#: The largest image side an environment renders, px: a 4096 x 4096 RGBA frame is 64 MB, and
+#: PyBullet's TinyRenderer takes seconds for it (a side of 20 000 ran the machine out of memory).
+MAX_RENDER_SIDE = 4096
+
+
+def check_int_argument(value, name: str, *, low: int, high: int) -> int:
+    """``value`` as an int in ``[low, high]``: a TypeError naming ``name`` for anything but an
+    integer (None, a str, a float such as 2.5 or 2.0, complex, bool), a ValueError for one
+    outside the range (the limit named)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an int in [{low}, {high}], got {type(value).__name__} {value!r}")
+    if not low <= value <= high:
+        raise ValueError(f"{name} must be an int in [{low}, {high}], got {value!r}")
+    return int(value)
+
+
+def check_number_argument(value, name: str, *, low: float, high: float, unit: str = "") -> float:
+    """``value`` as a float in ``(low, high]``: a TypeError naming ``name`` for anything but a
+    real number (None, a str, complex, bool), a ValueError for NaN, inf or one outside the range."""
+    unit = f" {unit}" if unit else ""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number in ({low}, {high}]{unit}, got {type(value).__name__} {value!r}")
+    if not (math.isfinite(value) and low < value <= high):
+        raise ValueError(f"{name} must be a finite number in ({low}, {high}]{unit}, got {value!r}")
+    return float(value)
 
 
 def one_torch_thread(method):
     """Run an environment's method with one torch thread, restoring the caller's count after.
 
-    The worlds' tensors are tiny (a few joints, 8 IR readings, a 64 x 48 frame), so a thread
-    pool only costs; and a forked ``AsyncVectorEnv`` worker inherits its parent's OpenMP pool in
-    a broken state: its first multi-threaded torch op never returns (measured: the workers hung
-    in their constructors after the parent had built one env; with one thread they run). The
-    toggle costs under a microsecond.
+    It stays, though it touches torch's process-wide thread count (restored on the way out, so
+    the caller sees no change), because it was measured to matter: at torch's default of 2
+    threads on 2 cores with one other busy process, a KheperaArena step took 7-31 ms wall
+    (9-13 ms CPU) without it against 3.3-3.8 ms with it, a JacoSkin step 26 ms against
+    4.8-6.6 ms, and the 16-robot vector environment 2.7x more CPU per step (the worlds' tensors
+    are tiny: a few joints, 8 IR readings, a 64 x 48 frame, so a thread pool only costs). And a
+    forked ``AsyncVectorEnv`` worker inherits its parent's OpenMP pool in a broken state: its
+    first multi-threaded torch op never returns (the workers hung in their constructors after
+    the parent had built one env; with one thread they run). The toggle costs under a
+    microsecond.
     """
 
     @functools.wraps(method)
@@ -45,16 +77,20 @@ def one_torch_thread(method):
 
 def check_action(action, space) -> np.ndarray:
     """``action`` as a float64 array of ``space``'s shape, or a ValueError/TypeError naming what
-    was expected (the shape, finite values, ``[low, high]``) and what came.
+    was expected (real numbers, the shape, finite values, ``[low, high]``) and what came.
 
     Args:
         action: array-like, ``space.shape``.
         space: a ``gymnasium.spaces.Box``.
     """
     try:
-        a = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise TypeError(f"action must be an array of {space.shape} numbers, got {action!r}") from error
+        a = np.asarray(action)
+    except (TypeError, ValueError) as error:  # ragged nesting
+        raise TypeError(f"action must be an array of {space.shape} real numbers, got {action!r}") from error
+    if a.dtype.kind not in "iuf":  # complex (its imaginary part would be dropped), str, bool, object, None
+        raise TypeError(f"action must be an array of {space.shape} real numbers (int or float), got dtype "
+                        f"{a.dtype} ({action!r})")
+    a = a.astype(np.float64)
     if a.shape != space.shape:
         raise ValueError(f"action must have shape {space.shape}, got shape {a.shape} ({action!r})")
     if not np.isfinite(a).all():
@@ -151,10 +187,22 @@ class HumanWindow:
 
 class ClosesWorld:
     """The ``close()`` both environments share: release the world's PyBullet client and the
-    human-mode window (idempotent). Mixed in before ``gymnasium.Env``."""
+    human-mode window (idempotent), and the named refusals of a call after ``close()`` or a step
+    before the first ``reset()`` (:meth:`_check_open`). Mixed in before ``gymnasium.Env``."""
 
     world = None
     _window = None
+    _closed = False
+    _was_reset = False
+
+    def _check_open(self, method: str, *, needs_reset: bool = False) -> None:
+        """Refuse ``method`` after ``close()`` (RuntimeError) and, with ``needs_reset``, before the
+        first ``reset()``."""
+        if self._closed:
+            raise RuntimeError(f"{type(self).__name__}.{method}() after close(): the environment's PyBullet "
+                               "client is released; build a new environment")
+        if needs_reset and not self._was_reset:
+            raise RuntimeError(f"{type(self).__name__}.{method}() before reset(): call reset() first")
 
     @one_torch_thread
     def close(self) -> None:
@@ -164,3 +212,4 @@ class ClosesWorld:
             self.world = None
         if self._window is not None:
             self._window.close()
+        self._closed = True

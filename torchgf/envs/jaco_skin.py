@@ -38,7 +38,8 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from torchgf.envs.common import ClosesWorld, HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
+from torchgf.envs.common import (ClosesWorld, HumanWindow, check_action, check_number_argument, one_torch_thread,
+                                 render_modes_here, world_seed)
 
 __all__ = ["JacoSkinEnv"]
 
@@ -81,21 +82,25 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
                  target_box_m: float = 0.5, reward: str | None = "touch", silhouettes: bool = False) -> None:
         if render_mode is not None and render_mode not in type(self).metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {type(self).metadata['render_modes']} or None, got {render_mode!r}")
+        if world_kwargs is not None and not isinstance(world_kwargs, dict):
+            raise TypeError(f"world_kwargs must be a dict of JacoSkinWorld settings or None, got "
+                            f"{type(world_kwargs).__name__} {world_kwargs!r}")
         world_kwargs = dict(world_kwargs or {})
         if "seed" in world_kwargs:
             raise ValueError("world_kwargs must not hold 'seed': seed the environment with reset(seed=...)")
-        for name, value in (("dt", dt), ("max_joint_speed_deg", max_joint_speed_deg), ("max_target_speed", max_target_speed),
-                            ("target_box_m", target_box_m)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        # dt up to 10 s; speeds and the box well past any arm's (JACO2: 36 deg/s, a 0.9 m reach)
+        self.dt = check_number_argument(dt, "dt", low=0.0, high=10.0, unit="s")
+        self.max_joint_speed_deg = check_number_argument(max_joint_speed_deg, "max_joint_speed_deg", low=0.0,
+                                                         high=3600.0, unit="deg/s")
+        self.max_target_speed = check_number_argument(max_target_speed, "max_target_speed", low=0.0, high=100.0, unit="m/s")
+        self.target_box_m = check_number_argument(target_box_m, "target_box_m", low=0.0, high=100.0, unit="m")
         if reward not in ("touch", None):
             raise ValueError(f"reward must be 'touch' or None, got {reward!r}")
+        for name, value in (("target_control", target_control), ("silhouettes", silhouettes)):
+            if not isinstance(value, (bool, np.bool_)):
+                raise TypeError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
         self.render_mode = render_mode
-        self.dt = float(dt)
-        self.max_joint_speed_deg = float(max_joint_speed_deg)
         self.target_control = bool(target_control)
-        self.max_target_speed = float(max_target_speed)
-        self.target_box_m = float(target_box_m)
         self.reward_kind = reward
         self.silhouettes = bool(silhouettes)
         self.world_kwargs = world_kwargs
@@ -173,6 +178,7 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
         sets it, degrees), the target where the sleeve touches it at another random angle
         (``options["target_position"]``: ``(x, y, z)`` m, or ``"hidden"``). A seed rebuilds the
         world with a seed drawn from it (the same seed, the same episode, bit for bit)."""
+        self._check_open("reset")
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = set(options) - _RESET_OPTIONS
@@ -184,12 +190,14 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
         self._place_initial(options)
         reading = self.world.observe()
         observation, info = self._observation(reading), self._info(reading)
+        self._was_reset = True
         if self._window is not None:
             self._window.show(self._frame)
         return observation, info
 
     @one_torch_thread
     def step(self, action):
+        self._check_open("step", needs_reset=True)
         a = check_action(action, self.action_space)
         world = self.world
         angle = world.arm_angle_deg + float(a[0]) * self.max_joint_speed_deg * self.dt
@@ -208,11 +216,13 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
     def _observation(self, reading) -> dict:
         # a copy (the renderer reuses its buffer), by torch: 30 % less CPU than numpy's strided copy
         self._frame = reading.rgb.clone(memory_format=torch.contiguous_format).numpy()
+        # the joint readings saturate at the space's bounds (a large joint noise would leave them)
+        joints, angle = self.observation_space["joint_angles"], self.observation_space["arm_angle_deg"]
         return {
             "camera": self._frame,  # render() hands out copies of it
             "skin": reading.skin.numpy().astype(np.float32, copy=True),
-            "joint_angles": reading.joint_positions.numpy().astype(np.float32),
-            "arm_angle_deg": np.array([reading.joint_angle_deg], dtype=np.float32),
+            "joint_angles": np.clip(reading.joint_positions.numpy().astype(np.float32), joints.low, joints.high),
+            "arm_angle_deg": np.clip(np.array([reading.joint_angle_deg], dtype=np.float32), angle.low, angle.high),
         }
 
     def _info(self, reading) -> dict:
@@ -242,6 +252,7 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
     def render(self):
         """``rgb_array``: the camera's latest frame ``(H, W, 3)`` uint8 (a copy); ``human``: None
         (the window shows each frame as it comes); None: None."""
+        self._check_open("render")
         if self.render_mode == "rgb_array":
             if self._frame is None:
                 raise RuntimeError("call reset() before render()")

@@ -9,15 +9,22 @@ Spaces (H x W the world's camera, 48 x 64 by default):
 - action: ``Box(-1, 1, (2,))`` float32, the (left, right) wheel speeds as fractions of
   ``max_wheel_speed`` (m/s). An action outside the space, of another shape or not finite is
   refused (ValueError), not clipped.
-- observation: ``Dict(camera=(H, W) uint8, ir=(8,) float32 in [0, 1023], odometry=(3,) float32)``:
-  the grey frame after the illumination and the camera's noise (the world's 8-bit levels), the
-  eight IR readings, and the dead-reckoned pose ``(x, y, theta)`` (m, m, rad in [-pi, pi]).
+- observation (``observation="camera"``, the default): ``Dict(camera=(H, W) uint8, ir=(8,)
+  float32 in [0, 1023], odometry=(3,) float32)``: the grey frame after the illumination and the
+  camera's noise (the world's 8-bit levels), the eight IR readings, and the dead-reckoned pose
+  ``(x, y, theta)`` (m, m, rad in [-pi, pi]; x and y clipped to +-10 m, the space's bounds).
+  ``observation="ir"``: ``Dict(ir, odometry)`` only: the world renders no frame (the frame is
+  most of a step's cost: 3.1 ms of 3.4 ms CPU here), ``info["brightness"]`` is 0.
 - info: the ground truth: ``pose`` (3,) the true pose, ``light_on``, ``brightness`` (the frame's
   mean in [0, 1]), ``obstacle_distance`` (m, from the body's edge), ``collided`` (the last move
   was refused by a wall or the object), ``time`` (s, simulated since the reset).
 
 No task reward: the reward is always 0 and an episode never terminates (a plain simulator; the
-registered id truncates after 1000 steps).
+registered id truncates after 1000 steps). ``torchgf/KheperaArenaIR-v0`` is the ``"ir"``
+observation; its ``gymnasium.make_vec`` is :class:`~torchgf.envs.khepera_vector.KheperaArenaVectorEnv`
+(every robot in one PyBullet client).
+
+A call after ``close()``, or a step before the first ``reset()``, is refused (RuntimeError).
 """
 
 from __future__ import annotations
@@ -29,11 +36,32 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from torchgf.envs.common import ClosesWorld, HumanWindow, check_action, one_torch_thread, render_modes_here, world_seed
+from torchgf.envs.common import (MAX_RENDER_SIDE, ClosesWorld, HumanWindow, check_action, check_int_argument,
+                                 check_number_argument, one_torch_thread, render_modes_here, world_seed)
 
 __all__ = ["KheperaArenaEnv"]
 
 _RESET_OPTIONS = {"pose", "light_on"}
+OBSERVATIONS = ("camera", "ir")
+#: odometry's x and y bounds, m: 12 arena diagonals, beyond any dead-reckoning drift
+ODOMETRY_LIMIT_M = 10.0
+
+
+def observation_space(observation: str, camera_shape: tuple[int, int] | None, max_reading: float) -> spaces.Dict:
+    """The observation space of ``observation`` (``"camera"``: with the ``camera_shape`` ``(H, W)``
+    uint8 frame; ``"ir"``: the IR readings and the odometry only)."""
+    entries = {} if observation == "ir" else {"camera": spaces.Box(0, 255, camera_shape, np.uint8)}
+    entries["ir"] = spaces.Box(0.0, float(max_reading), (8,), np.float32)
+    entries["odometry"] = spaces.Box(np.array([-ODOMETRY_LIMIT_M, -ODOMETRY_LIMIT_M, -math.pi], np.float32),
+                                     np.array([ODOMETRY_LIMIT_M, ODOMETRY_LIMIT_M, math.pi], np.float32), (3,), np.float32)
+    return spaces.Dict(entries)
+
+
+def odometry_observation(odometry) -> np.ndarray:
+    """The odometry ``(..., 3)`` as float32 inside the space (x, y clipped to +-10 m)."""
+    out = np.asarray(odometry, dtype=np.float32).copy()
+    np.clip(out[..., :2], -ODOMETRY_LIMIT_M, ODOMETRY_LIMIT_M, out=out[..., :2])
+    return out
 
 
 class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
@@ -43,12 +71,14 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
         render_mode: None, ``"rgb_array"`` (:meth:`render` returns a top view of the arena with
             the robot, ``(render_size, render_size, 3)`` uint8) or ``"human"`` (that view in a
             matplotlib window; refused with a RuntimeError where no display exists).
+        observation: ``"camera"`` (the frame, the IR readings and the odometry) or ``"ir"`` (the
+            IR readings and the odometry; no frame is rendered).
         world_kwargs: keyword arguments of :class:`torchgf.sim.KheperaWorld` (its settings pass
-            through unchanged; ``seed`` is the environment's: pass it to :meth:`reset`; the
-            camera must render: ``render=False`` is refused).
+            through unchanged; ``seed`` is the environment's: pass it to :meth:`reset`;
+            ``render`` is set by ``observation``).
         max_wheel_speed: the wheel speed of action 1, m/s: 0.1 m/s is the top of the speeds
             Khepera experiments drive at (20..100 mm/s; the robot itself reaches 1 m/s).
-        render_size: the top view's side, px.
+        render_size: the top view's side, px (16 .. 4096).
 
     Attributes:
         world: the :class:`~torchgf.sim.KheperaWorld` (rebuilt at each seeded reset, so that the
@@ -58,23 +88,15 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
 
     @one_torch_thread
-    def __init__(self, render_mode: str | None = None, *, world_kwargs: dict | None = None,
+    def __init__(self, render_mode: str | None = None, *, observation: str = "camera", world_kwargs: dict | None = None,
                  max_wheel_speed: float = 0.1, render_size: int = 240) -> None:
         if render_mode is not None and render_mode not in type(self).metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {type(self).metadata['render_modes']} or None, got {render_mode!r}")
-        world_kwargs = dict(world_kwargs or {})
-        if "seed" in world_kwargs:
-            raise ValueError("world_kwargs must not hold 'seed': seed the environment with reset(seed=...)")
-        if not world_kwargs.get("render", True):
-            raise ValueError("world_kwargs['render'] must stay True: the camera frame is part of the observation")
-        if not (isinstance(max_wheel_speed, (int, float)) and math.isfinite(max_wheel_speed) and max_wheel_speed > 0):
-            raise ValueError(f"max_wheel_speed must be a finite number > 0 m/s, got {max_wheel_speed!r}")
-        if isinstance(render_size, bool) or not isinstance(render_size, int) or render_size < 16:
-            raise ValueError(f"render_size must be an int >= 16 px, got {render_size!r}")
+        self.observation = check_observation(observation)
+        self.world_kwargs = world_kwargs_for(world_kwargs, self.observation)
+        self.max_wheel_speed = check_number_argument(max_wheel_speed, "max_wheel_speed", low=0.0, high=math.inf, unit="m/s")
+        self.render_size = check_int_argument(render_size, "render_size", low=16, high=MAX_RENDER_SIDE)
         self.render_mode = render_mode
-        self.max_wheel_speed = float(max_wheel_speed)
-        self.render_size = int(render_size)
-        self.world_kwargs = world_kwargs
         self.world = None
         self._seeded = False
         self._window = HumanWindow("torchgf/KheperaArena-v0", type(self).metadata["render_fps"]) if render_mode == "human" else None
@@ -85,14 +107,9 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
         if self.max_wheel_speed > self.world.robot.max_speed:
             raise ValueError(f"max_wheel_speed must not exceed the robot's {self.world.robot.max_speed} m/s, "
                              f"got {max_wheel_speed}")
-        height, width = self.world.observe().image.shape  # the camera's size, whatever sets it
-        self.observation_space = spaces.Dict({
-            "camera": spaces.Box(0, 255, (height, width), np.uint8),
-            "ir": spaces.Box(0.0, float(self.world.robot.max_reading), (8,), np.float32),
-            # odometry is not clipped: +-10 m is 12 arena diagonals, beyond any dead-reckoning drift
-            "odometry": spaces.Box(np.array([-10.0, -10.0, -math.pi], np.float32),
-                                   np.array([10.0, 10.0, math.pi], np.float32), (3,), np.float32),
-        })
+        # the camera's size, whatever sets it
+        camera_shape = self.world.observe().image.shape if self.observation == "camera" else None
+        self.observation_space = observation_space(self.observation, camera_shape, self.world.robot.max_reading)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
 
     def _build_world(self, seed: int) -> None:
@@ -110,6 +127,7 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
         theta)`` m, m, rad), odometry calibrated there, the light on (``options["light_on"]``:
         False starts in the dark). A seed rebuilds the world with a seed drawn from it (the
         same seed, the same episode, bit for bit)."""
+        self._check_open("reset")
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = set(options) - _RESET_OPTIONS
@@ -128,12 +146,14 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
             if pose.shape == (3,):
                 pose[2] = math.atan2(math.sin(pose[2]), math.cos(pose[2]))
         reading = self.world.reset(pose)  # the world checks the pose: finite, free
+        self._was_reset = True
         if self._window is not None:
             self._window.show(self._top_view())
         return self._observation(reading), self._info(reading)
 
     @one_torch_thread
     def step(self, action):
+        self._check_open("step", needs_reset=True)
         a = check_action(action, self.action_space)
         reading = self.world.step(torch.from_numpy(a * self.max_wheel_speed))
         if self._window is not None:
@@ -141,11 +161,10 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
         return self._observation(reading), 0.0, False, False, self._info(reading)
 
     def _observation(self, reading) -> dict:
-        return {
-            "camera": np.rint(reading.image.numpy() * 255.0).astype(np.uint8),
-            "ir": reading.ir.numpy().astype(np.float32, copy=True),
-            "odometry": reading.odometry.numpy().astype(np.float32, copy=True),
-        }
+        observation = {} if self.observation == "ir" else {"camera": np.rint(reading.image.numpy() * 255.0).astype(np.uint8)}
+        observation["ir"] = reading.ir.numpy().astype(np.float32, copy=True)
+        observation["odometry"] = odometry_observation(reading.odometry.numpy())
+        return observation
 
     def _info(self, reading) -> dict:
         return {
@@ -174,6 +193,31 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
     def render(self):
         """``rgb_array``: a top view of the arena and the robot, ``(render_size, render_size, 3)``
         uint8; ``human``: None (the window shows each step); None: None."""
+        self._check_open("render")
         if self.render_mode == "rgb_array":
             return self._top_view()
         return None
+
+
+def check_observation(observation) -> str:
+    if not isinstance(observation, str):
+        raise TypeError(f"observation must be one of {OBSERVATIONS}, got {type(observation).__name__} {observation!r}")
+    if observation not in OBSERVATIONS:
+        raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
+    return observation
+
+
+def world_kwargs_for(world_kwargs, observation: str) -> dict:
+    """``world_kwargs`` (a dict or None) checked, with ``render`` set by ``observation``."""
+    if world_kwargs is not None and not isinstance(world_kwargs, dict):
+        raise TypeError(f"world_kwargs must be a dict of KheperaWorld settings or None, got "
+                        f"{type(world_kwargs).__name__} {world_kwargs!r}")
+    world_kwargs = dict(world_kwargs or {})
+    if "seed" in world_kwargs:
+        raise ValueError("world_kwargs must not hold 'seed': seed the environment with reset(seed=...)")
+    render = observation == "camera"
+    if "render" in world_kwargs and world_kwargs["render"] is not render:
+        raise ValueError(f"world_kwargs['render'] is set by observation={observation!r} (render={render}), "
+                         f"got {world_kwargs['render']!r}")
+    world_kwargs["render"] = render
+    return world_kwargs

@@ -242,16 +242,24 @@ class Khepera(nn.Module):
         out = torch.from_numpy(np.ascontiguousarray(reading, dtype=ys.dtype)).to(distance.device)
         return out.to(distance.dtype) if distance.is_floating_point() else out
 
-    def ir_noise(self, readings: Tensor, generator: torch.Generator | None = None, scale: float = 1.0) -> Tensor:
+    def ir_noise(self, readings: Tensor, generator: torch.Generator | None = None, scale: float = 1.0,
+                 uniform: Tensor | None = None) -> Tensor:
         """KiKS's relative noise (+-25 % at reading 1 to +-10 % at 1000) times ``scale``, rounded and
         clipped to 10 bits.
 
         The logarithm and the uniform draw are torch's (on ``readings``' device, from
-        ``generator``); the arithmetic around them runs in numpy on the CPU (8 readings per step:
-        half the CPU time of 8 more small torch calls, with the same IEEE operations)."""
+        ``generator``, or ``uniform``: draws in [0, 1) of ``readings``' shape, e.g. one row per
+        robot from each robot's generator); the arithmetic around them runs in numpy on the CPU
+        (8 readings per step: half the CPU time of 8 more small torch calls, with the same IEEE
+        operations)."""
         check_tensor(readings, "readings")
         log_level = torch.log10(readings.clamp_min(1.0))
-        u = torch.rand(readings.shape, generator=generator, device=readings.device, dtype=readings.dtype)
+        if uniform is None:
+            u = torch.rand(readings.shape, generator=generator, device=readings.device, dtype=readings.dtype)
+        elif uniform.shape != readings.shape:
+            raise ValueError(f"uniform must have the readings' shape {tuple(readings.shape)}, got {tuple(uniform.shape)}")
+        else:
+            u = uniform
         r, log_level, u = (t.detach().cpu().numpy() for t in (readings, log_level, u))
         amplitude = (0.25 - 0.05 * log_level) * float(scale)
         noisy = np.minimum(np.maximum(np.round(r * (1 + amplitude * (u * 2 - 1))), 0.0), self.max_reading)
