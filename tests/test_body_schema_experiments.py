@@ -100,9 +100,14 @@ def test_the_learned_body_schema_is_an_artifact_reused_across_experiments(exp1, 
     cfg3 = OmegaConf.to_object(compose_debug("exp3_target_moves", cache).experiment)
     assert files[0].stem == learning_key(cfg2, 0) == learning_key(cfg3, 0)
     assert learning_key(cfg2, 1) != learning_key(cfg2, 0)
+    from torchgf.experiments.sparse_weights import decode_state_dict
+
     _, exp1_dir = exp1
     own = torch.load(exp1_dir / "body_schema.pt", weights_only=True)
-    assert own["state_dict"]["arm_in_eye.weight"].abs().sum() > 0
+    assert decode_state_dict(own["state_dict"])["arm_in_eye.weight"].abs().sum() > 0
+    # written once: the run folder's file is a hard link to the cache's
+    (cached,) = (exp1_dir / "cache").glob("*.pt")
+    assert (exp1_dir / "body_schema.pt").stat().st_ino == cached.stat().st_ino
 
 
 def test_the_cache_key_follows_what_he_learns_from_and_not_the_readout():
@@ -178,3 +183,15 @@ def test_figure_orientations_drawn_on_the_truth_branch():
     np.testing.assert_allclose(on_branch([math.pi, math.pi], [-math.pi + 0.04, -3.0]), [-math.pi, -math.pi], atol=1e-12)
     out = on_branch([float("nan"), 0.5], [1.0, float("nan")])
     assert math.isnan(out[0]) and out[1] == 0.5
+
+
+@pytest.mark.slow
+def test_a_run_that_loads_the_stored_schema_gives_the_metrics_of_the_run_that_learned_it(tmp_path):
+    """The stored form drops the weights under 1e-6 of the largest; the learning run evaluates
+    that stored form too, so both runs give the same metrics.json, byte for byte."""
+    cache = tmp_path / "cache"
+    run_debug("exp3_target_moves", tmp_path / "learn", cache=cache)
+    (cached,) = cache.glob("*.pt")
+    run_debug("exp3_target_moves", tmp_path / "load", cache=cache)
+    assert (tmp_path / "load" / "body_schema.pt").stat().st_ino == cached.stat().st_ino  # loaded, not learned
+    assert (tmp_path / "learn" / "metrics.json").read_bytes() == (tmp_path / "load" / "metrics.json").read_bytes()

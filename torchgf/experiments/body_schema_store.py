@@ -3,6 +3,11 @@ state_dict, loadable with ``torch.load(..., weights_only=True)``, written atomic
 body-schema experiments reuse it: from a given file, or from a cache keyed by a hash of
 everything the learning depends on (world, model, learning settings, seed, torchgf's version),
 so that Experiments 2 and 3 learn HE once per config instead of once per run.
+
+HE is stored as what was learned (:mod:`torchgf.experiments.sparse_weights`: the weights above
+1e-6 of the largest, as int32 flat index + float32 value; 47 MB instead of 737 MB for Exp. 1),
+and a run that learns evaluates that stored form too, so that learning and loading give the same
+metrics. Each run writes the file once: the run folder's copy is a hard link to the cache's.
 """
 
 from __future__ import annotations
@@ -11,11 +16,13 @@ import dataclasses
 import hashlib
 import json
 import logging
+import os
 from pathlib import Path
 
 import torch
 
 from torchgf.experiments import jaco_protocol as P
+from torchgf.experiments import sparse_weights
 from torchgf.experiments.io import atomic_torch_save
 
 log = logging.getLogger("torchgf")
@@ -51,7 +58,7 @@ def save_body_schema(path: str | Path, learned: dict, key: str) -> Path:
     """Save the gated model of ``learned`` (a :func:`jaco_protocol.learn_body_schema` dict):
     ``{"state_dict", "key", "n_taxels", "height", "width", "touch_events", "false_touch_rate"}``."""
     model = learned["model"]
-    state = {"state_dict": model.state_dict(), "key": key, "n_taxels": model.n_taxels, "height": model.height,
+    state = {"state_dict": sparse_weights.encode_state_dict(model.state_dict()), "key": key, "n_taxels": model.n_taxels, "height": model.height,
              "width": model.width, "touch_events": int(learned["touch_events"]),
              "false_touch_rate": learned.get("false_touch_rate")}
     return atomic_torch_save(state, path)
@@ -73,8 +80,29 @@ def load_body_schema(path: str | Path, model) -> dict:
     if sizes != (model.n_taxels, model.height, model.width):
         raise ValueError(f"body_schema={str(path)!r} was learned for (taxels, height, width) = {sizes}, "
                          f"this world has {(model.n_taxels, model.height, model.width)}")
-    model.load_state_dict(state["state_dict"])
+    model.load_state_dict(sparse_weights.decode_state_dict(state["state_dict"], model.motor.centers.device))
     return state
+
+
+def _evaluate_as_stored(learned: dict, eval_truths: dict) -> None:
+    """Give the learned model the weights its file holds (the stored form drops the weights under
+    1e-6 of the largest), and measure its final IoU again, as a run that loads it does."""
+    model = learned["model"]
+    stored = sparse_weights.encode_state_dict(model.state_dict())
+    model.load_state_dict(sparse_weights.decode_state_dict(stored, model.motor.centers.device))
+    learned["final_iou"] = {**learned["final_iou"], "touch_gated": P.schema_iou(model, eval_truths)}
+
+
+def _link_or_save(source: Path, path: Path, learned: dict, key: str) -> None:
+    """``path`` as a hard link to ``source`` (one file on the disk), or a saved copy where no link
+    can be made (another file system)."""
+    tmp = path.with_name(f".{path.name}.link-{os.getpid()}")
+    try:
+        os.link(source, tmp)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        save_body_schema(path, learned, key)
 
 
 def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angles_deg=(), *, body_schema=None,
@@ -90,10 +118,15 @@ def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angl
     key = learning_key(cfg, seed)
     cached = Path(cache_dir).expanduser() / f"{key}.pt" if cache_dir else None
     source = body_schema if body_schema else (cached if cached is not None and cached.is_file() and not always_learn else None)
+    run_file = Path(run_dir) / FILE_NAME
     if source is None:
         learned, truths = P.learn_in_world(world, cfg, seed, device, extra_angles_deg)
+        _evaluate_as_stored(learned, {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg})
         if cached is not None:
             save_body_schema(cached, learned, key)
+            _link_or_save(cached, run_file, learned, key)
+        else:
+            save_body_schema(run_file, learned, key)
     else:
         angles = sorted({float(a) for a in cfg.learning.eval_angles_deg} | {float(a) for a in extra_angles_deg})
         truths = P.true_skin_silhouettes(world, angles)
@@ -103,7 +136,7 @@ def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angl
         eval_truths = {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg}
         learned = {"model": model, "curves": None, "final_iou": {"touch_gated": P.schema_iou(model, eval_truths)},
                    "touch_events": state.get("touch_events"), "false_touch_rate": state.get("false_touch_rate")}
-    save_body_schema(Path(run_dir) / FILE_NAME, learned, key)
+        _link_or_save(Path(source), run_file, learned, key)
     world.hide_target()
     world.reseed(seed)
     return learned, truths
