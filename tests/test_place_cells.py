@@ -49,6 +49,23 @@ class TestEquation5:
 
 
 class TestIdiotheticCode:
+    @pytest.mark.parametrize("batch, cells", [(1, 7), (16, 999), (3, 1000), (64, 2500)])
+    def test_equals_the_difference_form(self, batch, cells, device, dtype):
+        """Reference: exp(-|p - c|^2 / (2 sigma^2)) with the difference taken per pair, the form
+        before the squared distance was expanded into one addmm (from 1000 cells), in the
+        shared tolerance table's precision; rates stay in (0, 1]."""
+        from conftest import tolerance
+
+        gen = torch.Generator().manual_seed(batch * cells)
+        position = ((torch.rand(batch, 2, generator=gen) - 0.5) * 0.8).to(device=device, dtype=dtype)
+        centres = ((torch.rand(cells, 2, generator=gen) - 0.5) * 0.8).to(device=device, dtype=dtype)
+        centres[0] = position[0]  # a cell centred on the agent: rate 1 up to the cancellation's rounding
+        sigma = 0.06
+        expected = torch.exp(-(position[:, None, :] - centres[None]).square().sum(-1) / (2 * sigma**2))
+        got = idiothetic_place_rate(position, centres, sigma)
+        torch.testing.assert_close(got, expected, **tolerance(dtype))
+        assert bool((got >= 0).all()) and bool((got <= 1).all())  # (far cells underflow to 0)
+
     def test_gaussian_tuning(self):
         r = idiothetic_place_rate(torch.tensor([[0.0, 0.0]]), torch.tensor([[0.0, 0.0], [0.03, 0.04]]), 0.05)
         torch.testing.assert_close(r, torch.tensor([[1.0, math.exp(-0.0025 / (2 * 0.0025))]]))

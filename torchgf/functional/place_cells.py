@@ -43,6 +43,10 @@ def allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tens
     return torch.addcmul(tactile_term * gates[:, 1:], visual_term, gates[:, :1])
 
 
+#: From this many cells :func:`idiothetic_place_rate` expands the squared distance (one addmm)
+_ADDMM_CELLS = 1000
+
+
 def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Tensor:
     r"""Gaussian tuning to the path-integrated position: ``exp(-|p - c_i|^2 / (2 sigma^2))``.
 
@@ -57,8 +61,18 @@ def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Te
     check_tensor(centres, "centres", ndim=2, last=2, dims="(N, 2)")
     check_same_device("position", position, "centres", centres)
     check_number(sigma, "sigma", low=0.0, low_open=True)
-    d2 = (position[:, None, :].to(centres.dtype) - centres[None]).square().sum(-1)
-    return torch.exp(-d2 / (2 * sigma**2))
+    p = position.to(centres.dtype)
+    if centres.shape[0] < _ADDMM_CELLS:
+        # the difference form: as fast below 1000 cells (measured), and the bits the experiments
+        # (a few hundred cells) were validated with
+        d2 = (p[:, None, :] - centres[None]).square().sum(-1)
+        return torch.exp(-d2 / (2 * sigma**2))
+    # |p|^2 - 2 p.c + |c|^2 in one addmm: no (B, N, 2) temporaries (3-45x faster at B >= 16 from
+    # N = 1000, measured); equal to the difference form within 4e-6 in float32, clamped at 0
+    # against the rounding of the cancellation
+    d2 = torch.addmm(centres.square().sum(-1)[None], p, centres.T, alpha=-2)
+    d2 = d2.add_(p.square().sum(-1, keepdim=True)).clamp_min_(0)
+    return d2.div_(-2 * sigma**2).exp_()
 
 
 def _check_code(activity: Tensor, centres: Tensor) -> None:
