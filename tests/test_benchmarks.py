@@ -64,3 +64,49 @@ def test_bench_script_writes_the_records_atomically(gain_field_bench, tmp_path, 
     assert all(r["allocator"] == "glibc default" for r in records)
     assert not list(tmp_path.glob("*.tmp*"))
     assert "records written to" in capsys.readouterr().out
+
+
+# -- many agents: torchgf's place-cell stack beside RatInABox ------------------------------------------
+@pytest.fixture
+def place_cells_ratinabox(monkeypatch):
+    if not SCRIPTS.is_dir():
+        pytest.skip("scripts/ is not shipped with an installed wheel")
+    pytest.importorskip("ratinabox")
+    monkeypatch.syspath_prepend(str(SCRIPTS))
+    from benchmarks import place_cells_ratinabox
+
+    return place_cells_ratinabox
+
+
+def test_ratinabox_computes_the_gaussian_place_cells_torchgf_does(place_cells_ratinabox):
+    """What both sides compute per agent: RatInABox's PlaceCells rates at each agent's position
+    equal torchgf's idiothetic_place_rate of that position (float64, the same centres and width)."""
+    import numpy as np
+    import torch
+
+    from torchgf.functional import idiothetic_place_rate
+
+    bench = place_cells_ratinabox
+    sim = bench.RatInABoxAgents(50, 3)
+    for _ in range(5):
+        sim.step()
+    for agent, cells in sim.pairs:
+        position = torch.tensor(np.asarray(agent.pos, dtype=np.float64))[None]
+        centres = torch.tensor(cells.place_cell_centres, dtype=torch.float64)
+        expected = idiothetic_place_rate(position, centres, bench.WIDTH_M)[0].numpy()
+        assert np.allclose(cells.firingrate, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_place_cells_ratinabox_records_and_summary(place_cells_ratinabox, monkeypatch):
+    bench = place_cells_ratinabox
+    monkeypatch.setattr(bench, "SIZES", (30,))
+    monkeypatch.setattr(bench, "AGENTS", (1, 3))
+    records = bench.run(quick=True)
+    assert {(r["side"], r["cells"], r["agents"]) for r in records} == {
+        (side, 30, b) for side in ("torchgf", "torchgf-idiothetic", "ratinabox") for b in (1, 3)}
+    for r in records:
+        assert set(bench.columns) <= r.keys()
+        assert r["agent_steps_per_s"] > 0 and math.isfinite(r["ms_per_step"]) and r["load_before"] >= 0
+    text = bench.summary(records)
+    rate = {(r["side"], r["agents"]): r["agent_steps_per_s"] for r in records}
+    assert f"{rate[('torchgf', 3)] / rate[('ratinabox', 3)]:.1f}x (target >= 100x" in text

@@ -20,11 +20,14 @@ What each side computes per agent and step:
   neither side renders) through :meth:`SpatialLearningModel.step` (n view and n tactile cells ->
   superior colliculus, n/10 cells of each kind -> gating inputs and gates) and eq. (5) ``(B, n)``,
   then the population vector of the allothetic code. torchgf computes more per agent-step.
+- ``torchgf-idiothetic``: (1) and (2) only, what RatInABox computes, batched.
 
-Records: ``{"side", "cells", "agents", "agent_steps_per_s", "ms_per_step", "load_before",
-"load_after"}``: ``ms_per_step`` is the median wall time of one step of all B agents;
-``agent_steps_per_s = B / ms_per_step * 1e3``; the loads are the 1-minute load average before and
-after the case. The summary gives torchgf's aggregate over RatInABox's at each n and B = 256
+Records: ``{"side", "cells", "agents", "agent_steps_per_s", "wall_agent_steps_per_s",
+"ms_per_step", "cpu_ms_per_step", "load_before", "load_after"}``: ``ms_per_step`` and
+``cpu_ms_per_step`` are the medians of one step of all B agents in wall time and in this thread's
+CPU time; ``agent_steps_per_s = B / cpu_ms_per_step * 1e3`` (the rate on one free core: these
+shared machines run at loads of several times their core count, which the wall rate beside it
+shows); the loads are the 1-minute load average before and after the case. The summary gives torchgf's aggregate over RatInABox's at each n and B = 256
 (target >= 100x).
 """
 
@@ -35,7 +38,8 @@ import os
 import statistics
 import time
 
-columns = ["side", "cells", "agents", "agent_steps_per_s", "ms_per_step", "load_before", "load_after"]
+columns = ["side", "cells", "agents", "agent_steps_per_s", "wall_agent_steps_per_s", "ms_per_step", "cpu_ms_per_step",
+           "load_before", "load_after"]
 
 SIZES = (100, 1000, 10_000)
 AGENTS = (1, 16, 256)
@@ -44,17 +48,19 @@ ROTATION_STD = math.radians(120.0)
 TARGET = 100.0
 
 
-def _median_ms(step, *, min_steps: int, min_s: float) -> float:
+def _median_ms(step, *, min_steps: int, min_s: float) -> tuple[float, float]:
+    """The medians of one step's wall time and of this thread's CPU time, ms."""
     step()  # warm up
-    times = []
+    wall, cpu = [], []
     start = time.perf_counter()
-    while len(times) < min_steps or time.perf_counter() - start < min_s:
-        t0 = time.perf_counter()
+    while len(wall) < min_steps or time.perf_counter() - start < min_s:
+        t0, c0 = time.perf_counter(), time.thread_time()
         step()
-        times.append(time.perf_counter() - t0)
-        if time.perf_counter() - start > 4 * min_s and len(times) >= 3:
+        cpu.append(time.thread_time() - c0)
+        wall.append(time.perf_counter() - t0)
+        if time.perf_counter() - start > 4 * min_s and len(wall) >= 3:
             break
-    return statistics.median(times) * 1e3
+    return statistics.median(wall) * 1e3, statistics.median(cpu) * 1e3
 
 
 class TorchgfAgents:
@@ -87,8 +93,15 @@ class TorchgfAgents:
         self.brightness = torch.full((agents,), 0.5)
 
     def step(self):
+        p = self.move()
+        # (2) the idiothetic place cells
+        idiothetic = self.idiothetic_place_rate(p, self.centres, WIDTH_M)
+        # (3) the sensory input of the pose, the gating network and the allothetic place cells
+        return idiothetic, self.allothetic(p)
+
+    def move(self):
+        """(1) the motion: heading diffusion, a step ahead, reflection at the walls."""
         torch, half = self.torch, self.half
-        # (1) the motion: heading diffusion, a step ahead, reflection at the walls
         self.heading += torch.randn(self.heading.shape, generator=self.gen) * (ROTATION_STD * math.sqrt(DT_S))
         step = torch.stack([self.heading.cos(), self.heading.sin()], -1) * (SPEED_M_S * DT_S)
         p = self.position + step
@@ -97,9 +110,12 @@ class TorchgfAgents:
         self.heading = torch.where(over[:, 0], math.pi - self.heading, self.heading)
         self.heading = torch.where(over[:, 1], -self.heading, self.heading)
         self.position = p
-        # (2) the idiothetic place cells
-        idiothetic = self.idiothetic_place_rate(p, self.centres, WIDTH_M)
-        # (3) the sensory input of the pose, the gating network and the allothetic place cells
+        return p
+
+    def allothetic(self, p):
+        """(3) the IR proximities and view features of each pose -> the gating network and the
+        allothetic place code -> its population vector."""
+        torch, half = self.torch, self.half
         angles = self.heading[:, None] + self.sensor_angles
         c, s = angles.cos(), angles.sin()
         tx = torch.where(c > 0, half - p[:, :1], -half - p[:, :1]) / c.where(c.abs() > 1e-9, torch.full_like(c, 1e-9))
@@ -110,7 +126,14 @@ class TorchgfAgents:
         features = self.features[cell[:, 0] * self.cells + cell[:, 1]]
         out = self.model.step(features, self.scale_proximity(ir), self.brightness)
         allothetic = self.model.place_code(out, out.gates)
-        return idiothetic, self.model.decode(allothetic)
+        return self.model.decode(allothetic)
+
+
+class TorchgfIdiotheticAgents(TorchgfAgents):
+    """What RatInABox computes, batched: the motion and the n idiothetic place cells only."""
+
+    def step(self):
+        return self.idiothetic_place_rate(self.move(), self.centres, WIDTH_M)
 
 
 class RatInABoxAgents:
@@ -158,14 +181,16 @@ def run(quick: bool = False) -> list[dict]:
         with torch.no_grad():
             for n in SIZES:
                 for b in AGENTS:
-                    for side, cls in (("torchgf", TorchgfAgents), ("ratinabox", RatInABoxAgents)):
+                    for side, cls in (("torchgf", TorchgfAgents), ("torchgf-idiothetic", TorchgfIdiotheticAgents),
+                                      ("ratinabox", RatInABoxAgents)):
                         sim = cls(n, b, models=models)
                         load_before = os.getloadavg()[0]
-                        ms = _median_ms(sim.step, min_steps=min_steps, min_s=min_s)
-                        records.append({"side": side, "cells": n, "agents": b, "agent_steps_per_s": b * 1e3 / ms,
-                                        "ms_per_step": ms, "load_before": load_before,
+                        ms, cpu_ms = _median_ms(sim.step, min_steps=min_steps, min_s=min_s)
+                        records.append({"side": side, "cells": n, "agents": b, "agent_steps_per_s": b * 1e3 / cpu_ms,
+                                        "wall_agent_steps_per_s": b * 1e3 / ms, "ms_per_step": ms,
+                                        "cpu_ms_per_step": cpu_ms, "load_before": load_before,
                                         "load_after": os.getloadavg()[0]})
-                        print(f"  {side} n={n} B={b}: {b * 1e3 / ms:.0f} agent-steps/s", flush=True)
+                        print(f"  {side} n={n} B={b}: {b * 1e3 / cpu_ms:.0f} agent-steps per CPU s", flush=True)
     finally:
         torch.set_num_threads(threads)
     return records
@@ -173,14 +198,17 @@ def run(quick: bool = False) -> list[dict]:
 
 def summary(records: list[dict]) -> str:
     rate = {(r["side"], r["cells"], r["agents"]): r["agent_steps_per_s"] for r in records}
-    lines = [f"cores: {os.cpu_count()}, one thread per side"]
+    lines = [f"cores: {os.cpu_count()}, one thread per side; agent-steps per CPU second"]
     for n in SIZES:
         for b in AGENTS:
             if ("torchgf", n, b) in rate and ("ratinabox", n, b) in rate:
                 ratio = rate[("torchgf", n, b)] / rate[("ratinabox", n, b)]
                 verdict = f" (target >= {TARGET:.0f}x: {'met' if ratio >= TARGET else 'NOT met'})" if b == max(AGENTS) else ""
-                lines.append(f"n={n} B={b}: torchgf {rate[('torchgf', n, b)]:.0f}, RatInABox "
-                             f"{rate[('ratinabox', n, b)]:.0f} agent-steps/s: {ratio:.1f}x{verdict}")
+                same = rate.get(("torchgf-idiothetic", n, b))
+                like = f"; the same computation (motion + place cells) {same:.0f}: " \
+                       f"{same / rate[('ratinabox', n, b)]:.1f}x" if same else ""
+                lines.append(f"n={n} B={b}: torchgf's stack {rate[('torchgf', n, b)]:.0f}, RatInABox "
+                             f"{rate[('ratinabox', n, b)]:.0f} agent-steps/s: {ratio:.1f}x{verdict}{like}")
     loads = [r["load_before"] for r in records]
     if loads:
         lines.append(f"load average during the run: {min(loads):.1f} .. {max(loads):.1f}")
