@@ -110,3 +110,44 @@ def test_place_cells_ratinabox_records_and_summary(place_cells_ratinabox, monkey
     text = bench.summary(records)
     rate = {(r["side"], r["agents"]): r["agent_steps_per_s"] for r in records}
     assert f"{rate[('torchgf', 3)] / rate[('ratinabox', 3)]:.1f}x (target >= 100x" in text
+
+
+# -- where an experiment's time goes --------------------------------------------------------------------
+@pytest.fixture
+def experiments_bench(monkeypatch):
+    if not SCRIPTS.is_dir():
+        pytest.skip("scripts/ is not shipped with an installed wheel")
+    monkeypatch.syspath_prepend(str(SCRIPTS))
+    from benchmarks import experiments
+
+    return experiments
+
+
+def test_phase_seconds_pass_a_kernels_time_to_its_callers_phases(experiments_bench):
+    """A hand-made profile: a torch kernel called from a learning rule (0.4 s) and from a read-out
+    (0.2 s) counts to each; the render call to render; a module body to imports."""
+
+    class Stats:
+        learn = ("/x/torchgf/models/body.py", 10, "learn")
+        decode = ("/x/torchgf/models/body.py", 20, "decode")
+        kernel = ("~", 0, "<method 'sum' of 'torch._C.TensorBase' objects>")
+        render = ("~", 0, "<built-in method pybullet.getCameraImage>")
+        body = ("/x/torchgf/sim/world.py", 1, "<module>")
+        stats = {learn: (1, 1, 0.1, 0.5, {}), decode: (1, 1, 0.05, 0.25, {}),
+                 kernel: (2, 2, 0.6, 0.6, {learn: (1, 1, 0.4, 0.4), decode: (1, 1, 0.2, 0.2)}),
+                 render: (3, 3, 0.9, 0.9, {learn: (3, 3, 0.9, 0.9)}), body: (1, 1, 0.3, 0.3, {})}
+
+    seconds = experiments_bench.phase_seconds(Stats())
+    assert seconds["learning"] == pytest.approx(0.5) and seconds["readout"] == pytest.approx(0.25)
+    assert seconds["render"] == pytest.approx(0.9) and seconds["imports"] == pytest.approx(0.3)
+    assert sum(seconds.values()) == pytest.approx(0.1 + 0.05 + 0.6 + 0.9 + 0.3)
+    assert experiments_bench.phase_seconds(Stats(), experiments_bench._floor_phase)["render"] == pytest.approx(0.9)
+
+
+def test_experiments_summary_names_the_floor_and_the_load(experiments_bench):
+    record = {"experiment": "gating_light_dark", "config": "debug", "wall_s": 40.0, "profiled_s": 60.0, "frames": 1000,
+              "render_ms": 3.0, "floor_s": 4.0, "wall_over_floor": 10.0,
+              "shares": {p: 1 / len(experiments_bench.PHASES) for p in experiments_bench.PHASES},
+              "load_before": 1.5, "load_after": 1.6}
+    text = experiments_bench.summary([record])
+    assert "40.0 s wall at load 1.5, 10.0x its sensor floor (4.0 s: 1000 frames at 3.00 ms" in text
