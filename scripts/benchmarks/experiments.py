@@ -23,8 +23,9 @@ caller edges give:
 - ``config``: Hydra and OmegaConf; ``other``: what is left.
 
 The sensor floor is the frames the experiment rendered times a bare render's cost (the mean
-``getCameraImage`` time in the profile: a C call, which cProfile does not slow), plus the skin's
-and the camera model's cost (``torchgf.sim``'s skin, camera, image-sensor and EIT modules).
+``getCameraImage`` time in the profile: a C call, which cProfile does not slow; a call through a
+``BulletClient`` is hidden from cProfile, and counts as its calling function's own time), plus
+the skin's and the camera model's cost (``torchgf.sim``'s skin, camera, image-sensor and EIT modules).
 cProfile slows Python code (about 1.3-2x here), so the shares are of the profiled run; the wall
 time is the plain run's.
 
@@ -34,6 +35,9 @@ Records: ``{"experiment", "config", "wall_s", "profiled_s", "frames", "render_ms
 
 from __future__ import annotations
 
+import functools
+import inspect
+import linecache
 import os
 import pstats
 import subprocess
@@ -41,6 +45,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from tokenize import TokenError
 
 columns = ["experiment", "config", "wall_s", "profiled_s", "frames", "render_ms", "floor_s", "wall_over_floor",
            "load_before", "load_after"]
@@ -52,11 +57,28 @@ _READOUT = ("readout", "decode", "iou", "body_schema", "denoise", "peripersonal"
 _SENSOR_MODELS = ("torchgf/sim/skin", "torchgf/sim/camera", "torchgf/sim/image_sensor", "torchgf/sim/eit")
 
 
+@functools.lru_cache(maxsize=None)
+def _renders(func: tuple) -> bool:
+    """Whether ``func`` is PyBullet's ``getCameraImage`` or a torchgf function that calls it
+    (through a ``BulletClient``, whose ``functools.partial`` hides the C call from cProfile: its
+    time is that function's own time)."""
+    filename, line, name = func
+    if name.endswith("getCameraImage>"):
+        return True
+    if "torchgf/" not in filename.replace("\\", "/") or line <= 0 or name.startswith("<"):
+        return False
+    try:
+        block = inspect.getblock(linecache.getlines(filename)[line - 1:])
+    except (IndexError, SyntaxError, inspect.EndOfBlock, TokenError):
+        return False
+    return any("getCameraImage(" in text for text in block)
+
+
 def _own_phase(func: tuple) -> str | None:
     """The phase ``(file, line, name)`` says, or None where it says nothing."""
     filename, _, name = func
     path = filename.replace("\\", "/")
-    if name == "<built-in method pybullet.getCameraImage>" or name.endswith("getCameraImage>"):
+    if _renders(func):
         return "render"
     if name == "<module>" or "importlib" in path or path.startswith("<frozen"):
         return "imports"
@@ -83,7 +105,7 @@ def _own_phase(func: tuple) -> str | None:
 
 def _floor_phase(func: tuple) -> str | None:
     """``render``, ``sensor_model`` (the skin's and the camera's models) or None."""
-    if func[2].endswith("getCameraImage>"):
+    if _renders(func):
         return "render"
     if any(m in func[0].replace("\\", "/") for m in _SENSOR_MODELS):
         return "sensor_model"
@@ -124,6 +146,21 @@ def phase_seconds(stats: pstats.Stats, classify=None) -> dict[str, float]:
     return seconds
 
 
+def _frames(stats: pstats.Stats) -> tuple[int, float]:
+    """The frames rendered and the seconds they took: calls of ``getCameraImage`` seen by the
+    profiler plus calls of the torchgf functions that render through a hidden call."""
+    frames, seconds = 0, 0.0
+    for func, (_, ncalls, tottime, _, callers) in stats.stats.items():
+        if not _renders(func):
+            continue
+        seconds += tottime
+        if func[2].endswith("getCameraImage>"):  # calls from a rendering torchgf function are counted there
+            frames += sum(edge[1] for caller, edge in callers.items() if not _renders(caller))
+        else:
+            frames += ncalls
+    return frames, seconds
+
+
 def _run(experiment: str, debug: bool, out: Path, profile: Path | None) -> float:
     cli = [sys.executable] + (["-m", "cProfile", "-o", str(profile)] if profile else []) + ["-m", "torchgf.cli"]
     args = [f"experiment={experiment}", "seed=0", "threads=1", f"hydra.run.dir={out}"]
@@ -150,9 +187,7 @@ def run(quick: bool = False) -> list[dict]:
             stats = pstats.Stats(str(profile))
             seconds = phase_seconds(stats)
             total = sum(seconds.values())
-            renders = [v for f, v in stats.stats.items() if f[2].endswith("getCameraImage>")]
-            frames = sum(v[1] for v in renders)
-            render_s = sum(v[2] for v in renders)
+            frames, render_s = _frames(stats)
             floor = render_s + phase_seconds(stats, _floor_phase).get("sensor_model", 0.0)
             records.append({"experiment": experiment, "config": "debug" if quick else "default", "wall_s": wall,
                             "profiled_s": profiled, "frames": frames,
@@ -169,7 +204,8 @@ def summary(records: list[dict]) -> str:
     for r in records:
         shares = ", ".join(f"{p} {r['shares'][p]:.0%}" for p in PHASES if r["shares"].get(p, 0) >= 0.005)
         floor = f"{r['wall_over_floor']:.1f}x its sensor floor ({r['floor_s']:.1f} s: {r['frames']} frames at " \
-                f"{r['render_ms']:.2f} ms + the skin and camera models)" if r["wall_over_floor"] else "no frames rendered"
+                f"{r['render_ms']:.2f} ms + the skin and camera models)" if r["frames"] else \
+            f"no frame seen rendered; sensor models {r['floor_s']:.1f} s"
         lines.append(f"{r['experiment']} ({r['config']}): {r['wall_s']:.1f} s wall at load {r['load_before']:.1f}, "
                      f"{floor}; {shares}")
     return "\n".join(lines)
