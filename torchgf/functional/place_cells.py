@@ -43,10 +43,6 @@ def allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Tens
     return torch.addcmul(tactile_term * gates[:, 1:], visual_term, gates[:, :1])
 
 
-#: From this many cells :func:`idiothetic_place_rate` expands the squared distance (one addmm)
-_ADDMM_CELLS = 1000
-
-
 def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Tensor:
     r"""Gaussian tuning to the path-integrated position: ``exp(-|p - c_i|^2 / (2 sigma^2))``.
 
@@ -62,7 +58,7 @@ def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Te
     check_same_device("position", position, "centres", centres)
     check_number(sigma, "sigma", low=0.0, low_open=True)
     p = position.to(centres.dtype)
-    if centres.shape[0] < _ADDMM_CELLS:
+    if centres.shape[0] < 1000:
         # the difference form: as fast below 1000 cells (measured), and the bits the experiments
         # (a few hundred cells) were validated with
         d2 = (p[:, None, :] - centres[None]).square().sum(-1)
