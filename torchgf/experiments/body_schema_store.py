@@ -6,6 +6,11 @@ learning depends on (world, model, learning settings, seed, torchgf's version), 
 Experiments 2 and 3 learn HE once per config instead of once per run. A cache file of another
 key, altered, or holding a non-finite weight is ignored with one warning line and learned again;
 a given file that fails a check is refused in one line.
+
+HE is stored as what was learned (:mod:`torchgf.experiments.sparse_weights`: the weights above
+1e-6 of the largest, as int32 flat index + float32 value), and a run that learns evaluates that
+stored form too, so that learning and loading give the same metrics. Each run writes the file
+once: the cache's copy is a hard link to the run folder's where the file system allows.
 """
 
 from __future__ import annotations
@@ -13,11 +18,12 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import os
 from pathlib import Path
 
 from torchgf.artifacts import ArtifactError, cache_file, cache_key, load_artifact, load_cached, save_artifact, save_cached
 from torchgf.experiments import body_schema_learning
-from torchgf.experiments import jaco_setup, touch_stream
+from torchgf.experiments import jaco_setup, sparse_weights, touch_stream
 
 log = logging.getLogger("torchgf")
 
@@ -52,7 +58,7 @@ def body_schema_payload(learned: dict) -> dict:
     """What is saved of the gated model of ``learned`` (a :func:`body_schema_learning.learn_body_schema`
     dict): ``{"state_dict", "n_taxels", "height", "width", "touch_events", "false_touch_rate"}``."""
     model = learned["model"]
-    return {"state_dict": model.state_dict(), "n_taxels": model.n_taxels, "height": model.height,
+    return {"state_dict": sparse_weights.encode_state_dict(model.state_dict()), "n_taxels": model.n_taxels, "height": model.height,
             "width": model.width, "touch_events": int(learned["touch_events"]),
             "false_touch_rate": learned.get("false_touch_rate")}
 
@@ -72,11 +78,34 @@ def apply_body_schema(state: dict, model, source: str) -> dict:
         raise ArtifactError(f"{source} was learned for (taxels, height, width) = {sizes}, "
                             f"this world has {(model.n_taxels, model.height, model.width)}")
     try:
-        model.load_state_dict(state["state_dict"])
-    except (RuntimeError, KeyError, TypeError) as exc:
+        model.load_state_dict(sparse_weights.decode_state_dict(state["state_dict"], model.motor.centers.device))
+    except (RuntimeError, KeyError, TypeError, ValueError) as exc:
         first = str(exc).strip().splitlines()
         raise ArtifactError(f"{source} does not fit this model: {first[0] if first else type(exc).__name__}") from None
     return state
+
+
+def _evaluate_as_stored(learned: dict, eval_truths: dict) -> None:
+    """Give the learned model the weights its file holds (the stored form drops the weights under
+    1e-6 of the largest), and measure its final IoU again, as a run that loads it does."""
+    model = learned["model"]
+    stored = sparse_weights.encode_state_dict(model.state_dict())
+    model.load_state_dict(sparse_weights.decode_state_dict(stored, model.motor.centers.device))
+    learned["final_iou"] = {**learned["final_iou"], "touch_gated": body_schema_learning.schema_iou(model, eval_truths)}
+
+
+def _link(source: Path, path: Path) -> bool:
+    """``path`` as a hard link to ``source`` (one file on the disk), made atomically; False where no
+    link can be made (another file system, a folder that cannot be written)."""
+    tmp = path.with_name(f".{path.name}.link-{os.getpid()}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        os.link(source, tmp)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        return False
+    return True
 
 
 def load_body_schema(path: str | Path, model, key: str | None = None) -> dict:
@@ -111,6 +140,7 @@ def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angl
         source = cached if state is not None else None
     if source is None:
         learned, truths = body_schema_learning.learn_in_world(world, cfg, seed, device, extra_angles_deg)
+        _evaluate_as_stored(learned, {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg})
     else:
         angles = sorted({float(a) for a in cfg.learning.eval_angles_deg} | {float(a) for a in extra_angles_deg})
         truths = body_schema_learning.true_skin_silhouettes(world, angles)
@@ -128,8 +158,10 @@ def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angl
         eval_truths = {float(a): truths[float(a)] for a in cfg.learning.eval_angles_deg}
         learned = {"model": model, "curves": None, "final_iou": {"touch_gated": body_schema_learning.schema_iou(model, eval_truths)},
                    "touch_events": state.get("touch_events"), "false_touch_rate": state.get("false_touch_rate")}
-    save_body_schema(Path(run_dir) / FILE_NAME, learned, key)  # the run's own copy first: a cache may fail
-    if source is None and cached is not None:
+    run_file = Path(run_dir) / FILE_NAME
+    if state is None or not _link(Path(source), run_file):  # a cached schema: the run's copy is a link to it
+        save_body_schema(run_file, learned, key)  # the run's own copy first: a cache may fail
+    if source is None and cached is not None and not _link(run_file, cached):
         save_cached(cached, body_schema_payload(learned), kind=KIND, key=key)
     world.hide_target()
     world.reseed(seed)
