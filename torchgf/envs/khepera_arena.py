@@ -108,7 +108,7 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
             raise ValueError(f"max_wheel_speed must not exceed the robot's {self.world.robot.max_speed} m/s, "
                              f"got {max_wheel_speed}")
         # the camera's size, whatever sets it
-        camera_shape = self.world.observe().image.shape if self.observation == "camera" else None
+        camera_shape = (self.world.image_height, self.world.image_width) if self.observation == "camera" else None
         self.observation_space = observation_space(self.observation, camera_shape, self.world.robot.max_reading)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
 
