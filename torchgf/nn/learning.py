@@ -155,8 +155,13 @@ class GoSignalSGD(nn.Module):
         lr: the learning rate eta, finite and > 0.
 
     Example:
+        >>> from torchgf.nn import GainField
+        >>> layer = GainField(100, 16, 64)
+        >>> motor_code, touch, target_field = torch.rand(4, 100), torch.eye(16)[:4], torch.rand(4, 64)
         >>> rule = GoSignalSGD(lr=0.05)
         >>> error = rule.step(layer, motor_code, touch, target_field, go=touch.amax(1))
+        >>> error.shape
+        torch.Size([])
     """
 
     def __init__(self, lr: float = 0.1) -> None:
