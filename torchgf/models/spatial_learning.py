@@ -74,8 +74,8 @@ class SpatialLearningModel(Exploration, nn.Module):
             (:class:`~torchgf.vision.gabor.GaborFilterBank`; px, count, px, grid points).
         view_sigma: eq. (1) for view cells, in Gabor-magnitude units of the camera's image.
         tactile_sigma: eq. (1) for tactile cells, in scaled-proximity units.
-        sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k, sc_fan_in,
-            sc_multimodal_fan_in, sc_lr: the superior colliculus
+        sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k, sc_fan_in, sc_multimodal_fan_in, sc_lr:
+            the superior colliculus
             (:class:`~torchgf.nn.superior_colliculus.SuperiorColliculus`).
         place_sigma: the idiothetic field width (m).
         place_creation_threshold: a location is new when no idiothetic cell fires above this.
@@ -84,8 +84,8 @@ class SpatialLearningModel(Exploration, nn.Module):
         place_lr: eq. (2) for the allothetic synapses during exploration.
         code_threshold: spread (eq. 6) and population vector use the activity above this
             fraction of the peak.
-        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post,
-            gate_baseline_rate, max_gate: the gating network
+        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post, gate_baseline_rate, max_gate:
+            the gating network
             (:class:`~torchgf.nn.gating.GatingNetwork`).
         gate_baseline: ``"unperturbed"`` (the reward of the noise-free gates at the same step is
             subtracted) or ``"running"`` (the network's running mean).

@@ -75,7 +75,7 @@ class GatingNetwork(nn.Module):
             ``gain * 0.01 * sum x`` (about 0.06 in light): with 0.05 the starting code was far too
             active, eq. (6)'s activity bracket was flat at 0 and the reward did not grow.
         gain: the output neurons' gain; 10 lets a light gate reach the activity eq. (6) rewards
-            (``w -> x`` bounds the gates by ``gain * |x|^2``, |x|^2 about 0.19 in light; with 2 they
+            (``w -> x`` bounds the gates by ``gain * |x|^2``, ``|x|^2`` about 0.19 in light; with 2 they
             stayed below 0.4).
         lr: the learning rate ``eta``.
         exploration_std: the spread of the exploratory noise added to the gates while learning

@@ -113,7 +113,7 @@ class EITSkin(SleeveSkin):
     Attributes:
         taxel_s, taxel_phi: ``(T,)`` the cells' centres on the sleeve (m, rad).
         sensitivity: ``(M, E)`` dV/dsigma; reference_voltages: ``(M,)`` v0; reconstruction: ``(E, M)`` H.
-        nodes ``(n, 2)`` m, elements ``(E, 3)``, element_centres ``(E, 2)`` m: the sheet's mesh.
+        nodes, elements, element_centres: the sheet's mesh, ``(n, 2)`` m, ``(E, 3)`` and ``(E, 2)`` m.
         no_contact_std: ``(T,)`` each cell's standard deviation in a no-contact reading (before clipping).
         touch_threshold: float; voltage_noise_std: the noise's std in voltage units.
 

@@ -74,9 +74,9 @@ class MultiJointWorld(HeldTool, BulletWorld):
         tool_radius, tool_colour: the stick's radius (m) and colour (a name unlike the target's).
 
     Attributes:
-        joint_names (3), joint_ranges_deg ``((low, high),) * 3``, parts ``{name: slice}``,
-        n_taxels, height, width, camera (:class:`PinholeCamera`), arm (:class:`PlanarJacoArm`),
-        skins ``{name: Skin}``, angles_deg ``(3,)`` the current pose.
+        joint_names: the three joints; joint_ranges_deg: ``((low, high),) * 3``; parts: ``{name: slice}``.
+        n_taxels, height, width, camera, arm: the sizes, :class:`PinholeCamera`, :class:`PlanarJacoArm`.
+        skins, angles_deg: ``{name: Skin}``; ``(3,)`` the current pose.
     """
 
     def __init__(
