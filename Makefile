@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.torchgf-installed
 TORCH  := torch==2.13.0
 ARGS   ?=
 
-.PHONY: setup run test bench clean
+.PHONY: setup run test docs bench clean
 
 setup: $(STAMP)
 
@@ -26,8 +26,18 @@ run: setup
 test: setup
 	$(PY) -m pytest -q $(ARGS)
 
+# The documentation (docs/_build/html), warnings as errors; the gallery's examples run in the build.
+DOCS_STAMP := $(VENV)/.torchgf-docs-installed
+
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install -e ".[docs]"
+	@touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	MPLBACKEND=Agg $(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
+
 bench: setup
 	$(PY) scripts/bench.py all --quick --json bench_results/all.json
 
 clean:
-	rm -rf outputs multirun dist build bench_results
+	rm -rf outputs multirun dist build bench_results docs/_build docs/api docs/auto_examples docs/sg_execution_times.rst
