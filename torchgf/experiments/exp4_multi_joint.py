@@ -1,5 +1,5 @@
-"""``experiment=exp4_multi_joint``: a body schema over three joints (beyond Pugach et al. 2019,
-issue 13), learned from touch, measured against the simulator's ground truth.
+"""``experiment=exp4_multi_joint``: a body schema over three joints (beyond Pugach et al. 2019),
+learned from touch, measured against the simulator's ground truth.
 
 The arm moves its shoulder, elbow and wrist in the camera's plane
 (:class:`~torchgf.sim.multi_joint_world.MultiJointWorld`), with skin on the upper arm, the forearm
@@ -48,7 +48,7 @@ class Config:
     name: str = "exp4_multi_joint"
     world: Any = field(default_factory=WorldConfig)
     model: Any = field(default_factory=ModelConfig)
-    n_events: int = 30000  # touch events of the learning stream (the issue's budget)
+    n_events: int = 30000  # touch events of the learning stream
     batch_size: int = 16  # events per learning step
     false_touch_rate: float = 0.01  # sets the touch threshold from the skin's noise (Skin.touch_threshold)
     eval_every: int = 1000  # events between two measurements of the IoU at the held-out poses

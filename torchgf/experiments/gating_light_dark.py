@@ -20,7 +20,7 @@ A step is "border" when an IR sensor reads anything (an obstacle within its rang
 The model (:class:`~torchgf.models.SpatialLearningModel`, node ``model``) documents its own choices;
 the constants of eq. (6) are calibrated against the idiothetic code after exploration.
 The camera has a fixed gain, the faithful sensor; ``world.camera_sensor.max_auto_gain=inf`` is an
-uncapped automatic gain (the earlier gain-control hack, now a camera setting).
+uncapped automatic gain.
 
 The world's stream does not depend on the model's learning, so a run first drives the world
 through all three phases and senses every observation in batches

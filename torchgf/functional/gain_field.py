@@ -167,8 +167,8 @@ def gain_field_sparse(x: Tensor, y: Tensor, weight: Tensor, bias: Tensor | None 
     code ``x`` with few significant units. Same output as :func:`gain_field`.
 
     The non-zero products of each sample are summed with ``F.embedding_bag`` over the rows of
-    ``weight`` (measured: 1.6 ms against 45 ms for the dense GEMM at B=64, 7 rows per sample,
-    out=19200). The weight's gradient is exactly zero outside the slices read (a dense tensor:
+    ``weight``: it reads only those rows, a small part of the dense GEMM's bytes at the paper's
+    sizes. The weight's gradient is exactly zero outside the slices read (a dense tensor:
     a sparse one cannot take the ``(out, in1, in2)`` layout whose rows are the slices).
     Gradients with respect to ``x`` and ``y`` are exact: when an input requires grad, the slices
     needed for its gradient (all ``i`` for every non-zero ``y_j``, all ``j`` for every non-zero

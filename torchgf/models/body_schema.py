@@ -45,7 +45,7 @@ class BodySchema(nn.Module):
         motor_truncate: the motor code is exactly zero beyond this many sigmas (sparse inputs).
         mode, rank: the GainField's mode (``full``, ``sparse``, ``factored``) and rank (factored only).
         lr: the go-signal SGD learning rate. This and the other defaults are the values
-            Experiment 1 runs (with them its body schema reaches IoU >= 0.7 at 20-100° in 6000 events).
+            Experiment 1 runs (its results page gives what they reach).
         teaching_sigma_px: the width of the Gaussian field of the touched target that HE learns
             to predict (the desired output D), px: narrow, so that the learned arm is sharp.
         touch_threshold: a taxel activation above this is a touch (the go-signal and the

@@ -8,8 +8,8 @@ and the arena sits off the room's centre, so no view of the office repeats under
 arena: the office above the boards is the distal cue, and a board seen from a few cm is a plain
 surface.
 
-``textured``: walls of segments of different grey and a few taller grey blocks outside (the arena
-of earlier versions of the Khepera world), which make every wall a landmark.
+``textured``: walls of segments of different grey and a few taller grey blocks outside, which make
+every wall a landmark.
 """
 
 from __future__ import annotations
