@@ -48,7 +48,7 @@ angles, skins, seen_at = torch.tensor(angles), torch.stack(skins).float(), torch
 # Go-signal learning: HE moves toward the teaching field only where the skin reports a touch.
 for start in range(0, len(angles), 16):
     batch = slice(start, start + 16)
-    model.learn(angles[batch], skins[batch], model.teaching_field(seen_at[batch]))
+    model.learn_(angles[batch], skins[batch], model.teaching_field(seen_at[batch]))
 
 # %%
 # The learned body schema against the arm's true skin silhouette (ground truth of the simulator).
