@@ -61,8 +61,9 @@ def test_a_truncated_recording_is_refused_even_with_its_sensed_stream_cached(deb
     copy = tmp_path / "stream.tgfrec"
     copy.write_bytes((live / "stream.tgfrec").read_bytes()[:-1])  # the header (and the cache key) intact
     shutil.copytree(live / "stream.tgfrec.sensed", tmp_path / "stream.tgfrec.sensed")
-    with pytest.raises(RecordingError, match="truncated"):
+    with pytest.raises(ValueError, match="truncated"):  # a RecordingError, or before the run starts a RunRefused
         run_experiment(_compose("debug=gating_light_dark", f"experiment.replay={copy}"), run_dir=tmp_path / "run")
+    assert not (tmp_path / "run").exists() and issubclass(RecordingError, ValueError)
 
 
 def test_the_sensed_stream_cache_key_and_a_damaged_cache(debug_run, tmp_path):
@@ -178,7 +179,7 @@ def test_config_errors_are_one_line():
         _compose("experiment.learn_steps=abc")
     with pytest.raises(Exception, match="no_such_key"):
         _compose("experiment.no_such_key=1")
-    with pytest.raises(ValueError, match="views_per_place must be >= 1"):
+    with pytest.raises(ValueError, match="views_per_place must be an integer >= 1"):
         run(Config(views_per_place=0), None, seed=0, device=torch.device("cpu"))
 
 

@@ -23,10 +23,10 @@ def khepera():
 
 
 class TestKheperaLifetime:
-    def test_step_and_observe_before_reset_are_refused(self, khepera):
-        for call, name in ((lambda: khepera.step(torch.zeros(2)), "step"), (khepera.observe, "observe")):
-            with pytest.raises(WorldStateError, match=rf"KheperaWorld.{name}\(\) before reset\(\)"):
-                call()
+    def test_step_before_reset_is_refused(self, khepera):
+        with pytest.raises(WorldStateError, match=r"KheperaWorld.step\(\) before reset\(\)"):
+            khepera.step(torch.zeros(2))
+        assert khepera.observe().image.shape == (48, 64)  # observing the built pose is fine
 
     def test_every_call_after_close_is_refused_by_name(self, khepera):
         khepera.reset()

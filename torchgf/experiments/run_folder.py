@@ -86,8 +86,26 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
+def _check_not_in_use(path: Path) -> None:
+    """Refuse a folder whose lock another run holds (tried without waiting, released at once;
+    nothing is created)."""
+    try:
+        fd = os.open(path / LOCK, os.O_RDONLY)
+    except OSError:
+        return  # no lock file: no run has held the folder
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as exc:
+        if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
+            raise RunRefused(f"run folder {path} is in use by another run (pid {holder}): "
+                             "wait for it to end or choose another hydra.run.dir") from None
+    finally:
+        os.close(fd)
+
+
 def check_folder(path: str | Path, identity: dict[str, Any], *, resume: bool = False,
-                 checkpoint_name: str = "checkpoint.pt") -> None:
+                 checkpoint_name: str = "checkpoint.pt", check_lock: bool = True) -> None:
     """Refuse (:class:`RunRefused`) a folder that holds a finished run, a run of another identity
     (unless that run failed), an unreadable record, or an interrupted run with a checkpoint when
     ``resume`` is off; reads only (an absent folder passes)."""
@@ -95,6 +113,8 @@ def check_folder(path: str | Path, identity: dict[str, Any], *, resume: bool = F
     info_path, metrics_path = path / RUN_INFO, path / "metrics.json"
     if os.path.lexists(path) and not path.is_dir():
         raise RunRefused(f"run folder {path} is not a folder: choose another hydra.run.dir")
+    if check_lock:  # (RunFolder holds the lock itself when it checks)
+        _check_not_in_use(path)
     if metrics_path.exists():
         raise RunRefused(f"run folder {path} holds a finished run (metrics.json): choose another "
                          "hydra.run.dir, or delete the folder to run it again")
@@ -171,7 +191,7 @@ class RunFolder:
         return self
 
     def _check(self) -> None:
-        check_folder(self.path, self.identity, resume=self.resume, checkpoint_name=self.checkpoint_name)
+        check_folder(self.path, self.identity, resume=self.resume, checkpoint_name=self.checkpoint_name, check_lock=False)
 
     def _write_info(self) -> None:
         atomic_write_json(self.path / RUN_INFO, self.info)

@@ -314,7 +314,7 @@ class KheperaWorld:
         """What the robot senses now; ``heading_offset`` (rad, finite, within one revolution
         either way) turns it on the spot first (for snapshots in several directions; the odometry
         turns along)."""
-        self._require("observe")
+        self._require("observe", reset=False)  # before reset: at the built pose (the envs read the image size so)
         if isinstance(heading_offset, torch.Tensor) and heading_offset.numel() == 1:
             heading_offset = heading_offset.item()
         offset = check_number(heading_offset, "heading_offset", low=-MAX_HEADING_OFFSET, high=MAX_HEADING_OFFSET)
