@@ -105,7 +105,7 @@ def learned_model(world, n_events=300):
     parts = {name: (sl.stop - sl.start, tuple(range(k + 1))) for k, (name, sl) in enumerate(world.parts.items())}
     model = MultiJointBodySchema(parts, H, W, joint_ranges_deg=world.joint_ranges_deg, units_by_depth=(12, 6, 4),
                                  teaching_sigma_px=1.5, readout=ReadoutSettings(mask_sigma_px=3.0, large_filter=3))
-    U.learn_from_(U.teacher(model), U.touch_events(world, n_events, torch.Generator().manual_seed(0)), 32, "cpu")
+    U.learn_from(U.teacher(model), U.touch_events(world, n_events, torch.Generator().manual_seed(0)), 32, "cpu")
     return model
 
 
@@ -155,7 +155,7 @@ def test_the_shared_map_writes_the_tool_into_the_body_schema(world_and_model):
     shared = U.ToolUse(__import__("copy").deepcopy(model), "shared")
     world.attach_tool(0.3)
     rows = U.touch_events(world, 60, torch.Generator().manual_seed(3), tool=True)
-    U.learn_from_(shared.learn_tool_touch, rows, 4, "cpu")
+    U.learn_from(shared.learn_tool_touch, rows, 4, "cpu")
     world.detach_tool()
     hand = model.fields["hand"]
     grip = world.parts["hand"].stop - 1 - world.parts["hand"].start
