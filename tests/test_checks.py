@@ -59,16 +59,18 @@ def test_the_checks_take_the_value_first_and_name_it():
         check_same_device(a, "x", torch.zeros(1), "y")
 
 
-def test_the_old_locations_re_export_the_one_module_with_their_old_orders():
-    from torchgf.functional import _checks as old_checks, _numbers
-    from torchgf.sim._checks import check_int as sim_check_int
+def test_the_world_checks_take_the_value_first():
+    from torchgf._checks import check_bool, check_pair
 
-    assert _numbers.check_number is check_number
-    assert sim_check_int("rays", 8, 1) == 8
-    with pytest.raises(ValueError, match="rays must be an int >= 1, got 0"):
-        sim_check_int("rays", 0, 1)
-    with pytest.raises(ValueError, match="x is on meta but y is on cpu"):
-        old_checks.check_same_device("x", torch.zeros(1, device="meta"), "y", torch.zeros(1))
+    assert check_int(8, "rays", low=1, high=16, why="(one batch)") == 8
+    with pytest.raises(ValueError, match=r"rays must be an int in \[1, 16\] \(one batch\), got 17"):
+        check_int(17, "rays", low=1, high=16, why="(one batch)")
+    assert check_bool(True, "gui") is True
+    with pytest.raises(TypeError, match="gui must be True or False, got 1"):
+        check_bool(1, "gui")
+    assert check_pair([0.1, 0.2], "look_at") == (0.1, 0.2)
+    with pytest.raises(ValueError, match="look_at must be a pair"):
+        check_pair((1, 2, 3), "look_at")
 
 
 # -- learning rules never leave a non-finite weight (issue 25 item 3) ------------------------------

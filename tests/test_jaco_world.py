@@ -375,7 +375,7 @@ class TestNoHangs:
         ("camera_rate_hz", 0.0, r"camera_rate_hz must lie in \(0, 10000\], got 0.0"),
         ("skin_noise_std", float("nan"), r"skin_noise_std must be a finite number, got nan"),
         ("joint_noise_deg", -1.0, r"joint_noise_deg must lie in \[0, inf\), got -1.0"),
-        ("taxel_columns", 0, r"taxel_columns must be an integer >= 1, got 0"),
+        ("taxel_columns", 0, r"taxel_columns must be an int in \[1, 65536\], got 0"),
         ("skin", "felt", r"skin must be 'taxels' or 'eit', got 'felt'"),
     ])
     def test_bad_rates_and_settings_are_refused(self, option, value, message):

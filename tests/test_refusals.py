@@ -65,7 +65,7 @@ BAD_VALUES = [
     ("gating_light_dark", "experiment.exploration.speed=0", "experiment.exploration: speed must lie in"),
     ("gating_light_dark", "experiment.light_switch_probability=2", "experiment.light_switch_probability must be"),
     ("gating_light_dark", "replay", "is not a torchgf recording"),
-    ("gating_light_dark", "experiment.world.ir_rays=0", "experiment.world: ir_rays must be an integer"),
+    ("gating_light_dark", "experiment.world.ir_rays=0", "experiment.world: ir_rays must be an int in [1, 2048]"),
 ]
 
 

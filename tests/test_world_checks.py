@@ -10,7 +10,7 @@ import math
 import pytest
 import torch
 
-from torchgf.sim._checks import MAX_IMAGE_SIDE, ArgumentTypeError, WorldStateError
+from torchgf._checks import MAX_CAMERA_SIDE, ArgumentTypeError, WorldStateError
 
 
 @pytest.fixture
@@ -111,27 +111,27 @@ def _exploration(robot="khepera", **kw):
 
 # (constructor, arguments, exception, what the message must say)
 WRONG = [
-    (_khepera, dict(image_width=None), ArgumentTypeError, "image_width must be an integer >= 8, got None (NoneType)"),
-    (_khepera, dict(ir_rays=2.5), ArgumentTypeError, "ir_rays must be an integer >= 1, got 2.5"),
-    (_khepera, dict(seed="0"), ArgumentTypeError, "seed must be an integer >= 0, got '0' (str)"),
+    (_khepera, dict(image_width=None), ArgumentTypeError, "image_width must be an int, got None (a NoneType)"),
+    (_khepera, dict(ir_rays=2.5), ArgumentTypeError, "ir_rays must be an int, got 2.5"),
+    (_khepera, dict(seed="0"), ArgumentTypeError, "seed must be an int, got '0' (a str)"),
     (_khepera, dict(object_center=None), ArgumentTypeError, "object_center must be a pair"),
     (_khepera, dict(horizontal_fov_deg=1j), ValueError, "horizontal_fov_deg must be a finite number, got 1j"),
     (_khepera, dict(render="yes"), ArgumentTypeError, "render must be True or False"),
-    (_jaco, dict(image_width=None), ArgumentTypeError, "image_width must be an integer >= 1, got None"),
-    (_jaco, dict(taxel_rows=2.5), ArgumentTypeError, "taxel_rows must be an integer >= 1, got 2.5"),
+    (_jaco, dict(image_width=None), ArgumentTypeError, "image_width must be an int, got None"),
+    (_jaco, dict(taxel_rows=2.5), ArgumentTypeError, "taxel_rows must be an int, got 2.5"),
     (_jaco, dict(camera_look_at=None), ArgumentTypeError, "camera_look_at must be a pair"),
-    (_jaco, dict(seed=None), ArgumentTypeError, "seed must be an integer >= 0, got None"),
+    (_jaco, dict(seed=None), ArgumentTypeError, "seed must be an int, got None"),
     (_multi_joint, dict(hand_taxels=None), ArgumentTypeError, "hand_taxels must be a pair"),
-    (_multi_joint, dict(upper_arm_taxels=("8", 12)), ArgumentTypeError, "upper_arm_taxels[0] must be an integer"),
-    (_camera, dict(width=None), ArgumentTypeError, "width must be an integer >= 1, got None"),
-    (_camera, dict(width=2.5), ArgumentTypeError, "width must be an integer >= 1, got 2.5"),
+    (_multi_joint, dict(upper_arm_taxels=("8", 12)), ArgumentTypeError, "upper_arm_taxels[0] must be an int"),
+    (_camera, dict(width=None), ArgumentTypeError, "width must be an int, got None"),
+    (_camera, dict(width=2.5), ArgumentTypeError, "width must be an int, got 2.5"),
     (_camera, dict(fov_deg="wide"), ValueError, "fov_deg must be a finite number, got 'wide'"),
     (_sensor, dict(gain=None), ValueError, "gain must be a finite number, got None"),
-    (_sensor, dict(bits=2.5), ArgumentTypeError, "bits must be an integer >= 1, got 2.5"),
+    (_sensor, dict(bits=2.5), ArgumentTypeError, "bits must be an int, got 2.5"),
     (_sensor, dict(max_auto_gain="inf"), ArgumentTypeError, "max_auto_gain must be None (fixed gain) or a number"),
     (_skin, dict(spread_taxels=None), ValueError, "spread_taxels (taxel pitches) must be a finite number, got None"),
-    (_skin, dict(seed=2.5), ArgumentTypeError, "seed must be an integer >= 0, got 2.5"),
-    (_eit, dict(electrodes=None), ArgumentTypeError, "electrodes must be an integer >= 4, got None"),
+    (_skin, dict(seed=2.5), ArgumentTypeError, "seed must be an int, got 2.5"),
+    (_eit, dict(electrodes=None), ArgumentTypeError, "electrodes must be an int, got None"),
     (_eit, dict(contrast="high"), ValueError, "contrast must be a finite number > 0, got 'high' (str)"),
     (_exploration, dict(robot=None), ArgumentTypeError, "robot must be a Khepera, got NoneType"),
     (_exploration, dict(speed=1j), ValueError, "speed must be a finite number, got 1j"),
@@ -139,16 +139,16 @@ WRONG = [
 
 # sizes past the stated limits: refused at once with the limit in the message
 TOO_LARGE = [
-    (_khepera, dict(image_width=20000), f"image_width must be an integer <= {MAX_IMAGE_SIDE}"),
-    (_khepera, dict(image_height=10**5), f"image_height must be an integer <= {MAX_IMAGE_SIDE}"),
-    (_khepera, dict(ir_rays=10**6), "ir_rays must be an integer <= 2048"),
-    (_khepera, dict(landmarks=10**6), "landmarks must be an integer <= 1000"),
-    (_jaco, dict(image_width=20000, image_height=20000), f"image_width must be an integer <= {MAX_IMAGE_SIDE}"),
+    (_khepera, dict(image_width=20000), f"image_width must be an int in [8, {MAX_CAMERA_SIDE}]"),
+    (_khepera, dict(image_height=10**5), f"image_height must be an int in [8, {MAX_CAMERA_SIDE}]"),
+    (_khepera, dict(ir_rays=10**6), "ir_rays must be an int in [1, 2048]"),
+    (_khepera, dict(landmarks=10**6), "landmarks must be an int in [0, 1000]"),
+    (_jaco, dict(image_width=20000, image_height=20000), f"image_width must be an int in [1, {MAX_CAMERA_SIDE}]"),
     (_jaco, dict(taxel_rows=1000, taxel_columns=1000), "taxel_rows x taxel_columns must be <= 65536"),
-    (_multi_joint, dict(image_height=10**5), f"image_height must be an integer <= {MAX_IMAGE_SIDE}"),
-    (_camera, dict(width=10**5, height=10**5), f"width must be an integer <= {MAX_IMAGE_SIDE}"),
+    (_multi_joint, dict(image_height=10**5), f"image_height must be an int in [8, {MAX_CAMERA_SIDE}]"),
+    (_camera, dict(width=10**5, height=10**5), f"width must be an int in [1, {MAX_CAMERA_SIDE}]"),
     (_eit, dict(mesh_size=0.002), "mesh_size must be >= 0.00"),
-    (_eit, dict(electrodes=10**5), "electrodes must be an integer <= 64"),
+    (_eit, dict(electrodes=10**5), "electrodes must be an int in [4, 64]"),
 ]
 
 

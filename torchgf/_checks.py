@@ -6,9 +6,10 @@ Every function takes the value first and its name second, ``check_x(value, name,
 
 - **structure** (cheap, no host sync; what a building block checks at its public entry):
   :func:`check_tensor`, :func:`check_floating`, :func:`check_same_device`;
-- **values** (where data enters: constructors, sensors, the models' sense/step/sequence entry
-  points, learning rules that write stored weights): :func:`check_number`, :func:`check_int`,
-  :func:`check_finite` and :func:`check_stream` (these read tensors on the host).
+- **values** (where data enters: constructors, sensors, the worlds, the models' sense/step/sequence
+  entry points, learning rules that write stored weights): :func:`check_number`, :func:`check_int`,
+  :func:`check_bool`, :func:`check_pair`, :func:`check_finite` and :func:`check_stream` (these read
+  tensors on the host).
 
 Imports only torch.
 """
@@ -21,10 +22,10 @@ import numbers
 import torch
 from torch import Tensor
 
-__all__ = ["MAX_CAPACITY", "MAX_CODE_UNITS", "MAX_FAN_IN", "MAX_FEATURES", "MAX_GAIN_FIELD_WEIGHTS", "MAX_IMAGE_SIDE",
-           "ArgumentTypeError", "check_finite", "check_floating", "check_int", "check_number", "check_same_device", "check_size",
-           "check_step_finite", "check_stream",
-           "check_tensor"]
+__all__ = ["MAX_CAMERA_SIDE", "MAX_CAPACITY", "MAX_CODE_UNITS", "MAX_FAN_IN", "MAX_FEATURES", "MAX_GAIN_FIELD_WEIGHTS",
+           "MAX_IMAGE_SIDE", "MAX_TAXELS", "ArgumentTypeError", "WorldStateError", "check_bool", "check_finite",
+           "check_floating", "check_int", "check_number", "check_pair", "check_same_device", "check_size",
+           "check_step_finite", "check_stream", "check_tensor"]
 
 
 class ArgumentTypeError(TypeError, ValueError):
@@ -170,3 +171,32 @@ def check_size(value: object, name: str, high: int, *, low: int = 1, unit: str =
     """:func:`check_int` for a size with an upper limit that keeps memory bounded: the message
     names the limit and why (``unit``, e.g. ``"px"``)."""
     return check_int(value, name, low=low, high=high, why=f"({unit + ', ' if unit else ''}the limit keeps memory bounded)")
+
+
+#: The largest image side (px) a simulated camera renders: PyBullet hands an image back as a
+#: sequence of 4 numbers per pixel (about 130 MB at 2048 x 2048), and the models' weights grow
+#: with the pixels.
+MAX_CAMERA_SIDE = 2048
+#: The most taxels on one sleeve: the skin's per-taxel tensors and the body schema's weights
+#: (taxels x pixels) grow with them.
+MAX_TAXELS = 65536
+
+
+class WorldStateError(RuntimeError):
+    """A world used after its ``close()`` or before its ``reset()``."""
+
+
+def check_bool(value: object, name: str) -> bool:
+    """``value`` if it is a bool (numpy's included), else :class:`ArgumentTypeError` naming its type."""
+    if not isinstance(value, bool) and type(value).__name__ != "bool_":
+        raise ArgumentTypeError(f"{name} must be True or False, got {value!r} (a {type(value).__name__})")
+    return bool(value)
+
+
+def check_pair(value: object, name: str) -> tuple:
+    """``value`` as a 2-tuple (a list, tuple or other sequence of two items), else refused by name."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or not hasattr(value, "__getitem__"):
+        raise ArgumentTypeError(f"{name} must be a pair (x, y), got {value!r} (a {type(value).__name__})")
+    if len(value) != 2:
+        raise ValueError(f"{name} must be a pair (x, y), got {len(value)} values: {value!r}")
+    return (value[0], value[1])

@@ -145,9 +145,9 @@ def save_artifact(path: str | os.PathLike, payload: Mapping[str, Any], *, kind: 
 
 def load_artifact(path: str | os.PathLike, *, kind: str, key: str | None = None, name: str | None = None,
                   map_location: Any = "cpu") -> tuple[dict, dict]:
-    """``(payload, header)`` of the artifact at ``path`` after every check: a regular file, a
-    torchgf artifact of ``kind``, of ``key`` (when given), whose content matches its SHA-256 and
-    whose floating-point values are all finite; else :class:`ArtifactError` (``FileNotFoundError``
+    """``(payload, header)`` of the artifact at ``path`` after every check (a regular file, a
+    torchgf artifact of ``kind``, of ``key`` when given, whose content matches its SHA-256 and
+    whose floating-point values are all finite); else :class:`ArtifactError` (``FileNotFoundError``
     for a missing file) naming ``name`` (the argument it came from) or the path."""
     path = Path(path).expanduser()
     what = f"{name}={str(path)!r}" if name else str(path)

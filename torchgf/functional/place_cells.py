@@ -7,8 +7,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf._checks import check_same_device, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_number, check_same_device, check_tensor
 
 __all__ = [
     "allothetic_place_rate",

@@ -9,8 +9,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from torchgf._checks import check_finite, check_floating, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_finite, check_floating, check_number, check_tensor
 
 __all__ = ["scale_proximity", "sensory_cell_activity"]
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 
 from torch import Tensor
 
-from torchgf._checks import check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_number, check_tensor
 
 __all__ = ["multimodal_rate"]
 

@@ -18,8 +18,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_number, check_tensor
 from torchgf.nn import GaussianField2d, GaussianMask2d, MeanFieldFilter, WinnerTakeAll
 
 

@@ -22,8 +22,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_floating, check_tensor
-from torchgf._checks import MAX_CAPACITY, MAX_FAN_IN, check_number, check_size
+from torchgf._checks import MAX_CAPACITY, MAX_FAN_IN, check_finite, check_floating, check_number, check_size, check_tensor
 from torchgf.functional import place_cells as F
 from torchgf.nn.hebbian import GrowingBuffersMixin, HebbianSynapses, _deprecated, check_steps_finite
 

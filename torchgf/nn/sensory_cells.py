@@ -13,8 +13,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import MAX_CAPACITY, MAX_FEATURES, check_finite, check_floating, check_size, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import MAX_CAPACITY, MAX_FEATURES, check_finite, check_floating, check_number, check_size, check_tensor
 from torchgf.functional.sensory_cells import scale_proximity, sensory_cell_activity
 from torchgf.nn.hebbian import GrowingBuffersMixin
 

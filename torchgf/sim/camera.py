@@ -216,12 +216,11 @@ class PinholeCamera(nn.Module):
         device=None,
     ) -> None:
         super().__init__()
-        from torchgf._checks import check_number
-        from torchgf.sim._checks import MAX_IMAGE_SIDE, check_int
+        from torchgf._checks import MAX_CAMERA_SIDE, check_int, check_number
 
         why = "an image's memory stays bounded"
-        self.width = check_int("width", width, 1, MAX_IMAGE_SIDE, why)
-        self.height = check_int("height", height, 1, MAX_IMAGE_SIDE, why)
+        self.width = check_int(width, "width", low=1, high=MAX_CAMERA_SIDE, why=f"({why})")
+        self.height = check_int(height, "height", low=1, high=MAX_CAMERA_SIDE, why=f"({why})")
         self.fov_deg = check_number(fov_deg, "fov_deg")  # its range: intrinsics_from_fov
         near, far = check_number(near, "near", low=0.0, low_open=True), check_number(far, "far", low=0.0, low_open=True)
         if not 0.0 < near < far:

@@ -26,8 +26,7 @@ CCD_READ_NOISE_ELECTRONS = 30.0
 
 def _check_sensor_settings(full_well_electrons: float, read_noise_electrons: float, gain: float,
                            max_auto_gain: float | None, auto_gain_target: float, bits: int) -> None:
-    from torchgf._checks import check_number
-    from torchgf.sim._checks import ArgumentTypeError, check_int
+    from torchgf._checks import ArgumentTypeError, check_int, check_number
 
     check_number(full_well_electrons, "full_well_electrons", low=1.0, high=1e9)
     check_number(read_noise_electrons, "read_noise_electrons", low=0.0, high=1e9)
@@ -39,7 +38,7 @@ def _check_sensor_settings(full_well_electrons: float, read_noise_electrons: flo
         if not max_auto_gain >= 1.0:
             raise ValueError(f"max_auto_gain must be None (fixed gain) or >= 1 (inf: uncapped), got {max_auto_gain}")
     check_number(auto_gain_target, "auto_gain_target", low=0.0, high=1.0, low_open=True)
-    check_int("bits", bits, 1, 16, "the ADC's levels are counted in float")
+    check_int(bits, "bits", low=1, high=16, why="(the ADC's levels are counted in float)")
 
 
 def sensor_response(irradiance: Tensor, illumination: float = 1.0, generator: torch.Generator | None = None, *,

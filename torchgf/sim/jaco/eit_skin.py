@@ -163,10 +163,9 @@ class EITSkin(SleeveSkin):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if not (isinstance(noise_std, (int, float)) and math.isfinite(noise_std) and noise_std >= 0):
             raise ValueError(f"noise_std must be a finite number >= 0 (relative to the rms voltage), got {noise_std!r}")
-        from torchgf._checks import check_number
-        from torchgf.sim._checks import ArgumentTypeError, check_int
+        from torchgf._checks import ArgumentTypeError, check_int, check_number
 
-        check_int("electrodes", electrodes, 4, MAX_ELECTRODES, "the Jacobian has electrodes x (electrodes - 3) rows")
+        check_int(electrodes, "electrodes", low=4, high=MAX_ELECTRODES, why="(the Jacobian has electrodes x (electrodes - 3) rows)")
         check_number(mesh_size, "mesh_size (m)", low=0.0, high=min(width, self.length) / 4, low_open=True)
         elements = MESH_ELEMENTS_PER_AREA * width * self.length / mesh_size ** 2
         if elements > MAX_MESH_ELEMENTS:

@@ -18,7 +18,7 @@ import tempfile
 import torch
 from torch import Tensor
 
-from torchgf.sim._checks import MAX_TAXELS, check_bool, check_int, check_pair
+from torchgf._checks import MAX_TAXELS, check_bool, check_int, check_pair
 from torchgf.robots.jaco_planar import PART_NAMES, PlanarJacoArm
 from torchgf.robots.sleeve import Sleeve, sleeve_nearest_points
 from torchgf.sim.bullet_world import BulletWorld
@@ -80,13 +80,13 @@ class MultiJointWorld(BulletWorld):
         tool_radius: float = 0.01, tool_colour: str = "blue",
     ) -> None:
         settings = {k: v for k, v in locals().items() if k != "self"}
-        settings["camera_look_at"] = check_pair("camera_look_at", camera_look_at)
+        settings["camera_look_at"] = check_pair(camera_look_at, "camera_look_at")
         for name in ("upper_arm_taxels", "forearm_taxels", "hand_taxels"):
-            settings[name] = tuple(check_int(f"{name}[{i}]", v, 1, MAX_TAXELS) for i, v in enumerate(check_pair(name, settings[name])))
+            settings[name] = tuple(check_int(v, f"{name}[{i}]", low=1, high=MAX_TAXELS) for i, v in enumerate(check_pair(settings[name], name)))
         upper_arm_taxels, forearm_taxels, hand_taxels = (settings[n] for n in ("upper_arm_taxels", "forearm_taxels", "hand_taxels"))
-        check_int("seed", seed, 0)
+        check_int(seed, "seed", low=0)
         check_multi_joint_settings(settings)
-        check_display(check_bool("gui", gui))
+        check_display(check_bool(gui, "gui"))
         import pybullet
         from pybullet_utils import bullet_client
 

@@ -42,14 +42,14 @@ def check_world_settings(s: SimpleNamespace) -> None:
     for name in ("skin_noise_std", "joint_noise_deg", "contact_tolerance"):
         number(name, 0.0)
     number("vertical_fov_deg", 0.0, 179.0, low_open=True)
-    from torchgf.sim._checks import MAX_IMAGE_SIDE, MAX_TAXELS, check_int
+    from torchgf._checks import MAX_CAMERA_SIDE, MAX_TAXELS, check_int
 
-    check_int("seed", s.seed, 0)
+    check_int(s.seed, "seed", low=0)
     number("initial_angle_deg", -360.0, 360.0)
     for name in ("image_width", "image_height"):
-        check_int(name, getattr(s, name), 1, MAX_IMAGE_SIDE, "the rendered image's and the model's memory stay bounded")
+        check_int(getattr(s, name), name, low=1, high=MAX_CAMERA_SIDE, why="(the rendered image's and the model's memory stay bounded)")
     for name in ("taxel_rows", "taxel_columns"):
-        check_int(name, getattr(s, name), 1, MAX_TAXELS)
+        check_int(getattr(s, name), name, low=1, high=MAX_TAXELS)
     if s.taxel_rows * s.taxel_columns > MAX_TAXELS:
         raise ValueError(f"taxel_rows x taxel_columns must be <= {MAX_TAXELS} taxels (the skin's and the body schema's "
                          f"memory grow with them), got {s.taxel_rows} x {s.taxel_columns}")
@@ -82,10 +82,10 @@ def check_multi_joint_settings(settings: dict) -> None:
     _number(settings, "touch_max_angle_deg", 0.0, 90.0, low_open=True)
     if not settings["touch_depth"] < settings["target_radius"]:
         raise ValueError(f"touch_depth must be below target_radius={settings['target_radius']} m, got {settings['touch_depth']}")
-    from torchgf.sim._checks import MAX_IMAGE_SIDE, check_int
+    from torchgf._checks import MAX_CAMERA_SIDE, check_int
 
     for name in ("image_width", "image_height"):
-        check_int(name, settings[name], 8, MAX_IMAGE_SIDE, "the rendered image's and the model's memory stay bounded")
+        check_int(settings[name], name, low=8, high=MAX_CAMERA_SIDE, why="(the rendered image's and the model's memory stay bounded)")
     look = tuple(settings["camera_look_at"])
     if len(look) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in look):
         raise ValueError(f"camera_look_at must be (horizontal, height), two finite numbers in metres, got {settings['camera_look_at']!r}")

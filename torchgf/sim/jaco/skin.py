@@ -20,8 +20,7 @@ from statistics import NormalDist
 import torch
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_floating, check_tensor
-from torchgf._checks import check_number
+from torchgf._checks import check_finite, check_floating, check_number, check_tensor
 from torchgf.robots.sleeve import Sleeve, taxel_surface_coordinates
 
 
@@ -123,13 +122,13 @@ class SleeveSkin(nn.Module):
         super().__init__()
         if not isinstance(sleeve, Sleeve):
             raise TypeError(f"sleeve must be a torchgf.robots.sleeve.Sleeve (e.g. Sleeve(rows=8, columns=12)), got {sleeve!r}")
-        from torchgf.sim._checks import MAX_TAXELS, check_int
+        from torchgf._checks import MAX_TAXELS, check_int
 
         check_number(rate_hz, "rate_hz (Hz)", low=0.0, high=1e6, low_open=True)
         check_number(tolerance, "tolerance (m)", low=0.0, high=1.0)
         check_number(full_depth, "full_depth (m)", low=0.0, high=1.0, low_open=True)
         if seed is not None:
-            check_int("seed", seed, 0)
+            check_int(seed, "seed", low=0)
         if sleeve.rows * sleeve.columns > MAX_TAXELS:
             raise ValueError(f"the sleeve's rows x columns must be <= {MAX_TAXELS} taxels (per-taxel tensors stay "
                              f"bounded), got {sleeve.rows} x {sleeve.columns}")

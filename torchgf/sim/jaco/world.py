@@ -22,7 +22,7 @@ from typing import Sequence
 import torch
 from torch import Tensor
 
-from torchgf.sim._checks import check_bool, check_pair
+from torchgf._checks import check_bool, check_pair
 from torchgf.robots.jaco import SKIN_LINK, JacoArm, OneJointProtocol
 from torchgf.robots.sleeve import TAXEL_COLUMNS, TAXEL_ROWS, Sleeve
 from torchgf.sim.bullet_world import BulletWorld
@@ -104,7 +104,7 @@ class JacoSkinWorld(BulletWorld):
             config.protocol = OneJointProtocol(**dict(protocol))
         if not isinstance(config.protocol, OneJointProtocol):
             raise TypeError(f"protocol must be a OneJointProtocol or a dict of its fields, got {type(protocol).__name__}")
-        config.gui, config.camera_look_at = check_bool("gui", gui), check_pair("camera_look_at", camera_look_at)
+        config.gui, config.camera_look_at = check_bool(gui, "gui"), check_pair(camera_look_at, "camera_look_at")
         check_world_settings(config)
         check_display(config.gui)
         import pybullet

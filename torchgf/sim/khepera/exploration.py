@@ -36,11 +36,11 @@ class RandomExploration:
     def __init__(self, robot: Khepera, *, speed: float = 0.08, turn_rate_std: float = 1.0,
                  turn_persistence: float = 0.9, avoid_reading: float = 120.0, avoid_turn_rate: float = 2.0,
                  seed: int = 0) -> None:
-        from torchgf.sim._checks import ArgumentTypeError, check_int
+        from torchgf._checks import ArgumentTypeError, check_int
 
         if not isinstance(robot, Khepera):
             raise ArgumentTypeError(f"robot must be a Khepera, got {type(robot).__name__}")
-        seed = check_int("seed", seed, 0)
+        seed = check_int(seed, "seed", low=0)
         speed = check_number(speed, "speed", low=0.0, high=robot.max_speed, low_open=True)
         turn_rate_std = check_number(turn_rate_std, "turn_rate_std", low=0.0, high=100.0)
         turn_persistence = check_number(turn_persistence, "turn_persistence", low=0.0, high=0.999999)

@@ -33,8 +33,7 @@ from torchgf.atomic_files import same_file as _same_file
 from torchgf.robots.khepera import Khepera
 from torchgf.sim.image_sensor import ImageSensor
 from torchgf.sim.khepera.scenes import SCENES, build_scene
-from torchgf._checks import check_number
-from torchgf.sim._checks import MAX_IMAGE_SIDE, ArgumentTypeError, WorldStateError, check_bool, check_int, check_pair
+from torchgf._checks import MAX_CAMERA_SIDE, ArgumentTypeError, WorldStateError, check_bool, check_int, check_number, check_pair
 from torchgf.sim.khepera.exploration import RandomExploration
 from torchgf.sim.khepera.observation import KheperaObservation
 from torchgf.sim.khepera.random_streams import STREAMS, stream_seeds
@@ -112,7 +111,7 @@ class KheperaWorld:
             raise ArgumentTypeError(f"robot must be a Khepera or None, got {type(robot).__name__}")
         if replay is not None and (not isinstance(replay, (str, Path)) or not str(replay).strip()):
             raise ArgumentTypeError(f"replay must be a path to a recording or None, got {replay!r}")
-        record = check_bool("record", record)
+        record = check_bool(record, "record")
         self.robot = robot if robot is not None else Khepera()
         r = self.robot.body_radius
         self.arena_size = check_number(arena_size, "arena_size", low=4 * r, high=10.0, low_open=True)
@@ -120,7 +119,7 @@ class KheperaWorld:
         self.wall_height = check_number(wall_height, "wall_height", low=self.robot.sensor_height, high=5.0, low_open=True)
         self.wall_thickness = check_number(wall_thickness, "wall_thickness", low=0.0, high=1.0, low_open=True)
         self.object_height = check_number(object_height, "object_height", low=0.0, high=5.0, low_open=True)
-        object_center, object_size = check_pair("object_center", object_center), check_pair("object_size", object_size)
+        object_center, object_size = check_pair(object_center, "object_center"), check_pair(object_size, "object_size")
         self.object_center = tuple(check_number(v, "object_center", low=-self.half, high=self.half) for v in object_center)
         self.object_size = tuple(check_number(v, "object_size", low=0.0, high=self.arena_size) for v in object_size)
         self.has_object = self.object_size[0] > 0 and self.object_size[1] > 0
@@ -129,12 +128,12 @@ class KheperaWorld:
             raise ValueError(f"the object (centre {object_center}, size {object_size}) must lie inside the "
                              f"arena (half side {self.half} m)")
         bodies = "each is a PyBullet body"
-        wall_segments = check_int("wall_segments", wall_segments, 1, MAX_SCENE_BODIES, bodies)
-        landmarks = check_int("landmarks", landmarks, 0, MAX_SCENE_BODIES, bodies)
-        self.ir_rays = check_int("ir_rays", ir_rays, 1, MAX_IR_RAYS, "8 sensors' rays in one PyBullet batch of at most 16 384")
+        wall_segments = check_int(wall_segments, "wall_segments", low=1, high=MAX_SCENE_BODIES, why=f"({bodies})")
+        landmarks = check_int(landmarks, "landmarks", low=0, high=MAX_SCENE_BODIES, why=f"({bodies})")
+        self.ir_rays = check_int(ir_rays, "ir_rays", low=1, high=MAX_IR_RAYS, why="(8 sensors' rays in one PyBullet batch of at most 16 384)")
         side = "PyBullet returns 4 numbers per pixel: the image's memory stays bounded"
-        self.image_width = check_int("image_width", image_width, 8, MAX_IMAGE_SIDE, side)
-        self.image_height = check_int("image_height", image_height, 8, MAX_IMAGE_SIDE, side)
+        self.image_width = check_int(image_width, "image_width", low=8, high=MAX_CAMERA_SIDE, why=f"({side})")
+        self.image_height = check_int(image_height, "image_height", low=8, high=MAX_CAMERA_SIDE, why=f"({side})")
         self.horizontal_fov_deg = check_number(horizontal_fov_deg, "horizontal_fov_deg", low=0.0, high=179.0, low_open=True)
         self.dt = check_number(dt, "dt", low=0.0, high=10.0, low_open=True)
         self.light_switch_probability = check_number(light_switch_probability, "light_switch_probability", low=0.0, high=1.0)
@@ -144,8 +143,8 @@ class KheperaWorld:
         self.camera_sensor = camera_sensor if camera_sensor is not None else ImageSensor()
         if not isinstance(self.camera_sensor, ImageSensor):
             raise ArgumentTypeError(f"camera_sensor must be an ImageSensor or None, got {type(camera_sensor).__name__}")
-        self.render = check_bool("render", render)
-        self.seed = check_int("seed", seed, 0)
+        self.render = check_bool(render, "render")
+        self.seed = check_int(seed, "seed", low=0)
         self.settings = {"scene": scene, "arena_size": self.arena_size, "wall_height": self.wall_height,
                          "wall_thickness": self.wall_thickness, "wall_segments": wall_segments,
                          "object_center": list(self.object_center), "object_size": list(self.object_size),
@@ -154,7 +153,7 @@ class KheperaWorld:
                          "horizontal_fov_deg": self.horizontal_fov_deg, "dt": self.dt,
                          "light_switch_probability": self.light_switch_probability,
                          "wheel_slip_std": self.wheel_slip_std, "ir_rays": self.ir_rays, "render": self.render,
-                         "scene_seed": check_int("scene_seed", scene_seed, 0), "seed": self.seed,
+                         "scene_seed": check_int(scene_seed, "scene_seed", low=0), "seed": self.seed,
                          "urdf": self.robot.urdf_path.name}
         seeds = stream_seeds(seed)
         self.exploration_seed = seeds["exploration"]
@@ -310,7 +309,7 @@ class KheperaWorld:
                                   obstacle_distance=self.obstacle_distance(pose[:2].tolist()), collided=collided)
 
     def _require(self, method: str, reset: bool = True) -> None:
-        """A :class:`~torchgf.sim._checks.WorldStateError` naming ``method`` after :meth:`close`
+        """A :class:`~torchgf._checks.WorldStateError` naming ``method`` after :meth:`close`
         (or, with ``reset``, before the first :meth:`reset`)."""
         if not self._open:
             raise WorldStateError(f"KheperaWorld.{method}() after close(): build a new world")
