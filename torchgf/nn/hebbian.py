@@ -73,7 +73,7 @@ def all_or_nothing(banks, inputs: tuple = ()):
 def check_steps_finite(steps, rule: str, lr: float, inputs: tuple = ()) -> None:
     """:func:`~torchgf._checks.check_step_finite` of several banks' new weights with one host sync."""
     steps = [s for s in steps if s is not None]
-    if steps and not bool(torch.stack([torch.isfinite(s).all() for s in steps]).all()):
+    if steps and not bool(torch.isfinite(torch.cat([s.reshape(-1) for s in steps])).all()):
         for s in steps:
             check_step_finite(s, rule, lr, inputs)
 
@@ -251,12 +251,15 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         ``(B, M)`` presynaptic rates this bank can read and ``(B, N)`` postsynaptic rates (shapes,
         dtypes and devices: no host sync; the values are judged by the step's result,
         :func:`~torchgf._checks.check_step_finite`)."""
-        lr = check_number(lr, "lr", low=0.0)
         self.check_pre(pre_rates, name)
+        return self._check_post(post_rates, pre_rates.shape[0], lr)
+
+    def _check_post(self, post_rates: Tensor, batch: int, lr: float) -> float:
+        lr = check_number(lr, "lr", low=0.0)
         n = self._n
-        check_tensor(post_rates, "post_rates", ndim=2, dims=f"({pre_rates.shape[0]}, {n})")
-        if post_rates.shape != (pre_rates.shape[0], n):
-            raise ValueError(f"post_rates must have shape ({pre_rates.shape[0]}, {n}), got {tuple(post_rates.shape)}")
+        check_tensor(post_rates, "post_rates", ndim=2, dims=f"({batch}, {n})")
+        if post_rates.shape != (batch, n):
+            raise ValueError(f"post_rates must have shape ({batch}, {n}), got {tuple(post_rates.shape)}")
         if post_rates.device != self.weight.device:
             raise ValueError(f"post_rates is on {post_rates.device} but the synapses are on {self.weight.device}")
         check_floating(post_rates, "post_rates")
@@ -303,10 +306,11 @@ class HebbianSynapses(GrowingBuffersMixin, nn.Module):
         if n == 0:
             check_number(lr, "lr", low=0.0)
             return None
-        lr = self.check_rows(pre_rates, post_rates, lr)
         if gathered is None:
+            lr = self.check_rows(pre_rates, post_rates, lr)
             pre = self._gather(pre_rates)  # (B, N, K)
-        else:
+        else:  # the rates were checked by the gather that made it
+            lr = self._check_post(post_rates, pre_rates.shape[0], lr)
             pre = gathered
             if pre.shape != (pre_rates.shape[0], n, self.fan_in):
                 raise ValueError(f"gathered must have shape ({pre_rates.shape[0]}, {n}, {self.fan_in}), got "
