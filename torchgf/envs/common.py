@@ -17,7 +17,8 @@ import numpy as np
 import torch
 
 __all__ = ["check_action", "check_int_argument", "check_number_argument", "world_seed", "HumanWindow",
-           "display_available", "render_modes_here", "one_torch_thread", "ClosesWorld", "MAX_RENDER_SIDE"]
+           "display_available", "render_modes_here", "one_torch_thread", "ClosesWorld", "MAX_RENDER_SIDE",
+           "check_world_kwargs", "check_reset_options"]
 
 #: The largest image side an environment renders, px: a 4096 x 4096 RGBA frame is 64 MB, and
 #: PyBullet's TinyRenderer takes seconds for it (a side of 20 000 ran the machine out of memory).
@@ -44,6 +45,28 @@ def check_number_argument(value, name: str, *, low: float, high: float, unit: st
     if not (math.isfinite(value) and low < value <= high):
         raise ValueError(f"{name} must be a finite number in ({low}, {high}]{unit}, got {value!r}")
     return float(value)
+
+
+def check_world_kwargs(world_kwargs, world: str) -> dict:
+    """A copy of ``world_kwargs`` (a dict of ``world``'s settings, or None): refused when it is
+    not a dict, or when it holds ``seed``, which an environment takes from ``reset(seed=...)``."""
+    if world_kwargs is not None and not isinstance(world_kwargs, dict):
+        raise TypeError(f"world_kwargs must be a dict of {world} settings or None, got "
+                        f"{type(world_kwargs).__name__} {world_kwargs!r}")
+    world_kwargs = dict(world_kwargs or {})
+    if "seed" in world_kwargs:
+        raise ValueError("world_kwargs must not hold 'seed': seed the environment with reset(seed=...)")
+    return world_kwargs
+
+
+def check_reset_options(options, known: set[str]) -> dict:
+    """A copy of ``reset``'s ``options`` (a dict or None), refused when it names an option
+    outside ``known``."""
+    options = dict(options or {})
+    unknown = set(options) - known
+    if unknown:
+        raise ValueError(f"unknown reset options {sorted(unknown)}; known: {sorted(known)}")
+    return options
 
 
 def one_torch_thread(method):

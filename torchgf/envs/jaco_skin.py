@@ -38,8 +38,8 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from torchgf.envs.common import (ClosesWorld, HumanWindow, check_action, check_number_argument, one_torch_thread,
-                                 render_modes_here, world_seed)
+from torchgf.envs.common import (ClosesWorld, HumanWindow, check_action, check_number_argument, check_reset_options,
+                                 check_world_kwargs, one_torch_thread, render_modes_here, world_seed)
 
 __all__ = ["JacoSkinEnv"]
 
@@ -82,12 +82,7 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
                  target_box_m: float = 0.5, reward: str | None = "touch", silhouettes: bool = False) -> None:
         if render_mode is not None and render_mode not in type(self).metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {type(self).metadata['render_modes']} or None, got {render_mode!r}")
-        if world_kwargs is not None and not isinstance(world_kwargs, dict):
-            raise TypeError(f"world_kwargs must be a dict of JacoSkinWorld settings or None, got "
-                            f"{type(world_kwargs).__name__} {world_kwargs!r}")
-        world_kwargs = dict(world_kwargs or {})
-        if "seed" in world_kwargs:
-            raise ValueError("world_kwargs must not hold 'seed': seed the environment with reset(seed=...)")
+        world_kwargs = check_world_kwargs(world_kwargs, "JacoSkinWorld")
         # dt up to 10 s; speeds and the box well past any arm's (JACO2: 36 deg/s, a 0.9 m reach)
         self.dt = check_number_argument(dt, "dt", low=0.0, high=10.0, unit="s")
         self.max_joint_speed_deg = check_number_argument(max_joint_speed_deg, "max_joint_speed_deg", low=0.0,
@@ -180,10 +175,7 @@ class JacoSkinEnv(ClosesWorld, gymnasium.Env):
         world with a seed drawn from it (the same seed, the same episode, bit for bit)."""
         self._check_open("reset")
         super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = set(options) - _RESET_OPTIONS
-        if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; known: {sorted(_RESET_OPTIONS)}")
+        options = check_reset_options(options, _RESET_OPTIONS)
         if seed is not None or not self._seeded:
             self._build_world(world_seed(self.np_random))
             self._seeded = True

@@ -37,7 +37,8 @@ import torch
 from gymnasium import spaces
 
 from torchgf.envs.common import (MAX_RENDER_SIDE, ClosesWorld, HumanWindow, check_action, check_int_argument,
-                                 check_number_argument, one_torch_thread, render_modes_here, world_seed)
+                                 check_number_argument, check_reset_options, check_world_kwargs, one_torch_thread,
+                                 render_modes_here, world_seed)
 
 __all__ = ["KheperaArenaEnv"]
 
@@ -129,13 +130,8 @@ class KheperaArenaEnv(ClosesWorld, gymnasium.Env):
         same seed, the same episode, bit for bit)."""
         self._check_open("reset")
         super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = set(options) - _RESET_OPTIONS
-        if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; known: {sorted(_RESET_OPTIONS)}")
-        light_on = options.get("light_on", True)
-        if not isinstance(light_on, (bool, np.bool_)):
-            raise ValueError(f"options['light_on'] must be True or False, got {light_on!r}")
+        options = check_reset_options(options, _RESET_OPTIONS)
+        light_on = reset_light_on(options)
         if seed is not None or not self._seeded:
             self._build_world(world_seed(self.np_random))
             self._seeded = True
@@ -207,14 +203,17 @@ def check_observation(observation) -> str:
     return observation
 
 
+def reset_light_on(options: dict) -> bool:
+    """``options["light_on"]`` (True when absent), refused unless a bool."""
+    light_on = options.get("light_on", True)
+    if not isinstance(light_on, (bool, np.bool_)):
+        raise ValueError(f"options['light_on'] must be True or False, got {light_on!r}")
+    return bool(light_on)
+
+
 def world_kwargs_for(world_kwargs, observation: str) -> dict:
     """``world_kwargs`` (a dict or None) checked, with ``render`` set by ``observation``."""
-    if world_kwargs is not None and not isinstance(world_kwargs, dict):
-        raise TypeError(f"world_kwargs must be a dict of KheperaWorld settings or None, got "
-                        f"{type(world_kwargs).__name__} {world_kwargs!r}")
-    world_kwargs = dict(world_kwargs or {})
-    if "seed" in world_kwargs:
-        raise ValueError("world_kwargs must not hold 'seed': seed the environment with reset(seed=...)")
+    world_kwargs = check_world_kwargs(world_kwargs, "KheperaWorld")
     render = observation == "camera"
     if "render" in world_kwargs and world_kwargs["render"] is not render:
         raise ValueError(f"world_kwargs['render'] is set by observation={observation!r} (render={render}), "

@@ -37,8 +37,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from gymnasium import spaces
 
-from torchgf.envs.common import check_action, check_int_argument, check_number_argument, one_torch_thread, world_seed
-from torchgf.envs.khepera_arena import check_observation, observation_space, odometry_observation, world_kwargs_for
+from torchgf.envs.common import (check_action, check_int_argument, check_number_argument, check_reset_options,
+                                 one_torch_thread, world_seed)
+from torchgf.envs.khepera_arena import (check_observation, observation_space, odometry_observation, reset_light_on,
+                                        world_kwargs_for)
 
 __all__ = ["KheperaArenaVectorEnv", "MAX_NUM_ENVS"]
 
@@ -194,13 +196,8 @@ class KheperaArenaVectorEnv(VectorEnv):
             seeds = list(seed)
         else:
             raise TypeError(f"seed must be None, an int or a list of {n} seeds (int or None), got {seed!r}")
-        options = dict(options or {})
-        unknown = set(options) - _RESET_OPTIONS
-        if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; known: {sorted(_RESET_OPTIONS)}")
-        light_on = options.get("light_on", True)
-        if not isinstance(light_on, (bool, np.bool_)):
-            raise ValueError(f"options['light_on'] must be True or False, got {light_on!r}")
+        options = check_reset_options(options, _RESET_OPTIONS)
+        light_on = reset_light_on(options)
         poses = options.get("pose")
         if poses is not None:
             poses = np.asarray(poses, dtype=np.float64)
