@@ -173,3 +173,25 @@ def test_a_given_body_schema_that_fails_a_check_is_refused_by_name(tmp_path):
         store.load_body_schema(path, model)
     with pytest.raises(FileNotFoundError, match="body_schema=.*no such file"):
         store.load_body_schema(tmp_path / "absent.pt", model)
+
+
+def test_read_body_schema_gives_the_saved_model_back(tmp_path):
+    from torchgf.experiments import body_schema_store as store
+    from torchgf.models.body_schema import BodySchema
+
+    torch.manual_seed(0)
+    model = BodySchema(6, 12, 16, n_motor_units=10, mode="full")
+    with torch.no_grad():
+        for p in model.parameters():
+            p.uniform_(0.5, 1.0)  # above the stored form's 1e-6 threshold: every weight kept
+    path = store.save_body_schema(tmp_path / "body_schema.pt", {"model": model, "touch_events": 3}, key="k")
+    read = store.read_body_schema(path, n_motor_units=10, mode="full")
+    assert isinstance(read, BodySchema) and (read.n_taxels, read.height, read.width) == (6, 12, 16)
+    for name, value in model.state_dict().items():
+        got = read.state_dict()[name]
+        assert torch.equal(got, value) if torch.is_tensor(value) else got == value, name
+    with pytest.raises(ArtifactError, match="does not fit this model"):
+        store.read_body_schema(path)  # the default 100 motor units: not the file's 10
+    other = save_artifact(tmp_path / "other.pt", _payload(), kind="sensed_stream", key="k")
+    with pytest.raises(ArtifactError):
+        store.read_body_schema(other)

@@ -219,7 +219,10 @@ class TestMeshConfinement:
         robot = layout / "robot"
         for filename in ("meshes/base.stl", str(robot / "meshes" / "base.stl"), f"file://{robot / 'meshes' / 'base.stl'}",
                          "meshes/../meshes/base.stl"):
-            load_urdf(self._urdf(robot, filename))
+            urdf = load_urdf(self._urdf(robot, filename))
+            meshes = [g.geometry.mesh.filename for link in urdf.robot.links for g in link.visuals + link.collisions
+                      if g.geometry.mesh is not None]
+            assert filename in meshes  # loaded, the mesh kept as written
 
     def test_text_may_not_climb_out(self):
         with pytest.raises(URDFError, match=r"may not climb out of its folder"):

@@ -120,6 +120,26 @@ def load_body_schema(path: str | Path, model, key: str | None = None) -> dict:
     return apply_body_schema(state, model, f"body_schema={str(path)!r}")
 
 
+def read_body_schema(path: str | Path, *, device="cpu", **model_kwargs):
+    """A :class:`~torchgf.models.BodySchema` holding the HE of a run's ``body_schema.pt``.
+
+    The file is checked as an artifact (:func:`torchgf.artifacts.load_artifact`: its kind, its
+    content hash, finite weights) and its sparse HE expanded into the dense layer. The model is
+    built with the file's (taxels, height, width) and ``model_kwargs`` (the run's other
+    ``experiment.model`` settings, where they differ from the defaults); a file that does not
+    fit that model is refused in one line.
+    """
+    from torchgf.models import BodySchema
+
+    state, _ = load_artifact(path, kind=KIND, name="body_schema", map_location=device)
+    missing = [k for k in ("n_taxels", "height", "width") if not isinstance(state.get(k), int)]
+    if missing:
+        raise ArtifactError(f"{str(path)!r} is not a saved body schema (no {missing[0]!r} in it)")
+    model = BodySchema(state["n_taxels"], state["height"], state["width"], **model_kwargs).to(device)
+    apply_body_schema(state, model, repr(str(path)))
+    return model
+
+
 def learned_body_schema(world, cfg, seed: int, device, run_dir: Path, extra_angles_deg=(), *, body_schema=None,
                         cache_dir=None, always_learn: bool = False):
     """The body schema an experiment runs with: loaded from ``body_schema`` (a path), else from

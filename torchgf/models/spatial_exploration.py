@@ -30,8 +30,8 @@ EXPLORE_ROWS = 64
 
 class Exploration:
     """The exploration phase over the populations it grows and teaches, through their public
-    methods. It holds no state of its own beyond references to those Modules (it is not a Module,
-    so the populations' state lives once, in the model that owns them).
+    methods. The model holds one (composition); it keeps only references to those Modules (it
+    is not a Module, so the populations' state lives once, in the model that owns them).
 
     Args:
         view_cells, tactile_cells: the sensory cells (:class:`~torchgf.nn.ViewCells`,
