@@ -24,6 +24,13 @@
     code activates above half its peak, against the vision-only and idiothetic codes'. Writes
     ``DIR/touch_aliasing.json``.
 
+``python scripts/gating_study.py ceilings --out DIR [--seed 0] [--grid-step 0.05] [--headings 8]``
+    where the position information goes: after the exploration (live world), a grid of test poses
+    over the whole arena (``--grid-step`` m apart, ``--headings`` headings each), sensed in light and
+    dark, decoded by the nearest stored exploration snapshot at every stage of vision and touch
+    (:mod:`torchgf.experiments.gating_ceilings`), with path integration and the centre guess.
+    Writes ``DIR/ceilings.json`` and ``DIR/ceilings.md`` (the median errors, a Markdown table).
+
 Every run is a normal ``torchgf experiment=gating_light_dark`` run (its folder under ``DIR`` has
 ``metrics.json`` and the figures); ``--debug`` uses the debug config (a few minutes in all);
 further ``--override key=value`` pairs go to every run.
@@ -247,10 +254,47 @@ def touch_aliasing(args) -> None:
     print(json.dumps(result, indent=1))
 
 
+def ceilings_table(result: dict) -> str:
+    """The median errors (m) of :func:`~torchgf.experiments.gating_ceilings.localisation_ceilings`
+    as a Markdown table: one row per stage, columns light/dark x all/open/border."""
+    from torchgf.experiments.gating_ceilings import STAGES
+
+    cols = [(c, r) for c in CONDITIONS for r in ("all", *REGIONS)]
+    lines = ["| stage | pathway | " + " | ".join(f"{c}, {r}" for c, r in cols) + " |",
+             "|---|---|" + "---|" * len(cols)]
+    for name, pathway in STAGES:
+        cells = []
+        for c, r in cols:
+            v = result["errors_m"][c][r][name]["median"]
+            cells.append("-" if v is None else f"{v:.3f}")
+        lines.append(f"| {name} | {pathway} | " + " | ".join(cells) + " |")
+    n = {f"{c}, {r}": result["errors_m"][c][r]["centre_guess"]["n"] for c, r in cols}
+    lines.append("")
+    lines.append(f"Test poses per column: {n}.")
+    return "\n".join(lines) + "\n"
+
+
+def ceilings(args) -> None:
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_ceilings import localisation_ceilings
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = OmegaConf.to_object(_compose([*args.base, f"seed={args.seed}"]).experiment)
+    result = localisation_ceilings(cfg, args.seed, step=args.grid_step, n_headings=args.headings)
+    result["overrides"] = list(args.base)
+    atomic_write_json(out / "ceilings.json", result)
+    table = ceilings_table(result)
+    (out / "ceilings.md").write_text(table)
+    print(table)
+    print(json.dumps({"cells": result["cells"], "view_distance": result["view_distance"]}, indent=1))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="study", required=True)
-    for name in ("seeds", "cue-combination", "touch-aliasing"):
+    for name in ("seeds", "cue-combination", "touch-aliasing", "ceilings"):
         p = sub.add_parser(name)
         p.add_argument("--out", required=True)
         p.add_argument("--debug", action="store_true", help="the debug config (short phases)")
@@ -262,9 +306,14 @@ def main(argv: list[str] | None = None) -> int:
     cc.add_argument("--light", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1])
     cc.add_argument("--ir-noise", type=float, nargs="+", default=[0.5, 1.0, 2.0])
     sub.choices["touch-aliasing"].add_argument("--seed", type=int, default=0)
+    ce = sub.choices["ceilings"]
+    ce.add_argument("--seed", type=int, default=0)
+    ce.add_argument("--grid-step", type=float, default=0.05, help="test grid spacing (m)")
+    ce.add_argument("--headings", type=int, default=8, help="test headings per grid position")
     args = parser.parse_args(argv)
     args.base = (["debug=gating_light_dark"] if args.debug else []) + list(args.override)
-    {"seeds": seeds, "cue-combination": cue_combination, "touch-aliasing": touch_aliasing}[args.study](args)
+    {"seeds": seeds, "cue-combination": cue_combination, "touch-aliasing": touch_aliasing,
+     "ceilings": ceilings}[args.study](args)
     return 0
 
 

@@ -18,6 +18,7 @@ from torchgf.functional.gain_field import (
     gain_field_sparse,
     weight_rows,
 )
+from torchgf.functional.decoding import nearest_neighbour_decode
 from torchgf.functional.learning import go_signal_delta
 from torchgf.functional.population import population_decode, population_encode
 
@@ -60,6 +61,7 @@ __all__ = [
     "go_signal_delta",
     "half_maximum_region",
     "mean_field_filter",
+    "nearest_neighbour_decode",
     "population_decode",
     "population_encode",
     "weight_rows",

@@ -1,0 +1,43 @@
+"""The test poses of the localisation-ceilings study cover the free arena, headings included."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from torchgf.experiments.gating_ceilings import grid_poses
+from torchgf.sim.khepera.world import KheperaWorld
+
+
+@pytest.fixture(scope="module")
+def world():
+    with KheperaWorld(render=False, seed=0) as w:
+        yield w
+
+
+def test_grid_covers_the_free_arena_with_every_heading(world):
+    poses = grid_poses(world, 0.05, 8)
+    xy = poses[::8, :2]
+    headings = poses[:8, 2]
+    torch.testing.assert_close(headings, torch.arange(8, dtype=torch.float64) * 2 * math.pi / 8)
+    assert poses.shape[0] % 8 == 0 and (poses[:, :2].view(-1, 8, 2) == xy[:, None]).all()
+    assert all(world.obstacle_distance(p) >= 0 for p in xy.tolist())
+    # every free point of the arena lies within one grid diagonal of a test position
+    g = torch.Generator().manual_seed(0)
+    lim = world.half - world.robot.body_radius
+    probes = (torch.rand(400, 2, generator=g, dtype=torch.float64) * 2 - 1) * lim
+    probes = probes[[world.obstacle_distance(p) >= 0 for p in probes.tolist()]]
+    assert torch.cdist(probes, xy).min(-1).values.max() <= 0.05 * math.sqrt(2) / 2 + 0.01
+    # and the object's footprint holds none
+    (ox, oy), (sx, sy) = world.object_center, world.object_size
+    assert not (((xy[:, 0] - ox).abs() < sx / 2) & ((xy[:, 1] - oy).abs() < sy / 2)).any()
+
+
+@pytest.mark.parametrize("kwargs, match", [(dict(step=0.0, n_headings=8), "step"),
+                                           (dict(step=0.05, n_headings=0), "n_headings")])
+def test_bad_grid_is_named(world, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        grid_poses(world, **kwargs)
+
