@@ -128,11 +128,16 @@ class ViewCells(SensoryCells):
         n_features: D, the length of a view's Gabor feature vector
             (:class:`torchgf.vision.gabor.GaborFilterBank` gives ``n_filters * grid_h * grid_w``).
         sigma: the tuning width of eq. (1), in units of the Gabor magnitudes of the camera's
-            8-bit image in [0, 1] (fixed gain); 0.003 separates views a few cm apart in good light.
+            8-bit image in [0, 1] (fixed gain). 0.001 puts eq. (1)'s half maximum
+            (``sigma * sqrt(2 ln 2)``) at the median distance, 0.00125, from a stored view to the
+            nearest view stored at another location in the office arena, so that the views of
+            other places at the same heading fire below half (``scripts/gating_study.py ceilings``;
+            at 0.003 they fired at about 0.9 and the place code's population vector averaged some
+            220 cells).
         capacity: cells preallocated.
     """
 
-    def __init__(self, n_features: int, sigma: float = 0.003, capacity: int = 64, *, device=None, dtype=None) -> None:
+    def __init__(self, n_features: int, sigma: float = 0.001, capacity: int = 64, *, device=None, dtype=None) -> None:
         super().__init__(check_size(n_features, "n_features", MAX_FEATURES), sigma, capacity, device=device, dtype=dtype)
 
 
