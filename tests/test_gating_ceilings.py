@@ -41,3 +41,34 @@ def test_bad_grid_is_named(world, kwargs, match):
     with pytest.raises(ValueError, match=match):
         grid_poses(world, **kwargs)
 
+
+
+@pytest.mark.slow
+def test_every_nearest_neighbour_stage_answers_no_better_than_the_nearest_stored_location():
+    """A short exploration and a coarse grid: every decoder that answers a stored snapshot's
+    position is at least as far off, pose by pose and so in median, as the stored position
+    nearest to the truth; and the centre guess is the labels' mean."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments import register_configs
+    from torchgf.experiments.gating_ceilings import localisation_ceilings
+    from torchgf.resources import config_dir
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        composed = compose(config_name="config", overrides=["experiment=gating_light_dark", "debug=gating_light_dark",
+                                                            "experiment.explore_steps=40",
+                                                            "experiment.views_per_place=4"])
+    cfg = OmegaConf.to_object(composed.experiment)
+    r = localisation_ceilings(cfg, 0, step=0.2, n_headings=2)
+    assert r["n_test_poses"] > 0 and r["n_snapshots"] % 4 == 0
+    for cond in ("light", "dark"):
+        e = r["errors_m"][cond]["all"]
+        floor = e["nearest_stored_location"]["median"]
+        for name in ("raw_image", "gabor", "view_cells", "place_visual_nn", "raw_ir", "tactile_cells",
+                     "place_tactile_nn", "place_visual_best"):
+            assert e[name]["median"] >= floor - 1e-6, (cond, name)
+        assert e["centre_guess"]["n"] == r["n_test_poses"]
