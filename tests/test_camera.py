@@ -102,6 +102,66 @@ class TestInverse:
             camera.unproject_to_plane(torch.tensor([[80.0, 60.0]], dtype=torch.float64), (0.0, -3.0, 0.0), (0.0, 1.0, 0.0))
 
 
+
+class TestFieldPeaksOnPlane:
+    """A field's sub-pixel peak back-projected to a plane, against known 3-D points."""
+
+    @staticmethod
+    def _points(n: int, seed: int) -> torch.Tensor:
+        """``n`` random points in view, each on its own plane y = const facing the camera."""
+        g = torch.Generator().manual_seed(seed)
+        xz = torch.rand(n, 2, generator=g, dtype=torch.float64) * torch.tensor([0.6, 0.4], dtype=torch.float64)
+        y = torch.rand(n, generator=g, dtype=torch.float64) * 0.2 - 0.1  # depths 1.15 .. 1.35 m
+        return torch.stack([xz[:, 0] - 0.34, y, xz[:, 1] + 0.21], dim=1)
+
+    def test_recovers_known_points(self, camera):
+        """Project known points, put a Gaussian bump (sigma 2 px, the teaching field's) at each
+        projection, back-project each field's peak to the point's plane: the points come back."""
+        from torchgf.nn import GaussianField2d
+
+        points = self._points(40, seed=3)
+        pixels = camera.project(points)
+        fields = GaussianField2d(120, 160, 2.0)(pixels)
+        planes = torch.stack([torch.zeros(40, dtype=torch.float64), points[:, 1], torch.zeros(40, dtype=torch.float64)], 1)
+        peaks = camera.field_peaks_on_plane(fields, planes, (0.0, -1.0, 0.0))
+        torch.testing.assert_close(peaks.pixels, pixels, atol=1e-6, rtol=0)
+        torch.testing.assert_close(peaks.points, points, atol=1e-8, rtol=0)
+        whole = camera.field_peaks_on_plane(fields, planes, (0.0, -1.0, 0.0), method="none")  # the whole-pixel winner
+        assert float((whole.points - points).norm(dim=1).max()) > 1e-3  # the refinement is what recovers them
+
+    def test_one_pixel_of_error_is_one_footprint(self, camera):
+        """A peak one pixel right of a point's projection lands one footprint (depth / focal) away,
+        and two points one footprint apart at that depth project one pixel apart."""
+        from torchgf.nn import GaussianField2d
+
+        points = self._points(10, seed=4)
+        depth = camera.depth(points)
+        footprint = camera.pixel_footprint(depth)
+        torch.testing.assert_close(footprint, depth * 2 * math.tan(math.radians(20)) / 120)
+        shifted = camera.project(points) + torch.tensor([1.0, 0.0], dtype=torch.float64)
+        peaks = camera.field_peaks_on_plane(GaussianField2d(120, 160, 2.0)(shifted), points, (0.0, -1.0, 0.0))
+        torch.testing.assert_close((peaks.points - points).norm(dim=1), footprint, atol=1e-8, rtol=0)
+        right = camera.extrinsic[0, :3]  # the image's x axis in the world (the planes face the camera)
+        apart = camera.project(points + footprint[:, None] * right) - camera.project(points)
+        torch.testing.assert_close(apart[:, 0], torch.ones(10, dtype=torch.float64), atol=1e-9, rtol=0)
+        assert camera.pixel_footprint(1.25) == pytest.approx(1.25 * 2 * math.tan(math.radians(20)) / 120)
+
+    def test_refusals(self, camera):
+        fields = torch.zeros(4, 120, 160, dtype=torch.float64)
+        with pytest.raises(ValueError, match=r"fields must have shape \(B, H=120, W=160\), got shape \(120, 160\)"):
+            camera.field_peaks_on_plane(fields[0], (0.0, 0.0, 0.0), (0.0, -1.0, 0.0))
+        with pytest.raises(ValueError, match=r"this camera's pixels\), got shape \(4, 60, 80\)"):
+            camera.field_peaks_on_plane(fields[:, :60, :80], (0.0, 0.0, 0.0), (0.0, -1.0, 0.0))
+        with pytest.raises(ValueError, match=r"plane_point must have shape \(3,\) or \(B=4, 3\) metres, got shape \(5, 3\)"):
+            camera.field_peaks_on_plane(fields, torch.zeros(5, 3), (0.0, -1.0, 0.0))
+        with pytest.raises(ValueError, match="fields holds non-finite values"):
+            camera.field_peaks_on_plane(fields.clone().fill_(float("nan")), (0.0, 0.0, 0.0), (0.0, -1.0, 0.0))
+        with pytest.raises(ValueError, match="depth must be > 0 metres"):
+            camera.pixel_footprint(torch.tensor([1.0, -0.5], dtype=torch.float64))
+        with pytest.raises(ValueError, match="depth"):
+            camera.pixel_footprint(0.0)
+
+
 class TestModule:
     def test_to_moves_the_buffers(self):
         camera = PinholeCamera(160, 120, 40.0, POSITION, LOOK_AT)

@@ -11,7 +11,7 @@
 from torchgf._lazy import lazy_exports
 
 __getattr__, __all__ = lazy_exports(__name__, {
-    "camera": "PinholeCamera", "image_sensor": "ImageSensor", "khepera.exploration": "RandomExploration",
+    "camera": "PinholeCamera FieldPeaks field_peaks_on_plane", "image_sensor": "ImageSensor", "khepera.exploration": "RandomExploration",
     "recording": "RecordingError check_recording", "jaco.skin": "Skin", "jaco.eit_skin": "EITSkin",
     "jaco.world": "JacoSkinWorld", "khepera.world": "KheperaWorld", "jaco.multi_joint_world": "MultiJointWorld",
 })

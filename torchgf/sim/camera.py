@@ -23,7 +23,7 @@ The image sensor behind the lens (shot noise, read noise, full well, gain, quant
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import torch
 from torch import Tensor, nn
@@ -132,16 +132,20 @@ def pixel_rays(pixels: Tensor, intrinsic: Tensor, extrinsic: Tensor) -> tuple[Te
 
 def unproject_to_plane(pixels: Tensor, intrinsic: Tensor, extrinsic: Tensor, plane_point: Tensor, plane_normal: Tensor) -> Tensor:
     """The world point seen at each pixel on a plane: the intersection of the pixel's ray with the
-    plane through ``plane_point`` (3,) m with normal ``plane_normal`` (3,).
+    plane through ``plane_point`` m with normal ``plane_normal`` (3,).
 
     Args:
         pixels: ``(..., 2)`` (x, y) px.
+        plane_point: ``(3,)`` one plane for every pixel, or ``(..., 3)`` (broadcast against the
+            pixels' batch) one parallel plane per pixel, metres.
     Returns:
         ``(..., 3)`` metres. Raises ``ValueError`` if a ray is parallel to the plane or meets it
         behind the camera.
     """
     origin, directions = pixel_rays(pixels, intrinsic, extrinsic)
-    point = torch.as_tensor(plane_point, dtype=pixels.dtype, device=pixels.device).reshape(3)
+    point = torch.as_tensor(plane_point, dtype=pixels.dtype, device=pixels.device)
+    if point.shape[-1:] != (3,):
+        raise ValueError(f"plane_point must have shape (3,) or (..., 3) metres, got shape {tuple(point.shape)}")
     normal = torch.as_tensor(plane_normal, dtype=pixels.dtype, device=pixels.device).reshape(3)
     denominator = directions @ normal
     if bool((denominator.abs() < 1e-9).any()):
@@ -150,6 +154,43 @@ def unproject_to_plane(pixels: Tensor, intrinsic: Tensor, extrinsic: Tensor, pla
     if bool((t <= 0).any()):
         raise ValueError("the plane lies behind the camera for some pixels")
     return origin + t[..., None] * directions
+
+
+class FieldPeaks(NamedTuple):
+    """Where fields peak: ``pixels`` ``(B, 2)`` (x, y) px, sub-pixel, and ``points`` ``(B, 3)`` m,
+    those pixels back-projected onto a plane (world frame)."""
+
+    pixels: Tensor
+    points: Tensor
+
+
+def field_peaks_on_plane(fields: Tensor, intrinsic: Tensor, extrinsic: Tensor, plane_point: Tensor, plane_normal: Tensor,
+                         method: str = "gaussian2d") -> FieldPeaks:
+    """The sub-pixel peak of each field and the world point the camera sees there on a plane.
+
+    The peak is the fields' whole-pixel winner refined by :func:`torchgf.nn.fields.subpixel_peak`
+    (``method``; ``"gaussian2d"``: exact for any Gaussian bump, the shape of a learned taxel's
+    field near its peak), then back-projected with :func:`unproject_to_plane`.
+
+    Args:
+        fields: ``(B, H, W)`` floating point, the field over the camera's pixels (row = y, column = x).
+        intrinsic: ``(3, 3)``; extrinsic: ``(4, 4)`` world -> camera (OpenCV frame).
+        plane_point: ``(3,)`` or ``(B, 3)`` metres: a point of the plane (one plane per field
+            with ``(B, 3)``, e.g. the plane through each skin point parallel to the arm's).
+        plane_normal: ``(3,)`` the planes' normal.
+        method: a :data:`torchgf.nn.fields.SUBPIXEL_METHODS` name.
+
+    Returns:
+        :class:`FieldPeaks` ``(pixels (B, 2) px, points (B, 3) m)``, in the fields' dtype.
+    """
+    from torchgf.nn.fields import subpixel_peak
+    from torchgf.functional.fields import winner_take_all
+
+    check_tensor(fields, "fields", ndim=3, dims="(B, H, W)")
+    check_floating(fields, "fields")
+    winners = winner_take_all(fields, mode="hard")
+    pixels = subpixel_peak(fields, winners.coords, method)
+    return FieldPeaks(pixels, unproject_to_plane(pixels, intrinsic, extrinsic, plane_point, plane_normal))
 
 
 def opengl_view_matrix(extrinsic: Tensor) -> list[float]:
@@ -305,6 +346,39 @@ class PinholeCamera(nn.Module):
         return unproject_to_plane(
             pixels, self.intrinsic.to(pixels.dtype), self.extrinsic.to(pixels.dtype), torch.as_tensor(plane_point), torch.as_tensor(plane_normal)
         )
+
+    def pixel_footprint(self, depth: Tensor | float) -> Tensor | float:
+        """The side of one pixel's footprint, metres, on a plane facing the camera at ``depth``
+        metres along the optical axis: ``depth / focal_px`` (a float, or a tensor of ``depth``'s
+        shape). Refused unless ``depth > 0``."""
+        if isinstance(depth, Tensor):
+            check_floating(depth, "depth")
+            check_finite(depth, "depth")
+            if bool((depth <= 0).any()):
+                raise ValueError(f"depth must be > 0 metres (in front of the camera), got min {float(depth.min()):g}")
+            return depth / self.focal_px
+        from torchgf._checks import check_number
+
+        return check_number(depth, "depth (m)", low=0.0, low_open=True) / self.focal_px
+
+    def field_peaks_on_plane(self, fields: Tensor, plane_point: Sequence[float] | Tensor, plane_normal: Sequence[float] | Tensor,
+                             method: str = "gaussian2d") -> FieldPeaks:
+        """:func:`field_peaks_on_plane` through this camera: ``fields`` ``(B, H, W)`` over this
+        camera's pixels, ``plane_point`` ``(3,)`` or ``(B, 3)`` m, ``plane_normal`` ``(3,)`` ->
+        :class:`FieldPeaks` ``(pixels (B, 2) px, points (B, 3) m)``."""
+        check_tensor(fields, "fields", ndim=3, dims=f"(B, H={self.height}, W={self.width})")
+        if tuple(fields.shape[1:]) != (self.height, self.width):
+            raise ValueError(f"fields must have shape (B, H={self.height}, W={self.width}) (this camera's pixels), "
+                             f"got shape {tuple(fields.shape)}")
+        check_floating(fields, "fields")
+        check_finite(fields, "fields")
+        point = torch.as_tensor(plane_point, dtype=fields.dtype, device=fields.device)
+        if point.shape not in ((3,), (fields.shape[0], 3)):
+            raise ValueError(f"plane_point must have shape (3,) or (B={fields.shape[0]}, 3) metres, got shape {tuple(point.shape)}")
+        normal = torch.as_tensor(plane_normal, dtype=fields.dtype, device=fields.device)
+        if normal.shape != (3,):
+            raise ValueError(f"plane_normal must have shape (3,), got shape {tuple(normal.shape)}")
+        return field_peaks_on_plane(fields, self.intrinsic.to(fields.dtype), self.extrinsic.to(fields.dtype), point, normal, method)
 
     def extra_repr(self) -> str:
         return (
