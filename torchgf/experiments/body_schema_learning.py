@@ -74,9 +74,11 @@ def _first_reaching(curve: list[tuple[int, float]], level: float) -> int | None:
     return None
 
 
-def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], device) -> dict:
+def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], device, on_eval=None) -> dict:
     """HE learned from the stream with the touch gate, and the comparisons (ungated, factored).
-    ``cfg`` holds the ``model`` config and the ``learning`` settings.
+    ``cfg`` holds the ``model`` config and the ``learning`` settings; ``on_eval(events, model)``,
+    if given, is called at every measurement of the learning curve with the events learned so
+    far and the gated BodySchema (a study's own measurements; it must not change the model).
 
     Returns a dict with ``model`` (the gated BodySchema), ``curves`` {learner: [(events, min IoU)]},
     ``final_iou`` {learner: {angle: IoU}}, ``touch_events`` and ``false_touch_rate`` (the share of
@@ -111,6 +113,8 @@ def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], d
         if done % settings.eval_every < settings.batch_size or done == n:
             for name, learner in learners.items():
                 curves[name].append((done, min(measure(learner).values())))
+            if on_eval is not None:
+                on_eval(done, gated)
     final = {name: measure(l) for name, l in learners.items()}
     free = stream.touched < 0
     false_rate = float(felt[free].float().mean()) if bool(free.any()) else None

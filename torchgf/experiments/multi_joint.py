@@ -172,8 +172,10 @@ def record_event(world: MultiJointWorld, generator: torch.Generator):
     return pose, world.touch_event(part, generator)
 
 
-def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, truths, device) -> dict:
-    """The learning stream, HE's steps and the learning curve ``{part: [(events, min IoU)]}``."""
+def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, truths, device, on_eval=None) -> dict:
+    """The learning stream, HE's steps and the learning curve ``{part: [(events, min IoU)]}``;
+    ``on_eval(events, model)``, if given, is called at every measurement of the curve (a study's
+    own measurements: it may move the arm, and must leave the model and the target hidden)."""
     curves = {part: [(0, min(values))] for part, values in part_ious(model, eval_poses, truths).items()}
     angles, touches, pixels, go = [], [], [], []
     touch_events = 0
@@ -194,6 +196,8 @@ def learn(cfg: Config, world: MultiJointWorld, model, generator, eval_poses, tru
         if done % cfg.eval_every == 0 or done == cfg.n_events:
             for part, values in part_ious(model, eval_poses, truths).items():
                 curves[part].append((done, min(values)))
+            if on_eval is not None:
+                on_eval(done, model)
     world.hide_target()
     return {"curves": curves, "touch_events": touch_events}
 
