@@ -65,6 +65,14 @@ def point_errors(camera, fields: torch.Tensor, true_points: torch.Tensor, plane_
     return out
 
 
+PARTIAL: dict = {"path": None}  # where each curve point is also written as it comes (a long run killed keeps its curve)
+
+
+def save_partial(kind: str, curve: list) -> None:
+    if PARTIAL["path"] is not None:
+        Path(PARTIAL["path"]).with_name(f"partial_{kind}.json").write_text(json.dumps(curve))
+
+
 def one_hot(index: torch.Tensor, n: int, device) -> torch.Tensor:
     touch = torch.zeros(index.numel(), n, device=device)
     touch[torch.arange(index.numel()), index.to(device)] = 1.0
@@ -108,6 +116,7 @@ def one_joint(skin: str, seed: int, n_events: int | None, device) -> dict:
                 fields = model.arm_field(angles, one_hot(points.repeat(len(ANGLES_DEG)), model.n_taxels, device))
             curve.append({"events": int(touches_so_far[done - 1]), "stream_events": done,
                           **point_errors(camera, fields.cpu(), true, normal, taught)})
+            save_partial(skin, curve)
 
         started = time.monotonic()
         learned = body_schema_learning.learn_body_schema(stream, cfg, world, truths, device, on_eval=on_eval)
@@ -172,6 +181,7 @@ def three_joints(seed: int, n_events: int | None, n_tool_touches: int | None, wi
                     fields = m.arm_field(poses[pose_index.to(device)], one_hot(taxel, m.n_taxels, device))
                     entry[part] = point_errors(camera, fields.cpu(), true, normal)
             curve.append(entry)
+            save_partial("multi_joint", curve)
 
         started = time.monotonic()
         learned = multi_joint.learn(cfg, world, model, torch.Generator().manual_seed(int(seed)), poses, truths, device,
@@ -253,8 +263,14 @@ def figure(results: dict, path: Path) -> None:
     if footprints:
         fp = next(iter(footprints.values()))
         ax.axhline(fp, color="k", lw=1.0, ls="--")
-        ax.annotate(f"one pixel at the arm's depth: {fp:.1f} mm", (0.01, fp), xycoords=("axes fraction", "data"),
-                    xytext=(0, 3), textcoords="offset points", fontsize=8)
+        ax.annotate(f"one pixel at the arm's depth: {fp:.1f} mm", (0.99, fp), xycoords=("axes fraction", "data"),
+                    xytext=(0, -10), textcoords="offset points", fontsize=8, ha="right")
+    if "taxels" in results:  # the floor of the paper's signal: where the ball's centre is seen, not the skin
+        floor = results["taxels"]["teaching_signal"]["median_mm"]
+        ax.axhline(floor, color="0.5", lw=1.0, ls="-.")
+        ax.annotate(f"the teaching signal itself (ball centre seen vs taxel), 1 joint: median {floor:.1f} mm",
+                    (0.01, floor), xycoords=("axes fraction", "data"), xytext=(0, 3), textcoords="offset points",
+                    fontsize=8, color="0.35")
     ax.plot([a[0] for a in ANCHOR], [a[1] for a in ANCHOR], "kD", ms=6,
             label="self-touch calibration (Stepanova et al. 2019), x = poses")
     ax.set_xscale("log")
@@ -270,6 +286,26 @@ def figure(results: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def table(results: dict) -> str:
+    """The curves as markdown rows: kind, events, median (p90) mm, median px."""
+    lines = ["| skin points | events | median mm (p90) | median px | median mm to the taught point |", "|---|---|---|---|---|"]
+    rows = []
+    for skin in ("taxels", "eit"):
+        if skin in results:
+            rows += [(f"1 joint, {skin}", e) for e in results[skin]["curve"]]
+    mj = results.get("multi_joint")
+    if mj is not None:
+        for part in ("upper_arm", "forearm", "hand"):
+            rows += [(f"3 joints, {part}", {"events": e["events"], **e[part]}) for e in mj["curve"]]
+        if "tool" in mj:
+            rows += [("tool (to the stick's axis)", e) for e in mj["tool"]["curve"]]
+    for name, e in rows:
+        taught = e.get("to_taught_median_mm")
+        lines.append(f"| {name} | {e['events']} | {e['median_mm']:.1f} ({e['p90_mm']:.1f}) | {e.get('median_px', float('nan')):.2f} | "
+                     f"{'' if taught is None else f'{taught:.1f}'} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
@@ -278,9 +314,20 @@ def main() -> None:
     parser.add_argument("--multi-joint-events", type=int, default=None, help="3-joint events (default: multi_joint's)")
     parser.add_argument("--tool-touches", type=int, default=None, help="tool touches (default: tool_use's)")
     parser.add_argument("--out", type=Path, default=Path("outputs/body_schema_mm"))
+    parser.add_argument("--replot", type=Path, nargs="+", default=None,
+                        help="body_schema_mm.json files of earlier runs: merge them, redraw the figure into --out, print the table")
     args = parser.parse_args()
+    if args.replot:
+        merged: dict = {}
+        for path in args.replot:
+            merged.update(json.loads(path.read_text()))
+        args.out.mkdir(parents=True, exist_ok=True)
+        figure(merged, args.out / "body_schema_mm.png")
+        print(table(merged))
+        return
     args.out.mkdir(parents=True, exist_ok=True)
     device = torch.device("cpu")
+    PARTIAL["path"] = args.out / "body_schema_mm.json"
     results: dict = {"seed": args.seed}
     for skin in ("taxels", "eit"):
         if skin in args.kinds:
