@@ -263,8 +263,8 @@ def figure(results: dict, path: Path) -> None:
     if footprints:
         fp = next(iter(footprints.values()))
         ax.axhline(fp, color="k", lw=1.0, ls="--")
-        ax.annotate(f"one pixel at the arm's depth: {fp:.1f} mm", (0.99, fp), xycoords=("axes fraction", "data"),
-                    xytext=(0, -10), textcoords="offset points", fontsize=8, ha="right")
+        ax.annotate(f"one pixel at the arm's depth (1 joint): {fp:.1f} mm", (0.01, fp), xycoords=("axes fraction", "data"),
+                    xytext=(0, -10), textcoords="offset points", fontsize=8)
     if "taxels" in results:  # the floor of the paper's signal: where the ball's centre is seen, not the skin
         floor = results["taxels"]["teaching_signal"]["median_mm"]
         ax.axhline(floor, color="0.5", lw=1.0, ls="-.")
