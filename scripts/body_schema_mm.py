@@ -35,7 +35,7 @@ from hydra_zen import instantiate
 from omegaconf import OmegaConf
 
 from torchgf.experiments import body_schema_learning, exp1_body_schema, jaco_setup, multi_joint, touch_stream
-from torchgf.experiments import tool_reach
+from torchgf.experiments import tool_reach, tool_use
 
 KINDS = ("taxels", "eit", "multi_joint", "tool")
 # the 1-joint angles where the error is read: every 10 degrees between the stream's draws' limits
@@ -74,6 +74,7 @@ def save_partial(kind: str, curve: list) -> None:
 
 
 def one_hot(index: torch.Tensor, n: int, device) -> torch.Tensor:
+    """``(N, n)`` tactile vectors with the one point ``index[k]`` active (1.0, above every touch threshold)."""
     touch = torch.zeros(index.numel(), n, device=device)
     touch[torch.arange(index.numel()), index.to(device)] = 1.0
     return touch
@@ -152,7 +153,7 @@ def three_joints(seed: int, n_events: int | None, n_tool_touches: int | None, wi
     cfg = OmegaConf.structured(multi_joint.Config)
     if n_events is not None:
         cfg.n_events = n_events
-    tool_cfg = OmegaConf.structured(__import__("torchgf.experiments.tool_use", fromlist=["Config"]).Config)
+    tool_cfg = OmegaConf.structured(tool_use.Config)
     with instantiate(cfg.world, seed=seed) as world:
         model = multi_joint.make_model(cfg, world, device)
         held_out = torch.Generator().manual_seed(int(seed) + 1_000_003)  # multi_joint's held-out poses
