@@ -106,11 +106,22 @@ def check_same_device(a: Tensor, name_a: str, b: Tensor, name_b: str) -> None:
         raise ValueError(f"{name_a} is on {a.device} but {name_b} is on {b.device}; move them to one device")
 
 
+def _all_finite(x: Tensor) -> bool:
+    """Whether every entry of ``x`` is finite (one host sync): a real floating tensor's are where
+    its minimum and maximum are (``torch.aminmax`` propagates NaN), read in one pass with no
+    temporary; ``torch.isfinite(x).all()``, two passes through a bool tensor, is many times slower
+    on CPU (docs/results/benchmarks.md). Other tensors go through ``isfinite``."""
+    if not x.is_floating_point() or x.numel() == 0:
+        return bool(torch.isfinite(x).all())
+    low, high = torch.aminmax(x)
+    return bool(torch.isfinite(low) & torch.isfinite(high))
+
+
 def check_finite(x: Tensor, name: str) -> None:
     """``ValueError`` if ``x`` holds NaN or inf (a host sync; skipped while tracing for torch.compile)."""
     if torch.compiler.is_compiling() or not x.is_floating_point() or x.device.type == "meta":
         return  # traced, integral, or data-less (meta) tensors hold no NaN to look for
-    if not bool(torch.isfinite(x).all()):
+    if not _all_finite(x):
         n_nan = int(torch.isnan(x).sum())
         n_inf = int(torch.isinf(x).sum())
         raise ValueError(f"{name} holds non-finite values ({n_nan} NaN, {n_inf} inf) of {x.numel()}")
@@ -139,7 +150,7 @@ def check_step_finite(new_weight: Tensor, rule: str, lr: float, inputs: tuple = 
     on that failure, so that the error names a non-finite input (``ValueError``) before it blames
     the step; otherwise a ``FloatingPointError`` names the ``rule`` and its learning rate ``lr``.
     """
-    if torch.compiler.is_compiling() or new_weight.device.type == "meta" or bool(torch.isfinite(new_weight).all()):
+    if torch.compiler.is_compiling() or new_weight.device.type == "meta" or _all_finite(new_weight):
         return
     for name, t in inputs:
         if isinstance(t, Tensor):
