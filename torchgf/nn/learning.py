@@ -143,9 +143,11 @@ def _rows_update(rows: Tensor, x: Tensor, y: Tensor, delta: Tensor, lr: float, s
     if not touched.numel():
         return lambda: None
     update = p[:, touched].t() @ delta
-    # the touched rows as they would be (unique indices: one add each); checked, then written
-    check_step_finite(rows.index_select(0, touched).add_(update, alpha=-lr), _RULE, lr)
-    return lambda: rows.index_add_(0, touched, update, alpha=-lr)
+    # the touched rows as they will be (unique indices: one add each, the sum index_add_ would
+    # make); checked, then copied in
+    new = rows.index_select(0, touched).add_(update, alpha=-lr)
+    check_step_finite(new, _RULE, lr)
+    return lambda: rows.index_copy_(0, touched, new)
 
 
 def _autograd_step(layer: nn.Module, x: Tensor, y: Tensor, d: Tensor, g: Tensor, lr: float) -> Tensor:
