@@ -51,9 +51,11 @@ class UngatedLearner:
         torch.nn.init.zeros_(self.layer.weight)
         self.rule = GoSignalSGD(lr=lr)
 
-    def learn_(self, angle, target_px, seen) -> None:
+    def learn_(self, angle, target_field, seen) -> None:
+        """One step toward ``target_field`` ``(B, H, W)`` (the model's :meth:`BodySchema.teaching_field`
+        of where the target was seen) wherever ``seen`` ``(B,)``; ``angle`` ``(B,)`` degrees."""
         x = self.model.motor(angle)
-        d = self.model.teaching_field(torch.nan_to_num(target_px)).flatten(1)
+        d = target_field.flatten(1)
         self.rule.step(self.layer, x, torch.ones(x.shape[0], 1, device=x.device), d, seen.to(x.dtype))
 
     def body_schema(self, angle_deg) -> Tensor:
@@ -102,11 +104,14 @@ def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], d
         sl = slice(start, min(n, start + settings.batch_size))
         angle, skin, px = stream.angle_deg[sl].to(device), stream.skin[sl].to(device), stream.target_px[sl].to(device)
         go = touched_seen[sl].to(device).float()
+        # one teaching field for every learner: they share the field's size and width (the
+        # comparisons are built from the gated model's config), so each would compute the same one
+        target_field = gated.teaching_field(torch.nan_to_num(px))
         for name, learner in learners.items():
             if isinstance(learner, UngatedLearner):
-                learner.learn_(angle, px, stream.seen[sl].to(device))
+                learner.learn_(angle, target_field, stream.seen[sl].to(device))
             else:
-                learner.learn_(angle, skin, learner.teaching_field(torch.nan_to_num(px)), go)
+                learner.learn_(angle, skin, target_field, go)
         done = sl.stop
         if done % settings.eval_every < settings.batch_size or done == n:
             for name, learner in learners.items():
