@@ -56,9 +56,14 @@ def learning_key(cfg, seed: int) -> str:
 
 def body_schema_payload(learned: dict) -> dict:
     """What is saved of the gated model of ``learned`` (a :func:`body_schema_learning.learn_body_schema`
-    dict): ``{"state_dict", "n_taxels", "height", "width", "touch_events", "false_touch_rate"}``."""
+    dict): ``{"state_dict", "n_taxels", "height", "width", "touch_events", "false_touch_rate"}``.
+    The stored form is ``learned["stored_state_dict"]`` where the model was just loaded from it
+    (:func:`_evaluate_as_stored`: encoding it again gives the same record), else the model's encoded."""
     model = learned["model"]
-    return {"state_dict": sparse_weights.encode_state_dict(model.state_dict()), "n_taxels": model.n_taxels, "height": model.height,
+    state = learned.get("stored_state_dict")
+    if state is None:
+        state = sparse_weights.encode_state_dict(model.state_dict())
+    return {"state_dict": state, "n_taxels": model.n_taxels, "height": model.height,
             "width": model.width, "touch_events": int(learned["touch_events"]),
             "false_touch_rate": learned.get("false_touch_rate")}
 
@@ -87,10 +92,12 @@ def apply_body_schema(state: dict, model, source: str) -> dict:
 
 def _evaluate_as_stored(learned: dict, eval_truths: dict) -> None:
     """Give the learned model the weights its file holds (the stored form drops the weights under
-    1e-6 of the largest), and measure its final IoU again, as a run that loads it does."""
+    1e-6 of the largest), and measure its final IoU again, as a run that loads it does. The
+    stored form is kept as ``learned["stored_state_dict"]``, for the file (:func:`body_schema_payload`)."""
     model = learned["model"]
     stored = sparse_weights.encode_state_dict(model.state_dict())
     model.load_state_dict(sparse_weights.decode_state_dict(stored, model.motor.centers.device))
+    learned["stored_state_dict"] = stored
     learned["final_iou"] = {**learned["final_iou"], "touch_gated": body_schema_learning.schema_iou(model, eval_truths)}
 
 

@@ -57,11 +57,13 @@ def encode_tensor(t: Tensor, threshold: float = RELATIVE_THRESHOLD) -> dict:
     t = t.detach()
     order = _memory_order(t)
     flat = t.permute(order).contiguous().view(-1)  # a view when t is laid out as order says
-    magnitude = flat.abs()
-    scale = float(magnitude.max()) if flat.numel() else 0.0
-    if not math.isfinite(scale):
+    # max |w| from the extremes, and |w| > cut as two comparisons: no |w| tensor of t's size
+    low, high = (float(v) for v in torch.aminmax(flat)) if flat.numel() else (0.0, 0.0)
+    if not (math.isfinite(low) and math.isfinite(high)):  # aminmax propagates NaN
         raise ValueError("t holds a non-finite entry: a learned weight must be finite to be stored")
-    keep = magnitude > threshold * scale if threshold > 0 else flat != 0
+    scale = max(abs(low), abs(high))
+    cut = threshold * scale
+    keep = (flat > cut) | (flat < -cut) if threshold > 0 else flat != 0
     index = keep.nonzero().view(-1)
     index_dtype = torch.int32 if flat.numel() <= torch.iinfo(torch.int32).max else torch.int64
     dtype = str(t.dtype).removeprefix("torch.")
