@@ -36,6 +36,12 @@ from torchgf.atomic_files import atomic_savefig
 from torchgf.experiments.metrics import iou
 
 
+#: The torch CPU threads the runner gives this experiment when the run sets none (``threads=null``):
+#: its tensors are small (one frame, a batch of 16 events), and one thread is fastest, most of all
+#: on a shared machine, where a second thread waits for a busy core (docs/results/benchmarks.md).
+THREADS = 1
+
+
 @dataclass
 class Config:
     name: str = "exp1_body_schema"
