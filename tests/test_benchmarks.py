@@ -151,3 +151,19 @@ def test_experiments_summary_names_the_floor_and_the_load(experiments_bench):
               "load_before": 1.5, "load_after": 1.6}
     text = experiments_bench.summary([record])
     assert "40.0 s wall at load 1.5, 10.0x its sensor floor (4.0 s: 1000 frames at 3.00 ms" in text
+
+
+def test_experiment_threads_summary_gives_each_count_against_one_thread(monkeypatch):
+    if not SCRIPTS.is_dir():
+        pytest.skip("scripts/ is not shipped with an installed wheel")
+    monkeypatch.syspath_prepend(str(SCRIPTS))
+    from benchmarks import experiment_threads
+
+    records = [{"experiment": "exp1_body_schema", "n_events": 400, "threads": t, "round": r, "wall_s": w, "cpu_s": c,
+                "load_before": load, "load_after": load}
+               for t, r, w, c, load in [(1, 0, 10.0, 9.0, 2.0), (2, 0, 30.0, 20.0, 3.0), (2, 1, 20.0, 18.0, 2.5),
+                                        (1, 1, 12.0, 10.0, 2.2)]]
+    text = experiment_threads.summary(records)
+    assert "load 2.0-3.0" in text
+    assert "threads=1: median 11.0 s wall (1.00x threads=1), 9.5 s CPU" in text
+    assert "threads=2: median 25.0 s wall (2.27x threads=1), 19.0 s CPU" in text
