@@ -386,3 +386,28 @@ def test_decode_of_a_silent_or_non_finite_code_is_nan(method):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert torch.isnan(code.decode(torch.zeros(2, 3, 10), method=method)).all()
+
+
+@pytest.mark.parametrize("dtype", [torch.float16, torch.bfloat16, torch.float32, torch.float64])
+@pytest.mark.parametrize("n", [1, 7, 64, 1000, 40_000])
+def test_the_finite_checks_decide_as_isfinite_does(dtype, n):
+    """check_finite and check_step_finite read a tensor's extremes: one NaN or inf anywhere (the
+    reference: torch.isfinite) is refused, and the largest finite values pass."""
+    from torchgf._checks import check_finite
+
+    generator = torch.Generator().manual_seed(n)
+    finite = torch.randn(n, generator=generator).to(dtype)
+    finite[0], finite[-1] = torch.finfo(dtype).max, torch.finfo(dtype).min
+    check_finite(finite, "x")
+    check_step_finite(finite, "rule", 0.1)
+    for position in sorted({0, n // 2, n - 1}):
+        for bad in (float("nan"), float("inf"), -float("inf")):
+            x = finite.clone()
+            x[position] = bad
+            assert not bool(torch.isfinite(x).all())
+            with pytest.raises(ValueError, match="non-finite"):
+                check_finite(x.view(-1, 1) if n % 2 else x, "x")
+            with pytest.raises(FloatingPointError, match="would leave 1 of"):
+                check_step_finite(x, "rule", 0.1)
+    check_finite(torch.empty(0, dtype=dtype), "x")
+    check_step_finite(torch.empty(0, dtype=dtype), "rule", 0.1)
