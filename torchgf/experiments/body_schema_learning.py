@@ -104,8 +104,8 @@ def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], d
         sl = slice(start, min(n, start + settings.batch_size))
         angle, skin, px = stream.angle_deg[sl].to(device), stream.skin[sl].to(device), stream.target_px[sl].to(device)
         go = touched_seen[sl].to(device).float()
-        # one teaching field for every learner: they share the field's size and width (the
-        # comparisons are built from the gated model's config), so each would compute the same one
+        # one teaching field for every learner: the comparisons are built from the gated model's
+        # config (the same H x W and teaching_sigma_px), so each would compute this same field
         target_field = gated.teaching_field(torch.nan_to_num(px))
         for name, learner in learners.items():
             if isinstance(learner, UngatedLearner):
