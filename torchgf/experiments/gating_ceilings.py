@@ -71,23 +71,15 @@ def explore_live(cfg, world, model, policy) -> dict:
     """
     from torchgf.experiments.gating_light_dark import explore
 
-    obs = world.reset()
-    steps, snaps, snap_pos, new = [], [], [], []
-    locations = []
-    from copy import deepcopy
+    from torchgf.experiments.sensed_stream import explore_walk
 
-    marks = deepcopy(model.path_integration)
-    marks.reset_state()
-    for _ in range(cfg.explore_steps):
-        obs = world.step(policy(obs.ir))
-        position = obs.odometry[:2].to(torch.float32)
-        new.append(marks.is_new(position))
-        if new[-1]:
-            marks.create(position)
-            for s in range(cfg.views_per_place):
-                snaps.append(world.observe(heading_offset=2 * math.pi * s / cfg.views_per_place))
-                snap_pos.append(position)
-        steps.append(obs)
+    steps, snaps, snap_pos = [], [], []
+
+    def snapshot(obs, position):
+        snaps.append(obs)
+        snap_pos.append(position.to(torch.float32))
+
+    new, _ = explore_walk(cfg, world, model, policy, steps.append, snapshot)
     sensed = {}
     for name, group in (("steps", steps), ("snaps", snaps)):
         f, prox, bright = model.sense(torch.stack([o.image for o in group]), torch.stack([o.ir for o in group]))

@@ -85,16 +85,18 @@ class _Sensed:
         return {k: torch.cat(v) for k, v in self.parts.items()}
 
 
-@torch.no_grad()
-def collect(cfg, world, model, policy, seed: int, progress: bool = False) -> dict:
-    """Drive ``world`` through the three phases of ``cfg`` and sense every observation with
-    ``model`` (nothing learns here; ``seed`` seeds the pixel-SNR measurement); returns the sensed
-    stream (the module's docstring)."""
-    locations = copy.deepcopy(model.path_integration)  # decides where snapshots are taken, as the model's will
+def explore_walk(cfg, world, model, policy, on_step, on_snapshot, progress: bool = False) -> tuple[list[bool], object]:
+    """The exploration phase's walk: ``cfg.explore_steps`` steps of ``policy`` on ``world`` from its
+    reset, and at each new location (as a copy of the model's path integration decides it, so as
+    the model's will) a snapshot of ``cfg.views_per_place`` headings. Calls ``on_step(obs)`` for
+    every step and ``on_snapshot(obs, position)`` for every snapshot (``position``: the odometry
+    ``(2,)`` of its location); returns whether each step was at a new location, and the last
+    observation (the next phase steps on from it)."""
+    locations = copy.deepcopy(model.path_integration)
     locations.reset_state()
     dev = locations.centres.device
     obs = world.reset()
-    steps, snapshots, new = _Sensed(model), _Sensed(model), []
+    new = []
     for _ in tqdm(range(cfg.explore_steps), desc="exploration", leave=False, disable=not progress):
         obs = world.step(policy(obs.ir))
         position = obs.odometry[:2].to(dev)
@@ -102,8 +104,18 @@ def collect(cfg, world, model, policy, seed: int, progress: bool = False) -> dic
         if new[-1]:
             locations.create(position)
             for s in range(cfg.views_per_place):
-                snapshots.add(world.observe(heading_offset=2 * math.pi * s / cfg.views_per_place))
-        steps.add(obs)
+                on_snapshot(world.observe(heading_offset=2 * math.pi * s / cfg.views_per_place), position)
+        on_step(obs)
+    return new, obs
+
+
+@torch.no_grad()
+def collect(cfg, world, model, policy, seed: int, progress: bool = False) -> dict:
+    """Drive ``world`` through the three phases of ``cfg`` and sense every observation with
+    ``model`` (nothing learns here; ``seed`` seeds the pixel-SNR measurement); returns the sensed
+    stream (the module's docstring)."""
+    steps, snapshots = _Sensed(model), _Sensed(model)
+    new, obs = explore_walk(cfg, world, model, policy, steps.add, lambda obs, position: snapshots.add(obs), progress)
     stream = {"explore": steps.result()}
     snaps = snapshots.result()
     stream["explore"].update(new_location=torch.tensor(new), snapshot_features=snaps["features"],
