@@ -72,16 +72,11 @@ def check_reset_options(options, known: set[str]) -> dict:
 def one_torch_thread(method):
     """Run an environment's method with one torch thread, restoring the caller's count after.
 
-    It stays, though it touches torch's process-wide thread count (restored on the way out, so
-    the caller sees no change), because it was measured to matter: at torch's default of 2
-    threads on 2 cores with one other busy process, a KheperaArena step took 7-31 ms wall
-    (9-13 ms CPU) without it against 3.3-3.8 ms with it, a JacoSkin step 26 ms against
-    4.8-6.6 ms, and the 16-robot vector environment 2.7x more CPU per step (the worlds' tensors
-    are tiny: a few joints, 8 IR readings, a 64 x 48 frame, so a thread pool only costs). And a
-    forked ``AsyncVectorEnv`` worker inherits its parent's OpenMP pool in a broken state: its
-    first multi-threaded torch op never returns (the workers hung in their constructors after
-    the parent had built one env; with one thread they run). The toggle costs under a
-    microsecond.
+    It touches torch's process-wide thread count (restored on the way out, so the caller sees no
+    change) because the worlds' tensors are tiny (a few joints, 8 IR readings, a 64 x 48 frame),
+    so a thread pool only adds waiting, and because a forked ``AsyncVectorEnv`` worker inherits
+    its parent's OpenMP pool in a state where its first multi-threaded op never returns. The
+    measurements behind both are on the benchmarks results page.
     """
 
     @functools.wraps(method)
