@@ -63,50 +63,56 @@ class TestKheperaLifetime:
 def _khepera(**kw):
     from torchgf.sim.khepera.world import KheperaWorld
 
-    KheperaWorld(**kw).close()
+    world = KheperaWorld(**kw)
+    world.close()
+    return world
 
 
 def _jaco(**kw):
     from torchgf.sim.jaco.world import JacoSkinWorld
 
-    JacoSkinWorld(**kw).close()
+    world = JacoSkinWorld(**kw)
+    world.close()
+    return world
 
 
 def _multi_joint(**kw):
     from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
 
-    MultiJointWorld(**kw).close()
+    world = MultiJointWorld(**kw)
+    world.close()
+    return world
 
 
 def _camera(**kw):
     from torchgf.sim.camera import PinholeCamera
 
-    PinholeCamera(**kw)
+    return PinholeCamera(**kw)
 
 
 def _sensor(**kw):
     from torchgf.sim.image_sensor import ImageSensor
 
-    ImageSensor(**kw)
+    return ImageSensor(**kw)
 
 
 def _skin(**kw):
     from torchgf.sim.jaco.skin import Skin
 
-    Skin(**kw)
+    return Skin(**kw)
 
 
 def _eit(**kw):
     from torchgf.sim.jaco.eit_skin import EITSkin
 
-    EITSkin(**kw)
+    return EITSkin(**kw)
 
 
 def _exploration(robot="khepera", **kw):
     from torchgf.robots.khepera import Khepera
     from torchgf.sim.khepera.exploration import RandomExploration
 
-    RandomExploration(Khepera() if robot == "khepera" else robot, **kw)
+    return RandomExploration(Khepera() if robot == "khepera" else robot, **kw)
 
 
 # (constructor, arguments, exception, what the message must say)
@@ -167,5 +173,7 @@ def test_a_size_past_its_limit_is_refused_with_the_limit(make, kwargs, message):
 
 
 def test_the_defaults_lie_inside_the_limits():
-    for make in (_khepera, _camera, _sensor, _skin, _exploration):
-        make()
+    # a default outside a limit would be refused here, as a user's value is
+    built = [make() for make in (_khepera, _camera, _sensor, _skin, _exploration)]
+    assert [type(b).__name__ for b in built] == ["KheperaWorld", "PinholeCamera", "ImageSensor", "Skin",
+                                                 "RandomExploration"]
