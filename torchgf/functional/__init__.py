@@ -23,6 +23,14 @@ from torchgf.functional.learning import go_signal_delta
 from torchgf.functional.population import population_decode, population_encode
 
 # Strösslin et al. 2002: eqs. (1)-(6) and the read-outs of a place code
+from torchgf.functional.boundary_cells import (  # noqa: E402
+    allocentric_transform_weights,
+    contact_distance,
+    egocentric_boundary_code,
+    head_direction_code,
+    preferred_directions,
+    von_mises_tuning,
+)
 from torchgf.functional.gating import (  # noqa: E402
     calibrated_reward_constants,
     gating_inputs,
@@ -69,10 +77,14 @@ __all__ = [
 ]
 
 __all__ += [
+    "allocentric_transform_weights",
     "allothetic_place_rate",
     "calibrated_reward_constants",
+    "contact_distance",
+    "egocentric_boundary_code",
     "gating_inputs",
     "gating_reward",
+    "head_direction_code",
     "hebbian_update",
     "idiothetic_place_rate",
     "multimodal_rate",
@@ -82,9 +94,11 @@ __all__ += [
     "place_code_spread",
     "population_activity",
     "population_vector",
+    "preferred_directions",
     "reward_modulated_hebbian_update",
     "scale_proximity",
     "sensory_cell_activity",
     "synaptic_weighted_mean",
+    "von_mises_tuning",
     "weighted_mean_rate",
 ]

@@ -38,6 +38,7 @@ __all__ = [
 
 # Strösslin et al. 2002: sensory cells, superior colliculus, place cells, the gating network
 # (added below by the module that implements them)
+from torchgf.nn.boundary_cells import AllocentricTactileCells, BoundaryVectorCells  # noqa: E402
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward  # noqa: E402
 from torchgf.nn.hebbian import HebbianSynapses  # noqa: E402
 from torchgf.nn.place_cells import AllotheticPlaceCells, IdiotheticPlaceCells  # noqa: E402
@@ -45,7 +46,9 @@ from torchgf.nn.sensory_cells import SensoryCells, TactileCells, ViewCells  # no
 from torchgf.nn.superior_colliculus import MultimodalCells, SuperiorColliculus, UnimodalCells  # noqa: E402
 
 __all__ += [
+    "AllocentricTactileCells",
     "AllotheticPlaceCells",
+    "BoundaryVectorCells",
     "GatingNetwork",
     "HebbianSynapses",
     "IdiotheticPlaceCells",
