@@ -136,6 +136,27 @@ def test_debug_run_writes_metrics_and_figures(debug_run):
     assert cells["multimodal"] > 0
 
 
+def test_debug_run_with_allocentric_touch(debug_run, tmp_path):
+    """``experiment.model.tactile=allocentric`` on the debug run's recording (its sensed cache: the
+    same stream): the tactile cells read the 80 boundary-vector cells, the stream-only decoders
+    are unchanged, and in the dark the touch-only code localises at the border, below the centre
+    guess and below the egocentric tactile cells' code (the four boards of the debug arena alias
+    for egocentric touch, not once the heading turns the contact allocentric)."""
+    metrics, live = debug_run
+    cfg = _compose("debug=gating_light_dark", f"experiment.replay={live / 'stream.tgfrec'}",
+                   "experiment.model.tactile=allocentric")
+    assert make_model(OmegaConf.to_object(cfg.experiment)).tactile_cells.n_inputs == 80
+    allocentric = run_experiment(cfg, run_dir=tmp_path / "allocentric")
+    assert _finite(json.loads((tmp_path / "allocentric" / "metrics.json").read_text()))
+    assert allocentric["cells"]["tactile"] == metrics["cells"]["tactile"]
+    ego = metrics["localisation_error_by_region_m"]["dark"]["border"]
+    allo = allocentric["localisation_error_by_region_m"]["dark"]["border"]
+    for name in ("centre_guess", "idiothetic", "vision_only"):
+        assert allo[name] == ego[name], name
+    assert allo["touch_only"] < 0.75 * allo["centre_guess"]
+    assert allo["touch_only"] < ego["touch_only"]
+
+
 def test_debug_run_shows_the_camera_failing_in_the_dark(debug_run):
     """Fig. 3a in the textured debug arena: in good light vision localises and the learned gate
     favours it in the open field. (Whether the short debug run raises the reward of eq. (6) is not

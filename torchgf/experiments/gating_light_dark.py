@@ -20,7 +20,9 @@ A step is "border" when an IR sensor reads anything (an obstacle within its rang
 The model (:class:`~torchgf.models.SpatialLearningModel`, node ``model``) documents its own choices;
 the constants of eq. (6) are calibrated against the idiothetic code after exploration.
 The camera has a fixed gain, the faithful sensor; ``world.camera_sensor.max_auto_gain=inf`` is an
-uncapped automatic gain.
+uncapped automatic gain. ``model.tactile=allocentric`` (beyond the paper) has the tactile cells
+read boundary-vector cells (:class:`~torchgf.nn.BoundaryVectorCells`): each IR contact turned
+allocentric by a gain field with the odometry heading of the step, or of the snapshot.
 
 The world's stream does not depend on the model's learning, so a run first drives the world
 through all three phases and senses every observation in batches
@@ -161,7 +163,9 @@ STEP_CHUNK = 64
 def _batched_step(model: SpatialLearningModel, phase: dict) -> StepOutput:
     """:meth:`SpatialLearningModel.step` over a whole phase, in chunks (nothing learns meanwhile)."""
     dev = model.gabor.kernels.device
-    parts = [model.step(*(phase[k][i:i + STEP_CHUNK].to(dev) for k in ("features", "proximity", "brightness")))
+    heading = phase["odometry"][:, 2]  # what the allocentric touch reads (the egocentric ignores it)
+    parts = [model.step(*(phase[k][i:i + STEP_CHUNK].to(dev) for k in ("features", "proximity", "brightness")),
+                        heading=heading[i:i + STEP_CHUNK].to(dev))
              for i in range(0, phase["features"].shape[0], STEP_CHUNK)]
     return StepOutput(*(torch.cat(x) for x in zip(*parts)))
 
@@ -176,6 +180,9 @@ def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: boo
         model.explore_sequence(*(phase[k].to(dev) for k in ("features", "proximity", "brightness")), positions,
                                phase["new_location"].to(dev),
                                *(phase[k].to(dev) for k in ("snapshot_features", "snapshot_proximity")),
+                               heading=phase["odometry"][:, 2].to(dev),
+                               snapshot_heading=(phase["snapshot_odometry"][:, 2].to(dev) if "snapshot_odometry" in phase
+                                                 else None),
                                on_steps=bar.update)
     mask = phase["new_location"]
     err = (phase["pose"][mask, :2] - phase["odometry"][mask, :2]).norm(dim=-1)

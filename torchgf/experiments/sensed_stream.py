@@ -21,8 +21,9 @@ A sweep over gate settings therefore senses a recording once and then runs the m
 The stream is a dict of phases (``"explore"``, ``"learn"``, ``"light"``, ``"dark"``), each a dict of
 CPU tensors with time first: ``features (T, D)``, ``proximity (T, 8)``, ``brightness (T,)``,
 ``ir (T, 8)`` (the IR readings), ``odometry (T, 3)`` and ``pose (T, 3)`` (m, m, rad), ``light_on
-(T,)``; ``"explore"`` adds ``new_location (T,)`` and the snapshots' ``snapshot_features (L * S, D)``
-and ``snapshot_proximity (L * S, 8)`` (``S`` per new location, in order); ``"pixel_snr"`` holds the
+(T,)``; ``"explore"`` adds ``new_location (T,)`` and the snapshots' ``snapshot_features (L * S, D)``,
+``snapshot_proximity (L * S, 8)`` and ``snapshot_odometry (L * S, 3)`` (``S`` per new location, in
+order; the odometry turns along with each snapshot's heading); ``"pixel_snr"`` holds the
 camera's measured pixel SNR (lit, dark).
 """
 
@@ -47,7 +48,7 @@ __all__ = ["CHUNK", "cache_path", "collect", "load_cache", "save_cache"]
 #: vanishes, small enough that a chunk's place-cell terms stay a few MiB.
 CHUNK = 256
 #: Bumped when the layout of a cached stream changes.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 KIND = "sensed_stream"
 #: The modules whose code computes a sensed stream (their source is part of the cache key).
 _SOURCES = ("torchgf.sim.khepera.world", "torchgf.sim.khepera.observation", "torchgf.sim.image_sensor",
@@ -119,7 +120,7 @@ def collect(cfg, world, model, policy, seed: int, progress: bool = False) -> dic
     stream = {"explore": steps.result()}
     snaps = snapshots.result()
     stream["explore"].update(new_location=torch.tensor(new), snapshot_features=snaps["features"],
-                             snapshot_proximity=snaps["proximity"])
+                             snapshot_proximity=snaps["proximity"], snapshot_odometry=snaps["odometry"])
     world.light_switch_probability = cfg.light_switch_probability
     steps = _Sensed(model)
     for _ in tqdm(range(cfg.learn_steps), desc="gate learning (sensing)", leave=False, disable=not progress):

@@ -55,36 +55,43 @@ class Exploration:
         return F.idiothetic_place_rate(position, self.place_cells.active_centres, self.path_integration.sigma)
 
     @torch.no_grad()
-    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
+    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor, tactile: Tensor | None = None) -> None:
         """A new location: one view cell, one tactile cell and one allothetic place cell per
-        snapshot (``features (S, D)``, ``proximity (S, 8)``), one idiothetic cell at ``position`` (m)."""
+        snapshot (``features (S, D)``, ``proximity (S, 8)``), one idiothetic cell at ``position`` (m).
+        ``tactile`` ``(S, D_T)``: what the tactile cells read, when not the proximity itself
+        (the allocentric boundary code, :class:`~torchgf.nn.BoundaryVectorCells`)."""
+        tactile = proximity if tactile is None else tactile
         self.view_cells.create(features)
-        self.tactile_cells.create(proximity)
+        self.tactile_cells.create(tactile)
         vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
+        tc = self.tactile_cells(tactile)
         self.path_integration.create(position)
         self.place_cells.create(vc, tc, position)
 
     @torch.no_grad()
-    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor,
+                     tactile: Tensor | None = None) -> None:
         """Hebbian learning at one exploration step (batch of 1): the allothetic synapses learn
         eq. (2) with the idiothetic code at ``position`` ``(2,)`` (m) as postsynaptic rate, the SC
         creates cells and learns.
 
         Sensor data enters here: non-finite ``features``, ``proximity`` or ``position`` are
         refused before any weight moves (the populations below do not check the values again).
+        ``tactile``: what the tactile cells read, as in :meth:`create_place`.
         """
-        for name, x in (("features", features), ("proximity", proximity), ("position", position)):
+        tactile = proximity if tactile is None else tactile
+        for name, x in (("features", features), ("proximity", proximity), ("position", position), ("tactile", tactile)):
             check_tensor(x, name)
             check_finite(x, name)
         vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
+        tc = self.tactile_cells(tactile)
         self.place_cells.learn_(vc, tc, self._teacher(position[None]))
         self.colliculus.explore(vc[0], tc[0], float(brightness), float(proximity.max()))
 
     @torch.no_grad()
     def explore_sequence(self, features: Tensor, proximity: Tensor, brightness: Tensor, position: Tensor,
                          new_location: Tensor, snapshot_features: Tensor, snapshot_proximity: Tensor, *,
+                         tactile: Tensor | None = None, snapshot_tactile: Tensor | None = None,
                          on_steps: Optional[Callable[[int], object]] = None) -> None:
         """A whole exploration stream of T steps: at each step where ``new_location`` ``(T,)`` is
         true, :meth:`create_place` with the next S snapshots, then :meth:`explore_step`; the same
@@ -103,6 +110,8 @@ class Exploration:
             new_location: ``(T,)`` bool, the steps at which the robot took snapshots.
             snapshot_features, snapshot_proximity: ``(L * S, D)`` and ``(L * S, 8)``, the S
                 snapshots of each of the L new locations, in order.
+            tactile, snapshot_tactile: ``(T, D_T)`` and ``(L * S, D_T)``, what the tactile cells
+                read, when not the proximity itself (both or neither; :meth:`create_place`).
             on_steps: called with the number of steps each stretch explored (a progress bar's update).
         """
         d = self.view_cells.n_inputs
@@ -115,6 +124,14 @@ class Exploration:
                      brightness=(brightness, (t_steps,)), position=(position, (t_steps, 2)),
                      new_location=(new_location, (t_steps,)), snapshot_features=(snapshot_features, (n_snapshots, d)),
                      snapshot_proximity=(snapshot_proximity, (n_snapshots, 8)))
+        if (tactile is None) != (snapshot_tactile is None):
+            raise ValueError("tactile and snapshot_tactile must be given together (or neither: the tactile cells "
+                             "then read the proximity)")
+        if tactile is None:
+            tactile, snapshot_tactile = proximity, snapshot_proximity
+        else:
+            dt = self.tactile_cells.n_inputs
+            check_stream(tactile=(tactile, (t_steps, dt)), snapshot_tactile=(snapshot_tactile, (n_snapshots, dt)))
         starts = new_location.nonzero().flatten().tolist()
         if starts and n_snapshots % len(starts):
             raise ValueError(f"{n_snapshots} snapshots do not split evenly over the {len(starts)} new locations")
@@ -125,10 +142,10 @@ class Exploration:
         for a, b in zip(bounds[:-1], bounds[1:]):
             if a in new:
                 self.create_place(snapshot_features[snap:snap + per_place], snapshot_proximity[snap:snap + per_place],
-                                  position[a])
+                                  position[a], snapshot_tactile[snap:snap + per_place])
                 snap += per_place
             vc = self.view_cells(features[a:b])
-            tc = self.tactile_cells(proximity[a:b])
+            tc = self.tactile_cells(tactile[a:b])
             self.place_cells.learn_sequence_(vc, tc, self._teacher(position[a:b]))
             for i in range(b - a):
                 self.colliculus.explore(vc[i], tc[i], bright[a + i], strongest[a + i])

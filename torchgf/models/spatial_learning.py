@@ -24,15 +24,19 @@ from torchgf.models.spatial_exploration import Exploration
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
 from torchgf.nn.hebbian import FusedWeightedMean
 from torchgf.functional import place_cells as F
+from torchgf.nn.boundary_cells import AllocentricTactileCells, BoundaryVectorCells
 from torchgf.nn.place_cells import AllotheticPlaceCells, IdiotheticPlaceCells
 from torchgf.nn.sensory_cells import TactileCells, ViewCells, scale_proximity
 from torchgf.nn.superior_colliculus import SuperiorColliculus, multimodal_rate
 from torchgf.vision.gabor import GaborFilterBank
 
-__all__ = ["QUALITY_SIGNALS", "SpatialLearningModel", "StepOutput"]
+__all__ = ["QUALITY_SIGNALS", "SpatialLearningModel", "StepOutput", "TACTILE_CODINGS"]
 
 #: The place-code quality signals the gate learner can be rewarded with (``quality=``).
 QUALITY_SIGNALS = ("place_code", "path_integration")
+#: What the tactile cells read (``tactile=``): the eight scaled IR values (the paper's) or their
+#: allocentric boundary code (:class:`~torchgf.nn.BoundaryVectorCells`, beyond the paper).
+TACTILE_CODINGS = ("egocentric", "allocentric")
 
 
 def _default(module: type, name: str):
@@ -85,7 +89,14 @@ class SpatialLearningModel(nn.Module):
         gabor_wavelengths, gabor_orientations, gabor_stride, gabor_pool: the Gabor bank
             (:class:`~torchgf.vision.gabor.GaborFilterBank`; px, count, px, grid points).
         view_sigma: eq. (1) for view cells, in Gabor-magnitude units of the camera's image.
-        tactile_sigma: eq. (1) for tactile cells, in scaled-proximity units.
+        tactile_sigma: eq. (1) for tactile cells, in scaled-proximity units (``tactile="egocentric"``).
+        tactile: what the tactile cells read: ``"egocentric"`` (the paper's: the eight scaled IR
+            values) or ``"allocentric"`` (beyond the paper: the rates of
+            :class:`~torchgf.nn.BoundaryVectorCells`, the contacts turned allocentric by a gain
+            field with the odometry heading; :meth:`step` and :meth:`explore_sequence` then need
+            the heading). The rest of the model is the same.
+        allocentric_tactile_sigma: eq. (1) for tactile cells with ``tactile="allocentric"``, in
+            boundary-vector-cell rate units (:class:`~torchgf.nn.AllocentricTactileCells`).
         sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k, sc_fan_in, sc_multimodal_fan_in, sc_lr:
             the superior colliculus
             (:class:`~torchgf.nn.superior_colliculus.SuperiorColliculus`).
@@ -116,6 +127,8 @@ class SpatialLearningModel(nn.Module):
                  gabor_pool: int = _default(GaborFilterBank, "pool"),
                  view_sigma: float = _default(ViewCells, "sigma"),
                  tactile_sigma: float = _default(TactileCells, "sigma"),
+                 tactile: str = "egocentric",
+                 allocentric_tactile_sigma: float = _default(AllocentricTactileCells, "sigma"),
                  sc_visual_threshold: float = _default(SuperiorColliculus, "visual_threshold"),
                  sc_tactile_threshold: float = _default(SuperiorColliculus, "tactile_threshold"),
                  sc_novelty_threshold: float = _default(SuperiorColliculus, "novelty_threshold"),
@@ -153,6 +166,9 @@ class SpatialLearningModel(nn.Module):
         if quality not in QUALITY_SIGNALS:
             raise ValueError(f"quality must be one of {QUALITY_SIGNALS}, got {quality!r}")
         self.quality = quality
+        if tactile not in TACTILE_CODINGS:
+            raise ValueError(f"tactile must be one of {TACTILE_CODINGS}, got {tactile!r}")
+        self.tactile = tactile
         self.code_threshold = float(code_threshold)
         self.unperturbed_baseline = gate_baseline == "unperturbed"
         self.place_sigma = float(place_sigma)
@@ -162,7 +178,13 @@ class SpatialLearningModel(nn.Module):
                                      gabor_pool, device=device)
         n_features = self.gabor.n_features(image_height, image_width)
         self.view_cells = ViewCells(n_features, view_sigma, capacity=capacity, device=device)
-        self.tactile_cells = TactileCells(tactile_sigma, capacity=capacity, device=device)
+        if tactile == "allocentric":
+            self.boundary_cells = BoundaryVectorCells(device=device)
+            self.tactile_cells = AllocentricTactileCells(self.boundary_cells.n_cells, allocentric_tactile_sigma,
+                                                         capacity=capacity, device=device)
+        else:
+            self.boundary_cells = None
+            self.tactile_cells = TactileCells(tactile_sigma, capacity=capacity, device=device)
         self.colliculus = SuperiorColliculus(sc_visual_threshold, sc_tactile_threshold, sc_novelty_threshold, sc_k,
                                              sc_fan_in, sc_multimodal_fan_in, sc_lr, device=device)
         self.place_cells = AllotheticPlaceCells(place_fan_in, place_fan_in, place_min_rate, place_lr,
@@ -188,20 +210,49 @@ class SpatialLearningModel(nn.Module):
             module.reset_state()
 
     # -- exploration (phase 1): the populations grow ------------------------------------------
-    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor) -> None:
-        """:meth:`Exploration.create_place <torchgf.models.spatial_exploration.Exploration.create_place>`."""
-        self.exploration.create_place(features, proximity, position)
+    def create_place(self, features: Tensor, proximity: Tensor, position: Tensor, heading: Tensor | None = None) -> None:
+        """:meth:`Exploration.create_place <torchgf.models.spatial_exploration.Exploration.create_place>`
+        (``heading`` ``(S,)``, rad: each snapshot's, for ``tactile="allocentric"``)."""
+        self.exploration.create_place(features, proximity, position, self._allocentric_input(proximity, heading))
 
-    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor) -> None:
-        """:meth:`Exploration.explore_step <torchgf.models.spatial_exploration.Exploration.explore_step>`."""
-        self.exploration.explore_step(features, proximity, brightness, position)
+    def explore_step(self, features: Tensor, proximity: Tensor, brightness: float, position: Tensor,
+                     heading: Tensor | None = None) -> None:
+        """:meth:`Exploration.explore_step <torchgf.models.spatial_exploration.Exploration.explore_step>`
+        (``proximity`` ``(1, 8)`` and ``heading`` ``(1,)``, rad, for ``tactile="allocentric"``)."""
+        self.exploration.explore_step(features, proximity, brightness, position,
+                                      self._allocentric_input(proximity, heading))
 
     def explore_sequence(self, features: Tensor, proximity: Tensor, brightness: Tensor, position: Tensor,
                          new_location: Tensor, snapshot_features: Tensor, snapshot_proximity: Tensor, *,
+                         heading: Tensor | None = None, snapshot_heading: Tensor | None = None,
                          on_steps=None) -> None:
-        """:meth:`Exploration.explore_sequence <torchgf.models.spatial_exploration.Exploration.explore_sequence>`."""
+        """:meth:`Exploration.explore_sequence <torchgf.models.spatial_exploration.Exploration.explore_sequence>`;
+        ``heading`` ``(T,)`` and ``snapshot_heading`` ``(L * S,)`` (rad, the odometry's) for
+        ``tactile="allocentric"``."""
         self.exploration.explore_sequence(features, proximity, brightness, position, new_location, snapshot_features,
-                                          snapshot_proximity, on_steps=on_steps)
+                                          snapshot_proximity, tactile=self._allocentric_input(proximity, heading),
+                                          snapshot_tactile=self._allocentric_input(snapshot_proximity, snapshot_heading),
+                                          on_steps=on_steps)
+
+    # -- the tactile cells' input ----------------------------------------------------------------
+    def tactile_input(self, proximity: Tensor, heading: Tensor | None = None) -> Tensor:
+        """What the tactile cells read: the scaled proximity ``(B, 8)`` itself
+        (``tactile="egocentric"``; ``heading`` unused) or the rates ``(B, 80)`` of the
+        boundary-vector cells at the heading ``(B,)`` (rad, the odometry's; ``"allocentric"``).
+
+        The heading enters the model here: a missing or non-finite one is refused.
+        """
+        allocentric = self._allocentric_input(proximity, heading)
+        return proximity if allocentric is None else allocentric
+
+    def _allocentric_input(self, proximity: Tensor, heading: Tensor | None) -> Tensor | None:
+        if self.boundary_cells is None:
+            return None
+        if heading is None:
+            raise ValueError("tactile='allocentric' needs the heading (B,) (rad, the odometry's) of each sample")
+        check_tensor(heading, "heading", ndim=1, dims=f"({proximity.shape[0] if proximity.ndim else 'B'},)")
+        check_finite(heading, "heading")
+        return self.boundary_cells(proximity, heading.to(proximity.device))
 
     # -- sensing ---------------------------------------------------------------------------------
     def sense(self, images: Tensor, ir: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -229,16 +280,18 @@ class SpatialLearningModel(nn.Module):
             raise ValueError(f"features, proximity and brightness must share the batch size, got "
                              f"{tuple(features.shape)}, {tuple(proximity.shape)} and {tuple(brightness.shape)}")
 
-    def step(self, features: Tensor, proximity: Tensor, brightness: Tensor) -> StepOutput:
+    def step(self, features: Tensor, proximity: Tensor, brightness: Tensor, heading: Tensor | None = None) -> StepOutput:
         """Sensory cells -> SC -> gating inputs and gates; the place cells' visual and tactile terms.
 
         Args:
             features: ``(B, D)`` Gabor features; proximity: ``(B, 8)`` scaled IR values;
             brightness: ``(B,)`` mean image brightness (all from :meth:`sense`).
+            heading: ``(B,)`` the odometry heading (rad); needed for ``tactile="allocentric"``
+                (:meth:`tactile_input`).
         """
         self._check_sensory(features, proximity, brightness)
         vc = self.view_cells(features)
-        tc = self.tactile_cells(proximity)
+        tc = self.tactile_cells(self.tactile_input(proximity, heading))
         uv, ut, visual, tactile = self.sensory_readout([vc, tc])
         mm = multimodal_rate(*self.unimodal_readout([uv, ut]), self.colliculus.multimodal.k)
         inputs = gating_inputs(uv, ut, mm, brightness, proximity)
@@ -291,7 +344,7 @@ class SpatialLearningModel(nn.Module):
     # -- gate learning (phase 2): torchgf's learning verbs -----------------------------------
     @torch.no_grad()
     def learn_(self, features: Tensor, proximity: Tensor, brightness: Tensor, generator: torch.Generator | None = None,
-               position: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+               position: Tensor | None = None, heading: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
         """One gate-learning step, in place: gates + exploration -> place code -> quality ->
         Hebbian update of the gating network.
 
@@ -299,10 +352,11 @@ class SpatialLearningModel(nn.Module):
             features, proximity, brightness: as in :meth:`step`.
             generator: the exploration noise's generator.
             position: ``(B, 2)`` the odometry position (m); needed for ``quality="path_integration"``.
+            heading: ``(B,)`` the odometry heading (rad); needed for ``tactile="allocentric"``.
         Returns:
             the noise-free gates ``(B, 2)``, the emitted gates and the quality signals ``(B,)``.
         """
-        return self.learn_from_(self.step(features, proximity, brightness), generator, position)
+        return self.learn_from_(self.step(features, proximity, brightness, heading), generator, position)
 
     @torch.no_grad()
     def learn_from_(self, out: StepOutput, generator: torch.Generator | None = None,
