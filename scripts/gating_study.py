@@ -13,16 +13,20 @@
     gives from the inverse mean squared errors of vision-only and touch-only decoding. Writes
     ``DIR/cue_combination.json`` (the points and their Pearson correlation) and ``.png``.
 
-``python scripts/gating_study.py touch-aliasing --out DIR [--seed 0]``
+``python scripts/gating_study.py touch-aliasing --out DIR [--seed 0] [--tactile egocentric|allocentric]``
     what a contact tells about position, per illumination, on the seed's recording (replayed
     from its sensed cache: exploration only, no gate learning, since the touch-only code does not
-    depend on the gates): at each border step of the evaluation, which obstacle the robot is at
-    (one of the four boards or the object, nearest to its true position) against the obstacle
-    nearest to the field centre of the best-matching tactile cell (the cell whose stored contact
-    pattern is closest, eq. 1); their agreement against the agreement by chance and their mutual
-    information (bits); and the spread (m) of the field centres of the place cells the touch-only
-    code activates above half its peak, against the vision-only and idiothetic codes'. Writes
-    ``DIR/touch_aliasing.json``.
+    depend on the gates), with the model's tactile coding ``--tactile``
+    (``experiment.model.tactile``): at each border step of the evaluation, which obstacle the
+    robot is at (one of the four boards or the object, nearest to its true position) against the
+    obstacle nearest to the field centre of the best-matching tactile cell (the cell whose stored
+    contact pattern is closest, eq. 1); their agreement against the agreement by chance and their
+    mutual information (bits); the spread (m) of the field centres of the place cells the
+    touch-only code activates above half its peak, against the vision-only and idiothetic codes';
+    and the mean error (m) at the border steps of the touch-only code, of the centre guess, of
+    path integration (the idiothetic rates at the place cells' centres) and of their product
+    with the touch-only code (touch combined with self-motion). Writes
+    ``DIR/touch_aliasing.json`` (egocentric) or ``DIR/touch_aliasing_allocentric.json``.
 
 ``python scripts/gating_study.py ceilings --out DIR [--seed 0] [--grid-step 0.05] [--headings 8]``
     where the position information goes: after the exploration (live world), a grid of test poses
@@ -205,21 +209,36 @@ def _agreement(a, b, n: int) -> dict:
             "share_at": [float(v) for v in pa], "share_matched": [float(v) for v in pb]}
 
 
+def _board_error(decoded, true, at) -> dict:
+    """The mean error (m) of ``decoded`` ``(T, 2)`` at the steps ``at`` a board (labels 0..3 of
+    :func:`_nearest_obstacle`), split into its component normal to that board and along it."""
+    board = at < 4
+    d = (decoded - true).abs()[board]
+    normal_is_x = (at[board] % 2) == 0  # boards 0 and 2 lie at x = +-half
+    normal = d[:, 0].where(normal_is_x, d[:, 1])
+    along = d[:, 1].where(normal_is_x, d[:, 0])
+    return {"steps": int(board.sum()), "normal": _mean(normal), "along": _mean(along)}
+
+
+def _mean(x) -> float | None:
+    return float(x.mean()) if x.numel() else None
+
+
 def touch_aliasing(args) -> None:
     import torch
     from omegaconf import OmegaConf
 
     from torchgf.experiments.gating_light_dark import explore, make_model, sensed_stream
     from torchgf.experiments.sensed_stream import CHUNK
-    from torchgf.functional.place_cells import place_code_spread
+    from torchgf.functional.place_cells import idiothetic_place_rate, place_code_spread, population_vector
 
     out = Path(args.out)
     overrides = _stream_overrides(out, args.seed, list(args.base))
     if "experiment.record" in overrides[-1]:
         run_once(out / "record", overrides)  # the seed's recording (and its sensed cache) first
         overrides = _stream_overrides(out, args.seed, list(args.base))
-    cfg = OmegaConf.to_object(_compose(overrides).experiment)
-    result = {"seed": args.seed}
+    cfg = OmegaConf.to_object(_compose([*overrides, f"experiment.model.tactile={args.tactile}"]).experiment)
+    result = {"seed": args.seed, "tactile": args.tactile}
     with torch.no_grad():
         model = make_model(cfg)
         stream = sensed_stream(cfg, model, args.seed)
@@ -233,9 +252,11 @@ def touch_aliasing(args) -> None:
             phase = stream[cond]
             border = phase["ir"].amax(-1) > 0
             keys = ("features", "proximity", "brightness")
-            outs = [model.step(*(phase[k][i:i + CHUNK] for k in keys)) for i in range(0, border.shape[0], CHUNK)]
+            heading = phase["odometry"][:, 2]
+            outs = [model.step(*(phase[k][i:i + CHUNK] for k in keys), heading=heading[i:i + CHUNK])
+                    for i in range(0, border.shape[0], CHUNK)]
             steps = type(outs[0])(*(torch.cat(x) for x in zip(*outs)))
-            tactile_rates = model.tactile_cells(phase["proximity"])
+            tactile_rates = model.tactile_cells(model.tactile_input(phase["proximity"], heading))
             winner = tactile_rates[border].argmax(-1)
             at = _nearest_obstacle(phase["pose"][border, :2], half, w.object_center, w.object_size)
             spread = {}
@@ -245,12 +266,24 @@ def touch_aliasing(args) -> None:
             pi_code = model.path_integration(phase["odometry"][border, :2])
             spread["idiothetic"] = float(place_code_spread(pi_code, pi_centres, threshold=model.code_threshold)[0].mean())
             spread["all_place_cells"] = float(place_code_spread(centres.new_ones(1, centres.shape[0]), centres)[0][0])
+            true = phase["pose"][border, :2]
+            touch = model.place_code(steps, torch.tensor((0.0, 1.0)))[border]
+            self_motion = idiothetic_place_rate(phase["odometry"][border, :2], centres, model.path_integration.sigma)
+            decoded = {"touch_only": model.decode(touch), "centre_guess": pi_centres.mean(0).expand_as(true),
+                       "path_integration": population_vector(self_motion, centres, threshold=model.code_threshold),
+                       "touch_times_path_integration": population_vector(touch * self_motion, centres,
+                                                                         threshold=model.code_threshold)}
             result[cond] = {"border_steps": int(border.sum()),
                             "obstacle_at_vs_best_matching_tactile_cell": _agreement(at, matched_obstacle[winner], n_obstacles),
                             "code_spread_m": spread,
+                            "border_error_m": {k: float((v - true).norm(dim=-1).mean()) for k, v in decoded.items()},
+                            "touch_only_error_at_boards_m": _board_error(decoded["touch_only"], true, at),
+                            "obstacle_at_vs_best_matching_tactile_cell_times_path_integration": _agreement(
+                                at, matched_obstacle[(tactile_rates[border] * self_motion).argmax(-1)], n_obstacles),
                             "error_m_best_matching_tactile_cell": float(
                                 (centres[winner] - phase["pose"][border, :2]).norm(dim=-1).mean())}
-    atomic_write_json(out / "touch_aliasing.json", result)
+    name = "touch_aliasing.json" if args.tactile == "egocentric" else f"touch_aliasing_{args.tactile}.json"
+    atomic_write_json(out / name, result)
     print(json.dumps(result, indent=1))
 
 
@@ -306,6 +339,8 @@ def main(argv: list[str] | None = None) -> int:
     cc.add_argument("--light", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1])
     cc.add_argument("--ir-noise", type=float, nargs="+", default=[0.5, 1.0, 2.0])
     sub.choices["touch-aliasing"].add_argument("--seed", type=int, default=0)
+    sub.choices["touch-aliasing"].add_argument("--tactile", choices=("egocentric", "allocentric"), default="egocentric",
+                                               help="the model's tactile coding (experiment.model.tactile)")
     ce = sub.choices["ceilings"]
     ce.add_argument("--seed", type=int, default=0)
     ce.add_argument("--grid-step", type=float, default=0.05, help="test grid spacing (m)")
