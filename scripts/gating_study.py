@@ -193,8 +193,9 @@ def _nearest_obstacle(xy, half: float, object_center, object_size):
 
 
 def _agreement(a, b, n: int) -> dict:
-    """Agreement of two labelings ``(T,)`` in ``0..n-1``: the share of equal labels, the share
-    expected if they were independent, and their mutual information and ``a``'s entropy (bits)."""
+    """Agreement of two labelings ``(T,)`` in ``0..n-1``: the share of equal labels (overall and
+    for each label of ``a``), the share expected if they were independent, and their mutual
+    information and ``a``'s entropy (bits)."""
     import torch
 
     joint = torch.zeros(n, n, dtype=torch.float64)
@@ -204,7 +205,9 @@ def _agreement(a, b, n: int) -> dict:
     nz = joint > 0
     mi = float((joint[nz] * (joint[nz] / (pa[:, None] * pb[None])[nz]).log2()).sum())
     entropy = float(-(pa[pa > 0] * pa[pa > 0].log2()).sum())
+    same_at = joint.diagonal() / pa.clamp_min(1e-300)
     return {"same": float(joint.diagonal().sum()), "same_by_chance": float((pa * pb).sum()),
+            "same_by_label": [float(v) if p > 0 else None for v, p in zip(same_at, pa)],
             "mutual_information_bits": mi, "entropy_bits": entropy,
             "share_at": [float(v) for v in pa], "share_matched": [float(v) for v in pb]}
 

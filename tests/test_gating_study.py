@@ -33,3 +33,12 @@ def test_board_error_splits_normal_and_along(study):
     assert got["steps"] == 2
     assert got["normal"] == pytest.approx((0.08 + 0.08) / 2)
     assert got["along"] == pytest.approx((0.10 + 0.20) / 2)
+
+
+def test_agreement_by_hand(study):
+    a = torch.tensor([0, 0, 1, 1])
+    b = torch.tensor([0, 1, 1, 1])
+    got = study._agreement(a, b, 3)
+    assert got["same"] == pytest.approx(0.75)
+    assert got["same_by_label"] == [pytest.approx(0.5), pytest.approx(1.0), None]
+    assert got["same_by_chance"] == pytest.approx(0.5 * 0.25 + 0.5 * 0.75)
