@@ -24,8 +24,10 @@
     mutual information (bits); the spread (m) of the field centres of the place cells the
     touch-only code activates above half its peak, against the vision-only and idiothetic codes';
     and the mean error (m) at the border steps of the touch-only code, of the centre guess, of
-    path integration (the idiothetic rates at the place cells' centres) and of their product
-    with the touch-only code (touch combined with self-motion). Writes
+    path integration (the idiothetic rates at the place cells' centres), of their product
+    with the touch-only code (touch combined with self-motion), and of the obstacle's centroid
+    (the mean true position of the border steps at the robot's obstacle: what a code that
+    identifies the obstacle without error, and tells nothing else, answers at best). Writes
     ``DIR/touch_aliasing.json`` (egocentric) or ``DIR/touch_aliasing_allocentric.json``.
 
 ``python scripts/gating_study.py ceilings --out DIR [--seed 0] [--grid-step 0.05] [--headings 8]``
@@ -223,6 +225,16 @@ def _board_error(decoded, true, at) -> dict:
     return {"steps": int(board.sum()), "normal": _mean(normal), "along": _mean(along)}
 
 
+def _label_centroids(true, labels, n: int):
+    """``(T, 2)``: for each step the mean of ``true`` over the steps with its label, the best
+    constant answer per label (in squared error) of a code that knows the label and nothing more."""
+    import torch
+
+    sums = torch.zeros(n, 2, dtype=true.dtype).index_add_(0, labels, true)
+    counts = torch.bincount(labels, minlength=n).clamp_min(1).to(true.dtype)
+    return (sums / counts[:, None])[labels]
+
+
 def _mean(x) -> float | None:
     return float(x.mean()) if x.numel() else None
 
@@ -275,7 +287,8 @@ def touch_aliasing(args) -> None:
             decoded = {"touch_only": model.decode(touch), "centre_guess": pi_centres.mean(0).expand_as(true),
                        "path_integration": population_vector(self_motion, centres, threshold=model.code_threshold),
                        "touch_times_path_integration": population_vector(touch * self_motion, centres,
-                                                                         threshold=model.code_threshold)}
+                                                                         threshold=model.code_threshold),
+                       "obstacle_centroid": _label_centroids(true, at, n_obstacles)}
             result[cond] = {"border_steps": int(border.sum()),
                             "obstacle_at_vs_best_matching_tactile_cell": _agreement(at, matched_obstacle[winner], n_obstacles),
                             "code_spread_m": spread,

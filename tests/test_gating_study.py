@@ -42,3 +42,9 @@ def test_agreement_by_hand(study):
     assert got["same"] == pytest.approx(0.75)
     assert got["same_by_label"] == [pytest.approx(0.5), pytest.approx(1.0), None]
     assert got["same_by_chance"] == pytest.approx(0.5 * 0.25 + 0.5 * 0.75)
+
+
+def test_label_centroids(study):
+    true = torch.tensor([[0.0, 1.0], [2.0, 3.0], [5.0, 5.0]])
+    got = study._label_centroids(true, torch.tensor([1, 1, 0]), 3)
+    torch.testing.assert_close(got, torch.tensor([[1.0, 2.0], [1.0, 2.0], [5.0, 5.0]]))
