@@ -196,12 +196,13 @@ def _nearest_obstacle(xy, half: float, object_center, object_size):
 
 def _agreement(a, b, n: int) -> dict:
     """Agreement of two labelings ``(T,)`` in ``0..n-1``: the share of equal labels (overall and
-    for each label of ``a``), the share expected if they were independent, and their mutual
-    information and ``a``'s entropy (bits)."""
+    for each label of ``a``), the share expected if they were independent, their mutual
+    information and ``a``'s entropy (bits), and the counts ``[label of a][label of b]``."""
     import torch
 
     joint = torch.zeros(n, n, dtype=torch.float64)
     joint.index_put_((a, b), torch.ones(a.shape[0], dtype=torch.float64), accumulate=True)
+    counts = joint.long().tolist()
     joint /= joint.sum()
     pa, pb = joint.sum(1), joint.sum(0)
     nz = joint > 0
@@ -209,7 +210,7 @@ def _agreement(a, b, n: int) -> dict:
     entropy = float(-(pa[pa > 0] * pa[pa > 0].log2()).sum())
     same_at = joint.diagonal() / pa.clamp_min(1e-300)
     return {"same": float(joint.diagonal().sum()), "same_by_chance": float((pa * pb).sum()),
-            "same_by_label": [float(v) if p > 0 else None for v, p in zip(same_at, pa)],
+            "same_by_label": [float(v) if p > 0 else None for v, p in zip(same_at, pa)], "counts": counts,
             "mutual_information_bits": mi, "entropy_bits": entropy,
             "share_at": [float(v) for v in pa], "share_matched": [float(v) for v in pb]}
 

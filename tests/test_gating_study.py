@@ -42,6 +42,7 @@ def test_agreement_by_hand(study):
     assert got["same"] == pytest.approx(0.75)
     assert got["same_by_label"] == [pytest.approx(0.5), pytest.approx(1.0), None]
     assert got["same_by_chance"] == pytest.approx(0.5 * 0.25 + 0.5 * 0.75)
+    assert got["counts"] == [[1, 1, 0], [0, 2, 0], [0, 0, 0]]
 
 
 def test_label_centroids(study):
