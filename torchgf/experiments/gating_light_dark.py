@@ -65,6 +65,7 @@ from torchgf.experiments import sensed_stream as sensed
 from torchgf.atomic_files import atomic_savefig
 from torchgf.experiments.sensed_stream import CHUNK
 from torchgf.functional.place_cells import population_vector
+from torchgf.models.seed_batch import SeedBatch
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 from torchgf.sim.khepera.exploration import RandomExploration
 from torchgf.sim.image_sensor import ImageSensor
@@ -177,6 +178,11 @@ def explore(cfg: Config, model: SpatialLearningModel, phase: dict, progress: boo
                                phase["new_location"].to(dev),
                                *(phase[k].to(dev) for k in ("snapshot_features", "snapshot_proximity")),
                                on_steps=bar.update)
+    return _explored(phase, positions)
+
+
+def _explored(phase: dict, positions: Tensor) -> dict:
+    """The exploration statistics of :func:`explore`."""
     mask = phase["new_location"]
     err = (phase["pose"][mask, :2] - phase["odometry"][mask, :2]).norm(dim=-1)
     return {"odometry_positions": positions, "place_centre_error_m": float(err.mean()),
@@ -294,20 +300,22 @@ def summarize(cfg: Config, evals: dict[str, dict]) -> dict:
             "reward_by_region": region_rewards}
 
 
-def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
-    from torchgf.plotting import gating as plots
-    _check_config(cfg)
-    run_dir = Path(run_dir)
-    with torch.no_grad():
-        gen = torch.Generator(device=device).manual_seed(seed)
-        model = make_model(cfg, device)
-        stream = sensed_stream(cfg, model, seed)
-        explored = explore(cfg, model, stream["explore"], cfg.progress)
-        reward_constants = model.calibrate_reward(explored["odometry_positions"])
-        learned = learn_gates(cfg, model, stream["learn"], gen, cfg.progress)
-        evals = {cond: evaluate(cfg, model, stream[cond]) for cond in ("light", "dark")}
-        pixel_snr = stream["pixel_snr"]
+def model_phases(cfg: Config, model: SpatialLearningModel, stream: dict, gen: torch.Generator,
+                 progress: bool = False) -> dict:
+    """The model's three phases on one seed's sensed ``stream``: exploration, the calibration of
+    eq. (6), gate learning (noise from ``gen``) and the two evaluations."""
+    explored = explore(cfg, model, stream["explore"], progress)
+    reward_constants = model.calibrate_reward(explored["odometry_positions"])
+    learned = learn_gates(cfg, model, stream["learn"], gen, progress)
+    evals = {cond: evaluate(cfg, model, stream[cond]) for cond in ("light", "dark")}
+    return {"explored": explored, "reward_constants": reward_constants, "learned": learned, "evals": evals}
 
+
+def report(cfg: Config, model: SpatialLearningModel, phases: dict, pixel_snr: dict, run_dir: Path) -> dict:
+    """The metrics of one seed's :func:`model_phases` and its figures in ``run_dir``."""
+    from torchgf.plotting import gating as plots
+
+    explored, learned, evals = phases["explored"], phases["learned"], phases["evals"]
     metrics = summarize(cfg, evals)
     q = learned["reward"]
     tenth = max(len(q) // 10, 1)
@@ -319,7 +327,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
                   "multimodal": model.colliculus.multimodal.n_cells},
         "place_centre_error_m": explored["place_centre_error_m"],
         "reward": {"first_tenth": float(q[:tenth].mean()), "last_tenth": float(q[-tenth:].mean())},
-        "reward_constants": reward_constants,
+        "reward_constants": phases["reward_constants"],
         "gating_weights": model.gating.weight.cpu().tolist(),
         "pixel_snr": pixel_snr,
     })
@@ -333,3 +341,91 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
                              arena_size=cfg.world.arena_size, obstacle=(*cfg.world.object_center, *cfg.world.object_size))
     atomic_savefig(fig, run_dir / "localisation.png", dpi=110)
     return metrics
+
+
+#: Model results of seeds whose phases ran in a batch (:func:`run_batched`), each taken by its seed's
+#: :func:`run` (keyed by the seed and the config).
+_BATCHED: dict = {}
+
+
+def _batch_key(cfg: Config, seed: int) -> tuple:
+    return int(seed), repr(cfg)
+
+
+@torch.no_grad()
+def model_phases_batched(cfg: Config, models: list[SpatialLearningModel], streams: list[dict],
+                         gens: list[torch.Generator]) -> list[dict]:
+    """:func:`model_phases` for several seeds (one model, sensed stream and generator each) as one
+    batch (:class:`~torchgf.models.seed_batch.SeedBatch`): exploration and gate learning run with
+    a leading seed dimension; calibration and evaluation, a few batched calls per seed, per seed."""
+    batch = SeedBatch(models)
+    dev = models[0].gabor.kernels.device
+    keys = ("features", "proximity", "brightness", "new_location", "snapshot_features", "snapshot_proximity")
+    explore_in = [{**{k: st["explore"][k].to(dev) for k in keys}, "position": st["explore"]["odometry"][:, :2].to(dev)}
+                  for st in streams]
+    batch.explore_sequence(explore_in)
+    explored = [_explored(st["explore"], x["position"]) for st, x in zip(streams, explore_in)]
+    constants = [m.calibrate_reward(e["odometry_positions"]) for m, e in zip(models, explored)]
+    t_steps = streams[0]["learn"]["features"].shape[0]
+    rewards, gates = [[] for _ in models], [[] for _ in models]
+    for i in range(0, t_steps, CHUNK):
+        chunks = [{k: st["learn"][k][i:i + CHUNK] for k in ("features", "proximity", "brightness", "odometry")}
+                  for st in streams]
+        outs = [_batched_step(m, c) for m, c in zip(models, chunks)]
+        res = batch.learn_sequence_(outs, gens, [c["odometry"][:, :2].to(dev) for c in chunks])
+        for s, (g, _, q) in enumerate(res):
+            rewards[s].append(q)
+            gates[s].append(g)
+    phases = []
+    for s, (m, st) in enumerate(zip(models, streams)):
+        learned = {"reward": torch.cat(rewards[s]).cpu(), "gates": torch.cat(gates[s]).cpu(),
+                   "light": st["learn"]["light_on"]}
+        phases.append({"explored": explored[s], "reward_constants": constants[s], "learned": learned,
+                       "evals": {cond: evaluate(cfg, m, st[cond]) for cond in ("light", "dark")}})
+    return phases
+
+
+#: The settings that may differ between the seeds of one batch (each seed has its own stream).
+_PER_SEED = ("record", "replay", "overwrite_record")
+
+
+def run_batched(cfgs: list[Config], seeds: list[int], device=None) -> list[dict]:
+    """Run the model phases of several seeds as one batch (:func:`model_phases_batched`): each
+    ``cfgs[i]`` (the same settings but for its recorded stream, ``record``/``replay``) senses its
+    seed's stream, and the results are kept for that seed's :func:`run` (a normal run of the same
+    config and seed then writes its metrics and figures without running the model again).
+    Returns the phases per seed."""
+    cfgs, seeds = list(cfgs), [int(s) for s in seeds]
+    if len(cfgs) != len(seeds) or not seeds:
+        raise ValueError(f"need one config per seed, got {len(cfgs)} configs and {len(seeds)} seeds")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"the seeds of a batch must differ, got {seeds}")
+    for cfg in cfgs:
+        _check_config(cfg)
+        shared = {k: getattr(cfg, k) for k in Config.__dataclass_fields__ if k not in _PER_SEED}
+        first = {k: getattr(cfgs[0], k) for k in Config.__dataclass_fields__ if k not in _PER_SEED}
+        if repr(shared) != repr(first):
+            raise ValueError("the configs of a batch may differ only in " + ", ".join(_PER_SEED))
+    device = torch.device("cpu") if device is None else torch.device(device)
+    with torch.no_grad():
+        models = [make_model(cfg, device) for cfg in cfgs]
+        streams = [sensed_stream(cfg, m, seed) for cfg, m, seed in zip(cfgs, models, seeds)]
+        gens = [torch.Generator(device=device).manual_seed(seed) for seed in seeds]
+        phases = model_phases_batched(cfgs[0], models, streams, gens)
+    for cfg, seed, m, st, ph in zip(cfgs, seeds, models, streams, phases):
+        _BATCHED[_batch_key(cfg, seed)] = {"model": m, "phases": ph, "pixel_snr": st["pixel_snr"]}
+    return phases
+
+
+def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
+    _check_config(cfg)
+    run_dir = Path(run_dir)
+    batched = _BATCHED.pop(_batch_key(cfg, seed), None)
+    if batched is not None:  # this seed's model phases ran in a batch (run_batched): its results
+        return report(cfg, batched["model"], batched["phases"], batched["pixel_snr"], run_dir)
+    with torch.no_grad():
+        gen = torch.Generator(device=device).manual_seed(seed)
+        model = make_model(cfg, device)
+        stream = sensed_stream(cfg, model, seed)
+        phases = model_phases(cfg, model, stream, gen, cfg.progress)
+    return report(cfg, model, phases, stream["pixel_snr"], run_dir)
