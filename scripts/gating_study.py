@@ -1,10 +1,14 @@
 """The gating experiment over seeds and sensor settings, by replaying recorded sensor streams.
 
-``python scripts/gating_study.py seeds --out DIR [--seeds 0 1 2 3 4] [--signals place_code path_integration]``
-    records each seed's world stream once (a live run, ``DIR/recordings/seed<N>.tgfrec``, kept for
-    later studies), replays it for every quality signal, and writes ``DIR/seeds_summary.json`` (the
-    gates, localisation errors and rewards by condition x region, mean and std over seeds, and
-    how many seeds meet each of the paper's orderings) and ``DIR/seeds_summary.png``.
+``python scripts/gating_study.py seeds --out DIR [--seeds 0 1 2 3 4] [--signals place_code path_integration] [--sequential]``
+    records each seed's world stream once (``DIR/recordings/seed<N>.tgfrec`` and its sensed cache,
+    kept for later studies), replays it for every quality signal, and writes
+    ``DIR/seeds_summary.json`` (the gates, localisation errors and rewards by condition x region,
+    mean and std over seeds, and how many seeds meet each of the paper's orderings) and
+    ``DIR/seeds_summary.png``. The model phases of all seeds of one signal run as one batch
+    (:func:`torchgf.experiments.gating_light_dark.run_batched`: each seed's metrics are its
+    single-seed run's); ``--sequential`` runs the seeds one after the other instead (the first
+    signal's run of a seed is then the live run that records it).
 
 ``python scripts/gating_study.py cue-combination --out DIR [--seed 0] [--light 1 0.5 0.2 0.1] [--ir-noise 0.5 1 2]``
     the normative check: for each reduced light level and IR noise scale, a replay (the recording
@@ -85,6 +89,53 @@ def _stream_overrides(out: Path, seed: int, base: list[str]) -> list[str]:
     return [*base, f"seed={seed}", f"{key}={stream}"]
 
 
+def _torch_settings(cfg):
+    """The device of a composed config, and its thread count applied (as the runner would)."""
+    import torch
+
+    from torchgf.experiments.gating_light_dark import THREADS
+    from torchgf.experiments.runner import check_run_settings
+
+    _, device, threads, _ = check_run_settings(cfg)
+    torch.set_num_threads(int(threads if threads is not None else THREADS))
+    return device
+
+
+def record_stream(out: Path, seed: int, base: list[str]) -> None:
+    """The seed's recording and its sensed cache, collected from a live world (no model phase),
+    unless the recording exists."""
+    import torch
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_light_dark import make_model, sensed_stream
+
+    overrides = _stream_overrides(out, seed, base)
+    if "experiment.record" not in overrides[-1]:
+        return
+    print(f"recording seed {seed}: {overrides[-1]}", flush=True)
+    full = _compose(overrides)
+    device = _torch_settings(full)
+    cfg = OmegaConf.to_object(full.experiment)
+    with torch.no_grad():
+        sensed_stream(cfg, make_model(cfg, device), seed)
+
+
+def run_seeds_batched(out: Path, seeds: list[int], overrides: dict[int, list[str]]) -> None:
+    """The model phases of the seeds whose run is not complete yet, as one batch; their runs
+    (:func:`run_once`) then write the batched results."""
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_light_dark import run_batched
+
+    todo = [seed for seed in seeds if not (out / f"seed{seed}" / "metrics.json").is_file()]
+    if not todo:
+        return
+    composed = [_compose(overrides[seed]) for seed in todo]
+    device = _torch_settings(composed[0])
+    print(f"batch of seeds {todo}: {out}", flush=True)
+    run_batched([OmegaConf.to_object(c.experiment) for c in composed], todo, device)
+
+
 def _mean_std(values: list[float | None]) -> tuple[float | None, float | None]:
     v = [x for x in values if x is not None]
     if not v:
@@ -122,16 +173,25 @@ def seeds(args) -> None:
     has_key = SIGNAL_KEY.rsplit(".", 1)[1] in _compose(args.base).experiment.model
     if not has_key and args.signals != ["place_code"]:
         raise SystemExit(f"this model has no {SIGNAL_KEY}: only --signals place_code (eq. 6) runs")
-    for seed in args.seeds:
+    if args.sequential:
+        for seed in args.seeds:
+            for signal in args.signals:
+                choice = [f"{SIGNAL_KEY}={signal}"] if has_key else []
+                overrides = _stream_overrides(out, seed, [*args.base, *choice])
+                runs[signal].append(run_once(out / signal / f"seed{seed}", overrides))
+    else:
+        for seed in args.seeds:
+            record_stream(out, seed, list(args.base))
         for signal in args.signals:
             choice = [f"{SIGNAL_KEY}={signal}"] if has_key else []
-            overrides = _stream_overrides(out, seed, [*args.base, *choice])
-            runs[signal].append(run_once(out / signal / f"seed{seed}", overrides))
+            overrides = {seed: _stream_overrides(out, seed, [*args.base, *choice]) for seed in args.seeds}
+            run_seeds_batched(out / signal, args.seeds, overrides)
+            for seed in args.seeds:
+                runs[signal].append(run_once(out / signal / f"seed{seed}", overrides[seed]))
     summary = summarize_seeds(runs)
     atomic_write_json(out / "seeds_summary.json", summary)
     fig = plots.seeds_summary({s: {c: summary[s][c] for c in CONDITIONS} for s in summary})
     atomic_savefig(fig, out / "seeds_summary.png", dpi=110)
-    plots.close(fig)
     print(json.dumps({s: summary[s]["targets_met"] for s in summary}, indent=1))
 
 
@@ -170,7 +230,6 @@ def cue_combination(args) -> None:
     atomic_write_json(out / "cue_combination.json", {"points": points, "pearson_r": r, "seed": args.seed}, allow_nan=True)
     fig = plots.cue_combination(good)
     atomic_savefig(fig, out / "cue_combination.png", dpi=110)
-    plots.close(fig)
     print(f"{len(good)} points, Pearson r = {r}")
 
 
@@ -301,6 +360,8 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--override", action="append", default=[], help="key=value for every run")
     sub.choices["seeds"].add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     sub.choices["seeds"].add_argument("--signals", nargs="+", default=["place_code", "path_integration"])
+    sub.choices["seeds"].add_argument("--sequential", action="store_true",
+                                      help="run the seeds one after the other (no batch), for comparison")
     cc = sub.choices["cue-combination"]
     cc.add_argument("--seed", type=int, default=0)
     cc.add_argument("--light", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1])
