@@ -4,6 +4,7 @@ learning verbs (``learn_``, ``learn_sequence_``, ``learn_from_``; :mod:`torchgf.
 from torchgf.models.body_schema import BodySchema, PeripersonalReading
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.models.peripersonal_readout import ReadoutSettings
+from torchgf.models.seed_batch import SeedBatch
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 
-__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "ReadoutSettings", "SpatialLearningModel", "StepOutput"]
+__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "ReadoutSettings", "SeedBatch", "SpatialLearningModel", "StepOutput"]

@@ -1,10 +1,11 @@
 """S seeds of :class:`~torchgf.models.SpatialLearningModel` run as one, with a leading seed dimension.
 
 A Strösslin step is some 60 small tensor operations (a few microseconds each: dispatch, not
-arithmetic), so S seeds run one after the other pay S times the dispatch. :class:`SeedBatch` holds
-one model per seed and runs the two loops that step one row at a time, exploration
-(:meth:`SeedBatch.explore_sequence`) and gate learning (:meth:`SeedBatch.learn_sequence_`), as one
-loop over time whose every operation covers all seeds:
+arithmetic), so S seeds run one after the other pay S times the dispatch.
+:class:`~torchgf.models.SeedBatch` holds one model per seed and runs the two loops that step one
+row at a time, exploration (:meth:`~torchgf.models.SeedBatch.explore_sequence`) and gate learning
+(:meth:`~torchgf.models.SeedBatch.learn_sequence_`), as one loop over time whose every operation
+covers all seeds:
 
 - each seed's growing synapse banks (the place cells' and the superior colliculus') are views of
   one ``(S, capacity, K)`` storage for the length of the exploration, preallocated to the largest
@@ -28,6 +29,7 @@ import torch
 from torch import Tensor
 
 from torchgf._checks import check_stream, check_tensor
+from torchgf.functional.hebbian import synaptic_weighted_mean
 from torchgf.models.spatial_exploration import EXPLORE_ROWS
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
 
@@ -97,14 +99,14 @@ class _StackedBanks:
 
 
 def _weighted_mean(gathered: Tensor, weight: Tensor) -> Tensor:
-    """Eq. (3) (:func:`~torchgf.functional.hebbian.synaptic_weighted_mean`) with a leading seed dim."""
-    norm = weight / weight.sum(-1, keepdim=True).clamp_min(1e-12)
-    return (gathered * norm).sum(-1)
+    """Eq. (3) with a leading seed dim: ``(S, N, K)`` rates at the synapses and weights -> ``(S, N)``
+    (:func:`~torchgf.functional.hebbian.synaptic_weighted_mean` is elementwise over the leading dims)."""
+    return synaptic_weighted_mean(gathered, weight)
 
 
 def _hebbian_new(weight: Tensor, gathered: Tensor, post: Tensor, mask: Tensor, lr: float) -> Tensor:
-    """One row's eq. (2) step as :meth:`HebbianSynapses._step <torchgf.nn.hebbian.HebbianSynapses>`
-    takes it (a batch of one: its sum over the batch is the row itself), for every seed."""
+    """One row's eq. (2) step as :class:`~torchgf.nn.hebbian.HebbianSynapses` takes it (a batch of
+    one: its sum over the batch is the row itself), for every seed."""
     return torch.add(weight, (post[..., None] * (gathered - weight)).mul_(mask), alpha=lr)
 
 
@@ -120,7 +122,7 @@ class SeedBatch:
     """S :class:`~torchgf.models.SpatialLearningModel` (one per seed, built with the same settings)
     whose exploration and gate learning run as one loop with a leading seed dimension.
 
-    The models stay ordinary single-seed models: sensing, :meth:`~SpatialLearningModel.step`,
+    The models stay ordinary single-seed models: sensing, :meth:`~torchgf.models.SpatialLearningModel.step`,
     calibration and evaluation use each model directly; :meth:`explore_sequence` and
     :meth:`learn_sequence_` take one stream per seed and leave each model as its single-seed call
     would (the module's docstring says how far the floats agree).
@@ -151,11 +153,12 @@ class SeedBatch:
     # -- phase 1 ----------------------------------------------------------------------------------
     @torch.no_grad()
     def explore_sequence(self, streams: Sequence[dict]) -> None:
-        """:meth:`SpatialLearningModel.explore_sequence` for every seed, one stream each, as one loop.
+        """:meth:`~torchgf.models.SpatialLearningModel.explore_sequence` for every seed, one stream
+        each, as one loop.
 
         Args:
             streams: per seed a dict with the arguments of
-                :meth:`~SpatialLearningModel.explore_sequence` by name (``features``, ``proximity``,
+                :meth:`~torchgf.models.SpatialLearningModel.explore_sequence` by name (``features``, ``proximity``,
                 ``brightness``, ``position``, ``new_location``, ``snapshot_features``,
                 ``snapshot_proximity``); all streams have the same number of steps T.
 
@@ -271,10 +274,21 @@ class SeedBatch:
         visual[:, :n].copy_(new[:, :n])
         tactile[:, :n].copy_(new[:, n:])
 
+    @staticmethod
+    def _sc_rates(sc: list, vc: Tensor, tc: Tensor, k_mm: float) -> tuple:
+        """The SC of every seed at one step: the rates at the UV, UT and MM synapses and the UV, UT
+        (eq. 3) and MM (eq. 4) rates, each with the leading seed dim."""
+        uv_b, ut_b, mv_b, mt_b = sc
+        uv_g, ut_g = uv_b.gather(vc), ut_b.gather(tc)
+        uv, ut = _weighted_mean(uv_g, uv_b.weight), _weighted_mean(ut_g, ut_b.weight)
+        mv_g, mt_g = mv_b.gather(uv), mt_b.gather(ut)
+        mm = (_weighted_mean(mv_g, mv_b.weight) * _weighted_mean(mt_g, mt_b.weight)).mul_(k_mm).tanh_()  # eq. (4)
+        return uv_g, ut_g, uv, ut, mv_g, mt_g, mm
+
     def _explore_sc(self, sc: list, cached, streams, a: int, b: int, lr: float, k_mm: float) -> None:
         """:meth:`SuperiorColliculus.explore <torchgf.nn.superior_colliculus.SuperiorColliculus.explore>`
         of every seed at steps ``a:b``: one batched learning step per time step; a seed that creates
-        cells at a step takes that step through its own colliculus."""
+        cells at a step connects them through its own modules, and learns in the batched step."""
         models, n_seeds = self.models, len(self.models)
         col = models[0].colliculus
         rows = b - a
@@ -287,7 +301,6 @@ class SeedBatch:
         for s in range(n_seeds):
             vc[s, :, : vcs[s].shape[1]] = vcs[s]
             tc[s, :, : tcs[s].shape[1]] = tcs[s]
-        uv_b, ut_b, mv_b, mt_b = sc
         for i in range(rows):
             t = a + i
             n_mm = [m.colliculus.multimodal.n_cells for m in models]
@@ -295,28 +308,28 @@ class SeedBatch:
                       and vcs[s].shape[1] > 0 and tcs[s].shape[1] > 0 for s, st in enumerate(streams)]
             if not any(n_mm) and not any(strong):
                 continue
-            uv_g, ut_g = uv_b.gather(vc[:, i]), ut_b.gather(tc[:, i])
-            uv, ut = _weighted_mean(uv_g, uv_b.weight), _weighted_mean(ut_g, ut_b.weight)
-            mv_g, mt_g = mv_b.gather(uv), mt_b.gather(ut)
-            mm = (_weighted_mean(mv_g, mv_b.weight) * _weighted_mean(mt_g, mt_b.weight)).mul_(k_mm).tanh_()  # eq. (4)
-            create = [False] * n_seeds
-            if any(strong):
-                below = (mm.amax(-1) < col.novelty_threshold).tolist()
-                create = [strong[s] and (n_mm[s] == 0 or below[s]) for s in range(n_seeds)]
-            learn = [n_mm[s] > 0 and not create[s] for s in range(n_seeds)]
-            if any(learn):
-                flag = torch.tensor(learn, device=mm.device)[:, None, None]
-                for bank, g, post in ((uv_b, uv_g, uv), (ut_b, ut_g, ut), (mv_b, mv_g, mm), (mt_b, mt_g, mm)):
-                    new = _hebbian_new(bank.weight, g, post, bank.mask, lr)
-                    bank.weight.copy_(torch.where(flag, new, bank.weight))
-            for s in range(n_seeds):
-                if create[s]:
-                    models[s].colliculus.explore(vcs[s][i], tcs[s][i], streams[s]["bright"][t],
-                                                 streams[s]["strongest"][t])
-            if any(create):
-                for stack in sc:
-                    stack.refresh()
-                uv_b, ut_b, mv_b, mt_b = sc
+            rates = self._sc_rates(sc, vc[:, i], tc[:, i], k_mm)
+            if any(strong):  # new cells while no multimodal cell codes the situation (one host sync)
+                below = (rates[-1].amax(-1) < col.novelty_threshold).tolist()
+                create = [s for s in range(n_seeds) if strong[s] and (n_mm[s] == 0 or below[s])]
+                for s in create:  # the seed's own modules connect its new cells (into the shared storage)
+                    c = models[s].colliculus
+                    c.unimodal_visual.create(vcs[s][i])
+                    c.unimodal_tactile.create(tcs[s][i])
+                    c.multimodal.create(c.unimodal_visual(vcs[s][i][None])[0], c.unimodal_tactile(tcs[s][i][None])[0])
+                if create:
+                    for stack in sc:
+                        stack.refresh()
+                    n_mm = [m.colliculus.multimodal.n_cells for m in models]
+                    rates = self._sc_rates(sc, vc[:, i], tc[:, i], k_mm)  # with the new cells
+            learn = [c > 0 for c in n_mm]
+            if not any(learn):
+                continue
+            flag = None if all(learn) else torch.tensor(learn, device=vc.device)[:, None, None]
+            uv_g, ut_g, uv, ut, mv_g, mt_g, mm = rates
+            for bank, g, post in zip(sc, (uv_g, ut_g, mv_g, mt_g), (uv, ut, mm, mm)):
+                new = _hebbian_new(bank.weight, g, post, bank.mask, lr)
+                bank.weight.copy_(new if flag is None else torch.where(flag, new, bank.weight))
         if not all(bool(torch.isfinite(stack.weight).all()) for stack in sc):
             raise FloatingPointError(f"SeedBatch.explore_sequence (eq. 2 of the superior colliculus): lr={lr:g} "
                                      f"left non-finite weights")
@@ -325,10 +338,11 @@ class SeedBatch:
     @torch.no_grad()
     def learn_sequence_(self, outs: Sequence[StepOutput], generators: Sequence[Optional[torch.Generator]],
                         positions: Sequence[Optional[Tensor]] | None = None) -> list[tuple[Tensor, Tensor, Tensor]]:
-        """:meth:`SpatialLearningModel.learn_sequence_` for every seed, one stream each, as one loop.
+        """:meth:`~torchgf.models.SpatialLearningModel.learn_sequence_` for every seed, one stream
+        each, as one loop.
 
         Args:
-            outs: per seed a :meth:`~SpatialLearningModel.step` output over its stream ``(T, ...)``
+            outs: per seed a :meth:`~torchgf.models.SpatialLearningModel.step` output over its stream ``(T, ...)``
                 (the same T for every seed).
             generators: per seed the generator of its exploratory noise (each advances exactly as
                 in the seed's single-seed call).
