@@ -160,3 +160,40 @@ def test_batched_debug_runs_write_each_seeds_single_seed_metrics_bytes(tmp_path)
     assert not _BATCHED  # every seed's run took its batched results
     cells = [json.loads((tmp_path / f"single{s}" / "metrics.json").read_text())["cells"]["place"] for s in seeds]
     assert len(set(cells)) > 1  # the seeds grew different populations
+
+
+def test_run_batched_refuses_seeds_that_cannot_share_a_batch():
+    """The configs of a batch may differ only in their recorded stream; the seeds must differ."""
+    from dataclasses import replace
+
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_light_dark import run_batched
+
+    cfg = OmegaConf.to_object(_compose("debug=gating_light_dark").experiment)
+    with pytest.raises(ValueError, match="may differ only in record, replay"):
+        run_batched([cfg, replace(cfg, learn_steps=cfg.learn_steps + 1)], [0, 1])
+    with pytest.raises(ValueError, match="must differ"):
+        run_batched([cfg, cfg], [3, 3])
+    with pytest.raises(ValueError, match="one config per seed"):
+        run_batched([cfg], [0, 1])
+
+
+def test_batched_gate_learning_refuses_a_bad_stream():
+    models = [SpatialLearningModel(48, 64) for _ in range(2)]
+    outs = []
+    for s, m in enumerate(models):
+        st = _exploration_stream(m, s)
+        m.explore_sequence(**st)
+        outs.append(m.step(st["features"], st["proximity"], st["brightness"]))
+    batch = SeedBatch(models)
+    with pytest.raises(ValueError, match="one output, generator and position stream per seed"):
+        batch.learn_sequence_(outs[:1], [None])
+    short = outs[1]._replace(inputs=outs[1].inputs[:-1])
+    with pytest.raises(ValueError, match="outs\\[1\\].inputs"):
+        batch.learn_sequence_([outs[0], short], [None, None])
+    before = [m.gating.weight.clone() for m in models]
+    nan = outs[1]._replace(visual_term=torch.full_like(outs[1].visual_term, float("nan")))
+    with pytest.raises(ValueError, match="outs\\[1\\].visual_term"):
+        batch.learn_sequence_([outs[0], nan], [None, None])
+    assert all(torch.equal(b, m.gating.weight) for b, m in zip(before, models))
