@@ -29,6 +29,7 @@ import torch
 from torch import Tensor
 
 from torchgf._checks import check_stream, check_tensor
+from torchgf.functional import place_cells as F
 from torchgf.functional.hebbian import synaptic_weighted_mean
 from torchgf.models.spatial_exploration import EXPLORE_ROWS
 from torchgf.models.spatial_learning import SpatialLearningModel, StepOutput
@@ -240,8 +241,10 @@ class SeedBatch:
                     e = own_next[s][a]
                     vc = m.view_cells(st["features"][a:e])
                     tc = m.tactile_cells(st["proximity"][a:e])
-                    teacher = m.exploration._teacher(st["position"][a:e])
-                    pre = torch.cat([m.place_cells.visual._gather(vc), m.place_cells.tactile._gather(tc)], 1)
+                    # the idiothetic code over the place cells' centres teaches their synapses
+                    teacher = F.idiothetic_place_rate(st["position"][a:e], m.place_cells.active_centres,
+                                                      m.path_integration.sigma)
+                    pre = torch.cat([m.place_cells.visual.gather(vc), m.place_cells.tactile.gather(tc)], 1)
                     cached[s] = (a, vc, tc, pre, torch.cat([teacher, teacher], 1))
             place.refresh()
             self._learn_place(place, cached, a, b, lr_place)
@@ -395,7 +398,10 @@ class SeedBatch:
             fallback[s, 0] = mo[:, :3].mean(0)
         pi = m0.quality == "path_integration"
         if pi:
-            target = torch.stack([m._idiothetic_position(p.to(dev), dtype) for m, p in zip(models, positions)])
+            # the idiothetic code's population vector at the odometry: what the allothetic code is rated against
+            target = torch.stack([F.population_vector(m.path_integration(p.to(dev)), m.path_integration.active_centres,
+                                                      threshold=m.code_threshold).to(dtype)
+                                  for m, p in zip(models, positions)])
         else:
             consts = [m.reward.constants for m in models]
 
