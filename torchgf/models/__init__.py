@@ -4,7 +4,8 @@ learning verbs (``learn_``, ``learn_sequence_``, ``learn_from_``; :mod:`torchgf.
 from torchgf.models.body_schema import BodySchema, PeripersonalReading
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.models.peripersonal_readout import ReadoutSettings
+from torchgf.models.seed_batch import SeedBatch
 from torchgf.models.spatial_learning import TACTILE_CODINGS, SpatialLearningModel, StepOutput
 
-__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "ReadoutSettings", "SpatialLearningModel", "StepOutput",
-           "TACTILE_CODINGS"]
+__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "ReadoutSettings", "SeedBatch", "SpatialLearningModel",
+           "StepOutput", "TACTILE_CODINGS"]
