@@ -126,6 +126,7 @@ def test_the_cache_key_follows_what_he_learns_from_and_not_the_readout():
     assert changed("vision", subpixel="none") != base and changed("vision", smoothing_sigma=1.5) != base
     assert changed("model", lr=0.05) != base and changed("model", teaching_sigma_px=3.0) != base
     assert changed("learning", n_events=10) != base and changed("world", skin_noise_std=0.01) != base
+    assert changed("learning", teaching="contact_point") != base
     readout = dataclasses.replace(cfg.model.readout(), mask_sigma_px=8.0, winner_subpixel="none", orientation_floor=0.02)
     assert changed("model", readout=readout) == base
     assert set(_READOUT_KEYS) <= {f.name for f in dataclasses.fields(cfg.model)}  # no stale name

@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from torchgf.experiments.jaco_setup import make_locator, make_model
 from torchgf.experiments.metrics import iou
+from torchgf.experiments.teaching_signal import check_teaching, contact_points
 from torchgf.experiments.touch_stream import Stream, record_stream
 from torchgf.models.body_schema import BodySchema
 from torchgf.nn import GainField, GoSignalSGD
@@ -102,12 +103,16 @@ def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], d
     n = stream.angle_deg.shape[0]
     felt = stream.skin.amax(1) > gated.touch_threshold
     touched_seen = stream.seen & felt
+    teaching = check_teaching(getattr(settings, "teaching", "target_centre"))
+    taxel_phi = world.skin.taxel_phi.to(device) if teaching == "contact_point" else None
     for start in tqdm(range(0, n, settings.batch_size), desc="learning HE", leave=False, disable=None):
         sl = slice(start, min(n, start + settings.batch_size))
         angle, skin, px = stream.angle_deg[sl].to(device), stream.skin[sl].to(device), stream.target_px[sl].to(device)
         go = touched_seen[sl].to(device).float()
         # one teaching field for every learner: the comparisons are built from the gated model's
         # config (the same H x W and teaching_sigma_px), so each would compute this same field
+        if teaching == "contact_point":  # estimated from the gated model's schema before this step
+            px = contact_points(gated, angle, px, stream.target_area[sl].to(device), skin, taxel_phi)
         target_field = gated.teaching_field(torch.nan_to_num(px))
         for name, learner in learners.items():
             if isinstance(learner, UngatedLearner):

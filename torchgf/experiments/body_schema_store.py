@@ -51,6 +51,8 @@ def learning_key(cfg, seed: int) -> str:
     vision = getattr(cfg, "vision", None)  # the locator finds the touched target HE learns to predict
     record = {"world": _plain(cfg.world), "model": model, "seed": int(seed), "torchgf": __version__,
               "learning": {k: learning[k] for k in _LEARNING_KEYS}, "vision": None if vision is None else _plain(vision)}
+    if learning.get("teaching", "target_centre") != "target_centre":  # the paper's signal keeps its earlier keys
+        record["learning"]["teaching"] = learning["teaching"]
     return cache_key(KIND, record)
 
 
@@ -220,6 +222,9 @@ def check_config(cfg, run_dir: Path | None = None, *, learning_only: bool = Fals
             raise ValueError(f"{prefix}{name} must be a non-empty list of finite numbers, got {values!r}")
     if min(learning.ungated_lrs) <= 0:
         raise ValueError(f"{prefix}ungated_lrs must be learning rates > 0, got {list(learning.ungated_lrs)!r}")
+    from torchgf.experiments.teaching_signal import check_teaching
+
+    check_teaching(getattr(learning, "teaching", "target_centre"))
     check_cache_dir(cfg.cache_dir, "experiment.cache_dir")
     given = None if learning_only else check_input_file(getattr(cfg, "body_schema", None), "experiment.body_schema", run_dir)
     world = built("experiment.world", jaco_setup.make_world, cfg.world, 0)

@@ -39,6 +39,8 @@ class LearningSettings:
     # a ball touching there is seen inside the sleeve's silhouette (at 45 degrees, on its edge)
     touch_threshold: Optional[float] = None  # None: the skin's, from its noise (Skin.touch_threshold)
     false_touch_rate: float = 0.01  # the rate of no-contact readings read as a touch that sets it
+    teaching: str = "target_centre"  # where HE is taught a touch was seen: the paper's target_centre, or
+    # contact_point (torchgf.experiments.teaching_signal)
     eval_every: int = 200  # events between two measurements of the body schema's IoU
     eval_angles_deg: list = field(default_factory=lambda: list(EVAL_ANGLES_DEG))
     compare_ungated: bool = True  # also learn without the touch gate from the same stream

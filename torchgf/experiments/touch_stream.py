@@ -37,13 +37,15 @@ def front_offset(world) -> float:
 class Stream(NamedTuple):
     """The learning stream, one row per event: ``angle_deg`` (proprioception), ``skin`` ``(N, T)``,
     ``target_px`` ``(N, 2)`` (vision; NaN where not seen), ``seen`` ``(N,)``, ``touched`` ``(N,)``
-    (the taxel touched, -1 for none)."""
+    (the taxel touched, -1 for none), ``target_area`` ``(N,)`` (the target's blob, px; 0 where not
+    seen)."""
 
     angle_deg: Tensor
     skin: Tensor
     target_px: Tensor
     seen: Tensor
     touched: Tensor
+    target_area: Tensor
 
 
 def record_stream(world, settings: LearningSettings, generator: torch.Generator, locate=locate_target) -> Stream:
@@ -53,7 +55,7 @@ def record_stream(world, settings: LearningSettings, generator: torch.Generator,
     touchable = touchable_taxels(world, settings.touch_max_phi_deg)
     height, width = world.image_size
     offset = front_offset(world)
-    angles, skins, coords, seen, touched = [], [], [], [], []
+    angles, skins, coords, seen, touched, areas = [], [], [], [], [], []
     for _ in tqdm(range(n), desc="learning stream: touch events", leave=False, disable=None):
         angle = float(torch.rand((), generator=generator, dtype=torch.float64)) * 100.0
         world.set_arm_angle(angle)
@@ -71,8 +73,9 @@ def record_stream(world, settings: LearningSettings, generator: torch.Generator,
         coords.append(where.coords[0].to(torch.float32))
         seen.append(bool(where.found[0]))
         touched.append(taxel)
+        areas.append(float(where.area[0]))
     world.hide_target()
     return Stream(torch.tensor(angles, dtype=torch.float32), torch.stack(skins).float(), torch.stack(coords),
-                  torch.tensor(seen), torch.tensor(touched))
+                  torch.tensor(seen), torch.tensor(touched), torch.tensor(areas, dtype=torch.float32))
 
 

@@ -168,6 +168,29 @@ class BodySchema(nn.Module):
         angle = self._angles(angle_deg)
         return self.arm_field(angle, torch.ones(angle.shape[0], self.n_taxels, dtype=angle.dtype, device=angle.device))
 
+    def body_schema_at(self, angle_deg: Tensor | float, pixels: Tensor) -> Tensor:
+        """:meth:`body_schema` at a few pixels only: ``pixels`` ``(B, P)`` flat indices
+        (``row * W + column``), one row per angle; returns ``(B, P)``. It reads only the weights of
+        the active motor units at those pixels, not the whole field."""
+        angle = self._angles(angle_deg)
+        check_tensor(pixels, "pixels", ndim=2, dims=f"(B={angle.shape[0]}, P)")
+        self._on_device(pixels, "pixels")
+        if pixels.shape[0] != angle.shape[0] or pixels.dtype != torch.long:
+            raise ValueError(f"pixels must be long indices of shape (B={angle.shape[0]}, P), got dtype {pixels.dtype} "
+                             f"and shape {tuple(pixels.shape)}")
+        if pixels.numel() and (int(pixels.min()) < 0 or int(pixels.max()) >= self.height * self.width):
+            raise ValueError(f"pixels must index the {self.height} x {self.width} field, got indices from "
+                             f"{int(pixels.min())} to {int(pixels.max())}")
+        x = self.motor(angle)
+        layer = self.arm_in_eye
+        if layer.mode not in ("full", "sparse"):
+            return self.body_schema(angle).flatten(1).gather(1, pixels)
+        active = int((x != 0).sum(1).max()) if x.numel() else 0
+        values, units = x.topk(max(active, 1), dim=1)  # (B, K): the motor code is truncated, most units are 0
+        # weight_ijk (in1, in2, out) at (unit, every taxel, pixel): (B, K, P, in2), summed over the taxels
+        w = layer.weight_ijk[units[:, :, None], :, pixels[:, None, :]].sum(-1)
+        return torch.einsum("bk,bkp->bp", values, w)
+
     def denoise(self, field: Tensor) -> Tensor:
         """Fig. 7: the larger mean filter and threshold, then the smaller; a binary ``(B, H, W)``
         (:meth:`PeripersonalReadout.denoise`)."""
