@@ -23,6 +23,8 @@ import math
 
 import torch
 
+from torchgf.artifacts import load_artifact
+from torchgf.experiments import body_schema_store as store
 from torchgf.experiments import jaco_setup
 from torchgf.experiments import target_reading
 from torchgf.experiments.exp3_target_moves import Config, path_points
@@ -78,10 +80,9 @@ def main() -> None:
         seed, path = item.split("=", 1)
         with jaco_setup.make_world(cfg.world, int(seed)) as world:
             model = jaco_setup.make_model(cfg.model, world, cfg.learning, torch.device("cpu"))
-            state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
-            missing, unexpected = model.load_state_dict(state, strict=False)
-            if unexpected or set(missing) - {"motor._extra_state"}:  # files from before the motor code kept its settings
-                raise ValueError(f"{path}: not a body schema of this model (missing {missing}, unexpected {unexpected})")
+            # the stored HE is a sparse artifact: checked and expanded into this model's dense layer
+            state, _ = load_artifact(path, kind=store.KIND, name=item, map_location="cpu")
+            store.apply_body_schema(state, model, repr(path))
             default_mask, default_winner = model.readout.mask, model.readout.winner
             world.set_arm_angle(cfg.arm_angle_deg)
             world.hide_target()

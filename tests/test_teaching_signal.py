@@ -104,3 +104,22 @@ def test_with_a_true_schema_the_contact_estimate_lands_nearer_the_touched_taxel_
             contact_err.append(float((got[0] - truth).norm()))
     centre, contact = torch.tensor(centre_err).median(), torch.tensor(contact_err).median()
     assert contact < 0.5 * centre, (contact, centre)
+
+
+class DiagonalBandSchema(BodySchema):
+    """A stand-in body schema: 1 within 5 px of the line x = y, at every angle."""
+
+    def body_schema_at(self, angle_deg, pixels):
+        x, y = (pixels % self.width).double(), (pixels // self.width).double()
+        return ((x - y).abs() / math.sqrt(2) <= 5).to(torch.float32)
+
+
+def test_the_contact_point_moves_across_a_diagonal_arm():
+    """A ball beside a diagonal arm, felt at 90 degrees: the contact is one apparent radius from
+    its centre, perpendicular to the arm's axis (the schema's minor axis in the window)."""
+    model = DiagonalBandSchema(2, 160, 160, teaching_sigma_px=2.0)
+    normal = torch.tensor([1.0, -1.0]) / math.sqrt(2)  # from the arm's axis toward the ball
+    centre = torch.tensor([[80.0, 80.0]]) + 6.5 * normal
+    got = contact_points(model, torch.tensor([30.0]), centre, torch.tensor([4 * math.pi]), torch.tensor([[1.0, 0.0]]),
+                         torch.tensor([math.pi / 2, 0.0]))
+    torch.testing.assert_close(got[0], centre[0] - 2.0 * normal, atol=1e-4, rtol=0)

@@ -94,6 +94,11 @@ class PlanarWorld:
     def tool_axis_px(self):
         return self.joints[-1].clone(), self.joints[-1] + self.tool_length * self.directions[-1]
 
+    def tool_silhouette(self):
+        """The stick drawn as the pixels within 1 px of its axis."""
+        grip, tip = self.tool_axis_px()
+        return capsule(grip, tip, 1.0) > math.exp(-0.5)
+
     def tool_touch_event(self, generator):
         grip, tip = self.tool_axis_px()
         along = float(torch.rand((), generator=generator))
@@ -145,6 +150,82 @@ def test_the_separate_tool_map_extends_the_field_to_the_tip_and_leaves_the_bare_
     assert all(torch.equal(a, b) for a, b in zip(before, model.parameters()))  # the caller's model untouched
     assert [c["touches"] for c in m["tool_curve"]] == [0, 30, 60]
     assert [c["touches"] for c in m["bare_curve"]] == [0, 8]
+
+
+def test_extent_on_axis_is_the_spread_of_the_fields_pixels_along_the_axis():
+    mask = torch.zeros(1, H, W, dtype=torch.bool)
+    mask[0, 5, 10:30] = True  # a bar of 20 pixels along x: its centres span 19 px
+    grip, tip = torch.tensor([[10.0, 5.0]]), torch.tensor([[30.0, 5.0]])
+    assert float(U.extent_on_axis(mask, grip, tip)) == pytest.approx(19.0)
+    mask[0, 5:25, 10] = True  # a bar across the axis adds nothing along it
+    assert float(U.extent_on_axis(mask, grip, tip)) == pytest.approx(19.0)
+    assert math.isnan(float(U.extent_on_axis(torch.zeros(1, H, W, dtype=torch.bool), grip, tip)))
+
+
+def test_reached_and_stayed_counts_only_a_reach_that_every_later_checkpoint_keeps():
+    def curve(fars):
+        return {"tool_curve": [{"touches": 20 * k, "pps_far_over_length": [f], "pps_extent_over_length": [f],
+                                "schema_far_over_length": [f]} for k, f in enumerate(fars)],
+                "bare_curve": [{"touches": 0, "iou_with_pre_tool": [1.0], "pps_far_over_length": [0.4]}],
+                "stick_to_peak_ratio": [0.1]}
+
+    transient = U.variant_metrics(curve([0.4, 0.95, 0.7, 0.92, 0.93]), 0.9)
+    assert transient["tool_touches_to_reach"] == 20 and transient["tool_touches_to_reach_and_stay"] == 60
+    assert U.variant_metrics(curve([0.4, 0.95, 0.7]), 0.9)["tool_touches_to_reach_and_stay"] is None
+
+
+def test_a_pixel_tool_map_learns_a_field_along_the_stick_where_separable_outputs_learn_its_box(world_and_model):
+    """At one pose with the stick diagonal, every tool touch reads the same joint code: a map
+    learns the mean of the teaching fields along the stick. Pixel outputs hold that line; the
+    separable outputs hold their row and column marginals' outer product, the stick's bounding box."""
+    _, model = world_and_model
+    pose = torch.tensor([-20.0, 40.0, 30.0])  # the hand, and the stick along it, at 50 degrees to the x axis
+    world = HeldStill(pose)
+    shapes = {}
+    for outputs in U.TOOL_OUTPUTS:
+        r = U.run_variant(world, model, "separate", pose[None], length_m=0.3, n_tool_touches=80, n_bare_touches=4,
+                          eval_every=40, batch_size=4, level=0.5, seed=1, see=SEE, tool_outputs=outputs)
+        shapes[outputs] = U.variant_metrics(r, 0.9)
+    pixels, separable = shapes["pixels"], shapes["separable"]
+    grip, tip = world.tool_axis_px() if world.attach_tool(0.3) is None else None
+    world.detach_tool()
+    assert abs(float((tip - grip)[0])) > 5 and abs(float((tip - grip)[1])) > 5  # a diagonal stick
+    # along the stick, not its bounding box's diagonal; the denoising trims the line's ends, where
+    # the mean of the teaching fields falls to half
+    assert 0.6 <= pixels["tool_field_extent_over_length_holding"] <= 1.3
+    assert pixels["tool_field_iou_with_stick_holding"] > 0.35
+    assert pixels["tool_field_iou_with_stick_holding"] > separable["tool_field_iou_with_stick_holding"] + 0.1
+    assert pixels["iou_with_pre_tool_at_removal"] == 1.0
+
+
+@pytest.mark.parametrize("step", ["running_mean", "fixed"])
+def test_the_pixel_tool_maps_running_mean_step_learns_the_mean_of_what_it_saw(world_and_model, step):
+    """At one pose, touches seen at random points: the running-mean step's field is exactly the
+    mean of their teaching fields; the fixed step's leans to the last ones."""
+    _, model = world_and_model
+    tool = U.PixelToolMap(model, step=step)
+    g = torch.Generator().manual_seed(5)
+    px = torch.rand(12, 2, generator=g) * torch.tensor([W - 1.0, H - 1.0])
+    angles = torch.tensor([[-20.0, 40.0, 30.0]]).expand(12, 3)
+    touch = torch.zeros(12, TAXELS["hand"])
+    touch[:, -1] = 1.0
+    fields = tool.teaching_field(px)
+    for start in (0, 5):  # two batches: the step carries across them
+        sl = slice(start, 12 if start else 5)
+        tool.learn_(angles[sl], touch[sl], fields[sl])
+    learned = tool.body_schema(angles[:1])[0]
+    mean = fields.double().mean(0)
+    if step == "running_mean":
+        torch.testing.assert_close(learned.double(), mean, rtol=1e-4, atol=1e-5)
+    else:
+        assert (learned.double() - mean).abs().max() > 0.05
+    with pytest.raises(ValueError, match="step must be one of"):
+        U.PixelToolMap(model, step="adam")
+
+
+def test_an_unknown_tool_output_is_refused(world_and_model):
+    with pytest.raises(ValueError, match="tool_outputs must be one of"):
+        U.ToolUse(world_and_model[1], "separate", tool_outputs="voxels")
 
 
 def test_the_shared_map_writes_the_tool_into_the_body_schema(world_and_model):

@@ -9,9 +9,11 @@
   so in the image the contact lies ``r sin(phi)`` from the ball's seen centre toward the arm, where
   ``r`` is the blob's apparent radius (what it sees), ``phi`` the felt point's angle from the
   sleeve's camera-facing front (which taxels or EIT cells fired: a fact of the robot's own skin),
-  and "toward the arm" the direction to the centre of mass of the robot's current body schema
-  under the ball's own teaching field. Before the schema holds anything there (the first touches),
-  or without a felt touch, the contact point is the centre.
+  and "toward the arm" across the arm: the sleeve's normals are perpendicular to its axis, so the
+  direction is the minor axis of the robot's current body schema near the ball (the schema's
+  second moment in the window of the ball's teaching field, its 3 sigma square), signed toward
+  the schema's centre of mass under that teaching field. Before the schema holds anything there
+  (the first touches), or without a felt touch, the contact point is the centre.
 
 The true silhouette is never used.
 """
@@ -83,12 +85,19 @@ def contact_points(model: BodySchema, angle_deg: Tensor, target_px: Tensor, targ
     with torch.no_grad():
         schema = model.body_schema_at(angle_deg, flat).clamp_min(0)
     d = pix.to(dtype) - torch.nan_to_num(centre)[:, None, :]
-    w = schema * torch.exp(-0.5 * (d * d).sum(-1) / sigma ** 2) * inside
+    schema = schema * inside
+    w = schema * torch.exp(-0.5 * (d * d).sum(-1) / sigma ** 2)
     mass = w.sum(1)
     towards = (w[..., None] * d).sum(1) / mass.clamp_min(1e-30)[:, None]
-    length = towards.norm(dim=1)
-    ok = seen & (mass > 0) & (length > 0)
-    unit = torch.where(ok[:, None], towards / length.clamp_min(1e-30)[:, None], torch.zeros_like(towards))
+    # the schema's minor axis in the window: across the arm
+    total = schema.sum(1).clamp_min(1e-30)
+    mean = (schema[..., None] * d).sum(1) / total[:, None]
+    spread = d - mean[:, None, :]
+    second = torch.einsum("bp,bpi,bpj->bij", schema, spread, spread) / total[:, None, None]
+    across = torch.linalg.eigh(second).eigenvectors[..., 0]  # the eigenvector of the smaller eigenvalue
+    side = (across * towards).sum(1)
+    ok = seen & (mass > 0) & (side != 0)
+    unit = torch.where(ok[:, None], across * side.sign()[:, None], torch.zeros_like(across))
     return torch.where(seen[:, None], centre + along_normal[:, None] * unit, centre)
 
 

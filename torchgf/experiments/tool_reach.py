@@ -5,10 +5,14 @@ tool, as config choices.
 - ``shared``: the tool's touches, felt at the hand's grip taxel and seen on the stick, teach the
   body schema itself (the paper's first proposal: "'tool' neurons may modify rapidly the third
   circuit").
-- ``separate``: a tool map, a gain field of the hand's taxels over the hand's joints as in the
-  body schema, learns the tool's touches alone (the paper's "other maps ... each one specialized
-  to a particular tool"); with the tool held the arm's field is the union of the body schema and
-  the tool map, each denoised on its own scale, and without it the body schema alone.
+- ``separate``: a tool map over the hand's joints learns the tool's touches alone (the paper's
+  "other maps ... each one specialized to a particular tool"); with the tool held the arm's field
+  is the union of the body schema and the tool map, each denoised on its own scale, and without
+  it the body schema alone. Its outputs (``tool_outputs``) are the body schema's separable ones
+  (``separable``: a copy of the hand part) or the image's pixels (``pixels``,
+  :class:`PixelToolMap`): a touch lands anywhere along the stick, so the field a tool map learns
+  at a pose is the mean of the teaching fields along the stick, a line across the image that
+  separable outputs (row code times column code) can only hold as its bounding box.
 
 The world's interface used here (``torchgf.sim.MultiJointWorld``): ``parts``, ``set_pose``,
 ``random_pose``, ``touch_event``, ``attach_tool``, ``detach_tool``, ``tool_touch_event``,
@@ -21,13 +25,17 @@ import copy
 
 import torch
 import torch.nn.functional as F
-from torch import Tensor
+from torch import Tensor, nn
 
 from torchgf.experiments.metrics import iou
-from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
+from torchgf._checks import check_finite, check_step_finite, check_tensor
+from torchgf.models.multi_joint_body_schema import MultiJointBodySchema, product_code
+from torchgf.nn.learning import go_signal_delta
 from torchgf.vision.color import locate_target_in_window
 
 TOOL_MAPS = ("shared", "separate")
+#: The outputs of the ``separate`` tool map: the body schema's separable ones, or the image's pixels.
+TOOL_OUTPUTS = ("separable", "pixels")
 
 
 def extent_along_axis(field: Tensor, grip_px: Tensor, tip_px: Tensor, level: float = 0.5,
@@ -83,10 +91,108 @@ def stick_to_peak_ratio(field: Tensor, grip_px: Tensor, tip_px: Tensor, start: f
     return v.mean(1) / field.flatten(1).amax(1).clamp_min(torch.finfo(field.dtype).tiny)
 
 
-def tool_map_for(model: MultiJointBodySchema, hand: str = "hand") -> MultiJointBodySchema:
-    """A new, empty tool map shaped as ``model``'s hand part: the hand's taxels over the hand's
-    joints, with the model's codes and readout."""
-    return model.part_copy([hand])
+class PixelToolMap(nn.Module):
+    """A tool map with one output per pixel: the hand part's product code of the hand's joints
+    (the body schema's, copied) times the hand's touch, to an ``H x W`` field, learned by the
+    go-signal delta rule on the whole field (no separable marginals), in place, one touch at a time.
+
+    A tool touch drives the hand's grip taxel and no other, so the map has one input channel:
+    the strongest of the hand's taxels. Its weight is ``(n_code, H * W)``, zero at the start.
+
+    ``step``: ``"running_mean"`` (the default) steps a touch by ``1 / (1 + n)``, ``n`` the earlier
+    touches its code overlaps (``visits``, each touch's code values summed per unit): a tool touch
+    is seen anywhere along the stick, so the field to learn at a pose is the mean of those
+    sightings, which this step gives exactly at a pose touched again and again, where a fixed
+    step tracks the last few touches (``"fixed"``: the body schema's ``lr``, the separable map's).
+
+    Args:
+        model: the learned body schema (its hand part's codes, its teaching field and readout).
+        hand: the part that holds the tool.
+        step: ``"running_mean"`` or ``"fixed"``.
+    """
+
+    STEPS = ("running_mean", "fixed")
+
+    def __init__(self, model: MultiJointBodySchema, hand: str = "hand", step: str = "running_mean") -> None:
+        super().__init__()
+        if step not in self.STEPS:
+            raise ValueError(f"step must be one of {self.STEPS}, got {step!r}")
+        part = model.fields[hand]
+        self.codes = copy.deepcopy(part.codes)
+        self.joints, self.keep, self.n_code = part.joints, part.keep, part.n_code
+        self.height, self.width, self.n_joints = model.height, model.width, model.n_joints
+        self.lr, self.touch_threshold, self.step = model.lr, model.touch_threshold, step
+        self.teaching_field_of = copy.deepcopy(model.teaching_field_of)
+        self.readout = copy.deepcopy(model.readout)
+        dtype, device = part.weight.dtype, part.weight.device
+        self.weight = nn.Parameter(torch.zeros(self.n_code, self.height * self.width, dtype=dtype, device=device),
+                                   requires_grad=False)
+        self.register_buffer("visits", torch.zeros(self.n_code, dtype=dtype, device=device))
+
+    def code(self, angles: Tensor) -> tuple[Tensor, Tensor]:
+        return product_code([c(angles[:, j]) for c, j in zip(self.codes, self.joints)], self.keep)
+
+    def teaching_field(self, target_px: Tensor) -> Tensor:
+        return self.teaching_field_of(target_px.to(self.weight.dtype))
+
+    def _read(self, index: Tensor, value: Tensor) -> Tensor:
+        return F.embedding_bag(index, self.weight, mode="sum", per_sample_weights=value)
+
+    @torch.no_grad()
+    def body_schema(self, angles_deg: Tensor) -> Tensor:
+        """The tool's field ``(B, H, W)`` at the joint angles ``(B, J)``, its grip taxel active."""
+        check_tensor(angles_deg, "angles_deg", ndim=2, last=self.n_joints, dims=f"(B, J={self.n_joints})")
+        return self._read(*self.code(angles_deg.to(self.weight.dtype))).view(-1, self.height, self.width)
+
+    def denoise(self, field: Tensor) -> Tensor:
+        return self.readout.denoise(field)
+
+    @torch.no_grad()
+    def learn_(self, angles_deg: Tensor, touch: Tensor, target_field: Tensor) -> Tensor:
+        """Go-signal delta-rule steps toward ``target_field`` ``(B, H, W)`` for the hand's touch
+        ``(B, T_hand)`` (go: a taxel above the touch threshold), one sample after the other;
+        returns the go-weighted error before each sample's step, summed. A step that would leave a
+        non-finite weight is refused before any weight moves."""
+        check_tensor(angles_deg, "angles_deg", ndim=2, last=self.n_joints, dims=f"(B, J={self.n_joints})")
+        check_finite(touch, "touch")
+        check_finite(target_field, "target_field")
+        drive = touch.to(self.weight.dtype).amax(1)
+        drive = torch.where(drive > self.touch_threshold, drive, torch.zeros_like(drive))
+        index, value = self.code(angles_deg.to(self.weight.dtype))
+        d = target_field.reshape(target_field.shape[0], -1).to(self.weight.dtype)
+        go = (drive > 0).nonzero().flatten().tolist()
+        rows = index[drive > 0].unique()
+        before, visits = self.weight.index_select(0, rows), self.visits.clone()
+        total = torch.zeros((), dtype=d.dtype, device=d.device)
+        try:
+            for b in go:
+                x = value[b] * drive[b]
+                z = self._read(index[b][None], x[None])
+                loss, delta = go_signal_delta(z, d[b][None], torch.ones(1, dtype=d.dtype, device=d.device), self.lr)
+                # a step of lr moves the field by lr |x|^2 (d - z): 1 / ((1 + n) |x|^2) makes it the running mean
+                n = float((value[b] * self.visits[index[b]]).sum())
+                lr = self.lr if self.step == "fixed" else 1.0 / ((1.0 + n) * float(drive[b]) ** 2)
+                self.weight.index_add_(0, index[b], x[:, None] * delta, alpha=-lr)
+                self.visits.index_add_(0, index[b], value[b])
+                total = total + loss
+            check_step_finite(self.weight.index_select(0, rows), "PixelToolMap.learn_ (the go-signal delta rule)", self.lr)
+        except FloatingPointError:
+            self.weight.index_copy_(0, rows, before)
+            self.visits.copy_(visits)
+            raise
+        return total
+
+    def extra_repr(self) -> str:
+        return f"n_code={self.n_code}, field={self.height}x{self.width}, step={self.step!r}"
+
+
+def tool_map_for(model: MultiJointBodySchema, hand: str = "hand", outputs: str = "separable", step: str = "running_mean"):
+    """A new, empty tool map over ``model``'s hand part, with the model's codes and readout:
+    ``separable`` outputs (the hand part's shape: the hand's taxels, row and column codes, the body
+    schema's fixed step) or ``pixels`` (:class:`PixelToolMap` with its ``step``)."""
+    if outputs not in TOOL_OUTPUTS:
+        raise ValueError(f"tool_outputs must be one of {TOOL_OUTPUTS}, got {outputs!r}")
+    return model.part_copy([hand]) if outputs == "separable" else PixelToolMap(model, hand, step)
 
 
 class ToolUse:
@@ -98,15 +204,18 @@ class ToolUse:
         hand: the skin part that holds the tool.
         per_part: denoise each skin part on its own scale
             (:meth:`MultiJointBodySchema.denoise_by_part`) instead of the whole body schema at once.
+        tool_outputs: the ``separate`` tool map's outputs, one of :data:`TOOL_OUTPUTS`.
+        tool_step: the pixel tool map's step (:class:`PixelToolMap`).
     """
 
-    def __init__(self, model: MultiJointBodySchema, variant: str, hand: str = "hand", per_part: bool = False) -> None:
+    def __init__(self, model: MultiJointBodySchema, variant: str, hand: str = "hand", per_part: bool = False,
+                 tool_outputs: str = "separable", tool_step: str = "running_mean") -> None:
         if variant not in TOOL_MAPS:
             raise ValueError(f"tool_map must be one of {TOOL_MAPS}, got {variant!r}")
         if hand not in model.fields:
             raise ValueError(f"hand={hand!r} is not a part of the model ({list(model.fields)})")
         self.model, self.variant, self.hand, self.per_part = model, variant, hand, bool(per_part)
-        self.tool = tool_map_for(model, hand) if variant == "separate" else None
+        self.tool = tool_map_for(model, hand, tool_outputs, tool_step) if variant == "separate" else None
 
     def learn_tool_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
         """A batch of tool touches ``(B, J)``, ``(B, T)``, ``(B, 2)``: felt at the grip, seen on the stick."""
@@ -192,17 +301,50 @@ def learn_from(learn, rows: list, batch_size: int, device) -> None:
         learn(angles, touch, px)
 
 
-def tool_axes(world, poses: Tensor, length_m: float) -> tuple[Tensor, Tensor]:
-    """The stick's grip and tip in the image at each pose ``(P, J)``: ``(P, 2)`` px each."""
+def tool_axes(world, poses: Tensor, length_m: float, silhouettes: bool = False):
+    """The stick's grip and tip in the image at each pose ``(P, J)``: ``(P, 2)`` px each; with
+    ``silhouettes``, also the stick's image silhouette ``(P, H, W)`` bool."""
     world.attach_tool(length_m)
-    grips, tips = [], []
+    grips, tips, masks = [], [], []
     for pose in poses:
         world.set_pose(pose)
         grip, tip = world.tool_axis_px()
         grips.append(grip.float())
         tips.append(tip.float())
+        if silhouettes:
+            masks.append(world.tool_silhouette().clone())
     world.detach_tool()
+    if silhouettes:
+        return torch.stack(grips), torch.stack(tips), torch.stack(masks)
     return torch.stack(grips), torch.stack(tips)
+
+
+def extent_on_axis(mask: Tensor, grip_px: Tensor, tip_px: Tensor) -> Tensor:
+    """The length ``(B,)`` px of a binary field ``(B, H, W)`` along a tool's axis: the spread
+    (largest minus smallest) of its pixels' projections on the line through ``grip_px`` and
+    ``tip_px`` ``(B, 2)``; NaN for an empty field. A bounding box of the stick spreads over its
+    whole diagonal extent, a field along the stick over the stick's length."""
+    b, h, w = mask.shape
+    ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij")
+    axis = (tip_px - grip_px).double()
+    unit = axis / axis.norm(dim=1, keepdim=True).clamp_min(1e-12)
+    proj = (xs[None] - grip_px[:, 0, None, None].double()) * unit[:, 0, None, None] + \
+           (ys[None] - grip_px[:, 1, None, None].double()) * unit[:, 1, None, None]
+    on = mask.bool()
+    high = torch.where(on, proj, torch.full_like(proj, -float("inf"))).flatten(1).amax(1)
+    low = torch.where(on, proj, torch.full_like(proj, float("inf"))).flatten(1).amin(1)
+    return torch.where(on.flatten(1).any(1), high - low, torch.full_like(high, float("nan")))
+
+
+def tool_field_shape(study: "ToolUse", angles: Tensor, grip: Tensor, tip: Tensor, stick: Tensor) -> dict:
+    """The denoised field of the separate tool map alone at each pose: its extent along the
+    tool's axis over the stick's image length, and its IoU with the stick's silhouette ``(P, H, W)``
+    (None for the shared variant, which has no field of the tool's own)."""
+    if study.tool is None:
+        return {"tool_field_extent_over_length": None, "tool_field_iou_with_stick": None}
+    field = study.tool.denoise(study.tool.body_schema(angles)).float().cpu() > 0.5
+    extent = extent_on_axis(field, grip, tip) / (tip - grip).norm(dim=1).double()
+    return {"tool_field_extent_over_length": extent.tolist(), "tool_field_iou_with_stick": schema_iou(field, stick.float())}
 
 
 def reach(study: ToolUse, angles: Tensor, holding: bool, grip: Tensor, tip: Tensor, level: float) -> dict:
@@ -227,7 +369,7 @@ def median_over_poses(values: list) -> float | None:
 
 def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor, *, length_m: float, n_tool_touches: int,
                 n_bare_touches: int, eval_every: int, batch_size: int, level: float, seed: int, hand: str = "hand",
-                per_part: bool = False, see=None) -> dict:
+                per_part: bool = False, see=None, tool_outputs: str = "separable", tool_step: str = "running_mean") -> dict:
     """One variant of the study: the arm's field before the tool, along ``n_tool_touches``
     tool touches, and after the tool is put down along ``n_bare_touches`` bare-hand touches.
     ``model`` is copied (the learned body schema stays as it was); ``see`` is the vision of the
@@ -239,9 +381,9 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
     """
     generator = torch.Generator().manual_seed(seed)
     device = next(model.parameters()).device
-    study = ToolUse(copy.deepcopy(model), variant, hand, per_part)
+    study = ToolUse(copy.deepcopy(model), variant, hand, per_part, tool_outputs, tool_step)
     angles = poses.float().to(device)
-    grip, tip = tool_axes(world, poses, length_m)
+    grip, tip, stick = tool_axes(world, poses, length_m, silhouettes=True)
     pre = study.denoised(angles, holding=False)
     fields = {"before": study.model.readout.peripersonal(pre).cpu()}
     tool_curve = [{"touches": 0, **reach(study, angles, False, grip, tip, level)}]
@@ -251,7 +393,8 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
         n = min(eval_every, n_tool_touches - done)
         learn_from(study.learn_tool_touch, touch_events(world, n, generator, tool=True, see=see), batch_size, device)
         done += n
-        tool_curve.append({"touches": done, **reach(study, angles, True, grip, tip, level)})
+        tool_curve.append({"touches": done, **reach(study, angles, True, grip, tip, level),
+                           **tool_field_shape(study, angles, grip, tip, stick)})
     fields["holding"] = study.peripersonal_field(angles, holding=True).cpu()
     ratio = stick_to_peak_ratio(study.tool_field(angles).float().cpu(), grip, tip).tolist()
     world.detach_tool()
@@ -273,14 +416,29 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
 def variant_metrics(result: dict, reach_fraction: float) -> dict:
     """The medians over the poses of one variant's curves, and the tool touches after which the
     peripersonal field first reaches ``reach_fraction`` of the tool's length."""
+    def median(values):
+        return None if values is None else median_over_poses(values)
+
     tool = [{"touches": r["touches"], "pps_far_over_length": median_over_poses(r["pps_far_over_length"]),
+             "pps_far_over_length_min": min(r["pps_far_over_length"]),
              "pps_extent_over_length": median_over_poses(r["pps_extent_over_length"]),
-             "schema_far_over_length": median_over_poses(r["schema_far_over_length"])} for r in result["tool_curve"]]
+             "schema_far_over_length": median_over_poses(r["schema_far_over_length"]),
+             "tool_field_extent_over_length": median(r.get("tool_field_extent_over_length")),
+             "tool_field_iou_with_stick": median(r.get("tool_field_iou_with_stick"))} for r in result["tool_curve"]]
     bare = [{"touches": r["touches"], "iou_with_pre_tool": median_over_poses(r["iou_with_pre_tool"]),
              "iou_with_pre_tool_min": min(r["iou_with_pre_tool"]),
              "pps_far_over_length": median_over_poses(r["pps_far_over_length"])} for r in result["bare_curve"]]
     reached = next((r["touches"] for r in tool if (r["pps_far_over_length"] or 0.0) >= reach_fraction), None)
+    # reached and kept: the first checkpoint from which every later one is at the reach fraction
+    kept = None
+    for r in reversed(tool):
+        if (r["pps_far_over_length"] or 0.0) < reach_fraction:
+            break
+        kept = r["touches"]
     return {"tool_curve": tool, "bare_curve": bare, "tool_touches_to_reach": reached,
+            "tool_touches_to_reach_and_stay": kept,
+            "tool_field_extent_over_length_holding": tool[-1]["tool_field_extent_over_length"],
+            "tool_field_iou_with_stick_holding": tool[-1]["tool_field_iou_with_stick"],
             "pps_far_over_length_before": tool[0]["pps_far_over_length"],
             "pps_far_over_length_holding": tool[-1]["pps_far_over_length"],
             "iou_with_pre_tool_at_removal": bare[0]["iou_with_pre_tool"],

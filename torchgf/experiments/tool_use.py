@@ -46,6 +46,8 @@ class Config:
     cache_dir: Optional[str] = "~/.cache/torchgf/multi_joint_body_schema"  # learned body schemas by config; null: always learn
     tool_length_m: float = 0.2  # L, the stick's length
     tool_maps: list = field(default_factory=lambda: list(U.TOOL_MAPS))  # the variants run, each from the same learned schema
+    tool_outputs: str = "separable"  # the separate tool map's outputs: separable (the hand part's) or pixels (tool_reach.PixelToolMap)
+    tool_step: str = "running_mean"  # the pixel tool map's step: running_mean or fixed (the body schema's lr)
     n_tool_touches: int = 200  # tool touches while the stick is held
     n_bare_touches: int = 400  # bare-hand touches after it is put down
     eval_every: int = 20  # touches between two measurements
@@ -114,6 +116,10 @@ def _check_settings(cfg: Config) -> None:
     unknown = [v for v in cfg.tool_maps if v not in U.TOOL_MAPS]
     if unknown or not cfg.tool_maps:
         raise ValueError(f"experiment.tool_maps must be a non-empty list of {U.TOOL_MAPS}, got {list(cfg.tool_maps)}")
+    if cfg.tool_step not in U.PixelToolMap.STEPS:
+        raise ValueError(f"experiment.tool_step must be one of {U.PixelToolMap.STEPS}, got {cfg.tool_step!r}")
+    if cfg.tool_outputs not in U.TOOL_OUTPUTS:
+        raise ValueError(f"experiment.tool_outputs must be one of {U.TOOL_OUTPUTS}, got {cfg.tool_outputs!r}")
     check_ints(cfg, ("n_events", "n_tool_touches", "n_bare_touches", "eval_every", "n_eval_poses", "batch_size"))
     check_numbers(cfg, ("false_touch_rate", "level", "reach_fraction"), low=0.0, high=1.0, low_open=True)
     check_numbers(cfg, ("tool_length_m",), low=0.0, high=2.0, low_open=True)
@@ -152,7 +158,8 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         schema_iou = U.schema_iou(denoised, torch.stack(truths).float())
         results = {v: U.run_variant(world, model, v, poses, length_m=cfg.tool_length_m, n_tool_touches=cfg.n_tool_touches,
                                     n_bare_touches=cfg.n_bare_touches, eval_every=cfg.eval_every, batch_size=cfg.batch_size,
-                                    level=cfg.level, seed=seed + 2, per_part=cfg.denoise_per_part) for v in cfg.tool_maps}
+                                    level=cfg.level, seed=seed + 2, per_part=cfg.denoise_per_part,
+                                    tool_outputs=cfg.tool_outputs, tool_step=cfg.tool_step) for v in cfg.tool_maps}
     finally:
         world.close()
     metrics_by_variant = {v: U.variant_metrics(r, cfg.reach_fraction) for v, r in results.items()}
@@ -173,7 +180,8 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
 def summary(metrics: dict) -> dict:
     out = {"schema_iou_median": metrics["schema_iou_median"]}
     for v, m in metrics["variants"].items():
-        for k in ("tool_touches_to_reach", "pps_far_over_length_before", "pps_far_over_length_holding",
+        for k in ("tool_touches_to_reach", "tool_touches_to_reach_and_stay", "tool_field_extent_over_length_holding",
+                  "tool_field_iou_with_stick_holding", "pps_far_over_length_before", "pps_far_over_length_holding",
                   "iou_with_pre_tool_at_removal", "iou_with_pre_tool_after_bare_touches", "stick_to_peak_ratio_holding"):
             out[f"{v}.{k}"] = m[k]
     return out
