@@ -1,0 +1,84 @@
+"""What shapes the field a tool map learns (issue 23, item 3): separable outputs or the hand's code.
+
+    python scripts/tool_field_study.py --seed 0 --touches 200 2000 --out tool_field.json
+
+On ``experiment=tool_use``'s learned body schema (from its cache, else learned: the default
+30 000 events), the stick held, a separate tool map learns ``N`` tool touches at random poses for
+each output (``separable``: the body schema's hand part, its fixed step; ``pixels``:
+:class:`~torchgf.experiments.tool_reach.PixelToolMap`, running-mean and fixed steps). Its own
+denoised field is then measured at two sets of poses: 8 of the poses it was touched at, and 8
+held-out poses. At each: the field's extent along the tool's axis over the stick's image length
+(:func:`~torchgf.experiments.tool_reach.extent_on_axis`) and its IoU with the stick's silhouette.
+A field shaped like the tool at the touched poses but not at held-out ones is set by how the
+code generalises between poses, not by the outputs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+import tempfile
+
+import torch
+from hydra_zen import instantiate
+
+from torchgf.atomic_files import atomic_write_json
+from torchgf.experiments import tool_reach as U
+from torchgf.experiments import tool_use
+
+MAPS = {"separable": ("separable", "fixed"), "pixels_running_mean": ("pixels", "running_mean"),
+        "pixels_fixed": ("pixels", "fixed")}
+
+
+def measure(study, world, poses, length_m) -> dict:
+    grip, tip, stick = U.tool_axes(world, poses, length_m, silhouettes=True)
+    shape = U.tool_field_shape(study, poses.float(), grip, tip, stick)
+    return {k: U.median_over_poses(v) for k, v in shape.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--touches", type=int, nargs="+", default=[200])
+    parser.add_argument("--maps", nargs="+", default=list(MAPS), choices=list(MAPS))
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    cfg = tool_use.Config()
+    world = instantiate(cfg.world, seed=args.seed)
+    results = {"seed": args.seed, "maps": {}}
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            model, origin = tool_use.body_schema(cfg, world, args.seed, torch.device("cpu"), Path(tmp))
+        results["body_schema"] = origin
+        held_out = torch.stack([world.random_pose(torch.Generator().manual_seed(args.seed + 1)) for _ in range(1)] +
+                               [world.random_pose(torch.Generator().manual_seed(args.seed + 100 + k)) for k in range(7)])
+        for name in args.maps:
+            outputs, step = MAPS[name]
+            for n in args.touches:
+                started = time.monotonic()
+                study = U.ToolUse(model, "separate", tool_outputs=outputs, tool_step=step)
+                world.attach_tool(cfg.tool_length_m)
+                rows = U.touch_events(world, n, torch.Generator().manual_seed(args.seed + 2), tool=True)
+                world.detach_tool()
+                U.learn_from(study.learn_tool_touch, rows, cfg.batch_size, torch.device("cpu"))
+                touched = torch.stack([r[0] for r in rows[-8:]])  # the last 8 touched poses
+                row = {"touched_poses": measure(study, world, touched, cfg.tool_length_m),
+                       "held_out_poses": measure(study, world, held_out, cfg.tool_length_m),
+                       "seconds": time.monotonic() - started}
+                results["maps"].setdefault(name, {})[str(n)] = row
+                print(f"{name:20s} {n:5d} touches: touched poses extent {row['touched_poses']['tool_field_extent_over_length']}, "
+                      f"IoU {row['touched_poses']['tool_field_iou_with_stick']}; held-out extent "
+                      f"{row['held_out_poses']['tool_field_extent_over_length']}, IoU {row['held_out_poses']['tool_field_iou_with_stick']} "
+                      f"({row['seconds']:.0f} s)", flush=True)
+    finally:
+        world.close()
+    if args.out:
+        atomic_write_json(args.out, results)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
