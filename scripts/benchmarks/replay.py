@@ -16,21 +16,11 @@ Compare ratios from one benchmark run, not absolute times across runs.
 
 from __future__ import annotations
 
+from benchmarks._gating import compose_gating
+
 columns = ["case", "config", "repeats", "wall_s", "min_wall_s", "cpu_s", "speedup", "same_metrics"]
 
 
-def _compose(overrides):
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from torchgf.experiments import register_configs
-    from torchgf.resources import config_dir
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        return compose(config_name="config", overrides=["experiment=gating_light_dark", "threads=1",
-                                                        "experiment.progress=false", *overrides])
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -54,7 +44,7 @@ def run(quick: bool = False) -> list[dict]:
         times: dict[str, list[tuple[float, float]]] = {case: [] for case, _ in cases}
         for r in range(repeats):
             for case, overrides in cases:
-                cfg = _compose([*extra, *overrides])
+                cfg = compose_gating([*extra, *overrides])
                 w0, c0 = time.perf_counter(), time.process_time()
                 run_experiment(cfg, run_dir=tmp / f"{case} {r}")
                 times[case].append((time.perf_counter() - w0, time.process_time() - c0))

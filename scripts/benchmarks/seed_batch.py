@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import os
 
+from benchmarks._gating import compose_gating
+
 columns = ["case", "config", "seeds", "repeats", "model_s", "explore_s", "step_s", "gate_loop_s", "other_s",
            "ratio_to_one_seed", "same_metrics", "load_before", "load_after"]
 
@@ -29,18 +31,6 @@ columns = ["case", "config", "seeds", "repeats", "model_s", "explore_s", "step_s
 SEEDS = 8
 
 
-def _compose(overrides):
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from torchgf.experiments import register_configs
-    from torchgf.resources import config_dir
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        return compose(config_name="config", overrides=["experiment=gating_light_dark", "threads=1",
-                                                        "experiment.progress=false", *overrides])
 
 
 class _Clock:
@@ -81,9 +71,9 @@ def _streams(tmp, extra, n_seeds):
     for seed in range(n_seeds):
         path = tmp / f"seed{seed}.tgfrec"
         if not path.is_file():  # collected from the live world, recorded and cached (not timed)
-            cfg = OmegaConf.to_object(_compose([*extra, f"seed={seed}", f"experiment.record={path}"]).experiment)
+            cfg = OmegaConf.to_object(compose_gating([*extra, f"seed={seed}", f"experiment.record={path}"]).experiment)
             g.sensed_stream(cfg, g.make_model(cfg), seed)
-        cfg = OmegaConf.to_object(_compose([*extra, f"seed={seed}", f"experiment.replay={path}"]).experiment)
+        cfg = OmegaConf.to_object(compose_gating([*extra, f"seed={seed}", f"experiment.replay={path}"]).experiment)
         cfgs.append(cfg)
         streams.append(g.sensed_stream(cfg, g.make_model(cfg), seed))
     return cfgs, streams
