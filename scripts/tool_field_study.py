@@ -11,6 +11,10 @@ held-out poses. At each: the field's extent along the tool's axis over the stick
 (:func:`~torchgf.experiments.tool_reach.extent_on_axis`) and its IoU with the stick's silhouette.
 A field shaped like the tool at the touched poses but not at held-out ones is set by how the
 code generalises between poses, not by the outputs.
+
+Also measured, at 30 random poses: how well directions the robot can read from its learned body
+schema (the hand part's field's axes; the direction from the forearm's centre of mass to the
+hand's) give the stick's direction in the image, the frame a tool code in the hand's frame would use.
 """
 
 from __future__ import annotations
@@ -30,6 +34,47 @@ from torchgf.experiments import tool_use
 
 MAPS = {"separable": ("separable", "fixed"), "pixels_running_mean": ("pixels", "running_mean"),
         "pixels_fixed": ("pixels", "fixed")}
+
+
+def _moments(field: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The centre of mass ``(2,)`` (x, y) px of a field ``(H, W)`` and its axes ``(2, 2)`` (columns:
+    minor, major) from its second moment."""
+    f = field.double().clamp_min(0)
+    ys, xs = torch.meshgrid(torch.arange(f.shape[0], dtype=torch.float64), torch.arange(f.shape[1], dtype=torch.float64),
+                            indexing="ij")
+    m = f.sum()
+    c = torch.stack([(f * xs).sum() / m, (f * ys).sum() / m])
+    dx, dy = xs - c[0], ys - c[1]
+    second = torch.stack([torch.stack([(f * dx * dx).sum(), (f * dx * dy).sum()]),
+                          torch.stack([(f * dx * dy).sum(), (f * dy * dy).sum()])]) / m
+    return c, torch.linalg.eigh(second).eigenvectors
+
+
+def _angle_deg(a: torch.Tensor, b: torch.Tensor, signed: bool = True) -> float:
+    cos = float((a @ b) / (a.norm() * b.norm()))
+    cos = cos if signed else abs(cos)
+    return float(torch.tensor(max(-1.0, min(1.0, cos))).acos().rad2deg())
+
+
+def reference_axes(model, world, poses, length_m) -> dict:
+    """How well directions the robot can read from its learned body schema give the stick's
+    direction in the image, at ``poses``: the hand part's field's major and minor axes (unsigned),
+    and the direction from the forearm part's centre of mass to the hand's; median and p90 of the
+    angle to the true stick direction, degrees."""
+    with torch.no_grad():
+        hand = model.body_schema(poses.float(), "hand")
+        forearm = model.body_schema(poses.float(), "forearm")
+    grip, tip = U.tool_axes(world, poses, length_m)
+    out = {"hand_major_axis": [], "hand_minor_axis": [], "forearm_to_hand": []}
+    for k in range(poses.shape[0]):
+        stick = (tip[k] - grip[k]).double()
+        c_hand, axes = _moments(hand[k])
+        c_forearm, _ = _moments(forearm[k])
+        out["hand_major_axis"].append(_angle_deg(axes[:, 1], stick, signed=False))
+        out["hand_minor_axis"].append(_angle_deg(axes[:, 0], stick, signed=False))
+        out["forearm_to_hand"].append(_angle_deg(c_hand - c_forearm, stick))
+    return {k: {"median_deg": float(torch.tensor(v).median()), "p90_deg": float(torch.tensor(v).quantile(0.9))}
+            for k, v in out.items()}
 
 
 def measure(study, world, poses, length_m) -> dict:
@@ -53,6 +98,10 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             model, origin = tool_use.body_schema(cfg, world, args.seed, torch.device("cpu"), Path(tmp))
         results["body_schema"] = origin
+        many = torch.stack([world.random_pose(torch.Generator().manual_seed(args.seed + 1000 + k)) for k in range(30)])
+        results["reference_axes"] = reference_axes(model, world, many, cfg.tool_length_m)
+        print("the stick's image direction against directions read from the body schema (30 poses):",
+              json.dumps(results["reference_axes"]), flush=True)
         held_out = torch.stack([world.random_pose(torch.Generator().manual_seed(args.seed + 1)) for _ in range(1)] +
                                [world.random_pose(torch.Generator().manual_seed(args.seed + 100 + k)) for k in range(7)])
         for name in args.maps:
