@@ -33,7 +33,7 @@ from torchgf.experiments import tool_reach as U
 from torchgf.experiments import tool_use
 
 MAPS = {"separable": ("separable", "fixed"), "pixels_running_mean": ("pixels", "running_mean"),
-        "pixels_fixed": ("pixels", "fixed")}
+        "pixels_fixed": ("pixels", "fixed"), "hand_frame": ("hand_frame", "running_mean")}
 
 
 def _moments(field: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

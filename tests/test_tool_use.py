@@ -182,7 +182,7 @@ def test_a_pixel_tool_map_learns_a_field_along_the_stick_where_separable_outputs
     pose = torch.tensor([-20.0, 40.0, 30.0])  # the hand, and the stick along it, at 50 degrees to the x axis
     world = HeldStill(pose)
     shapes = {}
-    for outputs in U.TOOL_OUTPUTS:
+    for outputs in ("separable", "pixels"):
         r = U.run_variant(world, model, "separate", pose[None], length_m=0.3, n_tool_touches=80, n_bare_touches=4,
                           eval_every=40, batch_size=4, level=0.5, seed=1, see=SEE, tool_outputs=outputs)
         shapes[outputs] = U.variant_metrics(r, 0.9)
@@ -282,3 +282,58 @@ def test_tool_use_debug_end_to_end(tmp_path):
     assert all(c["pps_far_over_length"] >= separate["pps_far_over_length_before"] for c in separate["tool_curve"])
     for fig in ("tool_fields", "tool_reach_curves"):
         assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
+
+
+class TrueFrameSchema(MultiJointBodySchema):
+    """The synthetic arm's body schema as it would be learned perfectly for the frame's purpose:
+    each part's field a Gaussian blob at its link's true midpoint (PlanarWorld's geometry)."""
+
+    def body_schema(self, angles_deg, parts=None):
+        world = PlanarWorld()
+        link = {"upper_arm": 0, "forearm": 1, "hand": 2}
+        names = self._parts(parts)
+        fields = []
+        for pose in angles_deg:
+            world.set_pose(pose.double())
+            f = torch.zeros(H, W, dtype=torch.float64)
+            for name in names:
+                k = link[name]
+                f = f + capsule((world.joints[k] + world.joints[k + 1]) / 2, (world.joints[k] + world.joints[k + 1]) / 2 + 1e-6, 2.0)
+            fields.append(f.float())
+        return torch.stack(fields)
+
+
+def test_a_hand_frame_tool_map_holds_the_stick_at_poses_it_was_never_touched_at(world_and_model):
+    """Tool touches at random poses, the field read at held-out ones: in the hand's frame the stick
+    is where it always is, so the field lies along it; the separable map, whose code generalises
+    between poses, does not."""
+    _, learned = world_and_model
+    model = TrueFrameSchema({n: (f.n_taxels, f.joints) for n, f in learned.fields.items()}, H, W,
+                            joint_ranges_deg=PlanarWorld.joint_ranges_deg, units_by_depth=(12, 6, 4),
+                            teaching_sigma_px=1.5, readout=ReadoutSettings(mask_sigma_px=3.0, large_filter=3))
+    for name, part in learned.fields.items():
+        model.fields[name].weight.copy_(part.weight)  # the separable map's start: the learned schema
+    world = PlanarWorld()
+    frame = U.HandFrameToolMap(model)
+    origin, axis = frame.frames(torch.tensor([[0.0, 45.0, 0.0]]))
+    world.set_pose(torch.tensor([0.0, 45.0, 0.0]))
+    torch.testing.assert_close(origin[0].double(), (world.joints[2] + world.joints[3]) / 2, atol=1e-3, rtol=0)
+    g = torch.Generator().manual_seed(7)
+    poses = torch.stack([world.random_pose(g) for _ in range(4)])
+    shapes = {}
+    for outputs in ("separable", "hand_frame"):
+        r = U.run_variant(world, model, "separate", poses, length_m=0.16, n_tool_touches=160, n_bare_touches=4,
+                          eval_every=80, batch_size=8, level=0.5, seed=1, see=SEE, tool_outputs=outputs)
+        shapes[outputs] = U.variant_metrics(r, 0.9)
+    frame_map, separable = shapes["hand_frame"], shapes["separable"]
+    assert 0.6 <= frame_map["tool_field_extent_over_length_holding"] <= 1.4
+    assert frame_map["tool_field_iou_with_stick_holding"] > separable["tool_field_iou_with_stick_holding"] + 0.15
+    assert frame_map["iou_with_pre_tool_at_removal"] == 1.0
+
+
+def test_a_hand_frame_tool_map_needs_the_part_before_the_hand(world_and_model):
+    _, model = world_and_model
+    one = MultiJointBodySchema({"hand": (2, (0, 1, 2))}, H, W, joint_ranges_deg=PlanarWorld.joint_ranges_deg,
+                               units_by_depth=(12, 6, 4))
+    with pytest.raises(ValueError, match="needs a part over the joints"):
+        U.HandFrameToolMap(one)
