@@ -41,6 +41,15 @@
     (:mod:`torchgf.experiments.gating_ceilings`), with path integration and the centre guess.
     Writes ``DIR/ceilings.json`` and ``DIR/ceilings.md`` (the median errors, a Markdown table).
 
+``python scripts/gating_study.py light-sweep --out DIR [--seed 0] [--lights 1 0.5 0.2 0.1 0.05] [--sensors fixed agc:8 agc:inf]``
+    vision against light, per camera sensor setting (``fixed``: the configured fixed gain;
+    ``agc:CAP``: ``experiment.world.camera_sensor.max_auto_gain=CAP``, ``inf`` uncapped): for each
+    setting, one exploration in full light (live world) and the grid of test poses of ``ceilings``
+    (``--grid-step``, ``--headings``) rendered once, its irradiance read by that sensor at every
+    light level (:func:`torchgf.experiments.gating_ceilings.light_sweep`). Writes
+    ``DIR/light_sweep.json`` and ``DIR/light_sweep.md`` (median vision errors over the whole arena,
+    the centre guess, the pixel SNR and the mean image per level, and each setting's wall time).
+
 Every run is a normal ``torchgf experiment=gating_light_dark`` run (its folder under ``DIR`` has
 ``metrics.json`` and the figures); ``--debug`` uses the debug config (a few minutes in all);
 further ``--override key=value`` pairs go to every run.
@@ -400,10 +409,74 @@ def ceilings(args) -> None:
     print(json.dumps({"cells": result["cells"], "view_distance": result["view_distance"]}, indent=1))
 
 
+#: The vision stages the light sweep tabulates: the model's vision-only read-out and its ceilings.
+SWEEP_STAGES = ("place_visual_pv", "gabor", "raw_image", "centre_guess")
+
+
+def sensor_overrides(setting: str) -> list[str]:
+    """The config overrides of a light-sweep sensor setting: ``fixed`` (none: the configured
+    camera) or ``agc:CAP`` (an automatic gain capped at ``CAP`` >= 1, ``inf`` uncapped)."""
+    if setting == "fixed":
+        return []
+    kind, _, cap = setting.partition(":")
+    try:
+        value = float(cap)
+    except ValueError:
+        value = float("nan")
+    if kind != "agc" or not value >= 1.0:
+        raise SystemExit(f"--sensors: each setting is 'fixed' or 'agc:CAP' with CAP >= 1 or inf, got {setting!r}")
+    return [f"experiment.world.camera_sensor.max_auto_gain={'inf' if math.isinf(value) else value}"]
+
+
+def light_sweep_table(results: dict) -> str:
+    """``results[setting]`` (:func:`~torchgf.experiments.gating_ceilings.light_sweep` plus
+    ``wall_s``) as a Markdown table: the median errors (m, whole arena) of :data:`SWEEP_STAGES`,
+    the pixel SNR and the mean image, one column per light level."""
+    first = next(iter(results.values()))
+    levels = [f"{light:g}" for light in first["lights"]]
+    lines = ["| sensor | row | " + " | ".join(f"{float(x) * 100:g} %" for x in levels) + " |",
+             "|---|---|" + "---|" * len(levels)]
+    for setting, r in results.items():
+        for stage in SWEEP_STAGES:
+            lines.append(f"| {setting} | {stage} | " + " | ".join(
+                f"{r['errors_m'][x]['all'][stage]['median']:.3f}" for x in levels) + " |")
+        lines.append(f"| {setting} | pixel SNR | " + " | ".join(f"{r['sensor'][x]['pixel_snr']:.1f}" for x in levels) + " |")
+        lines.append(f"| {setting} | mean image | " + " | ".join(f"{r['sensor'][x]['image_mean']:.3f}" for x in levels) + " |")
+    lines.append("")
+    lines.append("Wall time per setting (s): " + ", ".join(f"{k} {r['wall_s']:.0f}" for k, r in results.items())
+                 + f"; test poses: {first['n_test_poses']}.")
+    return "\n".join(lines) + "\n"
+
+
+def light_sweep(args) -> None:
+    import time
+
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_ceilings import light_sweep as sweep
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    overrides = {s: sensor_overrides(s) for s in args.sensors}  # every setting checked before the first run
+    results = {}
+    for setting, extra in overrides.items():
+        cfg = OmegaConf.to_object(_compose([*args.base, *extra, f"seed={args.seed}"]).experiment)
+        start = time.perf_counter()
+        r = sweep(cfg, args.seed, args.lights, step=args.grid_step, n_headings=args.headings)
+        r["wall_s"] = time.perf_counter() - start
+        r["overrides"] = [*args.base, *extra]
+        results[setting] = r
+        print(f"{setting}: {r['wall_s']:.0f} s", flush=True)
+        atomic_write_json(out / "light_sweep.json", results)
+    table = light_sweep_table(results)
+    (out / "light_sweep.md").write_text(table)
+    print(table)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="study", required=True)
-    for name in ("seeds", "cue-combination", "touch-aliasing", "ceilings"):
+    for name in ("seeds", "cue-combination", "touch-aliasing", "ceilings", "light-sweep"):
         p = sub.add_parser(name)
         p.add_argument("--out", required=True)
         p.add_argument("--debug", action="store_true", help="the debug config (short phases)")
@@ -423,10 +496,18 @@ def main(argv: list[str] | None = None) -> int:
     ce.add_argument("--seed", type=int, default=0)
     ce.add_argument("--grid-step", type=float, default=0.05, help="test grid spacing (m)")
     ce.add_argument("--headings", type=int, default=8, help="test headings per grid position")
+    ls = sub.choices["light-sweep"]
+    ls.add_argument("--seed", type=int, default=0)
+    ls.add_argument("--lights", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1, 0.05],
+                    help="light levels (fractions of full light)")
+    ls.add_argument("--sensors", nargs="+", default=["fixed", "agc:8", "agc:inf"],
+                    help="camera sensor settings: fixed, or agc:CAP (automatic gain capped at CAP, inf: none)")
+    ls.add_argument("--grid-step", type=float, default=0.05, help="test grid spacing (m)")
+    ls.add_argument("--headings", type=int, default=8, help="test headings per grid position")
     args = parser.parse_args(argv)
     args.base = (["debug=gating_light_dark"] if args.debug else []) + list(args.override)
     {"seeds": seeds, "cue-combination": cue_combination, "touch-aliasing": touch_aliasing,
-     "ceilings": ceilings}[args.study](args)
+     "ceilings": ceilings, "light-sweep": light_sweep}[args.study](args)
     return 0
 
 

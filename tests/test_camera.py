@@ -238,6 +238,24 @@ class TestImageSensor:
             snr = sensor.pixel_snr(torch.full((120, 160), 0.4), illumination, torch.Generator().manual_seed(1))
             assert snr == pytest.approx(analytic, rel=0.05)
 
+    def test_pixel_snr_of_the_capped_automatic_gain_against_a_hand_computation(self):
+        """The light-sweep setting ``max_auto_gain=8`` (18 dB): at 50 % light the gain (2) is below
+        the cap, at 5 % it is capped (8, not 20): the image mean is ``min(target, cap * N / FW)``,
+        and the SNR is the electrons' over shot, read and the quantisation step at that gain."""
+        from torchgf.sim.image_sensor import ImageSensor
+
+        full, read, target, cap, a = 20_000.0, 30.0, 0.4, 8.0, 0.4
+        sensor = ImageSensor(full_well_electrons=full, read_noise_electrons=read, max_auto_gain=cap,
+                             auto_gain_target=target)
+        for illumination, gain in ((0.5, 2.0), (0.05, 8.0)):  # 0.4 / (0.4 * 0.5) = 2; 0.4 / 0.02 = 20 -> 8
+            electrons = a * illumination * full  # 4000 e-, 400 e-
+            step = full / (255 * gain)  # electrons per digital number
+            hand = electrons / math.sqrt(electrons + read**2 + step**2 / 12)  # 62.9, 11.1
+            snr = sensor.pixel_snr(torch.full((120, 160), a), illumination, torch.Generator().manual_seed(3))
+            assert snr == pytest.approx(hand, rel=0.05)
+            mean, _ = self._moments(sensor, a, illumination)
+            assert mean == pytest.approx(gain * electrons / full, abs=1 / 255)
+
     def test_same_stream_same_image(self):
         from torchgf.sim.image_sensor import ImageSensor
 

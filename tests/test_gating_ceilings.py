@@ -42,6 +42,15 @@ def test_bad_grid_is_named(world, kwargs, match):
         grid_poses(world, **kwargs)
 
 
+@pytest.mark.parametrize("lights", [[], 0.5, [1.0, 0.0], [1.5], [float("nan")]])
+def test_bad_light_levels_are_refused_before_the_exploration(lights):
+    from types import SimpleNamespace
+
+    from torchgf.experiments.gating_ceilings import light_sweep
+
+    with pytest.raises(ValueError, match="light"):  # cfg is never read: the levels are checked first
+        light_sweep(SimpleNamespace(), 0, lights)
+
 
 @pytest.mark.slow
 def test_every_nearest_neighbour_stage_answers_no_better_than_the_nearest_stored_location():

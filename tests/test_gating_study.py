@@ -49,3 +49,12 @@ def test_label_centroids(study):
     true = torch.tensor([[0.0, 1.0], [2.0, 3.0], [5.0, 5.0]])
     got = study._label_centroids(true, torch.tensor([1, 1, 0]), 3)
     torch.testing.assert_close(got, torch.tensor([[1.0, 2.0], [1.0, 2.0], [5.0, 5.0]]))
+
+
+def test_sensor_settings_of_the_light_sweep(study):
+    assert study.sensor_overrides("fixed") == []
+    assert study.sensor_overrides("agc:8") == ["experiment.world.camera_sensor.max_auto_gain=8.0"]
+    assert study.sensor_overrides("agc:inf") == ["experiment.world.camera_sensor.max_auto_gain=inf"]
+    for bad in ("agc:0.5", "agc:nan", "agc:", "agc:x", "gain:2", "auto"):
+        with pytest.raises(SystemExit, match="agc:CAP"):
+            study.sensor_overrides(bad)

@@ -33,7 +33,8 @@ from torchgf.functional.decoding import nearest_neighbour_decode
 from torchgf.functional.place_cells import population_vector
 from torchgf.functional.superior_colliculus import multimodal_rate
 
-__all__ = ["STAGES", "decode_stages", "explore_live", "grid_poses", "localisation_ceilings", "sense_poses"]
+__all__ = ["STAGES", "decode_stages", "explore_live", "grid_poses", "light_sweep", "localisation_ceilings",
+           "sense_irradiance", "sense_poses"]
 
 #: The decoders, in pathway order: ``(name, pathway)``.
 STAGES = (("raw_image", "vision"), ("gabor", "vision"), ("view_cells", "vision"), ("sc_visual", "vision"),
@@ -108,6 +109,66 @@ def sense_poses(world, poses: torch.Tensor, light_on: bool) -> dict:
         ir.append(o.ir)
     world.set_light(True)
     return {"images": torch.stack(images), "ir": torch.stack(ir)}
+
+
+@torch.no_grad()
+def sense_irradiance(world, poses: torch.Tensor) -> dict:
+    """The noise-free irradiance images ``(P, H, W)`` (fractions of the full well, light on) and IR
+    readings ``(P, 8)`` at each pose ``(P, 3)``, for the camera sensor to read at any light level."""
+    world.set_light(True)
+    irradiance, ir, last = [], [], None
+    for x, y, th in poses.tolist():
+        if last != (x, y):
+            world.reset((x, y, th))
+            base, last = th, (x, y)
+        o = world.observe(heading_offset=th - base)
+        irradiance.append(world.last_irradiance)
+        ir.append(o.ir)
+    return {"irradiance": torch.stack(irradiance), "ir": torch.stack(ir)}
+
+
+def _sweep_snr(sensor, irradiance: torch.Tensor, light: float, generator: torch.Generator) -> dict:
+    """The pixel SNR of ``sensor`` over a batch of scenes ``(P, H, W)`` at ``light``: two exposures
+    of each; the signal is the mean pixel value, the noise the rms of their difference over sqrt(2)."""
+    a, b = sensor(torch.stack([irradiance, irradiance]), light, generator).double().unbind(0)
+    noise = float((a - b).square().mean().sqrt()) / math.sqrt(2.0)
+    mean = float((a + b).mean() / 2)
+    return {"pixel_snr": mean / max(noise, 1e-12), "image_mean": mean}
+
+
+@torch.no_grad()
+def light_sweep(cfg, seed: int, lights, *, step: float = 0.05, n_headings: int = 8) -> dict:
+    """Explore as ``gating_light_dark`` does with ``seed`` (live world, light on), then decode the
+    grid poses (:func:`grid_poses`) at every stage (:data:`STAGES`) with the camera sensor of
+    ``cfg.world.camera_sensor`` reading each pose's one rendered irradiance at each light level of
+    ``lights`` (fractions of full light, in ``(0, 1]``; the IR readings are the same at every level).
+
+    Returns:
+        ``errors_m``, ``cells`` and ``view_distance`` as :func:`localisation_ceilings` gives them,
+        keyed by light level (``"1"``, ``"0.5"``, ...) instead of ``light``/``dark``, and ``sensor``:
+        per level the pixel SNR and the mean digital image over the test poses (``[0, 1]``).
+    """
+    from torchgf.experiments.gating_light_dark import make_model
+
+    if isinstance(lights, (int, float)) or not lights:
+        raise ValueError(f"lights must be a non-empty list of light levels in (0, 1], got {lights!r}")
+    lights = [check_number(light, "light level", low=0.0, high=1.0, low_open=True) for light in lights]
+    model = make_model(cfg)
+    with instantiate(cfg.world)(seed=seed) as world:
+        policy = instantiate(cfg.exploration)(world.robot, seed=world.exploration_seed)
+        stored_raw = explore_live(cfg, world, model, policy)
+        poses = grid_poses(world, step, n_headings)
+        raw = sense_irradiance(world, poses)
+        sensor = world.camera_sensor
+    generator = torch.Generator().manual_seed(seed)  # the test images' noise: one stream over the levels
+    tests, snr = {}, {}
+    for light in lights:
+        tests[f"{light:g}"] = {"images": sensor(raw["irradiance"], light, generator), "ir": raw["ir"]}
+        snr[f"{light:g}"] = _sweep_snr(sensor, raw["irradiance"], light, generator)
+    result = {"seed": seed, "grid_step_m": step, "n_headings": n_headings, "lights": lights,
+              "sensor_settings": sensor.extra_repr(), "sensor": snr}
+    result.update(decode_stages(model, stored_raw, poses, tests))
+    return result
 
 
 def _stages(model, images, ir) -> dict:
