@@ -81,3 +81,33 @@ def test_every_nearest_neighbour_stage_answers_no_better_than_the_nearest_stored
                      "place_tactile_nn", "place_visual_best"):
             assert e[name]["median"] >= floor - 1e-6, (cond, name)
         assert e["centre_guess"]["n"] == r["n_test_poses"]
+
+
+@pytest.mark.slow
+def test_light_sweep_reads_one_rendering_at_each_light_level():
+    """A short exploration and a coarse grid: with the fixed gain the mean image scales with the
+    light (half the light, half the image); with an uncapped automatic gain it stays at the gain's
+    target at every level; every level is decoded on the same test poses."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments import register_configs
+    from torchgf.experiments.gating_ceilings import light_sweep
+    from torchgf.resources import config_dir
+
+    register_configs()
+    results = {}
+    for name, extra in (("fixed", []), ("uncapped", ["experiment.world.camera_sensor.max_auto_gain=inf"])):
+        GlobalHydra.instance().clear()
+        with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+            composed = compose(config_name="config", overrides=[
+                "experiment=gating_light_dark", "debug=gating_light_dark", "experiment.explore_steps=40",
+                "experiment.views_per_place=4", *extra])
+        results[name] = light_sweep(OmegaConf.to_object(composed.experiment), 0, [1.0, 0.5], step=0.2, n_headings=2)
+    fixed, uncapped = results["fixed"]["sensor"], results["uncapped"]["sensor"]
+    assert fixed["0.5"]["image_mean"] == pytest.approx(0.5 * fixed["1"]["image_mean"], rel=0.02)
+    for level in ("1", "0.5"):
+        assert uncapped[level]["image_mean"] == pytest.approx(0.4, abs=2 / 255)  # auto_gain_target
+        for r in results.values():
+            assert r["errors_m"][level]["all"]["centre_guess"]["n"] == r["n_test_poses"] > 0
