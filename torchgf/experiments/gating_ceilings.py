@@ -94,17 +94,24 @@ def explore_live(cfg, world, model, policy) -> dict:
             "pose": torch.stack([o.pose for o in snaps]), "label": torch.stack(snap_pos)}
 
 
+def _observe_each(world, poses: torch.Tensor):
+    """The world's observation at each pose ``(P, 3)``, one after the other (poses that share a
+    position are taken by turning on the spot)."""
+    last = None
+    for x, y, th in poses.tolist():
+        if last != (x, y):
+            world.reset((x, y, th))
+            base, last = th, (x, y)
+        yield world.observe(heading_offset=th - base)
+
+
 @torch.no_grad()
 def sense_poses(world, poses: torch.Tensor, light_on: bool) -> dict:
     """Images ``(P, H, W)``, IR readings ``(P, 8)`` at each pose ``(P, 3)``, light on or off
     (poses that share a position are taken by turning on the spot)."""
     world.set_light(light_on)
-    images, ir, last = [], [], None
-    for x, y, th in poses.tolist():
-        if last != (x, y):
-            world.reset((x, y, th))
-            base, last = th, (x, y)
-        o = world.observe(heading_offset=th - base)
+    images, ir = [], []
+    for o in _observe_each(world, poses):
         images.append(o.image)
         ir.append(o.ir)
     world.set_light(True)
@@ -116,13 +123,9 @@ def sense_irradiance(world, poses: torch.Tensor) -> dict:
     """The noise-free irradiance images ``(P, H, W)`` (fractions of the full well, light on) and IR
     readings ``(P, 8)`` at each pose ``(P, 3)``, for the camera sensor to read at any light level."""
     world.set_light(True)
-    irradiance, ir, last = [], [], None
-    for x, y, th in poses.tolist():
-        if last != (x, y):
-            world.reset((x, y, th))
-            base, last = th, (x, y)
-        o = world.observe(heading_offset=th - base)
-        irradiance.append(world.last_irradiance)
+    irradiance, ir = [], []
+    for o in _observe_each(world, poses):
+        irradiance.append(world.last_irradiance)  # the observation's own, read before the next one
         ir.append(o.ir)
     return {"irradiance": torch.stack(irradiance), "ir": torch.stack(ir)}
 
