@@ -5,7 +5,7 @@
 On ``experiment=tool_use``'s learned body schema (from its cache, else learned: the default
 30 000 events), the stick held, a separate tool map learns ``N`` tool touches at random poses for
 each output (``separable``: the body schema's hand part, its fixed step; ``pixels``:
-:class:`~torchgf.experiments.tool_reach.PixelToolMap`, running-mean and fixed steps). Its own
+:class:`~torchgf.models.PixelToolMap`, running-mean and fixed steps). Its own
 denoised field is then measured at two sets of poses: 8 of the poses it was touched at, and 8
 held-out poses. At each: the field's extent along the tool's axis over the stick's image length
 (:func:`~torchgf.experiments.tool_reach.extent_on_axis`) and its IoU with the stick's silhouette.

@@ -46,7 +46,7 @@ class Config:
     cache_dir: Optional[str] = "~/.cache/torchgf/multi_joint_body_schema"  # learned body schemas by config; null: always learn
     tool_length_m: float = 0.2  # L, the stick's length
     tool_maps: list = field(default_factory=lambda: list(U.TOOL_MAPS))  # the variants run, each from the same learned schema
-    # the separate tool map's outputs: hand_frame (tool_reach.HandFrameToolMap: where along the hand a touch is seen,
+    # the separate tool map's outputs: hand_frame (torchgf.models.HandFrameToolMap: where along the hand a touch is seen,
     # which generalises across poses), separable (the hand part's: the code's reach smears the stick) or pixels
     tool_outputs: str = "hand_frame"
     tool_step: str = "running_mean"  # the pixel tool map's step: running_mean or fixed (the body schema's lr)

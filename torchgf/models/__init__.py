@@ -6,6 +6,7 @@ from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.models.peripersonal_readout import ReadoutSettings
 from torchgf.models.seed_batch import SeedBatch
 from torchgf.models.spatial_learning import TACTILE_CODINGS, SpatialLearningModel, StepOutput
+from torchgf.models.tool_maps import HandFrameToolMap, PixelToolMap
 
-__all__ = ["BodySchema", "MultiJointBodySchema", "PeripersonalReading", "ReadoutSettings", "SeedBatch", "SpatialLearningModel",
-           "StepOutput", "TACTILE_CODINGS"]
+__all__ = ["BodySchema", "HandFrameToolMap", "MultiJointBodySchema", "PeripersonalReading", "PixelToolMap", "ReadoutSettings",
+           "SeedBatch", "SpatialLearningModel", "StepOutput", "TACTILE_CODINGS"]
