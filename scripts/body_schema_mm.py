@@ -210,7 +210,7 @@ def tool(world, model, eval_poses, tool_cfg, n_touches: int | None, seed: int, d
     """The separate tool map (tool_use's ``separate`` variant) learned from tool touches; its grip
     taxel's field peak against the stick's axis, at the held-out poses."""
     n_touches = int(tool_cfg.n_tool_touches if n_touches is None else n_touches)
-    study = tool_reach.ToolUse(copy.deepcopy(model), "separate")
+    study = tool_reach.ToolUse(copy.deepcopy(model), "separate", tool_outputs="separable")  # its per-taxel fields
     hand = model.slices["hand"]
     grip = torch.tensor([world.grip_taxel - hand.start])
     world.attach_tool(float(tool_cfg.tool_length_m))

@@ -141,6 +141,7 @@ def test_the_separate_tool_map_extends_the_field_to_the_tip_and_leaves_the_bare_
     # at one pose every tool touch reads the same joint code: the tool map learns the mean of the
     # teaching fields along the stick, a line from the grip to the tip
     r = U.run_variant(world, model, "separate", pose[None], length_m=0.16, n_tool_touches=60, n_bare_touches=8, eval_every=30,
+                      tool_outputs="separable",
                       batch_size=4, level=0.5, seed=1, see=SEE)
     m = U.variant_metrics(r, 0.9)
     assert m["pps_far_over_length_before"] < 0.6

@@ -29,7 +29,7 @@ from torch import Tensor
 
 from torchgf.experiments.metrics import iou
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
-from torchgf.models.tool_maps import TOOL_OUTPUTS, HandFrameToolMap, PixelToolMap, tool_map_for
+from torchgf.models.tool_maps import TOOL_OUTPUTS, HandFrameToolMap, PixelToolMap, default_of, tool_map_for
 from torchgf.vision.color import locate_target_in_window
 
 TOOL_MAPS = ("shared", "separate")
@@ -102,7 +102,7 @@ class ToolUse:
     """
 
     def __init__(self, model: MultiJointBodySchema, variant: str, hand: str = "hand", per_part: bool = False,
-                 tool_outputs: str = "separable", tool_step: str = "running_mean") -> None:
+                 tool_outputs: str = default_of(tool_map_for, "outputs"), tool_step: str = default_of(tool_map_for, "step")) -> None:
         if variant not in TOOL_MAPS:
             raise ValueError(f"tool_map must be one of {TOOL_MAPS}, got {variant!r}")
         if hand not in model.fields:
@@ -264,7 +264,8 @@ def median_over_poses(values: list) -> float | None:
 
 def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor, *, length_m: float, n_tool_touches: int,
                 n_bare_touches: int, eval_every: int, batch_size: int, level: float, seed: int, hand: str = "hand",
-                per_part: bool = False, see=None, tool_outputs: str = "separable", tool_step: str = "running_mean") -> dict:
+                per_part: bool = False, see=None, tool_outputs: str = default_of(ToolUse, "tool_outputs"),
+                tool_step: str = default_of(ToolUse, "tool_step")) -> dict:
     """One variant of the study: the arm's field before the tool, along ``n_tool_touches``
     tool touches, and after the tool is put down along ``n_bare_touches`` bare-hand touches.
     ``model`` is copied (the learned body schema stays as it was); ``see`` is the vision of the

@@ -29,6 +29,7 @@ from torchgf.experiments import tool_reach as U
 from torchgf.artifacts import ArtifactError, cache_file, load_artifact, load_cached, save_artifact, save_cached
 from torchgf.atomic_files import atomic_savefig
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
+from torchgf.models.tool_maps import default_of
 
 log = logging.getLogger("torchgf")
 
@@ -48,8 +49,8 @@ class Config:
     tool_maps: list = field(default_factory=lambda: list(U.TOOL_MAPS))  # the variants run, each from the same learned schema
     # the separate tool map's outputs: hand_frame (torchgf.models.HandFrameToolMap: where along the hand a touch is seen,
     # which generalises across poses), separable (the hand part's: the code's reach smears the stick) or pixels
-    tool_outputs: str = "hand_frame"
-    tool_step: str = "running_mean"  # the pixel tool map's step: running_mean or fixed (the body schema's lr)
+    tool_outputs: str = default_of(U.ToolUse, "tool_outputs")
+    tool_step: str = default_of(U.ToolUse, "tool_step")  # the pixel tool map's step: running_mean or fixed (the body schema's lr)
     n_tool_touches: int = 200  # tool touches while the stick is held
     n_bare_touches: int = 400  # bare-hand touches after it is put down
     eval_every: int = 20  # touches between two measurements

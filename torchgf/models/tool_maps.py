@@ -8,6 +8,7 @@ tool; the ``tool_use`` experiment runs them.
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 
 import torch
@@ -18,7 +19,7 @@ from torchgf._checks import check_finite, check_step_finite, check_tensor
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema, product_code
 from torchgf.nn.learning import go_signal_delta
 
-__all__ = ["HandFrameToolMap", "PixelToolMap", "TOOL_OUTPUTS", "tool_map_for"]
+__all__ = ["HandFrameToolMap", "PixelToolMap", "TOOL_OUTPUTS", "default_of", "tool_map_for"]
 
 #: The ``separate`` tool map's outputs: the body schema's separable ones, the image's pixels, or a
 #: field in the hand's frame (:class:`HandFrameToolMap`).
@@ -253,8 +254,15 @@ class HandFrameToolMap(nn.Module):
         return f"hand={self.hand!r}, forearm={self.forearm!r}, wrist units={self.wrist_code.n_units}, reach={self.reach} px"
 
 
-def tool_map_for(model: MultiJointBodySchema, hand: str = "hand", outputs: str = "separable", step: str = "running_mean"):
+def default_of(function, name: str):
+    """The default of ``function``'s argument ``name``: each tool-map default is written once."""
+    return inspect.signature(function).parameters[name].default
+
+
+def tool_map_for(model: MultiJointBodySchema, hand: str = "hand", outputs: str = "hand_frame",
+                 step: str = default_of(PixelToolMap, "step")):
     """A new, empty tool map over ``model``'s hand part, with the model's codes and readout:
+    ``hand_frame`` (:class:`HandFrameToolMap`, the default: it generalises across poses),
     ``separable`` outputs (the hand part's shape: the hand's taxels, row and column codes, the body
     schema's fixed step) or ``pixels`` (:class:`PixelToolMap` with its ``step``)."""
     if outputs not in TOOL_OUTPUTS:
