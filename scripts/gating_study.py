@@ -1,21 +1,30 @@
 """The gating experiment over seeds and sensor settings, by replaying recorded sensor streams.
 
-``python scripts/gating_study.py seeds --out DIR [--seeds 0 1 2 3 4] [--signals place_code path_integration] [--sequential]``
+``python scripts/gating_study.py seeds --out DIR [--seeds 0 1 2 3 4] [--signals place_code path_integration] [--tactile egocentric allocentric] [--sequential]``
     records each seed's world stream once (``DIR/recordings/seed<N>.tgfrec`` and its sensed cache,
-    kept for later studies), replays it for every quality signal, and writes
+    kept for later studies), replays it for every quality signal and tactile coding
+    (``experiment.model.tactile``; the runs of a row are in ``DIR/<signal>`` for egocentric touch,
+    ``DIR/<signal>+allocentric`` for the allocentric coding), and writes
     ``DIR/seeds_summary.json`` (the gates, localisation errors and rewards by condition x region,
     mean and std over seeds, and how many seeds meet each of the paper's orderings) and
-    ``DIR/seeds_summary.png``. The model phases of all seeds of one signal run as one batch
+    ``DIR/seeds_summary.png``. The model phases of all seeds of an egocentric row run as one batch
     (:func:`torchgf.experiments.gating_light_dark.run_batched`: each seed's metrics are its
-    single-seed run's); ``--sequential`` runs the seeds one after the other instead (the first
-    signal's run of a seed is then the live run that records it).
+    single-seed run's; the batch steps the egocentric tactile cells only, so an allocentric row
+    runs seed by seed); ``--sequential`` runs every seed one after the other (the first run of a
+    seed is then the live run that records it).
 
-``python scripts/gating_study.py cue-combination --out DIR [--seed 0] [--light 1 0.5 0.2 0.1] [--ir-noise 0.5 1 2]``
-    the normative check: for each reduced light level and IR noise scale, a replay (the recording
-    serves every sensor setting) whose dark condition runs at that light; per region, the learned
-    vision share ``g_V / (g_V + g_T)`` against the share that maximum-likelihood cue combination
-    gives from the inverse mean squared errors of vision-only and touch-only decoding. Writes
-    ``DIR/cue_combination.json`` (the points and their Pearson correlation) and ``.png``.
+``python scripts/gating_study.py cue-combination --out DIR [--seed 0] [--light 1 0.5 0.2 0.1 0.05] [--sensor agc:8] [--tactile egocentric allocentric] [--signals path_integration place_code] [--ir-noise 1]``
+    the normative check (Ernst & Banks 2002): for each quality signal, tactile coding, light level
+    and IR noise scale, a replay of the seed's recording (it serves every sensor setting) whose
+    dark condition runs at that light, with the camera sensor ``--sensor`` (as in ``light-sweep``;
+    ``agc:8``, the capped automatic gain whose vision falls gradually with light). Per region, the
+    modalities' localisation error variances on the same evaluation steps (the mean squared
+    errors of vision-only and touch-only decoding, sigma_V^2 and sigma_T^2), the ideal vision
+    share sigma_T^2 / (sigma_V^2 + sigma_T^2) and the ideal combined bound
+    1 / sigma^2 = 1 / sigma_V^2 + 1 / sigma_T^2, against the learned share ``g_V / (g_V + g_T)``
+    and the learned code's mean squared error. Writes ``DIR/cue_combination.json`` (the points
+    and, per signal and coding, Pearson's r, the light levels with a graded learned share and the
+    largest learned RMS error over the bound's) and ``DIR/cue_combination_<signal>.png``.
 
 ``python scripts/gating_study.py touch-aliasing --out DIR [--seed 0] [--tactile egocentric|allocentric]``
     what a contact tells about position, per illumination, on the seed's recording (replayed
@@ -180,29 +189,38 @@ def summarize_seeds(runs: dict[str, list[dict]]) -> dict:
     return out
 
 
+def study_name(signal: str, tactile: str) -> str:
+    """A (quality signal, tactile coding) study row's name and folder: the signal alone for the
+    paper's egocentric touch, ``signal+allocentric`` for the allocentric coding."""
+    return signal if tactile == "egocentric" else f"{signal}+{tactile}"
+
+
 def seeds(args) -> None:
     from torchgf.plotting import gating as plots
 
     out = Path(args.out)
-    runs: dict[str, list[dict]] = {s: [] for s in args.signals}
+    rows = [(signal, tactile) for tactile in args.tactile for signal in args.signals]
+    runs: dict[str, list[dict]] = {study_name(*row): [] for row in rows}
     has_key = SIGNAL_KEY.rsplit(".", 1)[1] in _compose(args.base).experiment.model
     if not has_key and args.signals != ["place_code"]:
         raise SystemExit(f"this model has no {SIGNAL_KEY}: only --signals place_code (eq. 6) runs")
-    if args.sequential:
-        for seed in args.seeds:
-            for signal in args.signals:
-                choice = [f"{SIGNAL_KEY}={signal}"] if has_key else []
-                overrides = _stream_overrides(out, seed, [*args.base, *choice])
-                runs[signal].append(run_once(out / signal / f"seed{seed}", overrides))
-    else:
+
+    def overrides_of(signal: str, tactile: str, seed: int) -> list[str]:
+        choice = [f"{SIGNAL_KEY}={signal}"] if has_key else []
+        coding = [] if tactile == "egocentric" else [f"experiment.model.tactile={tactile}"]
+        return _stream_overrides(out, seed, [*args.base, *choice, *coding])
+
+    if not args.sequential:
         for seed in args.seeds:
             record_stream(out, seed, list(args.base))
-        for signal in args.signals:
-            choice = [f"{SIGNAL_KEY}={signal}"] if has_key else []
-            overrides = {seed: _stream_overrides(out, seed, [*args.base, *choice]) for seed in args.seeds}
-            run_seeds_batched(out / signal, args.seeds, overrides)
-            for seed in args.seeds:
-                runs[signal].append(run_once(out / signal / f"seed{seed}", overrides[seed]))
+    for signal, tactile in rows:
+        name = study_name(signal, tactile)
+        overrides = {seed: overrides_of(signal, tactile, seed) for seed in args.seeds}
+        # SeedBatch steps the egocentric tactile cells only: allocentric rows run seed by seed
+        if not args.sequential and tactile == "egocentric":
+            run_seeds_batched(out / name, args.seeds, overrides)
+        for seed in args.seeds:
+            runs[name].append(run_once(out / name / f"seed{seed}", overrides[seed]))
     summary = summarize_seeds(runs)
     atomic_write_json(out / "seeds_summary.json", summary)
     fig = plots.seeds_summary({s: {c: summary[s][c] for c in CONDITIONS} for s in summary})
@@ -212,40 +230,109 @@ def seeds(args) -> None:
 
 def ml_share(error_vision: float, error_touch: float) -> float:
     """The vision share of maximum-likelihood cue combination from two mean squared errors (m^2):
-    ``(1 / e_V) / (1 / e_V + 1 / e_T)``."""
+    ``(1 / e_V) / (1 / e_V + 1 / e_T) = e_T / (e_V + e_T)``."""
     return (1 / error_vision) / (1 / error_vision + 1 / error_touch)
 
 
-def cue_combination(args) -> None:
-    import numpy as np
+def ml_bound(error_vision: float, error_touch: float) -> float:
+    """The mean squared error (m^2) of the maximum-likelihood combination of two independent,
+    unbiased cues with these mean squared errors: ``1 / (1 / e_V + 1 / e_T)`` (Ernst & Banks
+    2002); no weighting of the two does better."""
+    return 1 / (1 / error_vision + 1 / error_touch)
 
+
+def cue_point(gates: dict, mse: dict, by_share: dict | None = None) -> dict | None:
+    """One condition's point of the cue-combination check: the learned vision share
+    ``g_V / (g_V + g_T)``, the ideal share :func:`ml_share` and bound :func:`ml_bound` from the
+    vision-only and touch-only mean squared errors, and the learned code's RMS error over the
+    bound's (``rms_over_bound``: ``sqrt(mse_learned / bound)``). With ``by_share`` (the mean
+    squared error of each fixed weighting ``(s, 1 - s)``, keyed by ``s``) also the best of those
+    shares (``best_share``, the share this code would pick if it knew the errors), its mean
+    squared error and its RMS error over the bound's. None when the condition has no steps (its
+    gates or errors are None)."""
+    if gates["vision"] is None or mse["vision_only"] is None or mse["touch_only"] is None:
+        return None
+    total = gates["vision"] + gates["touch"]
+    bound = ml_bound(mse["vision_only"], mse["touch_only"])
+    return {"learned_share": gates["vision"] / total if total > 0 else float("nan"),
+            "ml_share": ml_share(mse["vision_only"], mse["touch_only"]),
+            "mse_vision_m2": mse["vision_only"], "mse_touch_m2": mse["touch_only"],
+            "mse_learned_m2": mse["learned"], "bound_m2": bound,
+            "rms_over_bound": math.sqrt(mse["learned"] / bound),
+            **_best_share(by_share or {}, bound)}
+
+
+def _best_share(by_share: dict, bound: float) -> dict:
+    """The fixed weighting of least mean squared error among ``by_share`` ({share: mse}; empty:
+    nothing), and its RMS error over ``bound``'s."""
+    done = {float(s): e for s, e in by_share.items() if e is not None}
+    if not done:
+        return {}
+    share = min(done, key=lambda s: (done[s], s))
+    return {"best_share": share, "mse_best_m2": done[share], "best_over_bound": math.sqrt(done[share] / bound)}
+
+
+def _pearson(x: list[float], y: list[float]) -> float | None:
+    """Pearson's r, or None where it is undefined (fewer than 3 points, or no spread)."""
+    if len(x) < 3 or statistics.pstdev(x) == 0 or statistics.pstdev(y) == 0:
+        return None
+    return statistics.correlation(x, y)
+
+
+def cue_summary(points: list[dict], graded=(0.1, 0.9)) -> dict:
+    """The issue's three checks over one (signal, tactile coding)'s points, per region and over
+    both: Pearson's r of the learned share with the ideal one, the light levels whose learned
+    share lies strictly inside ``graded``, and the largest ``rms_over_bound``."""
+    out = {}
+    for region in (*REGIONS, "both"):
+        pts = [p for p in points if (region == "both" or p["region"] == region) and math.isfinite(p["learned_share"])]
+        out[region] = {
+            "n": len(pts),
+            "pearson_r": _pearson([p["ml_share"] for p in pts], [p["learned_share"] for p in pts]),
+            "graded_lights": sorted({p["light"] for p in pts if graded[0] < p["learned_share"] < graded[1]}),
+            "max_rms_over_bound": max((p["rms_over_bound"] for p in pts), default=None),
+        }
+        best = [p for p in pts if "best_share" in p]
+        if best:  # the same checks for the best fixed share: what a perfect gate learner would reach
+            out[region]["best_share_pearson_r"] = _pearson([p["ml_share"] for p in best], [p["best_share"] for p in best])
+            out[region]["best_share_graded_lights"] = sorted({p["light"] for p in best if graded[0] < p["best_share"] < graded[1]})
+            out[region]["max_best_over_bound"] = max(p["best_over_bound"] for p in best)
+    return out
+
+
+#: The vision shares of the fixed weightings the cue-combination runs also evaluate (0.05 apart).
+SHARES = tuple(k / 20 for k in range(21))
+
+
+def cue_combination(args) -> None:
     from torchgf.plotting import gating as plots
 
     out = Path(args.out)
+    sensor = sensor_overrides(args.sensor)  # checked before the first run
     points = []
-    for light in args.light:
-        for noise in args.ir_noise:
-            overrides = _stream_overrides(out, args.seed, [*args.base, f"experiment.world.dark_illumination={light}",
-                                                           f"experiment.world.ir_noise_scale={noise}"])
-            m = run_once(out / f"light{light}_ir{noise}", overrides)
-            for place in REGIONS:
-                g = m["gates"]["dark"][place]
-                mse = m["localisation_mse_by_region_m2"]["dark"][place]
-                if g["vision"] is None or mse["vision_only"] is None:
-                    continue
-                total = g["vision"] + g["touch"]
-                points.append({"light": light, "ir_noise": noise, "region": place,
-                               "learned_share": g["vision"] / total if total > 0 else float("nan"),
-                               "ml_share": ml_share(mse["vision_only"], mse["touch_only"]),
-                               "mse_vision_m2": mse["vision_only"], "mse_touch_m2": mse["touch_only"]})
-    good = [p for p in points if math.isfinite(p["learned_share"])]
-    ml = np.array([p["ml_share"] for p in good])
-    learned = np.array([p["learned_share"] for p in good])
-    r = float(np.corrcoef(ml, learned)[0, 1]) if len(good) > 2 and ml.std() > 0 and learned.std() > 0 else None
-    atomic_write_json(out / "cue_combination.json", {"points": points, "pearson_r": r, "seed": args.seed}, allow_nan=True)
-    fig = plots.cue_combination(good)
-    atomic_savefig(fig, out / "cue_combination.png", dpi=110)
-    print(f"{len(good)} points, Pearson r = {r}")
+    for signal in args.signals:
+        for tactile in args.tactile:
+            for light in args.light:
+                for noise in args.ir_noise:
+                    name = f"{signal}/{tactile}/light{light:g}_ir{noise:g}"
+                    overrides = _stream_overrides(out, args.seed, [
+                        *args.base, *sensor, f"{SIGNAL_KEY}={signal}", f"experiment.model.tactile={tactile}",
+                        f"experiment.world.dark_illumination={light}", f"experiment.world.ir_noise_scale={noise}"])
+                    m = run_once(out / name, [*overrides, f"experiment.share_sweep=[{','.join(f'{x:g}' for x in SHARES)}]"])
+                    for place in REGIONS:
+                        point = cue_point(m["gates"]["dark"][place], m["localisation_mse_by_region_m2"]["dark"][place],
+                                          m["localisation_mse_by_share_m2"]["dark"][place])
+                        if point is not None:
+                            points.append({"signal": signal, "tactile": tactile, "light": light, "ir_noise": noise,
+                                           "region": place, **point})
+    summary = {f"{s}/{t}": cue_summary([p for p in points if p["signal"] == s and p["tactile"] == t])
+               for s in args.signals for t in args.tactile}
+    atomic_write_json(out / "cue_combination.json", {"points": points, "summary": summary, "seed": args.seed,
+                                                     "sensor": args.sensor, "overrides": args.base}, allow_nan=True)
+    for signal in args.signals:
+        fig = plots.cue_combination([p for p in points if p["signal"] == signal], title=f"quality signal: {signal}")
+        atomic_savefig(fig, out / f"cue_combination_{signal}.png", dpi=110)
+    print(json.dumps(summary, indent=1))
 
 
 def _nearest_obstacle(xy, half: float, object_center, object_size):
@@ -483,12 +570,22 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--override", action="append", default=[], help="key=value for every run")
     sub.choices["seeds"].add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     sub.choices["seeds"].add_argument("--signals", nargs="+", default=["place_code", "path_integration"])
+    sub.choices["seeds"].add_argument("--tactile", nargs="+", choices=("egocentric", "allocentric"),
+                                      default=["egocentric", "allocentric"],
+                                      help="the model's tactile codings (experiment.model.tactile)")
     sub.choices["seeds"].add_argument("--sequential", action="store_true",
                                       help="run the seeds one after the other (no batch), for comparison")
     cc = sub.choices["cue-combination"]
     cc.add_argument("--seed", type=int, default=0)
-    cc.add_argument("--light", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1])
-    cc.add_argument("--ir-noise", type=float, nargs="+", default=[0.5, 1.0, 2.0])
+    cc.add_argument("--light", type=float, nargs="+", default=[1.0, 0.5, 0.2, 0.1, 0.05],
+                    help="the dark condition's light levels (fractions of full light; the light-sweep's)")
+    cc.add_argument("--ir-noise", type=float, nargs="+", default=[1.0], help="IR noise scales")
+    cc.add_argument("--sensor", default="agc:8",
+                    help="the camera sensor setting, as in light-sweep: fixed, or agc:CAP (default agc:8)")
+    cc.add_argument("--tactile", nargs="+", choices=("egocentric", "allocentric"), default=["egocentric", "allocentric"],
+                    help="the model's tactile codings (experiment.model.tactile)")
+    cc.add_argument("--signals", nargs="+", default=["path_integration", "place_code"],
+                    help="the quality signals (experiment.model.quality)")
     sub.choices["touch-aliasing"].add_argument("--seed", type=int, default=0)
     sub.choices["touch-aliasing"].add_argument("--tactile", choices=("egocentric", "allocentric"), default="egocentric",
                                                help="the model's tactile coding (experiment.model.tactile)")

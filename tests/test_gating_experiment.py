@@ -157,6 +157,31 @@ def test_debug_run_with_allocentric_touch(debug_run, tmp_path):
     assert allo["touch_only"] < ego["touch_only"]
 
 
+def test_share_sweep_evaluates_fixed_weightings_on_the_same_steps(debug_run, tmp_path):
+    """``experiment.share_sweep``: the shares 1 and 0 are the vision-only and touch-only
+    weightings and 0.5 the equal one (the same codes: the same mean squared errors, by region),
+    and every other metric keeps its value (the default run has no such key)."""
+    metrics, live = debug_run
+    assert "localisation_mse_by_share_m2" not in metrics
+    swept = run_experiment(_compose("debug=gating_light_dark", f"experiment.replay={live / 'stream.tgfrec'}",
+                                    "experiment.share_sweep=[0,0.25,0.5,1]"), run_dir=tmp_path / "swept")
+    by_share = swept.pop("localisation_mse_by_share_m2")
+    for cond in ("light", "dark"):
+        for place in ("open", "border"):
+            mse = metrics["localisation_mse_by_region_m2"][cond][place]
+            got = by_share[cond][place]
+            assert sorted(got) == ["0", "0.25", "0.5", "1"]
+            for share, name in (("1", "vision_only"), ("0", "touch_only"), ("0.5", "equal")):
+                if mse[name] is None:
+                    assert got[share] is None
+                else:
+                    assert got[share] == pytest.approx(mse[name], rel=1e-6), (cond, place, share)
+    for key in ("gates", "localisation_error_m", "localisation_mse_by_region_m2", "targets"):
+        assert swept[key] == metrics[key], key
+    with pytest.raises(ValueError, match=r"share_sweep\[1\] must be a vision share in \[0, 1\]"):
+        run(Config(share_sweep=[0.5, 1.5]), None, seed=0, device=torch.device("cpu"))
+
+
 def test_debug_run_shows_the_camera_failing_in_the_dark(debug_run):
     """Fig. 3a in the textured debug arena: in good light vision localises and the learned gate
     favours it in the open field. (Whether the short debug run raises the reward of eq. (6) is not

@@ -1,5 +1,6 @@
-"""scripts/gating_study.py touch-aliasing's helpers against hand computations."""
+"""scripts/gating_study.py's helpers (touch-aliasing, light-sweep, cue-combination, seeds) against hand computations."""
 
+import math
 from pathlib import Path
 
 import pytest
@@ -58,3 +59,52 @@ def test_sensor_settings_of_the_light_sweep(study):
     for bad in ("agc:0.5", "agc:nan", "agc:", "agc:x", "gain:2", "auto"):
         with pytest.raises(SystemExit, match="agc:CAP"):
             study.sensor_overrides(bad)
+
+
+def test_ideal_cue_combination_by_hand(study):
+    # e_V = 0.01, e_T = 0.03 m^2: weights 1/e are 100 and 33.3, the vision share 100 / 133.3 = 0.75,
+    # and the combined variance 1 / 133.3 = 0.0075
+    assert study.ml_share(0.01, 0.03) == pytest.approx(0.75)
+    assert study.ml_bound(0.01, 0.03) == pytest.approx(0.0075)
+    # the bound lies below each cue and equals half of either when they are equal
+    assert study.ml_bound(0.02, 0.02) == pytest.approx(0.01)
+
+
+def test_cue_point_by_hand(study):
+    gates = {"vision": 0.6, "touch": 0.2}
+    mse = {"vision_only": 0.01, "touch_only": 0.03, "learned": 0.0075 * 1.44}
+    got = study.cue_point(gates, mse)
+    assert got["learned_share"] == pytest.approx(0.75)
+    assert got["ml_share"] == pytest.approx(0.75)
+    assert got["bound_m2"] == pytest.approx(0.0075)
+    assert got["rms_over_bound"] == pytest.approx(1.2)  # sqrt(1.44)
+    assert study.cue_point({"vision": None, "touch": None}, mse) is None  # a condition with no steps
+    assert math.isnan(study.cue_point({"vision": 0.0, "touch": 0.0}, mse)["learned_share"])  # both gates shut: no share
+
+
+def test_cue_summary_counts_graded_levels_and_correlates(study):
+    def point(light, region, learned, ml, ratio=1.0):
+        return {"light": light, "region": region, "learned_share": learned, "ml_share": ml, "rms_over_bound": ratio}
+
+    points = [point(1.0, "open", 0.95, 0.9), point(0.5, "open", 0.5, 0.6, 1.3), point(0.1, "open", 0.2, 0.3),
+              point(1.0, "border", 0.05, 0.5), point(0.5, "border", float("nan"), 0.5)]
+    got = study.cue_summary(points)
+    assert got["open"]["graded_lights"] == [0.1, 0.5]  # 0.95 lies outside (0.1, 0.9)
+    # by hand: deviations (0.3, 0, -0.3) and (0.4, -0.05, -0.35): r = 0.225 / sqrt(0.18 * 0.285)
+    assert got["open"]["pearson_r"] == pytest.approx(0.225 / (0.18 * 0.285) ** 0.5)
+    assert got["open"]["max_rms_over_bound"] == pytest.approx(1.3)
+    assert got["border"]["n"] == 1 and got["border"]["pearson_r"] is None  # the NaN share is left out
+    assert got["both"]["n"] == 4
+
+
+def test_study_rows_keep_the_paper_coding_by_signal_name(study):
+    assert study.study_name("place_code", "egocentric") == "place_code"
+    assert study.study_name("path_integration", "allocentric") == "path_integration+allocentric"
+
+
+def test_best_share_picks_the_least_error(study):
+    mse = {"vision_only": 0.01, "touch_only": 0.03, "learned": 0.01}
+    got = study.cue_point({"vision": 1.0, "touch": 0.0}, mse, {"0": 0.03, "0.5": 0.009, "1": 0.01, "0.9": None})
+    assert got["best_share"] == 0.5 and got["mse_best_m2"] == 0.009
+    assert got["best_over_bound"] == pytest.approx((0.009 / 0.0075) ** 0.5)
+    assert "best_share" not in study.cue_point({"vision": 1.0, "touch": 0.0}, mse)  # no sweep, no best share

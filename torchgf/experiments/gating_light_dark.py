@@ -45,7 +45,9 @@ Metrics: ``gates.{light,dark}.{open,border}.{vision,touch}`` (mean learned gates
 ``localisation_error_m.{light,dark}.{learned,vision_only,touch_only,equal,idiothetic,centre_guess}``
 (mean distance of the decoded from the true position, m; ``centre_guess`` always answers the centre
 of the place fields: chance level), the same by region (``localisation_error_by_region_m``) and as
-mean squared errors (``localisation_mse_by_region_m2``, m^2); ``reward_by_region`` (the quality
+mean squared errors (``localisation_mse_by_region_m2``, m^2), and with ``share_sweep`` the mean
+squared errors of the fixed weightings ``(s, 1 - s)`` by region (``localisation_mse_by_share_m2``,
+keyed by ``s``); ``reward_by_region`` (the quality
 signal each weighting's code earns); ``targets`` (the paper's orderings, checked); ``pixel_snr``
 (the camera's measured pixel SNR of the last frame, lit and dark); cell counts, the reward before
 and after learning, the calibrated reward constants.
@@ -105,6 +107,9 @@ class Config:
     equal_tolerance: float = 0.25  # "about equal": |g_VC - g_TC| <= tolerance * max(g_VC, g_TC)
     error_tolerance_m: float = 0.001  # "no worse": at most this much larger (m)
     figure_steps: int = 400  # evaluation steps shown in Fig. 3a/3b
+    # vision shares s of fixed weightings (s, 1 - s) also evaluated (the best share the code can
+    # pick, for the cue-combination study); none by default
+    share_sweep: list[float] = field(default_factory=list)
     progress: bool = True
     # -- recorded sensor streams (torchgf.sim.recording) --
     record: Optional[str] = None  # write the world's noise-free stream to this file
@@ -119,6 +124,9 @@ def _check_config(cfg: Config) -> None:
     check_ints(cfg, ("explore_steps", "learn_steps", "eval_steps", "views_per_place", "figure_steps"))
     check_fraction(cfg, ("light_switch_probability",))
     check_numbers(cfg, ("equal_tolerance", "error_tolerance_m"), low=0.0)
+    for i, share in enumerate(cfg.share_sweep):
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 <= share <= 1.0:
+            raise ValueError(f"experiment.share_sweep[{i}] must be a vision share in [0, 1], got {share!r}")
 
 
 def check(cfg: Config, run_dir: Path | None = None) -> None:
@@ -228,6 +236,8 @@ def evaluate(cfg: Config, model: SpatialLearningModel, phase: dict) -> dict:
         code = model.place_code(out, g)
         res[name] = model.decode(code).cpu()
         res["reward"][name] = model.code_quality(code, odometry.to(dev)).cpu()
+    res["share"] = {float(s): model.decode(model.place_code(out, torch.tensor((s, 1.0 - s), device=dev))).cpu()
+                    for s in cfg.share_sweep}
     pi_rates = model.path_integration(odometry.to(dev))
     res["idiothetic"] = population_vector(pi_rates, model.path_integration.active_centres,
                                           threshold=model.code_threshold).cpu()
@@ -272,7 +282,7 @@ def _mean_or_none(x: Tensor) -> float | None:
 
 def summarize(cfg: Config, evals: dict[str, dict]) -> dict:
     """The metrics of the two evaluation runs."""
-    gates, errors, fractions, region_errors, region_rewards, region_mse = {}, {}, {}, {}, {}, {}
+    gates, errors, fractions, region_errors, region_rewards, region_mse, share_mse = {}, {}, {}, {}, {}, {}, {}
     decoders = ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")
     for cond, res in evals.items():
         border = res["border"]
@@ -285,6 +295,10 @@ def summarize(cfg: Config, evals: dict[str, dict]) -> dict:
             region_mse[cond][place] = {name: _mean_or_none(d[mask].square()) for name, d in distance.items()}
             region_rewards[cond][place] = {name: _mean_or_none(q[mask]) for name, q in res["reward"].items()}
         errors[cond] = {name: float(d.mean()) for name, d in distance.items()}
+        if cfg.share_sweep:
+            shared = {s: (decoded - res["true"]).norm(dim=-1).square() for s, decoded in res["share"].items()}
+            share_mse[cond] = {place: {f"{s:g}": _mean_or_none(d[mask]) for s, d in shared.items()}
+                               for place, mask in (("open", ~border), ("border", border))}
         fractions[cond] = float(border.float().mean())
 
     def above(a, b):
@@ -302,9 +316,12 @@ def summarize(cfg: Config, evals: dict[str, dict]) -> dict:
         "dark_border_touch_above_vision": above(db["touch"], db["vision"]),
         "dark_learned_no_worse_than_best_fixed": bool(errors["dark"]["learned"] <= best_fixed_dark + cfg.error_tolerance_m),
     }
-    return {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets,
-            "localisation_error_by_region_m": region_errors, "localisation_mse_by_region_m2": region_mse,
-            "reward_by_region": region_rewards}
+    out = {"gates": gates, "localisation_error_m": errors, "border_fraction": fractions, "targets": targets,
+           "localisation_error_by_region_m": region_errors, "localisation_mse_by_region_m2": region_mse,
+           "reward_by_region": region_rewards}
+    if cfg.share_sweep:
+        out["localisation_mse_by_share_m2"] = share_mse
+    return out
 
 
 def model_phases(cfg: Config, model: SpatialLearningModel, stream: dict, gen: torch.Generator,

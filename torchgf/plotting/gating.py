@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 from matplotlib.patches import Rectangle
@@ -182,32 +184,56 @@ def seeds_summary(summary: dict):
     return fig
 
 
-def cue_combination(points: list[dict]):
-    """The normative test: the learned vision share ``g_V / (g_V + g_T)`` against the share that
-    maximum-likelihood cue combination gives from the inverse variances of the vision-only and
-    touch-only localisation errors. ``points``: dicts with ``learned_share``, ``ml_share``,
-    ``light`` (fraction), ``ir_noise`` and ``region``."""
-    fig, ax = subplots(figsize=(5.4, 5.0))
+def cue_combination(points: list[dict], title: str = ""):
+    """The normative test (Ernst & Banks 2002), one row per tactile coding: (left) the learned
+    vision share ``g_V / (g_V + g_T)`` against the share that maximum-likelihood cue combination
+    gives from the inverse mean squared errors of vision-only and touch-only decoding, with the
+    identity line; (right) the learned code's RMS error against the ideal combination's bound
+    ``1 / sqrt(1 / e_V + 1 / e_T)``, with the identity and 1.2x lines. ``points``: dicts with
+    ``tactile``, ``light`` (fraction), ``region``, ``learned_share``, ``ml_share``,
+    ``mse_learned_m2`` and ``bound_m2``."""
+    codings = list(dict.fromkeys(p.get("tactile", "egocentric") for p in points)) or ["egocentric"]
+    fig, axes = subplots(len(codings), 2, figsize=(9.6, 4.4 * len(codings)), squeeze=False)
     markers = {"open": "o", "border": "s"}
     lights = sorted({p["light"] for p in points})
     cmap = get_cmap("viridis")
-    for p in points:
-        colour = cmap(lights.index(p["light"]) / max(len(lights) - 1, 1))
-        ax.scatter(p["ml_share"], p["learned_share"], marker=markers.get(p["region"], "o"), color=colour,
-                   s=30 + 40 * p["ir_noise"], edgecolor="k", lw=0.5)
-    ax.plot([0, 1], [0, 1], color="0.5", lw=0.8, ls="--")
-    for light in lights:
-        ax.scatter([], [], color=cmap(lights.index(light) / max(len(lights) - 1, 1)), label=f"light {light:.0%}")
-    for region, marker in markers.items():
-        ax.scatter([], [], marker=marker, color="w", edgecolor="k", label=region)
-    ax.set_xlim(-0.02, 1.02)
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_xlabel("vision share from inverse variances (ML cue combination)")
-    ax.set_ylabel("learned vision share $g_V / (g_V + g_T)$")
-    ml = np.array([p["ml_share"] for p in points], dtype=float)
-    learned = np.array([p["learned_share"] for p in points], dtype=float)
-    r = float(np.corrcoef(ml, learned)[0, 1]) if len(points) > 2 and ml.std() > 0 and learned.std() > 0 else float("nan")
-    ax.set_title(f"Learned vs normative vision share (r = {r:.2f}; marker size: IR noise)", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+
+    def colour(light):
+        return cmap(lights.index(light) / max(len(lights) - 1, 1))
+
+    for row, coding in zip(axes, codings):
+        pts = [p for p in points if p.get("tactile", "egocentric") == coding]
+        share, error = row
+        rms = [(math.sqrt(p["bound_m2"]), math.sqrt(p["mse_learned_m2"])) for p in pts]
+        for p, (bound, learned) in zip(pts, rms):
+            kw = dict(marker=markers.get(p["region"], "o"), color=colour(p["light"]), s=46, edgecolor="k", lw=0.5)
+            if math.isfinite(p["learned_share"]):
+                share.scatter(p["ml_share"], p["learned_share"], **kw)
+            error.scatter(bound, learned, **kw)
+        share.plot([0, 1], [0, 1], color="0.5", lw=0.8, ls="--", label="identity")
+        share.set_xlim(-0.02, 1.02)
+        share.set_ylim(-0.02, 1.02)
+        share.set_xlabel("ideal vision share $\\sigma_T^2 / (\\sigma_V^2 + \\sigma_T^2)$")
+        share.set_ylabel("learned vision share $g_V / (g_V + g_T)$")
+        ml = np.array([p["ml_share"] for p in pts if math.isfinite(p["learned_share"])], dtype=float)
+        learned = np.array([p["learned_share"] for p in pts if math.isfinite(p["learned_share"])], dtype=float)
+        r = float(np.corrcoef(ml, learned)[0, 1]) if len(ml) > 2 and ml.std() > 0 and learned.std() > 0 else float("nan")
+        share.set_title(f"{coding} touch: learned vs ideal share (r = {r:.2f})", fontsize=9)
+        top = max([v for pair in rms for v in pair] + [0.05]) * 1.08
+        error.plot([0, top], [0, top], color="0.5", lw=0.8, ls="--", label="bound")
+        error.plot([0, top], [0, 1.2 * top], color="0.5", lw=0.8, ls=":", label="1.2 x bound")
+        error.set_xlim(0, top)
+        error.set_ylim(0, top)
+        error.set_xlabel("ideal combination's RMS error (m)")
+        error.set_ylabel("learned code's RMS error (m)")
+        error.set_title(f"{coding} touch: learned error vs the bound", fontsize=9)
+        for light in lights:
+            share.scatter([], [], color=colour(light), label=f"light {light:.0%}")
+        for region, marker in markers.items():
+            share.scatter([], [], marker=marker, color="w", edgecolor="k", label=region)
+        share.legend(fontsize=7, loc="upper left")
+        error.legend(fontsize=7, loc="upper left")
+    if title:
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
