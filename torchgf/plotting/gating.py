@@ -191,7 +191,8 @@ def cue_combination(points: list[dict], title: str = ""):
     identity line; (right) the learned code's RMS error against the ideal combination's bound
     ``1 / sqrt(1 / e_V + 1 / e_T)``, with the identity and 1.2x lines. ``points``: dicts with
     ``tactile``, ``light`` (fraction), ``region``, ``learned_share``, ``ml_share``,
-    ``mse_learned_m2`` and ``bound_m2``."""
+    ``mse_learned_m2`` and ``bound_m2``, and optionally ``best_share`` (the fixed weighting of
+    least error, drawn as a cross)."""
     codings = list(dict.fromkeys(p.get("tactile", "egocentric") for p in points)) or ["egocentric"]
     fig, axes = subplots(len(codings), 2, figsize=(9.6, 4.4 * len(codings)), squeeze=False)
     markers = {"open": "o", "border": "s"}
@@ -209,6 +210,8 @@ def cue_combination(points: list[dict], title: str = ""):
             kw = dict(marker=markers.get(p["region"], "o"), color=colour(p["light"]), s=46, edgecolor="k", lw=0.5)
             if math.isfinite(p["learned_share"]):
                 share.scatter(p["ml_share"], p["learned_share"], **kw)
+            if "best_share" in p:  # the fixed weighting of least error: what a perfect gate learner picks
+                share.scatter(p["ml_share"], p["best_share"], marker="x", color=colour(p["light"]), s=40, lw=1.2)
             error.scatter(bound, learned, **kw)
         share.plot([0, 1], [0, 1], color="0.5", lw=0.8, ls="--", label="identity")
         share.set_xlim(-0.02, 1.02)
@@ -230,7 +233,9 @@ def cue_combination(points: list[dict], title: str = ""):
         for light in lights:
             share.scatter([], [], color=colour(light), label=f"light {light:.0%}")
         for region, marker in markers.items():
-            share.scatter([], [], marker=marker, color="w", edgecolor="k", label=region)
+            share.scatter([], [], marker=marker, color="w", edgecolor="k", label=f"{region}: learned")
+        if any("best_share" in p for p in pts):
+            share.scatter([], [], marker="x", color="k", label="best fixed share")
         share.legend(fontsize=7, loc="upper left")
         error.legend(fontsize=7, loc="upper left")
     if title:
