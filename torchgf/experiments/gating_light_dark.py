@@ -357,7 +357,8 @@ def report(cfg: Config, model: SpatialLearningModel, phases: dict, pixel_snr: di
     })
 
     n = min(cfg.figure_steps, cfg.eval_steps)
-    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=cfg.world.dt, signal=model.quality)
+    label = model.quality if model.tactile == "egocentric" else f"{model.quality}, {model.tactile} touch"
+    fig = plots.fig3(evals["light"], evals["dark"], steps=n, dt=cfg.world.dt, signal=label)
     atomic_savefig(fig, run_dir / "fig3_gates.png", dpi=110)
     fig = plots.gate_learning(learned["reward"], learned["gates"], learned["light"])
     atomic_savefig(fig, run_dir / "gate_learning.png", dpi=110)

@@ -164,7 +164,8 @@ def seeds_summary(summary: dict):
         for k, (modality, colour) in enumerate((("vision", VISION_COLOUR), ("touch", TOUCH_COLOUR))):
             m = [summary[signal][c][p]["gates"][modality][0] for c, p in cells]
             s = [summary[signal][c][p]["gates"][modality][1] for c, p in cells]
-            ax_g.bar(x + (k - 0.5) * 0.38, m, 0.38, yerr=s, color=colour, capsize=3, label=modality)
+            # the std drawn up, and down no further than 0 (a gate is never negative)
+            ax_g.bar(x + (k - 0.5) * 0.38, m, 0.38, yerr=[np.minimum(s, m), s], color=colour, capsize=3, label=modality)
         ax_g.set_xticks(x, [f"{c}\n{p}" for c, p in cells], fontsize=8)
         ax_g.set_ylabel("learned gate")
         n = summary[signal]["light"]["open"]["n"]
@@ -179,7 +180,8 @@ def seeds_summary(summary: dict):
         ax_e.set_xticks(x, [f"{c}\n{p}" for c, p in cells], fontsize=8)
         ax_e.set_ylabel("localisation error (m)")
         ax_e.set_title(f"{signal}: localisation error by decoder", fontsize=9)
-        ax_e.legend(fontsize=7, ncol=3)
+        ax_e.set_ylim(0, 1.3 * ax_e.get_ylim()[1])  # room for the legend above the bars
+        ax_e.legend(fontsize=7, ncol=3, loc="upper left")
     fig.tight_layout()
     return fig
 
