@@ -3,7 +3,7 @@
 NAME is one of the modules in ``scripts/benchmarks/`` (gain_field, multi_joint, perception, place_cells, ...) or
 ``all``. Each module has ``run(quick: bool) -> list[dict]`` and ``columns``; the records are
 printed as a table and written atomically to ``--json``, each with the allocator it ran under
-(``--retain-freed-memory`` keeps freed memory in the process, see ``scripts/benchmarks/_memory.py``).
+(``--retain-freed-memory`` keeps freed memory in the process, see :mod:`torchgf.allocator`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 import benchmarks  # scripts/benchmarks, on sys.path as this script's folder
 
 from torchgf.atomic_files import atomic_write_json
-from benchmarks._memory import retain_freed_memory
+from torchgf.allocator import retain_freed_memory
 
 
 def available() -> list[str]:
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repeats and sizes (under a minute each)")
     parser.add_argument("--json", type=Path, default=None, help="write the records here (atomically)")
     parser.add_argument("--retain-freed-memory", action="store_true",
-                        help="keep freed memory in the process (scripts/benchmarks/_memory.py) before timing")
+                        help="keep freed memory in the process (torchgf.allocator) before timing")
     args = parser.parse_args(argv)
     allocator = "glibc default"
     if args.retain_freed_memory:

@@ -193,3 +193,27 @@ def test_progress_writes_few_plain_lines_when_stderr_is_not_a_terminal(caplog, e
         caplog.clear()
         assert list(progress(range(3), desc="off", enabled=False)) == [0, 1, 2]
     assert not caplog.records
+
+
+def test_a_run_retains_freed_memory_unless_told_not_to_and_its_metrics_do_not_change(tmp_path, monkeypatch):
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from torchgf.experiments import register_configs, run_experiment, runner
+    from torchgf.resources import config_dir
+
+    calls = []
+    monkeypatch.setattr(runner, "retain_freed_memory", lambda enabled: calls.append(enabled) or True)
+    register_configs()
+    for name, setting in (("kept", []), ("not", ["retain_freed_memory=false"])):
+        GlobalHydra.instance().clear()
+        with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+            cfg = compose(config_name="config", overrides=["experiment=frame_transform", "debug=frame_transform",
+                                                            "threads=1", *setting])
+        run_experiment(cfg, run_dir=tmp_path / name)
+    assert calls == [True]  # the default run only
+    assert (tmp_path / "kept" / "metrics.json").read_bytes() == (tmp_path / "not" / "metrics.json").read_bytes()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        with pytest.raises(Exception, match="retain_freed_memory"):
+            compose(config_name="config", overrides=["retain_freed_memory=maybe"])

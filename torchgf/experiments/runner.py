@@ -35,6 +35,7 @@ from typing import Any, Optional
 
 import torch
 
+from torchgf.allocator import retain_freed_memory
 from torchgf.experiments.checkpoint import Checkpoint
 from torchgf.atomic_files import atomic_write_json, atomic_write_text
 from torchgf.experiments.run_folder import RunFolder, RunRefused, check_folder, run_identity
@@ -54,6 +55,10 @@ class RunConfig:
     resume: bool = False  # continue a learning run from run_dir/checkpoint.pt (same hydra.run.dir, same config)
     checkpoint_every: int = 1  # epochs (or the experiment's learning steps) between checkpoints; 0: none
     threads: Optional[int] = None  # torch's CPU threads, 1..cores; None: 1 per job in a sweep (-m), torch's default otherwise
+    # keep freed memory in the process for reuse (glibc; torchgf.allocator): a run's large per-step
+    # temporaries then reuse their pages instead of faulting in fresh ones; process-wide, and the
+    # process's resident size no longer shrinks back. false: glibc's defaults, as left
+    retain_freed_memory: bool = True
     experiment: Any = None
 
 
@@ -319,6 +324,8 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
             threads = 1 if in_sweep() else getattr(module, "THREADS", None)
         if threads is not None:
             torch.set_num_threads(int(threads))
+        if cfg.get("retain_freed_memory", True):
+            retain_freed_memory(True)
 
         atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
         seed_everything(seed)

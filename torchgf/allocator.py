@@ -1,17 +1,20 @@
-"""Keeping freed memory in the process: the CPU-side cost of large, short-lived gradients.
+"""Keeping freed memory in the process: the CPU-side cost of large, short-lived tensors.
 
 A dense gain field of 100 x 16 -> 19200 has a 117 MiB weight, and every backward pass returns a
-gradient of that size. glibc's allocator serves such a block with ``mmap`` and returns it to the
-kernel with ``munmap`` when the tensor is freed (``zero_grad(set_to_none=True)``, the default of
-torch optimizers), so the next step's gradient is made of fresh pages, and the page faults that
-fill them (about 30 ms per 117 MiB on these machines) can cost as much as the GEMM that computes
-it. :func:`retain_freed_memory` tells glibc to keep freed blocks in the heap for reuse instead:
-the same effect as the ``MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=...`` environment variables,
-or as preloading jemalloc/tcmalloc (PyTorch's CPU performance guide), but switchable at run time.
+gradient of that size; the body-schema learners allocate and free temporaries of megabytes at
+every step. glibc's allocator serves such a block with ``mmap`` and returns it to the kernel with
+``munmap`` when the tensor is freed, so the next step's block is made of fresh pages, and the page
+faults that fill them (about 30 ms per 117 MiB on these machines) can cost as much as the
+arithmetic. :func:`retain_freed_memory` tells glibc to keep freed blocks in the heap for reuse
+instead: the same effect as the ``MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=...`` environment
+variables, or as preloading jemalloc/tcmalloc (PyTorch's CPU performance guide), but switchable at
+run time.
 
 It changes the whole process's allocator (every library's allocations, not only torch's), and the
-process then keeps the memory it has freed (its resident size does not shrink back). That is why
-torchgf never calls it on import: call it at the top of a training script or benchmark.
+process then keeps the memory it has freed (its resident size does not shrink back to what is
+live). That is why importing torchgf never calls it: the experiment runner calls it for a run
+(``retain_freed_memory=true`` in the run config, the default), a training script or benchmark
+may call it at its top.
 """
 
 from __future__ import annotations
