@@ -259,3 +259,24 @@ def test_denoise_by_part_keeps_a_part_that_peaks_low():
     assert hand.any() and not (whole * hand).any()  # the whole field's threshold erases the weak hand
     upper = model.denoise(model.body_schema(angles, "upper_arm"))  # the forearm learned nothing: empty
     assert torch.equal(by_part, torch.maximum(upper, hand))
+
+
+def test_odd_size_is_the_nearest_odd_integer_ties_upward():
+    from torchgf.models.peripersonal_readout import odd_size
+
+    for k in range(1, 400):
+        size = k / 8
+        nearest = min(range(1, 61, 2), key=lambda n: (abs(n - size), -n))  # naive: every odd size, ties to the larger
+        assert odd_size(size) == nearest, size
+
+
+def test_readout_settings_for_a_finer_camera_cover_the_same_angles():
+    settings = ReadoutSettings()
+    assert settings.for_camera_scale(1) is settings
+    twice = settings.for_camera_scale(2.0)
+    assert (twice.target_sigma_px, twice.mask_sigma_px) == (2 * settings.target_sigma_px, 2 * settings.mask_sigma_px)
+    assert (twice.large_filter, twice.small_filter) == (15, 7)  # 14 and 6 to the odd size above (ties upward)
+    assert (twice.large_threshold, twice.small_threshold, twice.orientation_floor, twice.winner_subpixel) == (
+        settings.large_threshold, settings.small_threshold, settings.orientation_floor, settings.winner_subpixel)
+    with pytest.raises(ValueError, match="scale"):
+        settings.for_camera_scale(0.0)

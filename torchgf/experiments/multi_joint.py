@@ -19,6 +19,7 @@ poses:
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from dataclasses import dataclass, field
@@ -45,6 +46,13 @@ PART_JOINTS = {"upper_arm": (0,), "forearm": (0, 1), "hand": (0, 1, 2)}
 KIND = "multi_joint_body_schema"
 FILE_NAME = "body_schema.pt"
 
+def _world_default(name: str):
+    return inspect.signature(MultiJointWorld).parameters[name].default
+
+
+#: The world's default camera width, px (160), in which the experiment's pixel settings are stated.
+WORLD_DEFAULT_WIDTH = _world_default("image_width")
+
 WorldConfig = builds(MultiJointWorld, populate_full_signature=True, zen_exclude=("seed",))
 ModelConfig = builds(MultiJointBodySchema, populate_full_signature=True, zen_partial=True,
                      zen_exclude=("parts", "height", "width", "joint_ranges_deg", "touch_threshold", "device", "dtype"))
@@ -66,15 +74,44 @@ class Config:
     # each part's product code allotted to its joints by how far each moves it in the image
     # (MultiJointWorld.image_px_per_deg; see allot_units); false: units_by_depth units for every joint
     units_by_image_speed: bool = True
+    # the camera width, px, in which the pixel settings (the model's teaching_sigma_px and readout *_px widths
+    # and filters, and map_step_px) are stated: a camera k times as wide over the same field of view (the world's
+    # image_width and image_height both k times their defaults) has them k times as wide (camera_scale);
+    # set it to the world's image_width to state them in that camera's own pixels
+    pixel_settings_width: int = WORLD_DEFAULT_WIDTH
+
+
+def camera_scale(cfg: Config, world: MultiJointWorld) -> float:
+    """How many of the world camera's pixels make one pixel of ``cfg.pixel_settings_width``'s
+    camera over the same field of view: ``world.width / pixel_settings_width`` (1 at the default
+    160 x 120). The camera must keep the default's aspect (its 4:3 frames the arm at every pose and
+    makes one scale for both axes); another is refused by name."""
+    width, height = WORLD_DEFAULT_WIDTH, _world_default("image_height")
+    if world.width * height != world.height * width:
+        raise ValueError(f"experiment.world.image_height must be image_width * {height}/{width} (the default camera's aspect, "
+                         f"the same field of view), got image_width={world.width}, image_height={world.height}")
+    reference = cfg.pixel_settings_width
+    if isinstance(reference, bool) or not isinstance(reference, int) or reference < 1:
+        raise ValueError(f"experiment.pixel_settings_width must be a positive integer (px), got {reference!r}")
+    return world.width / reference
 
 
 def make_model(cfg: Config, world: MultiJointWorld, device) -> MultiJointBodySchema:
+    """The body schema for ``world``: each part's code allotted by image speed (or not), the
+    touch threshold from the skins' noise, and the pixel settings scaled to the world's camera
+    (:func:`camera_scale`): the teaching field and TE, the mask and the denoising's filters are
+    the same angles of the view at any resolution, so that the teaching bump still spans the
+    touched skin, the filters still bridge the taxel rows' gaps, and the mask reaches as far."""
     speed = world.image_px_per_deg() if cfg.units_by_image_speed else None
     parts = {name: (sl.stop - sl.start, PART_JOINTS[name], None if speed is None else speed[name][list(PART_JOINTS[name])].tolist())
              for name, sl in world.parts.items()}
     threshold = max(skin.touch_threshold(cfg.false_touch_rate) for skin in world.skins.values())
-    return instantiate(cfg.model)(parts, world.height, world.width, joint_ranges_deg=world.joint_ranges_deg,
-                                  touch_threshold=threshold, device=device)
+    build = instantiate(cfg.model)
+    scale = camera_scale(cfg, world)
+    pixels = {} if scale == 1 else {"teaching_sigma_px": build.keywords["teaching_sigma_px"] * scale,
+                                    "readout": build.keywords["readout"].for_camera_scale(scale)}
+    return build(parts, world.height, world.width, joint_ranges_deg=world.joint_ranges_deg,
+                 touch_threshold=threshold, device=device, **pixels)
 
 
 def learning_key(cfg, seed: int, procedure: str = "multi_joint") -> str:
@@ -91,6 +128,8 @@ def learning_key(cfg, seed: int, procedure: str = "multi_joint") -> str:
               "batch_size": cfg.batch_size, "false_touch_rate": cfg.false_touch_rate,
               "units_by_image_speed": cfg.units_by_image_speed, "seed": int(seed), "torchgf": __version__,
               "procedure": procedure}
+    if cfg.pixel_settings_width != WORLD_DEFAULT_WIDTH:  # absent at its default: the keys of schemas learned before it existed hold
+        record["pixel_settings_width"] = cfg.pixel_settings_width
     return cache_key(KIND, record)
 
 
@@ -261,8 +300,9 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
             schema = model.body_schema(shown).cpu()
             denoised = {part: model.denoise(model.body_schema(shown, parts=[part])).cpu() for part in world.parts}
             fields = model.peripersonal_field(shown)
-        xs = torch.arange(cfg.map_step_px / 2, world.width, cfg.map_step_px, dtype=torch.float64)
-        ys = torch.arange(cfg.map_step_px / 2, world.height, cfg.map_step_px, dtype=torch.float64)
+        step = cfg.map_step_px * camera_scale(cfg, world)  # the same grid of targets at any resolution
+        xs = torch.arange(step / 2, world.width, step, dtype=torch.float64)
+        ys = torch.arange(step / 2, world.height, step, dtype=torch.float64)
         grid = torch.stack(torch.meshgrid(xs, ys, indexing="xy"), -1).reshape(-1, 2)
         offset = max(s.radius for s in world.skins.values()) + world.target_radius + 0.01  # in front of every part
         positions = world.camera.unproject_to_plane(grid, world.plane_point + offset * world.plane_normal, world.plane_normal)
@@ -290,6 +330,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         "iou_by_part_and_pose": final,
         "oracle_iou_median_by_part": {p: float(torch.tensor(v).median()) for p, v in oracle.items()},
         "oracle_iou_min_by_part": {p: min(v) for p, v in oracle.items()},
+        "oracle_iou_by_part_and_pose": oracle,
         f"events_to_iou_{cfg.iou_level:g}": events_to,
         "touch_events": learned["touch_events"],
         "touch_threshold": model.touch_threshold,

@@ -43,6 +43,7 @@ class Config:
     batch_size: int = 16  # events per SGD step
     false_touch_rate: float = 0.01  # sets the touch threshold from the skin's noise, as multi_joint
     units_by_image_speed: bool = True  # as the multi_joint experiment's (a loaded body schema must have been learned with the same)
+    pixel_settings_width: int = multi_joint.WORLD_DEFAULT_WIDTH  # as the multi_joint experiment's (multi_joint.camera_scale)
     body_schema: Optional[str] = None  # a saved body schema (body_schema.pt of a multi_joint or tool_use run) instead of learning
     cache_dir: Optional[str] = "~/.cache/torchgf/multi_joint_body_schema"  # learned body schemas by config; null: always learn
     tool_length_m: float = 0.2  # L, the stick's length

@@ -11,6 +11,7 @@ Shapes: fields ``(B, H, W)``; pixel coordinates ``(B, 2)`` as (x, y) = (column, 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -88,6 +89,24 @@ class ReadoutSettings:
     def __post_init__(self) -> None:
         for name in ("large_threshold", "small_threshold", "orientation_floor"):
             check_number(getattr(self, name), name, low=0.0, high=1.0, high_open=True)
+
+    def for_camera_scale(self, scale: float) -> "ReadoutSettings":
+        """These settings for a camera ``scale`` times as many pixels across the same field of view:
+        the widths in px (``target_sigma_px``, ``mask_sigma_px``) times ``scale``, the filters
+        (``large_filter``, ``small_filter``) to the odd size nearest ``scale`` times theirs (ties
+        upward), so that each covers the same angle of the view; the thresholds and the floor are
+        fractions and stay. ``scale`` 1 returns these settings unchanged."""
+        check_number(scale, "scale", low=0.0, low_open=True)
+        if scale == 1:
+            return self
+        return dataclasses.replace(self, target_sigma_px=self.target_sigma_px * scale, mask_sigma_px=self.mask_sigma_px * scale,
+                                   large_filter=odd_size(self.large_filter * scale),
+                                   small_filter=odd_size(self.small_filter * scale))
+
+
+def odd_size(size: float) -> int:
+    """The odd integer nearest ``size`` (a filter's side, px), ties upward: 14 -> 15, 6 -> 7, 7 -> 7."""
+    return 2 * math.floor(size / 2) + 1
 
 
 class PeripersonalReadout(nn.Module):
