@@ -1,4 +1,5 @@
-"""What caps the hand's IoU in the multi_joint experiment (``python scripts/multi_joint_hand_ceiling.py [--seed 0]``).
+"""What caps the hand's IoU in the multi_joint experiment (``python scripts/multi_joint_hand_ceiling.py [--seed 0]
+[--image-width 320 --image-height 240]``).
 
 At the multi_joint experiment's held-out poses (the same draws as ``experiment=multi_joint seed=S``), for each skin
 part: the IoU with its true silhouette of (a) the silhouette itself passed through the body
@@ -28,10 +29,15 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--part", default="hand", choices=["upper_arm", "forearm", "hand"])
+    parser.add_argument("--image-width", type=int, default=multi_joint.WORLD_DEFAULT_WIDTH,
+                        help="the camera's width, px (the pixel settings follow it: multi_joint.camera_scale)")
+    parser.add_argument("--image-height", type=int, default=None, help="its height, px (default: the default camera's aspect)")
     args = parser.parse_args(argv)
     cfg = multi_joint.Config()
-    with MultiJointWorld(seed=args.seed) as world:
-        model = multi_joint.make_model(cfg, world, torch.device("cpu"))
+    height = args.image_height if args.image_height is not None else args.image_width * 3 // 4
+    with MultiJointWorld(seed=args.seed, image_width=args.image_width, image_height=height) as world:
+        # the weights are not read (only the teaching field and the denoising): none allocated
+        model = multi_joint.make_model(cfg, world, torch.device("meta"))
         held_out = torch.Generator().manual_seed(args.seed + 1_000_003)  # as multi_joint.run
         poses = torch.stack([world.random_pose(held_out) for _ in range(cfg.n_eval_poses)])
         world.hide_target()
