@@ -20,6 +20,7 @@ poses:
 from __future__ import annotations
 
 import inspect
+import logging
 import math
 import time
 from dataclasses import dataclass, field
@@ -39,12 +40,15 @@ from torchgf.models.multi_joint_body_schema import MultiJointBodySchema
 from torchgf.sim.jaco.multi_joint_world import MultiJointWorld
 from torchgf.vision.color import locate_target, locate_target_in_window
 
+log = logging.getLogger("torchgf")
+
 # which joints each part's place in the image depends on: the joints before it
 PART_JOINTS = {"upper_arm": (0,), "forearm": (0, 1), "hand": (0, 1, 2)}
 
 #: The learned body schema's artifact (:mod:`torchgf.artifacts`), which ``tool_use`` loads.
 KIND = "multi_joint_body_schema"
 FILE_NAME = "body_schema.pt"
+
 
 def _world_default(name: str):
     return inspect.signature(MultiJointWorld).parameters[name].default
@@ -275,6 +279,10 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     generator = torch.Generator().manual_seed(int(seed))
     with instantiate(cfg.world, seed=seed) as world:
         model = make_model(cfg, world, device)
+        if camera_scale(cfg, world) != 1:
+            log.info("pixel settings x %g for the %d x %d camera (experiment.pixel_settings_width=%d): teaching_sigma_px %g, "
+                     "map_step_px %g, readout %s", camera_scale(cfg, world), world.width, world.height, cfg.pixel_settings_width,
+                     model.teaching_field_of.sigma, cfg.map_step_px * camera_scale(cfg, world), model.readout.settings)
         held_out = torch.Generator().manual_seed(int(seed) + 1_000_003)  # poses apart from the stream's draws
         eval_poses = torch.stack([world.random_pose(held_out) for _ in range(cfg.n_eval_poses)])
         truths = {part: [] for part in world.parts}
