@@ -11,17 +11,19 @@ from torchgf.allocator import retain_freed_memory
 
 GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
 
-# Minor page faults of allocating, filling and freeing a 64 MiB tensor 6 times, after one warm-up
-# round (above glibc's largest mmap threshold, 32 MiB: a fresh mapping each time by default), in a
-# fresh process (the test session's own allocator state is not the question), with glibc's
-# defaults and then with freed memory kept.
+# Minor page faults of allocating, filling and freeing a 64 MiB tensor 6 times, after 4 warm-up
+# rounds (above glibc's largest mmap threshold, 32 MiB: a fresh mapping each time by default; with
+# freed memory kept, a freed block is reused once the heap holds blocks of its size, which took up
+# to 4 rounds in a long-running process), in a fresh process (the test session's own allocator
+# state is not the question), with glibc's defaults and then with freed memory kept.
 PROBE = """
 import json, resource, sys
 import torch
 from torchgf.allocator import retain_freed_memory
 
-def faults(rounds=6, n=64 * 2**20 // 4):
-    torch.ones(n).sum()
+def faults(rounds=6, warm_up=4, n=64 * 2**20 // 4):
+    for _ in range(warm_up):
+        torch.ones(n).sum()
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     for _ in range(rounds):
         torch.ones(n).sum()
