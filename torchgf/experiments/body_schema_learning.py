@@ -77,11 +77,14 @@ def _first_reaching(curve: list[tuple[int, float]], level: float) -> int | None:
     return None
 
 
-def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], device, on_eval=None) -> dict:
+def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], device, on_eval=None,
+                      on_teach=None) -> dict:
     """HE learned from the stream with the touch gate, and the comparisons (ungated, factored).
     ``cfg`` holds the ``model`` config and the ``learning`` settings; ``on_eval(events, model)``,
     if given, is called at every measurement of the learning curve with the events learned so
-    far and the gated BodySchema (a study's own measurements; it must not change the model).
+    far and the gated BodySchema, and ``on_teach(rows, pixels)`` at every learning step with the
+    stream's slice of that step and the ``(B, 2)`` pixels the teaching signal teaches there (a
+    study's own measurements; neither may change the model or the pixels).
 
     Returns a dict with ``model`` (the gated BodySchema), ``curves`` {learner: [(events, min IoU)]},
     ``final_iou`` {learner: {angle: IoU}}, ``touch_events`` and ``false_touch_rate`` (the share of
@@ -113,6 +116,8 @@ def learn_body_schema(stream: Stream, cfg, world, truths: dict[float, Tensor], d
         # config (the same H x W and teaching_sigma_px), so each would compute this same field
         if teaching == "contact_point":  # estimated from the gated model's schema before this step
             px = contact_points(gated, angle, px, stream.target_area[sl].to(device), skin, taxel_phi)
+        if on_teach is not None:
+            on_teach(sl, px)
         target_field = gated.teaching_field(torch.nan_to_num(px))
         for name, learner in learners.items():
             if isinstance(learner, UngatedLearner):
