@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import os
 
+from pathlib import Path
+
 import pytest
 import torch
 from hypothesis import settings
@@ -87,3 +89,17 @@ def dtype(dtype_name) -> torch.dtype:
     if not isinstance(dtype, torch.dtype):
         raise pytest.UsageError(f"--dtype: {dtype_name!r} is not a torch dtype")
     return dtype
+
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+@pytest.fixture(scope="module")
+def scripts_on_path():
+    """``scripts/`` on ``sys.path`` for a test module that imports a script's helpers (skipped
+    where scripts/ is not shipped, as with an installed wheel)."""
+    if not SCRIPTS.is_dir():
+        pytest.skip("scripts/ is not shipped with an installed wheel")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(SCRIPTS))
+        yield SCRIPTS

@@ -1,21 +1,13 @@
 """scripts/contact_point_accuracy.py's binning against a hand count."""
 
-from pathlib import Path
-
 import pytest
-
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
 @pytest.fixture(scope="module")
-def study():
-    if not SCRIPTS.is_dir():
-        pytest.skip("scripts/ is not shipped with an installed wheel")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.syspath_prepend(str(SCRIPTS))
-        import contact_point_accuracy
+def study(scripts_on_path):
+    import contact_point_accuracy
 
-        yield contact_point_accuracy
+    return contact_point_accuracy
 
 
 def test_bins_split_by_angle_and_by_half_of_the_stream(study):

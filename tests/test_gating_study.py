@@ -1,23 +1,16 @@
 """scripts/gating_study.py's helpers (touch-aliasing, light-sweep, cue-combination, seeds) against hand computations."""
 
 import math
-from pathlib import Path
 
 import pytest
 import torch
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
-
 
 @pytest.fixture(scope="module")
-def study():
-    if not SCRIPTS.is_dir():
-        pytest.skip("scripts/ is not shipped with an installed wheel")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.syspath_prepend(str(SCRIPTS))
-        import gating_study
+def study(scripts_on_path):
+    import gating_study
 
-        yield gating_study
+    return gating_study
 
 
 def test_nearest_obstacle_labels_the_boards_and_the_object(study):
