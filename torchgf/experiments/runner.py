@@ -324,7 +324,7 @@ def run_experiment(cfg: Any, run_dir: str | Path | None = None) -> dict:
             threads = 1 if in_sweep() else getattr(module, "THREADS", None)
         if threads is not None:
             torch.set_num_threads(int(threads))
-        if cfg.get("retain_freed_memory", True):
+        if cfg.retain_freed_memory:
             retain_freed_memory(True)
 
         atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
