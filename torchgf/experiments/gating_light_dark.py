@@ -286,9 +286,10 @@ def summarize(cfg: Config, evals: dict[str, dict]) -> dict:
     decoders = ("learned", *FIXED_WEIGHTINGS, "idiothetic", "centre_guess")
     for cond, res in evals.items():
         border = res["border"]
+        regions = (("open", ~border), ("border", border))
         distance = {name: (res[name] - res["true"]).norm(dim=-1) for name in decoders}
         gates[cond], region_errors[cond], region_rewards[cond], region_mse[cond] = {}, {}, {}, {}
-        for place, mask in (("open", ~border), ("border", border)):
+        for place, mask in regions:
             g = res["gates"][mask]
             gates[cond][place] = {"vision": _mean_or_none(g[:, 0]), "touch": _mean_or_none(g[:, 1])}
             region_errors[cond][place] = {name: _mean_or_none(d[mask]) for name, d in distance.items()}
@@ -298,7 +299,7 @@ def summarize(cfg: Config, evals: dict[str, dict]) -> dict:
         if cfg.share_sweep:
             shared = {s: (decoded - res["true"]).norm(dim=-1).square() for s, decoded in res["share"].items()}
             share_mse[cond] = {place: {f"{s:g}": _mean_or_none(d[mask]) for s, d in shared.items()}
-                               for place, mask in (("open", ~border), ("border", border))}
+                               for place, mask in regions}
         fractions[cond] = float(border.float().mean())
 
     def above(a, b):

@@ -279,10 +279,11 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
     generator = torch.Generator().manual_seed(int(seed))
     with instantiate(cfg.world, seed=seed) as world:
         model = make_model(cfg, world, device)
-        if camera_scale(cfg, world) != 1:
+        scale = camera_scale(cfg, world)
+        if scale != 1:
             log.info("pixel settings x %g for the %d x %d camera (experiment.pixel_settings_width=%d): teaching_sigma_px %g, "
-                     "map_step_px %g, readout %s", camera_scale(cfg, world), world.width, world.height, cfg.pixel_settings_width,
-                     model.teaching_field_of.sigma, cfg.map_step_px * camera_scale(cfg, world), model.readout.settings)
+                     "map_step_px %g, readout %s", scale, world.width, world.height, cfg.pixel_settings_width,
+                     model.teaching_field_of.sigma, cfg.map_step_px * scale, model.readout.settings)
         held_out = torch.Generator().manual_seed(int(seed) + 1_000_003)  # poses apart from the stream's draws
         eval_poses = torch.stack([world.random_pose(held_out) for _ in range(cfg.n_eval_poses)])
         truths = {part: [] for part in world.parts}
@@ -308,7 +309,7 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
             schema = model.body_schema(shown).cpu()
             denoised = {part: model.denoise(model.body_schema(shown, parts=[part])).cpu() for part in world.parts}
             fields = model.peripersonal_field(shown)
-        step = cfg.map_step_px * camera_scale(cfg, world)  # the same grid of targets at any resolution
+        step = cfg.map_step_px * scale  # the same grid of targets at any resolution
         xs = torch.arange(step / 2, world.width, step, dtype=torch.float64)
         ys = torch.arange(step / 2, world.height, step, dtype=torch.float64)
         grid = torch.stack(torch.meshgrid(xs, ys, indexing="xy"), -1).reshape(-1, 2)
