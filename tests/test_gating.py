@@ -81,12 +81,53 @@ class TestRewardModulatedHebbianRule:
         assert torch.equal(net.weight, before) and int(net.n_updates) == 0
 
     def test_a_learning_step_by_hand(self):
-        net = GatingNetwork(initial_weight=0.2, lr=0.5, post="rate")
+        net = GatingNetwork(initial_weight=0.2, lr=0.5, post="rate", decay="modulated")
         x = torch.tensor([[1.0, 0.0, 0.0, 0.5, 0.0]])
         emitted = torch.tensor([[0.3, 0.1]])
         net.learn_(x, emitted, 2.0)
         expected = 0.2 + 0.5 * 2.0 * emitted[0][:, None] * (x[0][None] - 0.2)
         torch.testing.assert_close(net.weight, expected)
+
+    @pytest.mark.parametrize("decay", ["modulated", "bounded", "none"])
+    def test_each_decay_by_hand(self, decay):
+        """c = (e - g) (q - q0) per output; dw = lr (c x - d w) with d = c, |c| or 0."""
+        net = GatingNetwork(initial_weight=0.2, lr=0.5, decay=decay, min_weight=-5.0).double()
+        x = torch.tensor([[1.0, 0.0, 0.0, 0.5, 0.0]], dtype=torch.float64)
+        g = net(x)
+        emitted = g + torch.tensor([[0.1, -0.05]], dtype=torch.float64)
+        net.learn_(x, emitted, torch.tensor([0.7], dtype=torch.float64), g,
+                   baseline=torch.tensor([0.4], dtype=torch.float64))
+        c = 0.3 * torch.tensor([0.1, -0.05], dtype=torch.float64)[:, None]
+        d = {"modulated": c, "bounded": c.abs(), "none": 0 * c}[decay]
+        torch.testing.assert_close(net.weight, 0.2 + 0.5 * (c * x[0][None] - d * 0.2))
+
+    def test_a_negative_modulation_moves_the_gate_down_only_without_the_modulated_decay(self):
+        """A weight above its input: eq. (2) times a negative c raises the gate (the runaway
+        ``decay="modulated"`` has), the other two forms lower it."""
+        x = torch.tensor([[0.1, 0.0, 0.0, 0.1, 0.0]], dtype=torch.float64)
+        moved = {}
+        for decay in ("modulated", "bounded", "none"):
+            net = GatingNetwork(initial_weight=0.5, decay=decay).double()
+            g = net(x)
+            net.learn_(x, g + 0.05, torch.tensor([-1.0], dtype=torch.float64), g,
+                       baseline=torch.zeros(1, dtype=torch.float64))
+            moved[decay] = float((net(x) - g)[0, 0])
+        assert moved["modulated"] > 0 and moved["bounded"] < 0 and moved["none"] < 0
+
+    def test_the_lower_bound_keeps_a_gate_above_the_rectifier(self):
+        """With min_weight=0 and inputs >= 0 the gate's drive is >= 0 whatever the rewards, so
+        exploration can still raise it; with a negative bound a run of negative rewards sinks it
+        below 0 where the noise no longer reaches."""
+        gen = torch.Generator().manual_seed(0)
+        x = torch.tensor([[0.2, 0.1, 0.0, 0.8, 0.1]])
+        for low, dead in ((0.0, False), (-5.0, True)):
+            net = GatingNetwork(min_weight=low)
+            for _ in range(300):
+                g = net(x)
+                e = net.explore(g, gen)
+                net.learn_(x, e, -(e - g).sum(1).clamp_min(0), g, baseline=torch.zeros(1))  # any rise punished
+            drive = float((x @ net.weight.T)[0, 0]) * net.gain
+            assert (drive < -3 * net.exploration_std) == dead, (low, drive)
 
     def test_baseline_subtracts_the_running_mean_reward(self):
         net = GatingNetwork(baseline_rate=0.5, post="rate", lr=0.1)
@@ -98,7 +139,8 @@ class TestRewardModulatedHebbianRule:
 
     def test_a_given_baseline_replaces_the_running_mean(self):
         """The reward of the noise-free gates, passed as baseline: dw = lr (q - q0) (e - g) (x - w)."""
-        net = GatingNetwork(initial_weight=0.2, lr=0.5, post="fluctuation", baseline_rate=0.5)
+        net = GatingNetwork(initial_weight=0.2, lr=0.5, post="fluctuation", baseline_rate=0.5, decay="modulated",
+                            min_weight=-5.0)
         x = torch.tensor([[1.0, 0.0, 0.0, 0.5, 0.0]], dtype=torch.float64)
         net = net.double()
         g = net(x)
@@ -149,24 +191,31 @@ class TestGatingNetwork:
                           torch.tensor([[0.8, 0, 0, 0, 0, 0, 0, 0]]))
         torch.testing.assert_close(x, torch.tensor([[0.3, 0.0, 1.0, 0.6, 0.1]]))
 
-    def test_learns_a_context_dependent_gate(self):
-        """A toy world: context A (light) rewards vision, context B (dark) touch. Exploration plus
-        the reward-modulated rule must order the gates accordingly."""
-        torch.manual_seed(0)
-        gen = torch.Generator().manual_seed(0)
-        net = GatingNetwork(initial_weight=0.2, lr=1.0, exploration_std=0.05, post="fluctuation", baseline_rate=0.05)
-        light = torch.tensor([[0.1, 0.0, 0.0, 0.8, 0.0]])
-        dark = torch.tensor([[0.1, 0.0, 0.0, 0.1, 0.6]])
-        for step in range(4000):
-            x = light if step % 2 else dark
-            g = net(x)
-            emitted = net.explore(g, gen)
-            good, bad = (emitted[0, 0], emitted[0, 1]) if step % 2 else (emitted[0, 1], emitted[0, 0])
-            reward = torch.exp(-(good - 0.5) ** 2 / 0.02) - bad
-            net.learn_(x, emitted, reward, g)
-        g_light, g_dark = net(light)[0], net(dark)[0]
-        assert g_light[0] > g_light[1] + 0.1
-        assert g_dark[1] > g_dark[0] + 0.1
+    @pytest.mark.parametrize("seed", [0, 1])
+    def test_learns_the_optimal_context_dependent_gate(self, seed):
+        """A toy world with a concave reward: in context A (light) the vision gate should be 0.5
+        and touch 0, in B (dark) touch 0.5 and vision 0; q = -(good - 0.5)^2 - bad. The weights
+        are shared across contexts, so the optimum, worked out by hand over w >= 0, is
+        light (0.4375, 0), dark (0.0547, 0.5). The default rule with the unperturbed baseline
+        reaches it within 0.1; eq. (2) times q as written with negative weights allowed (the
+        earlier default) runs the dark touch gate into max_gate, climbing against the reward."""
+        def reward(e, light):
+            good, bad = (e[:, 0], e[:, 1]) if light else (e[:, 1], e[:, 0])
+            return -(good - 0.5) ** 2 - bad
+        contexts = torch.tensor([[0.1, 0.0, 0.0, 0.1, 0.6], [0.1, 0.0, 0.0, 0.8, 0.0]])  # dark, light
+        optimum = torch.tensor([[0.0547, 0.5], [0.4375, 0.0]])
+        for decay, low in (("none", 0.0), ("modulated", -5.0)):
+            gen = torch.Generator().manual_seed(seed)
+            net = GatingNetwork(decay=decay, min_weight=low)
+            for step in range(4000):
+                x = contexts[step % 2:step % 2 + 1]
+                g = net(x)
+                e = net.explore(g, gen)
+                net.learn_(x, e, reward(e, step % 2), g, baseline=reward(g, step % 2))
+            if decay == "none":
+                torch.testing.assert_close(net(contexts), optimum, atol=0.1, rtol=0)
+            else:
+                assert net(contexts)[0, 1] == net.max_gate
 
     def test_state_dict_round_trip(self):
         net = GatingNetwork(baseline_rate=0.1)
@@ -192,7 +241,7 @@ class TestGatingNetwork:
 
 def test_batch_update_is_the_mean_of_the_papers_rule_per_sample():
     torch.manual_seed(4)
-    net = GatingNetwork(lr=0.3, post="rate", min_weight=-100, max_weight=100)
+    net = GatingNetwork(lr=0.3, post="rate", decay="modulated", min_weight=-100, max_weight=100)
     net.weight.uniform_(-1, 1)
     w0 = net.weight.clone()
     x, emitted, q = torch.rand(4, 5), torch.rand(4, 2), torch.randn(4)

@@ -61,12 +61,16 @@ def test_batched_exploration_leaves_each_seed_as_its_own_run_bit_for_bit():
         assert batch.place_cells.visual.weight._base is None
 
 
-@pytest.mark.parametrize("quality,baseline", [("place_code", "unperturbed"), ("path_integration", "unperturbed"),
-                                              ("place_code", "running")])
-def test_batched_gate_learning_is_each_seeds_learn_sequence_bit_for_bit(quality, baseline):
+@pytest.mark.parametrize("quality,baseline,decay", [("place_code", "unperturbed", "modulated"),
+                                                    ("path_integration", "unperturbed", "modulated"),
+                                                    ("place_code", "running", "modulated"),
+                                                    ("path_integration", "unperturbed", "none"),
+                                                    ("place_code", "unperturbed", "bounded")])
+def test_batched_gate_learning_is_each_seeds_learn_sequence_bit_for_bit(quality, baseline, decay):
     """Seeds with different place-cell counts (their codes padded to the largest) and their own
-    generators: the batched gates, rewards and weights are those of each seed's learn_sequence_."""
-    kw = dict(quality=quality, gate_baseline=baseline)
+    generators: the batched gates, rewards and weights are those of each seed's learn_sequence_
+    (for each form of eq. 2's decay term)."""
+    kw = dict(quality=quality, gate_baseline=baseline, gate_decay=decay, gate_min_weight=0.0 if decay != "modulated" else -5.0)
     singles, batched, outs, positions = [], [], [], []
     for s in range(3):
         pair = [SpatialLearningModel(48, 64, **kw) for _ in range(2)]

@@ -53,6 +53,19 @@ def _hebbian_update(weight: Tensor, pre: Tensor, post: Tensor) -> Tensor:
     return (post[..., None] * (pre - weight)).sum(0)
 
 
+def _signed_hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, decay: str) -> Tensor:
+    """Eq. (2)'s summed step for signed postsynaptic terms ``c`` (``post``: a rate times a signed
+    reward), ``(K, N)`` from ``(B, N)`` presynaptic rates and ``(B, K)`` terms, with one of three
+    forms of the decay term: ``c^T pre - sum(c) w`` (``"modulated"``: eq. 2 times the reward, as
+    written), ``c^T pre - sum(|c|) w`` (``"bounded"``) or ``c^T pre`` (``"none"``). The kernel,
+    unchecked (:class:`~torchgf.nn.gating.GatingNetwork` checks ``decay``)."""
+    if decay == "modulated":
+        return _hebbian_update(weight, pre, post)
+    if decay == "none":
+        return post.T @ pre
+    return (post.T @ pre).sub_(post.abs().sum(0)[:, None] * weight)
+
+
 def reward_modulated_hebbian_update(weight: Tensor, pre: Tensor, post: Tensor, reward: Tensor) -> Tensor:
     r"""Eq. (2) times a reward per sample: :func:`hebbian_update` with ``post_bi * q_b``.
 

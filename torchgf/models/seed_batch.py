@@ -50,7 +50,7 @@ _SHARED = (
                       m.colliculus.tactile_threshold, m.colliculus.novelty_threshold,
                       m.colliculus.unimodal_visual.synapses.fan_in, m.colliculus.multimodal.visual.fan_in)),
     ("gating", lambda m: (m.gating.gain, m.gating.lr, m.gating.exploration_std, m.gating.max_gate, m.gating.post,
-                          m.gating.baseline_rate, m.gating.min_weight, m.gating.max_weight, m.gating.n_inputs,
+                          m.gating.baseline_rate, m.gating.decay, m.gating.min_weight, m.gating.max_weight, m.gating.n_inputs,
                           m.gating.n_outputs)),
     ("place_sigma", lambda m: m.path_integration.sigma), ("n_features", lambda m: m.view_cells.n_inputs),
     ("device and dtype", lambda m: (m.gating.weight.device, m.gating.weight.dtype)),
@@ -422,7 +422,7 @@ class SeedBatch:
         unperturbed, k = m0.unperturbed_baseline, (2 if m0.unperturbed_baseline else 1)
         thr, sigma = m0.code_threshold, m0.path_integration.sigma
         gain, max_gate, std, lr = net.gain, net.max_gate, net.exploration_std, net.lr
-        fluct, rate_b = net.post == "fluctuation", net.baseline_rate
+        fluct, rate_b, decay_form = net.post == "fluctuation", net.baseline_rate, net.decay
         gates_, emitted_, rewards_ = [], [], []
         for t in range(t_steps):
             x = inputs[:, t:t + 1]  # (S, 1, 5)
@@ -457,7 +457,10 @@ class SeedBatch:
             else:
                 modulation = reward
             post = (emitted - gates if fluct else emitted) * modulation[..., None]  # (S, 1, 2)
-            delta = torch.bmm(post.transpose(1, 2), x).sub_(post.sum(1)[..., None] * weight)
+            delta = torch.bmm(post.transpose(1, 2), x)
+            if decay_form != "none":
+                decay = post.abs() if decay_form == "bounded" else post
+                delta = delta.sub_(decay.sum(1)[..., None] * weight)
             weight = torch.add(weight, delta, alpha=lr).clamp_(net.min_weight, net.max_weight)
             if not unperturbed and rate_b > 0:
                 baseline_run = baseline_run.lerp(reward[:, 0], rate_b)

@@ -107,7 +107,8 @@ class SpatialLearningModel(nn.Module):
         place_lr: eq. (2) for the allothetic synapses during exploration.
         code_threshold: spread (eq. 6) and population vector use the activity above this
             fraction of the peak.
-        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post, gate_baseline_rate, max_gate:
+        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post, gate_baseline_rate, max_gate,
+        gate_decay, gate_min_weight, gate_max_weight:
             the gating network
             (:class:`~torchgf.nn.gating.GatingNetwork`).
         gate_baseline: ``"unperturbed"`` (the reward of the noise-free gates at the same step is
@@ -150,6 +151,9 @@ class SpatialLearningModel(nn.Module):
                  gate_baseline: str = "unperturbed",
                  gate_baseline_rate: float = _default(GatingNetwork, "baseline_rate"),
                  max_gate: float = _default(GatingNetwork, "max_gate"),
+                 gate_decay: str = _default(GatingNetwork, "decay"),
+                 gate_min_weight: float = _default(GatingNetwork, "min_weight"),
+                 gate_max_weight: float = _default(GatingNetwork, "max_weight"),
                  quality: str = "place_code",
                  sigma_opt: Optional[float] = None, sigma_size: Optional[float] = None,
                  d_size: Optional[float] = None, act_opt: Optional[float] = None,
@@ -192,7 +196,8 @@ class SpatialLearningModel(nn.Module):
         self.path_integration = IdiotheticPlaceCells(place_sigma, place_creation_threshold, device=device)
         self.gating = GatingNetwork(initial_weight=gate_initial_weight, gain=gate_gain, lr=gate_lr,
                                     exploration_std=gate_exploration_std, max_gate=max_gate, post=gate_post,
-                                    baseline_rate=gate_baseline_rate, device=device)
+                                    baseline_rate=gate_baseline_rate, decay=gate_decay, min_weight=gate_min_weight,
+                                    max_weight=gate_max_weight, device=device)
         self.reward = PlaceCodeReward()
         sc = self.colliculus
         # eq. (3) of the UV, UT and place-cell synapses in one gather, then of the MM cells' inputs

@@ -15,7 +15,7 @@ from torch import Tensor, nn
 
 from torchgf._checks import check_finite, check_floating, check_number, check_size, check_step_finite, check_tensor
 from torchgf.functional.gating import GATING_INPUTS, gating_inputs, gating_reward, path_integration_agreement
-from torchgf.functional.hebbian import _hebbian_update
+from torchgf.functional.hebbian import _signed_hebbian_update
 
 __all__ = [  # the functions are re-exported from torchgf.functional.gating
     "GATING_INPUTS",
@@ -64,12 +64,17 @@ class PlaceCodeReward(nn.Module):
                 f"act_opt={self.act_opt:g}, sigma_act={self.sigma_act:g}, d_act={self.d_act:g}")
 
 
+#: The forms of eq. (2)'s decay term under a signed modulation (:class:`GatingNetwork`'s ``decay``).
+DECAYS = ("modulated", "bounded", "none")
+
+
 class GatingNetwork(nn.Module):
     r"""Five inputs fully connected to two gates, trained by reward-modulated Hebbian learning.
 
     The gates are ``g = clamp(gain * W x, 0, max_gate)``: linear output neurons with gain ``gain``
     (the Hebbian fixed point ``w_ij -> r_j`` keeps the weights on the scale of the inputs, the gain
-    sets the scale of the gates). The update is eq. (2) times the reward, averaged over the batch.
+    sets the scale of the gates). The update is eq. (2) times the reward, averaged over the batch
+    (``decay`` names the form of eq. 2's decay term under a signed reward).
 
     Args:
         n_inputs: 5 (mUV, mUT, mMM, rV, rT).
@@ -90,7 +95,20 @@ class GatingNetwork(nn.Module):
             whatever the reward's sign and the reward did not grow).
         baseline_rate: the rate of the running mean of the reward that :meth:`learn_` subtracts
             when no ``baseline`` is given (0: the raw reward).
-        min_weight, max_weight: the weights are clipped into this range after each update.
+        decay: eq. (2)'s decay term ``-r_i w_ij`` under the signed modulation ``c = r_i q``:
+            ``"modulated"``, eq. (2) times ``q`` as the paper writes it (``dw = eta c (r_j - w)``:
+            a negative ``c`` moves ``w`` *away* from ``r_j``, so a weight above its input climbs
+            against the reward to ``max_weight``, and one below it sinks to ``min_weight``);
+            ``"bounded"`` (``dw = eta (c r_j - |c| w)``: the decay always pulls toward 0, and for
+            ``c > 0`` it is eq. 2); ``"none"`` (``dw = eta c r_j``, eq. (2)'s Hebbian product
+            without its decay: with ``post="fluctuation"`` the node-perturbation rule, whose mean
+            step on the gate follows the gradient of the expected reward at every weight,
+            Williams 1992). ``"modulated"``, the paper's; what the others do in the gating
+            experiment is on its results page.
+        min_weight, max_weight: the weights are clipped into this range after each update (-5
+            and 5: a weight may be negative, so a rectified gate can be exactly 0 in one context
+            and large in another, e.g. vision off where the proximity input is high; with
+            ``min_weight=0`` and inputs >= 0 the drive ``W x`` never falls below the rectifier).
 
     Shape:
         - forward: ``(B, 5)`` -> ``(B, 2)``.
@@ -108,7 +126,7 @@ class GatingNetwork(nn.Module):
 
     def __init__(self, n_inputs: int = 5, n_outputs: int = 2, *, initial_weight: float = 0.01, gain: float = 10.0,
                  lr: float = 1.0, exploration_std: float = 0.05, max_gate: float = 4.0, post: str = "fluctuation",
-                 baseline_rate: float = 0.05, min_weight: float = -5.0, max_weight: float = 5.0,
+                 baseline_rate: float = 0.05, decay: str = "modulated", min_weight: float = -5.0, max_weight: float = 5.0,
                  device=None, dtype=None) -> None:
         super().__init__()
         # the gating network's sizes: a handful of neurons (5 -> 2 in the paper); 1024 bounds the weight
@@ -116,6 +134,9 @@ class GatingNetwork(nn.Module):
         check_size(n_outputs, "n_outputs", 1024)
         if post not in ("rate", "fluctuation"):
             raise ValueError(f"post must be 'rate' or 'fluctuation', got {post!r}")
+        if decay not in DECAYS:
+            raise ValueError(f"decay must be one of {DECAYS}, got {decay!r}")
+        self.decay = decay
         self.n_inputs = int(n_inputs)
         self.n_outputs = int(n_outputs)
         self.min_weight = check_number(min_weight, "min_weight")
@@ -193,7 +214,7 @@ class GatingNetwork(nn.Module):
         else:
             modulation = reward
         post = emitted - gates if self.post == "fluctuation" else emitted
-        delta = _hebbian_update(self.weight, inputs, post * modulation[:, None])
+        delta = _signed_hebbian_update(self.weight, inputs, post * modulation[:, None], self.decay)
         new = torch.add(self.weight, delta, alpha=self.lr / inputs.shape[0]).clamp_(self.min_weight, self.max_weight)
         return modulation, new
 
@@ -280,4 +301,5 @@ class GatingNetwork(nn.Module):
     def extra_repr(self) -> str:
         return (f"n_inputs={self.n_inputs}, n_outputs={self.n_outputs}, gain={self.gain}, lr={self.lr}, "
                 f"exploration_std={self.exploration_std}, max_gate={self.max_gate}, post={self.post!r}, "
+                f"decay={self.decay!r}, min_weight={self.min_weight}, max_weight={self.max_weight}, "
                 f"baseline_rate={self.baseline_rate}")
