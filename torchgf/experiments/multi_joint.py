@@ -343,8 +343,9 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         f"events_to_iou_{cfg.iou_level:g}": events_to,
         "touch_events": learned["touch_events"],
         "touch_threshold": model.touch_threshold,
-        **target_reading.reading_metrics(all_readings),
-        "reading_by_pose": {label: target_reading.reading_metrics(r) for label, r in zip(labels, readings)},
+        **target_reading.reading_metrics(all_readings, min_direction_px=scale),  # 1 px of the reference camera
+        "reading_by_pose": {label: target_reading.reading_metrics(r, min_direction_px=scale)
+                            for label, r in zip(labels, readings)},
         "iou_curves": {p: [[e, v] for e, v in c] for p, c in learned["curves"].items()},
         "eval_poses_deg": eval_poses.tolist(),
         "weight_bytes": model.weight_bytes(),

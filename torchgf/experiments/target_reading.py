@@ -76,14 +76,16 @@ def concat_readings(readings: list[TargetReading]) -> TargetReading:
     return TargetReading(*(torch.cat(parts) for parts in zip(*readings)))
 
 
-def reading_metrics(r: TargetReading) -> dict:
+def reading_metrics(r: TargetReading, min_direction_px: float = 1.0) -> dict:
     """``proximity_distance_spearman`` over targets inside the peripersonal space (proximity
-    >= 0.01, not touching), ``orientation_error_deg_median`` over targets with proximity >= 0.05
-    and a defined orientation."""
+    >= 0.01, not touching), ``orientation_error_deg_median`` over targets with proximity >= 0.05,
+    a defined orientation and a true direction at least ``min_direction_px`` long (1 px at the
+    paper's camera: a shorter one has no direction the image can resolve; a finer camera passes
+    its scale, so the same targets are skipped at any resolution)."""
     seen = torch.isfinite(r.proximity)
     inside = seen & (r.proximity >= 0.01) & ~r.touched
     rho = spearman(r.proximity[inside], r.true_distance_m[inside]) if int(inside.sum()) >= 3 else None
-    oriented = seen & (r.proximity >= 0.05) & torch.isfinite(r.orientation_rad) & (r.true_direction_px.norm(dim=1) >= 1.0) & ~r.touched
+    oriented = seen & (r.proximity >= 0.05) & torch.isfinite(r.orientation_rad) & (r.true_direction_px.norm(dim=1) >= min_direction_px) & ~r.touched
     errors = angle_between_deg(r.orientation_px[oriented], r.true_direction_px[oriented])
     return {
         "proximity_distance_spearman": finite_or_none(rho),
