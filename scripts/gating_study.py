@@ -59,6 +59,14 @@
     ``DIR/light_sweep.json`` and ``DIR/light_sweep.md`` (median vision errors over the whole arena,
     the centre guess, the pixel SNR and the mean image per level, and each setting's wall time).
 
+``python scripts/gating_study.py read-out --out DIR [--seed 0] [--tactile allocentric] [--condition dark] [--region border] [--shares 0 0.01 0.02 0.05 0.1 0.5 1]``
+    what a vision share does to the place code's read-out, on the seed's recording (exploration
+    only: the visual and tactile terms of eq. 5 do not depend on the gates): at the steps of one
+    condition and region, each term's peak and how many cells stand above the read-out's
+    threshold (``code_threshold`` of the peak) of each term alone, and for each fixed share
+    ``(s, 1 - s)`` how many cells pass in the gated sum, how many of them pass on touch's own
+    threshold, and the decoded position's mean and RMS error. Writes ``DIR/read_out.json``.
+
 Every run is a normal ``torchgf experiment=gating_light_dark`` run (its folder under ``DIR`` has
 ``metrics.json`` and the figures); ``--debug`` uses the debug config (a few minutes in all);
 further ``--override key=value`` pairs go to every run.
@@ -395,6 +403,61 @@ def _mean(x) -> float | None:
     return float(x.mean()) if x.numel() else None
 
 
+def readout_set(visual, tactile, shares, threshold: float) -> list[dict]:
+    """For each vision share ``s``, the read-out set of eq. (5)'s gated sum ``s V + (1 - s) T``
+    (``(B, N)`` terms): the median over steps of the cells at or above ``threshold`` of the
+    code's peak (``passing``), of those the cells at or above ``threshold`` of touch's own peak
+    (``touch_driven``)."""
+    import torch
+
+    touch_set = tactile >= threshold * tactile.amax(1, keepdim=True)
+    rows = []
+    for s in shares:
+        code = s * visual + (1 - s) * tactile
+        passing = code >= threshold * code.amax(1, keepdim=True)
+        rows.append({"share": float(s), "passing": float(passing.float().sum(1).median()),
+                     "touch_driven": float((passing & touch_set).float().sum(1).median()),
+                     "code": code})
+    return rows
+
+
+def read_out(args) -> None:
+    import torch
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_light_dark import _batched_step, explore, make_model, sensed_stream
+
+    out = Path(args.out)
+    overrides = _stream_overrides(out, args.seed, list(args.base))
+    if "experiment.record" in overrides[-1]:
+        run_once(out / "record", overrides)  # the seed's recording (and its sensed cache) first
+        overrides = _stream_overrides(out, args.seed, list(args.base))
+    cfg = OmegaConf.to_object(_compose([*overrides, f"experiment.model.tactile={args.tactile}"]).experiment)
+    with torch.no_grad():
+        model = make_model(cfg)
+        stream = sensed_stream(cfg, model, args.seed)
+        explore(cfg, model, stream["explore"])
+        phase = stream[args.condition]
+        step = _batched_step(model, phase)
+        border = phase["ir"].amax(-1) > 0
+        mask = border if args.region == "border" else ~border
+        visual, tactile = step.visual_term[mask], step.tactile_term[mask]
+        true = phase["pose"][mask, :2].to(visual.device)
+        thr = model.code_threshold
+        result = {"seed": args.seed, "tactile": args.tactile, "condition": args.condition, "region": args.region,
+                  "steps": int(mask.sum()), "cells": int(visual.shape[1]), "threshold": thr, "overrides": list(args.base),
+                  "visual_peak_median": float(visual.amax(1).median()),
+                  "tactile_peak_median": float(tactile.amax(1).median()),
+                  "visual_cells_above_threshold_median": float((visual >= thr * visual.amax(1, keepdim=True)).float().sum(1).median()),
+                  "tactile_cells_above_threshold_median": float((tactile >= thr * tactile.amax(1, keepdim=True)).float().sum(1).median()),
+                  "shares": []}
+        for row in readout_set(visual, tactile, args.shares, thr):
+            err = (model.decode(row.pop("code")) - true).norm(dim=-1)
+            result["shares"].append({**row, "mean_error_m": float(err.mean()), "rms_error_m": float(err.square().mean().sqrt())})
+    atomic_write_json(out / "read_out.json", result)
+    print(json.dumps(result, indent=1))
+
+
 def touch_aliasing(args) -> None:
     import torch
     from omegaconf import OmegaConf
@@ -563,7 +626,7 @@ def light_sweep(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="study", required=True)
-    for name in ("seeds", "cue-combination", "touch-aliasing", "ceilings", "light-sweep"):
+    for name in ("seeds", "cue-combination", "touch-aliasing", "ceilings", "light-sweep", "read-out"):
         p = sub.add_parser(name)
         p.add_argument("--out", required=True)
         p.add_argument("--debug", action="store_true", help="the debug config (short phases)")
@@ -589,6 +652,14 @@ def main(argv: list[str] | None = None) -> int:
     sub.choices["touch-aliasing"].add_argument("--seed", type=int, default=0)
     sub.choices["touch-aliasing"].add_argument("--tactile", choices=("egocentric", "allocentric"), default="egocentric",
                                                help="the model's tactile coding (experiment.model.tactile)")
+    ro = sub.choices["read-out"]
+    ro.add_argument("--seed", type=int, default=0)
+    ro.add_argument("--tactile", choices=("egocentric", "allocentric"), default="allocentric",
+                    help="the model's tactile coding (experiment.model.tactile)")
+    ro.add_argument("--condition", choices=CONDITIONS, default="dark")
+    ro.add_argument("--region", choices=REGIONS, default="border")
+    ro.add_argument("--shares", type=float, nargs="+", default=[0.0, 0.01, 0.02, 0.05, 0.1, 0.5, 1.0],
+                    help="vision shares s of the fixed weightings (s, 1 - s)")
     ce = sub.choices["ceilings"]
     ce.add_argument("--seed", type=int, default=0)
     ce.add_argument("--grid-step", type=float, default=0.05, help="test grid spacing (m)")
@@ -604,7 +675,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.base = (["debug=gating_light_dark"] if args.debug else []) + list(args.override)
     {"seeds": seeds, "cue-combination": cue_combination, "touch-aliasing": touch_aliasing,
-     "ceilings": ceilings, "light-sweep": light_sweep}[args.study](args)
+     "ceilings": ceilings, "light-sweep": light_sweep, "read-out": read_out}[args.study](args)
     return 0
 
 

@@ -101,3 +101,14 @@ def test_best_share_picks_the_least_error(study):
     assert got["best_share"] == 0.5 and got["mse_best_m2"] == 0.009
     assert got["best_over_bound"] == pytest.approx((0.009 / 0.0075) ** 0.5)
     assert "best_share" not in study.cue_point({"vision": 1.0, "touch": 0.0}, mse)  # no sweep, no best share
+
+
+def test_readout_set_by_hand(study):
+    """A sparse touch term and a broad, higher vision term: the cells at or above half the peak
+    of s V + (1 - s) T, worked out by hand."""
+    tactile = torch.tensor([[0.24, 0.2, 0.0, 0.0, 0.0, 0.0]])
+    visual = torch.tensor([[0.0, 0.6, 0.6, 0.6, 0.6, 0.1]])
+    rows = study.readout_set(visual, tactile, [0.0, 0.5, 1.0], 0.5)
+    # s = 0: T's own set {0, 1}; s = 0.5: (0.12, 0.4, 0.3, 0.3, 0.3, 0.05) >= 0.2 -> {1, 2, 3, 4}; s = 1: V >= 0.3
+    assert [(r["passing"], r["touch_driven"]) for r in rows] == [(2.0, 2.0), (4.0, 1.0), (4.0, 1.0)]
+    torch.testing.assert_close(rows[1]["code"], 0.5 * visual + 0.5 * tactile)
