@@ -403,6 +403,26 @@ def _mean(x) -> float | None:
     return float(x.mean()) if x.numel() else None
 
 
+def _explored_model(args):
+    """``(cfg, model, stream)``: the seed's sensed stream (recorded first where ``--out`` has no
+    recording yet) and the model after its exploration, with the tactile coding ``--tactile``
+    (what a study of the codes needs: they do not depend on the gates)."""
+    from omegaconf import OmegaConf
+
+    from torchgf.experiments.gating_light_dark import explore, make_model, sensed_stream
+
+    out = Path(args.out)
+    overrides = _stream_overrides(out, args.seed, list(args.base))
+    if "experiment.record" in overrides[-1]:
+        run_once(out / "record", overrides)  # the seed's recording (and its sensed cache) first
+        overrides = _stream_overrides(out, args.seed, list(args.base))
+    cfg = OmegaConf.to_object(_compose([*overrides, f"experiment.model.tactile={args.tactile}"]).experiment)
+    model = make_model(cfg)
+    stream = sensed_stream(cfg, model, args.seed)
+    explore(cfg, model, stream["explore"])
+    return cfg, model, stream
+
+
 def readout_set(visual, tactile, shares, threshold: float) -> list[dict]:
     """For each vision share ``s``, the read-out set of eq. (5)'s gated sum ``s V + (1 - s) T``
     (``(B, N)`` terms): the median over steps of the cells at or above ``threshold`` of the
@@ -423,20 +443,12 @@ def readout_set(visual, tactile, shares, threshold: float) -> list[dict]:
 
 def read_out(args) -> None:
     import torch
-    from omegaconf import OmegaConf
 
-    from torchgf.experiments.gating_light_dark import _batched_step, explore, make_model, sensed_stream
+    from torchgf.experiments.gating_light_dark import _batched_step
 
     out = Path(args.out)
-    overrides = _stream_overrides(out, args.seed, list(args.base))
-    if "experiment.record" in overrides[-1]:
-        run_once(out / "record", overrides)  # the seed's recording (and its sensed cache) first
-        overrides = _stream_overrides(out, args.seed, list(args.base))
-    cfg = OmegaConf.to_object(_compose([*overrides, f"experiment.model.tactile={args.tactile}"]).experiment)
     with torch.no_grad():
-        model = make_model(cfg)
-        stream = sensed_stream(cfg, model, args.seed)
-        explore(cfg, model, stream["explore"])
+        _, model, stream = _explored_model(args)
         phase = stream[args.condition]
         step = _batched_step(model, phase)
         border = phase["ir"].amax(-1) > 0
@@ -460,23 +472,14 @@ def read_out(args) -> None:
 
 def touch_aliasing(args) -> None:
     import torch
-    from omegaconf import OmegaConf
 
-    from torchgf.experiments.gating_light_dark import explore, make_model, sensed_stream
     from torchgf.experiments.sensed_stream import CHUNK
     from torchgf.functional.place_cells import idiothetic_place_rate, place_code_spread, population_vector
 
     out = Path(args.out)
-    overrides = _stream_overrides(out, args.seed, list(args.base))
-    if "experiment.record" in overrides[-1]:
-        run_once(out / "record", overrides)  # the seed's recording (and its sensed cache) first
-        overrides = _stream_overrides(out, args.seed, list(args.base))
-    cfg = OmegaConf.to_object(_compose([*overrides, f"experiment.model.tactile={args.tactile}"]).experiment)
     result = {"seed": args.seed, "tactile": args.tactile}
     with torch.no_grad():
-        model = make_model(cfg)
-        stream = sensed_stream(cfg, model, args.seed)
-        explore(cfg, model, stream["explore"])
+        cfg, model, stream = _explored_model(args)
         w = cfg.world
         half, centres = w.arena_size / 2, model.place_cells.active_centres
         n_obstacles = 5 if w.object_size[0] > 0 and w.object_size[1] > 0 else 4
