@@ -65,12 +65,17 @@ def test_batched_exploration_leaves_each_seed_as_its_own_run_bit_for_bit():
                                                     ("path_integration", "unperturbed", "modulated"),
                                                     ("place_code", "running", "modulated"),
                                                     ("path_integration", "unperturbed", "none"),
-                                                    ("place_code", "unperturbed", "bounded")])
+                                                    ("place_code", "unperturbed", "bounded"),
+                                                    ("path_integration", "unperturbed", "normalised")])
 def test_batched_gate_learning_is_each_seeds_learn_sequence_bit_for_bit(quality, baseline, decay):
     """Seeds with different place-cell counts (their codes padded to the largest) and their own
     generators: the batched gates, rewards and weights are those of each seed's learn_sequence_
     (for each form of eq. 2's decay term)."""
-    kw = dict(quality=quality, gate_baseline=baseline, gate_decay=decay, gate_min_weight=0.0 if decay != "modulated" else -5.0)
+    # "normalised": the paper's rule with the terms read on their own scale (combination)
+    combination = "normalised" if decay == "normalised" else "sum"
+    decay = "modulated" if decay == "normalised" else decay
+    kw = dict(quality=quality, gate_baseline=baseline, gate_decay=decay, combination=combination,
+              gate_min_weight=0.0 if decay != "modulated" else -5.0)
     singles, batched, outs, positions = [], [], [], []
     for s in range(3):
         pair = [SpatialLearningModel(48, 64, **kw) for _ in range(2)]

@@ -190,6 +190,33 @@ def test_quality_signals():
         SpatialLearningModel(48, 64, quality="accuracy")
 
 
+def test_the_normalised_combination_is_the_gate_weighted_mean_of_the_two_estimates():
+    """``combination="normalised"``: each term is its part above half its own peak as a unit mass,
+    so the population vector of the gated sum is the convex combination, by the gates, of the
+    two single-modality population vectors of the paper's read-out (worked out independently here
+    from the raw terms of a ``"sum"`` model with the same cells)."""
+    from torchgf.functional.place_cells import population_vector
+
+    paper = _synthetic_model()
+    model = _synthetic_model(combination="normalised")
+    ir = torch.zeros(4, 8)
+    ir[0, 1], ir[1, 3], ir[3, 1] = 200.0, 200.0, 100.0  # contacts as two of the places were made with
+    feats, prox, bright = model.sense(torch.rand(4, 48, 64), ir)
+    raw, out = paper.step(feats, prox, bright), model.step(feats, prox, bright)
+    assert bool((raw.tactile_term.amax(-1) > 0).all())
+    centres = paper.place_cells.active_centres
+    x_v = population_vector(raw.visual_term, centres, threshold=0.5)
+    x_t = population_vector(raw.tactile_term, centres, threshold=0.5)
+    torch.testing.assert_close(out.visual_term.sum(-1), torch.ones(4))
+    torch.testing.assert_close(out.tactile_term.sum(-1), torch.ones(4))
+    torch.testing.assert_close(paper.decode(paper.place_code(raw, torch.tensor([1.0, 0.0]))), x_v)
+    for g_v, g_t in ((1.0, 0.0), (0.3, 0.9), (2.0, 0.5)):
+        want = (g_v * x_v + g_t * x_t) / (g_v + g_t)
+        torch.testing.assert_close(model.decode(model.place_code(out, torch.tensor([g_v, g_t]))), want)
+    with pytest.raises(ValueError, match="combination must be one of"):
+        SpatialLearningModel(48, 64, combination="product")
+
+
 def test_the_default_model_is_the_tuned_one():
     """Each default is written once: the model's forwarded defaults are the modules' own."""
     import inspect

@@ -44,6 +44,7 @@ _NOISE_VALUES = 15
 #: Settings that must agree across the seeds of one batch (one shared loop runs them).
 _SHARED = (
     ("quality", lambda m: m.quality), ("code_threshold", lambda m: m.code_threshold),
+    ("combination", lambda m: m.combination),
     ("gate_baseline", lambda m: m.unperturbed_baseline), ("place_lr", lambda m: m.place_cells.lr),
     ("place_fan_in", lambda m: (m.place_cells.visual.fan_in, m.place_cells.tactile.fan_in)),
     ("sc", lambda m: (m.colliculus.lr, m.colliculus.multimodal.k, m.colliculus.visual_threshold,
@@ -420,7 +421,7 @@ class SeedBatch:
         baseline_run = torch.stack([m.gating.reward_baseline for m in models])  # (S,)
         saved = weight.clone(), baseline_run.clone()
         unperturbed, k = m0.unperturbed_baseline, (2 if m0.unperturbed_baseline else 1)
-        thr, sigma = m0.code_threshold, m0.path_integration.sigma
+        thr, sigma = m0.readout_threshold, m0.path_integration.sigma
         gain, max_gate, std, lr = net.gain, net.max_gate, net.exploration_std, net.lr
         fluct, rate_b, decay_form = net.post == "fluctuation", net.baseline_rate, net.decay
         gates_, emitted_, rewards_ = [], [], []

@@ -44,6 +44,18 @@ def _default(module: type, name: str):
     return inspect.signature(module).parameters[name].default
 
 
+#: How eq. (5) combines the modalities (:class:`SpatialLearningModel`'s ``combination``).
+COMBINATIONS = ("sum", "normalised")
+
+
+def _own_scale(term: Tensor, threshold: float) -> Tensor:
+    """A modality's place-cell term ``(B, N)`` read on its own scale: the part above
+    ``threshold`` of each row's peak, as a unit mass (a row with none stays 0)."""
+    above = (term - threshold * term.amax(-1, keepdim=True)).clamp_min_(0)
+    total = above.sum(-1, keepdim=True)
+    return torch.where(total > 0, above / total.clamp_min(torch.finfo(term.dtype).tiny), above)
+
+
 class StepOutput(NamedTuple):
     """One model step: the gating inputs ``(B, 5)``, the gates ``(B, 2)`` and the place cells'
     visual and tactile terms of eq. (5), each ``(B, N)``."""
@@ -83,6 +95,11 @@ class SpatialLearningModel(nn.Module):
       :class:`~torchgf.nn.gating.GatingNetwork`.
     - ``quality="path_integration"`` (beyond the paper): eq. (6) rewards a compact code at the
       right activity, not an accurate one; agreement with the path-integration code rates accuracy.
+    - ``combination="normalised"`` (beyond the paper): at the dark border the allocentric touch
+      term's half-peak set is a median of 3 cells and the failed vision term's 204, at 2.6 times
+      touch's peak, so in eq. (5)'s sum any vision share takes the read-out's set from touch
+      (``scripts/gating_study.py read-out``); read on its own scale first, each modality is one
+      estimate and the gates weigh the two.
 
     Args:
         image_height, image_width: the camera image size (px).
@@ -107,6 +124,13 @@ class SpatialLearningModel(nn.Module):
         place_lr: eq. (2) for the allothetic synapses during exploration.
         code_threshold: spread (eq. 6) and population vector use the activity above this
             fraction of the peak.
+        combination: how eq. (5) combines the two modalities: ``"sum"`` (the paper's: the gated
+            sum of the terms, read out above ``code_threshold`` of its peak) or ``"normalised"``
+            (each term first read on its own scale: the part above ``code_threshold`` of its own
+            peak, divided by its sum, so that each modality's term is a unit mass over the cells
+            and the read-out's population vector, taken over the whole gated sum, is the
+            gate-weighted mean of the two modalities' own population vectors; eq. 6's activity
+            then rates the gates' sum).
         gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post, gate_baseline_rate, max_gate,
         gate_decay, gate_min_weight, gate_max_weight:
             the gating network
@@ -143,6 +167,7 @@ class SpatialLearningModel(nn.Module):
                  place_min_rate: float = _default(AllotheticPlaceCells, "min_rate"),
                  place_lr: float = _default(AllotheticPlaceCells, "lr"),
                  code_threshold: float = 0.5,
+                 combination: str = "sum",
                  gate_initial_weight: float = _default(GatingNetwork, "initial_weight"),
                  gate_gain: float = _default(GatingNetwork, "gain"),
                  gate_lr: float = _default(GatingNetwork, "lr"),
@@ -174,6 +199,11 @@ class SpatialLearningModel(nn.Module):
             raise ValueError(f"tactile must be one of {TACTILE_CODINGS}, got {tactile!r}")
         self.tactile = tactile
         self.code_threshold = float(code_threshold)
+        if combination not in COMBINATIONS:
+            raise ValueError(f"combination must be one of {COMBINATIONS}, got {combination!r}")
+        self.combination = combination
+        # the allothetic code's read-out threshold: the terms of "normalised" are read already
+        self.readout_threshold = self.code_threshold if combination == "sum" else 0.0
         self.unperturbed_baseline = gate_baseline == "unperturbed"
         self.place_sigma = float(place_sigma)
         self.reward_overrides = {"sigma_opt": sigma_opt, "sigma_size": sigma_size, "d_size": d_size,
@@ -300,6 +330,8 @@ class SpatialLearningModel(nn.Module):
         uv, ut, visual, tactile = self.sensory_readout([vc, tc])
         mm = multimodal_rate(*self.unimodal_readout([uv, ut]), self.colliculus.multimodal.k)
         inputs = gating_inputs(uv, ut, mm, brightness, proximity)
+        if self.combination == "normalised":
+            visual, tactile = _own_scale(visual, self.code_threshold), _own_scale(tactile, self.code_threshold)
         return StepOutput(inputs, self.gating(inputs), visual, tactile)
 
     def place_code(self, out: StepOutput, gates: Tensor) -> Tensor:
@@ -308,11 +340,11 @@ class SpatialLearningModel(nn.Module):
 
     def decode(self, rates: Tensor) -> Tensor:
         """The population vector ``(B, 2)`` (m) of place-cell ``rates`` ``(B, N)``."""
-        return self.place_cells.decode(rates, self.code_threshold)
+        return self.place_cells.decode(rates, self.readout_threshold)
 
     def code_reward(self, rates: Tensor) -> Tensor:
         """Eq. (6) for place-cell ``rates`` ``(B, N)``: ``(B,)``."""
-        _, spread, activity = self.place_cells.readout(rates, self.code_threshold)
+        _, spread, activity = self.place_cells.readout(rates, self.readout_threshold)
         return self.reward(spread, activity)
 
     def code_quality(self, rates: Tensor, position: Tensor | None = None) -> Tensor:
@@ -328,7 +360,7 @@ class SpatialLearningModel(nn.Module):
         if position is None:
             raise ValueError("quality='path_integration' needs the odometry position (B, 2) of each sample")
         check_tensor(position, "position", ndim=2, last=2, dims=f"({rates.shape[0]}, 2)")
-        allothetic = self.place_cells.readout(rates, self.code_threshold)[0]
+        allothetic = self.place_cells.readout(rates, self.readout_threshold)[0]
         return path_integration_agreement(allothetic, self._idiothetic_position(position, rates.dtype),
                                           self.path_integration.sigma)
 
@@ -340,7 +372,7 @@ class SpatialLearningModel(nn.Module):
 
     def _quality(self, code: Tensor, position: Tensor | None) -> Tensor:
         """:meth:`code_quality` without its shape checks, for the rows of a checked sequence."""
-        position_code, spread, activity = _place_code_readout(code, self.place_cells.moments, self.code_threshold)
+        position_code, spread, activity = _place_code_readout(code, self.place_cells.moments, self.readout_threshold)
         if self.quality == "place_code":
             return _gating_reward(spread, activity, **self.reward.constants)
         return _path_integration_agreement(position_code, self._idiothetic_position(position, code.dtype),
