@@ -223,7 +223,8 @@ def cue_combination(points: list[dict], title: str = ""):
         ml = np.array([p["ml_share"] for p in pts if math.isfinite(p["learned_share"])], dtype=float)
         learned = np.array([p["learned_share"] for p in pts if math.isfinite(p["learned_share"])], dtype=float)
         r = float(np.corrcoef(ml, learned)[0, 1]) if len(ml) > 2 and ml.std() > 0 and learned.std() > 0 else float("nan")
-        share.set_title(f"{coding} touch: learned vs ideal share (r = {r:.2f})", fontsize=9)
+        pearson = f"r = {r:.2f}" if np.isfinite(r) else "r undefined: a constant share"
+        share.set_title(f"{coding} touch: learned vs ideal share ({pearson})", fontsize=9)
         top = max([v for pair in rms for v in pair] + [0.05]) * 1.08
         error.plot([0, top], [0, top], color="0.5", lw=0.8, ls="--", label="bound")
         error.plot([0, top], [0, 1.2 * top], color="0.5", lw=0.8, ls=":", label="1.2 x bound")
