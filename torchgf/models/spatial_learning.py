@@ -131,10 +131,11 @@ class SpatialLearningModel(nn.Module):
             and the read-out's population vector, taken over the whole gated sum, is the
             gate-weighted mean of the two modalities' own population vectors; eq. 6's activity
             then rates the gates' sum).
-        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post, gate_baseline_rate, max_gate,
-        gate_decay, gate_min_weight, gate_max_weight:
+        gate_initial_weight, gate_gain, gate_lr, gate_exploration_std, gate_post, gate_baseline_rate, max_gate:
             the gating network
             (:class:`~torchgf.nn.gating.GatingNetwork`).
+        gate_decay, gate_min_weight, gate_max_weight: the gating network's ``decay``,
+            ``min_weight`` and ``max_weight``.
         gate_baseline: ``"unperturbed"`` (the reward of the noise-free gates at the same step is
             subtracted) or ``"running"`` (the network's running mean).
         quality: the gate learner's quality signal: ``"place_code"`` (eq. 6, the paper's) or
