@@ -112,3 +112,22 @@ def test_readout_set_by_hand(study):
     # s = 0: T's own set {0, 1}; s = 0.5: (0.12, 0.4, 0.3, 0.3, 0.3, 0.05) >= 0.2 -> {1, 2, 3, 4}; s = 1: V >= 0.3
     assert [(r["passing"], r["touch_driven"]) for r in rows] == [(2.0, 2.0), (4.0, 1.0), (4.0, 1.0)]
     torch.testing.assert_close(rows[1]["code"], 0.5 * visual + 0.5 * tactile)
+
+
+def test_read_out_study_agrees_with_the_experiments_own_single_sense_errors(study, tmp_path):
+    """``read-out --debug``: it records the seed's stream (a normal debug run, whose metrics.json
+    holds the experiment's own evaluation), then replays it. At share 0 the gated sum is touch alone
+    and at share 1 vision alone, so their errors are the run's touch-only and vision-only errors at
+    the dark border, and at share 0 every passing cell is in touch's own set."""
+    import json
+
+    assert study.main(["read-out", "--out", str(tmp_path), "--debug", "--tactile", "egocentric",
+                       "--shares", "0", "0.5", "1"]) == 0
+    result = json.loads((tmp_path / "read_out.json").read_text())
+    metrics = json.loads((tmp_path / "record" / "metrics.json").read_text())
+    run = metrics["localisation_error_by_region_m"]["dark"]["border"]
+    by_share = {row["share"]: row for row in result["shares"]}
+    assert result["steps"] > 0 and result["condition"] == "dark" and result["region"] == "border"
+    assert by_share[0.0]["mean_error_m"] == pytest.approx(run["touch_only"], rel=1e-6)
+    assert by_share[1.0]["mean_error_m"] == pytest.approx(run["vision_only"], rel=1e-6)
+    assert by_share[0.0]["passing"] == by_share[0.0]["touch_driven"]
