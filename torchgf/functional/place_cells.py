@@ -45,6 +45,15 @@ def _allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Ten
     return torch.addcmul(tactile_term * gates[:, 1:], visual_term, gates[:, :1])
 
 
+def _own_scale(term: Tensor, threshold: float) -> Tensor:
+    """A modality's term of eq. (5), ``(B, N)``, read on its own scale (beyond the paper; the
+    model's ``combination="normalised"``): the part above ``threshold`` of each row's peak, as a
+    unit mass over the cells (a row with none stays 0). The kernel, unchecked."""
+    above = (term - threshold * term.amax(-1, keepdim=True)).clamp_min_(0)
+    total = above.sum(-1, keepdim=True)
+    return torch.where(total > 0, above / total.clamp_min(torch.finfo(term.dtype).tiny), above)
+
+
 def idiothetic_place_rate(position: Tensor, centres: Tensor, sigma: float) -> Tensor:
     r"""Gaussian tuning to the path-integrated position: ``exp(-|p - c_i|^2 / (2 sigma^2))``.
 

@@ -19,7 +19,7 @@ import warnings
 
 from torchgf._checks import MAX_CAPACITY, MAX_IMAGE_SIDE, check_finite, check_number, check_size, check_stream, check_tensor
 from torchgf.functional.gating import _gating_reward, _path_integration_agreement, calibrated_reward_constants
-from torchgf.functional.place_cells import _allothetic_place_rate, _place_code_readout
+from torchgf.functional.place_cells import _allothetic_place_rate, _own_scale, _place_code_readout
 from torchgf.models.spatial_exploration import Exploration
 from torchgf.nn.gating import GatingNetwork, PlaceCodeReward, gating_inputs, path_integration_agreement
 from torchgf.nn.hebbian import FusedWeightedMean
@@ -46,14 +46,6 @@ def _default(module: type, name: str):
 
 #: How eq. (5) combines the modalities (:class:`SpatialLearningModel`'s ``combination``).
 COMBINATIONS = ("sum", "normalised")
-
-
-def _own_scale(term: Tensor, threshold: float) -> Tensor:
-    """A modality's place-cell term ``(B, N)`` read on its own scale: the part above
-    ``threshold`` of each row's peak, as a unit mass (a row with none stays 0)."""
-    above = (term - threshold * term.amax(-1, keepdim=True)).clamp_min_(0)
-    total = above.sum(-1, keepdim=True)
-    return torch.where(total > 0, above / total.clamp_min(torch.finfo(term.dtype).tiny), above)
 
 
 class StepOutput(NamedTuple):
