@@ -45,11 +45,20 @@ def _allothetic_place_rate(visual_term: Tensor, tactile_term: Tensor, gates: Ten
     return torch.addcmul(tactile_term * gates[:, 1:], visual_term, gates[:, :1])
 
 
+def _above_peak_fraction(activity: Tensor, threshold: float) -> Tensor:
+    """``max(r_i - threshold * max_k r_k, 0)`` of a code ``(B, N)`` clipped at 0 (a new tensor):
+    the read-out's activity above a fraction of each row's peak."""
+    a = activity.clamp_min(0)
+    if threshold > 0:
+        a = a.sub_(threshold * a.amax(-1, keepdim=True)).clamp_min_(0)
+    return a
+
+
 def _own_scale(term: Tensor, threshold: float) -> Tensor:
     """A modality's term of eq. (5), ``(B, N)``, read on its own scale (beyond the paper; the
     model's ``combination="normalised"``): the part above ``threshold`` of each row's peak, as a
     unit mass over the cells (a row with none stays 0). The kernel, unchecked."""
-    above = (term - threshold * term.amax(-1, keepdim=True)).clamp_min_(0)
+    above = _above_peak_fraction(term, threshold)
     total = above.sum(-1, keepdim=True)
     return torch.where(total > 0, above / total.clamp_min(torch.finfo(term.dtype).tiny), above)
 
@@ -123,9 +132,7 @@ def place_code_readout(activity: Tensor, moments: Tensor, *, threshold: float = 
 def _place_code_readout(activity: Tensor, moments: Tensor, threshold: float) -> tuple[Tensor, Tensor, Tensor]:
     """:func:`place_code_readout` without its checks (the kernel a learning loop calls: it rates
     thousands of codes of one shape)."""
-    a = activity.clamp_min(0)
-    if threshold > 0:
-        a = a.sub_(threshold * a.amax(-1, keepdim=True)).clamp_min_(0)
+    a = _above_peak_fraction(activity, threshold)
     sums = a @ moments  # (B, 4): sum a c_x, sum a c_y, sum a |c|^2, sum a
     total = sums[:, 3:]
     mean = torch.where(total > 0, sums[:, :3] / total, moments[:, :3].mean(0, keepdim=True))
