@@ -406,12 +406,19 @@ class MultiJointWorld(BulletWorld):
         score = (rows == skin.rows - 1).double() * 10 - skin.taxel_phi.double().abs()
         return sl.start + int(score.argmax())
 
+    def tool_contact(self, along: float) -> tuple[Tensor, Tensor]:
+        """A touch of the stick at fraction ``along`` from grip to tip, on the camera's side:
+        ``(contact (3,) m, target (3,) m)``, the point of the stick's surface touched and where the
+        target's centre is then (pressed in by the touch depth, as on the skin)."""
+        contact, front = self.tool.contact(self._grip, along, torch.tensor(self.camera.position, dtype=torch.float64))
+        return contact, contact + (self.target_radius - self.config["touch_depth"]) * front
+
     def tool_touch_event(self, generator: torch.Generator) -> TouchEvent:
         """The target touches the stick at a random point along it, on the camera's side: the
         touch drives the grip taxel (with the contact's pressure), the camera sees the target where it is."""
         along = float(torch.rand((), generator=generator, dtype=torch.float64))
-        contact, front = self.tool.contact(self._grip, along, torch.tensor(self.camera.position, dtype=torch.float64))
-        self.place_target(contact + (self.target_radius - self.config["touch_depth"]) * front)
+        contact, target = self.tool_contact(along)
+        self.place_target(target)
         found = self.client.getClosestPoints(self.target_id, self.tool_id, self.config["contact_tolerance"])
         hand = self.skins["hand"]
         pressure = max([hand.pressure(c[8]) for c in found], default=0.0)
