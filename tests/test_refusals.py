@@ -60,6 +60,7 @@ BAD_VALUES = [
     ("multi_joint", "experiment.n_figure_poses=50", "experiment.n_figure_poses must be <= n_eval_poses"),
     ("tool_use", "experiment.tool_maps=[both]", "experiment.tool_maps must be a non-empty list"),
     ("tool_use", "experiment.n_tool_touches=0", "experiment.n_tool_touches must be an integer >= 1"),
+    ("tool_use", "experiment.tool_wrist_units=2", "experiment.tool_wrist_units must be an integer >= 3"),
     ("gating_light_dark", "experiment.explore_steps=0", "experiment.explore_steps must be an integer >= 1"),
     ("gating_light_dark", "experiment.model.quality=foo", "experiment.model: quality must be one of"),
     ("gating_light_dark", "experiment.exploration.speed=0", "experiment.exploration: speed must lie in"),
@@ -232,3 +233,12 @@ def test_a_full_disk_at_the_cache_keeps_the_artifact_in_the_run_folder(tmp_path,
     saved = torch.load(tmp_path / "run" / "body_schema.pt", weights_only=True)
     assert "state_dict" in saved and saved["artifact"]["kind"] == "multi_joint_body_schema"
     assert json.loads((tmp_path / "run" / "run_info.json").read_text())["status"] == "complete"
+
+
+def test_a_wrist_code_for_a_tool_map_that_has_none_is_refused(tmp_path):
+    from torchgf.experiments.runner import prepare
+
+    with pytest.raises(RunRefused) as info:
+        prepare(compose_cfg(debug("tool_use", "experiment.tool_wrist_units=20", "experiment.tool_outputs=pixels")), tmp_path / "run")
+    assert "experiment.tool_wrist_units sets the hand-frame tool map's wrist code" in str(info.value)
+    assert not (tmp_path / "run").exists()

@@ -99,6 +99,15 @@ class PlanarWorld:
         grip, tip = self.tool_axis_px()
         return capsule(grip, tip, 1.0) > math.exp(-0.5)
 
+    # the camera sees the plane as it is: a point (x, y, 0) px at pixel (x, y)
+    camera = SimpleNamespace(project=lambda xyz: torch.as_tensor(xyz)[..., :2].clone())
+
+    def tool_contact(self, along):
+        """A touch of the stick at ``along``: seen exactly on its axis."""
+        grip, tip = self.tool_axis_px()
+        point = torch.cat([grip + along * (tip - grip), torch.zeros(1, dtype=grip.dtype)])
+        return point, point
+
     def tool_touch_event(self, generator):
         grip, tip = self.tool_axis_px()
         along = float(torch.rand((), generator=generator))
@@ -338,3 +347,58 @@ def test_a_hand_frame_tool_map_needs_the_part_before_the_hand(world_and_model):
                                units_by_depth=(12, 6, 4))
     with pytest.raises(ValueError, match="needs a part over the joints"):
         U.HandFrameToolMap(one)
+
+
+def test_the_tool_fields_ceiling_reaches_the_tip_and_narrows_with_the_teaching_field(world_and_model):
+    """The oracle tool field (the mean of the teaching fields of touches all along the stick,
+    denoised): that mean crosses half its plateau at the segment's ends (erf(0) = 1/2) and the
+    larger filter, symmetric, keeps that edge; the smaller one (3 px, on a binary line) can take a
+    pixel off each end of a thin line, so its extent along the stick is the stick's length to
+    within 2 px; and a wider teaching field gives a wider line, so a lower IoU with the stick's
+    silhouette."""
+    _, learned = world_and_model
+    world = PlanarWorld()
+    poses = torch.tensor([[-30.0, 80.0, -30.0], [-20.0, 60.0, 0.0]])  # the stick inside the image
+    ious = {}
+    for sigma in (1.0, 3.0):
+        model = MultiJointBodySchema({n: (f.n_taxels, f.joints) for n, f in learned.fields.items()}, H, W,
+                                     joint_ranges_deg=PlanarWorld.joint_ranges_deg, units_by_depth=(12, 6, 4),
+                                     teaching_sigma_px=sigma, readout=ReadoutSettings(mask_sigma_px=3.0, large_filter=3))
+        oracle = U.tool_field_oracle(world, model, poses, length_m=0.24)
+        lengths = []
+        for pose in poses:
+            world.set_pose(pose)
+            world.attach_tool(0.24)
+            grip, tip = world.tool_axis_px()
+            world.detach_tool()
+            lengths.append(float((tip - grip).norm()))
+        for extent, length in zip(oracle["tool_field_extent_over_length"], lengths):
+            assert abs(extent * length - length) <= 2.0, (sigma, extent, length)
+        ious[sigma] = oracle["tool_field_iou_with_stick"]
+        assert len(oracle["denoised_stick_iou"]) == 2 and all(0.0 < v <= 1.0 for v in oracle["denoised_stick_iou"])
+    assert all(wide < narrow for wide, narrow in zip(ious[3.0], ious[1.0])), ious
+
+
+def test_the_share_of_a_stick_in_view_is_its_clipped_length_over_its_length():
+    """Hand-computed: inside, half out of the top, out along one axis only, and wholly out."""
+    grip = torch.tensor([[10.0, 10.0], [10.0, 10.0], [5.0, 5.0], [-5.0, -5.0]])
+    tip = torch.tensor([[18.0, 15.0], [10.0, -11.0], [25.0, 5.0], [-1.0, -9.0]])
+    got = U.in_view_over_length(grip, tip, height=40, width=20)
+    # all in; y from 10 to -0.5 of 10 to -11: 10.5 / 21; x from 5 to 19.5 of 5 to 25: 14.5 / 20; none
+    assert got == pytest.approx([1.0, 10.5 / 21.0, 14.5 / 20.0, 0.0])
+
+
+def test_a_hand_frame_tool_maps_own_wrist_code_keeps_the_schemas_range_and_width_in_spacings(world_and_model):
+    _, model = world_and_model
+    schema = model.fields["hand"].codes[-1]
+    same = U.HandFrameToolMap(model)
+    assert same.wrist_code.n_units == schema.n_units and torch.equal(same.wrist_code.centers, schema.centers)
+    fine = U.HandFrameToolMap(model, wrist_units=4 * schema.n_units - 3)  # a unit between each two of the schema's, and two more
+    assert (fine.wrist_code.low, fine.wrist_code.high) == (schema.low, schema.high)
+    assert fine.wrist_code.spacing == pytest.approx(schema.spacing / 4)
+    assert fine.wrist_code.sigma / fine.wrist_code.spacing == pytest.approx(schema.sigma / schema.spacing)
+    assert fine.weight.shape[0] == fine.wrist_code.n_units == fine.visits.shape[0]
+    with pytest.raises(ValueError, match="wrist_units must be an int >= 3"):
+        U.HandFrameToolMap(model, wrist_units=2)
+    with pytest.raises(ValueError, match="tool_outputs='pixels' has none"):
+        U.tool_map_for(model, outputs="pixels", wrist_units=20)

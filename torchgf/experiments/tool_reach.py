@@ -22,6 +22,7 @@ The world's interface used here (``torchgf.sim.MultiJointWorld``): ``parts``, ``
 from __future__ import annotations
 
 import copy
+import math
 
 import torch
 import torch.nn.functional as F
@@ -99,16 +100,18 @@ class ToolUse:
             (:meth:`MultiJointBodySchema.denoise_by_part`) instead of the whole body schema at once.
         tool_outputs: the ``separate`` tool map's outputs, one of :data:`TOOL_OUTPUTS`.
         tool_step: the pixel tool map's step (:class:`PixelToolMap`).
+        tool_wrist_units: the hand-frame tool map's own code of the wrist (None: the body schema's).
     """
 
     def __init__(self, model: MultiJointBodySchema, variant: str, hand: str = "hand", per_part: bool = False,
-                 tool_outputs: str = default_of(tool_map_for, "outputs"), tool_step: str = default_of(tool_map_for, "step")) -> None:
+                 tool_outputs: str = default_of(tool_map_for, "outputs"), tool_step: str = default_of(tool_map_for, "step"),
+                 tool_wrist_units: int | None = None) -> None:
         if variant not in TOOL_MAPS:
             raise ValueError(f"tool_map must be one of {TOOL_MAPS}, got {variant!r}")
         if hand not in model.fields:
             raise ValueError(f"hand={hand!r} is not a part of the model ({list(model.fields)})")
         self.model, self.variant, self.hand, self.per_part = model, variant, hand, bool(per_part)
-        self.tool = tool_map_for(model, hand, tool_outputs, tool_step) if variant == "separate" else None
+        self.tool = tool_map_for(model, hand, tool_outputs, tool_step, tool_wrist_units) if variant == "separate" else None
 
     def learn_tool_touch(self, angles: Tensor, touch: Tensor, target_px: Tensor) -> Tensor:
         """A batch of tool touches ``(B, J)``, ``(B, T)``, ``(B, 2)``: felt at the grip, seen on the stick."""
@@ -242,6 +245,65 @@ def tool_field_shape(study: "ToolUse", angles: Tensor, grip: Tensor, tip: Tensor
     return {"tool_field_extent_over_length": extent.tolist(), "tool_field_iou_with_stick": schema_iou(field, stick.float())}
 
 
+def in_view_over_length(grip_px: Tensor, tip_px: Tensor, height: int, width: int) -> list[float]:
+    """The share of each segment grip-tip ``(P, 2)`` px (x, y) that lies in the image, the pixels'
+    squares ``[-0.5, width - 0.5] x [-0.5, height - 0.5]`` (Liang-Barsky clipping): the farthest a
+    field in the image can reach along a stick whose tip is out of view, over the stick's length."""
+    out = []
+    for a, b in zip(grip_px.double().tolist(), tip_px.double().tolist()):
+        low, high = 0.0, 1.0
+        for p0, d, lo, hi in ((a[0], b[0] - a[0], -0.5, width - 0.5), (a[1], b[1] - a[1], -0.5, height - 0.5)):
+            if d == 0.0:
+                if not lo <= p0 <= hi:
+                    low, high = 1.0, 0.0
+                continue
+            t0, t1 = sorted(((lo - p0) / d, (hi - p0) / d))
+            low, high = max(low, t0), min(high, t1)
+        out.append(max(0.0, high - low))
+    return out
+
+
+def tool_field_oracle(world, model: MultiJointBodySchema, poses: Tensor, length_m: float,
+                      spacing_px: float = 0.25) -> dict:
+    """The ceiling of a tool map learned from tool touches, the tool's counterpart of
+    :func:`~torchgf.experiments.multi_joint.oracle_ious`: at each pose ``(P, J)``, the mean of the
+    teaching fields of a target touching the stick at evenly spaced points from grip to tip, where
+    vision would see it (the target's centre, placed as :meth:`tool_touch_event` places it), denoised
+    by the body schema's readout. That mean is where a running-mean tool map converges at a pose
+    it is touched at, with an exact frame and an exact code, so what its shape lacks against the
+    stick's silhouette is the teaching field's and the denoising's, not the map's.
+    The points are ``spacing_px`` apart in the image (0.25 px: the extent's sampling step, far
+    finer than the teaching field's width, so that their sum is a continuous line).
+
+    Returns ``{"tool_field_extent_over_length": [P], "tool_field_iou_with_stick": [P]}``, measured
+    as :func:`tool_field_shape` measures a learned map, and ``"denoised_stick_iou"`` ``[P]``: the
+    denoising alone, applied to the stick's silhouette, against it (the readout's own ceiling)."""
+    grips, tips, sticks, fields = [], [], [], []
+    world.attach_tool(length_m)
+    try:
+        for pose in poses:
+            world.set_pose(pose)
+            grip, tip = world.tool_axis_px()
+            n = max(2, int(math.ceil(float((tip - grip).norm()) / spacing_px)) + 1)
+            seen = [world.camera.project(world.tool_contact(along)[1])
+                    for along in torch.linspace(0.0, 1.0, n, dtype=torch.float64).tolist()]
+            px = torch.stack(seen).float().to(next(model.parameters()).device)
+            with torch.no_grad():
+                fields.append(model.teaching_field(px).mean(0))
+            grips.append(grip.float())
+            tips.append(tip.float())
+            sticks.append(world.tool_silhouette().clone())
+    finally:
+        world.detach_tool()
+    grip, tip, stick = torch.stack(grips), torch.stack(tips), torch.stack(sticks)
+    with torch.no_grad():
+        denoised = model.readout.denoise(torch.stack(fields)).float().cpu() > 0.5
+        alone = model.readout.denoise(stick.to(fields[0])).float().cpu()
+    extent = extent_on_axis(denoised, grip, tip) / (tip - grip).norm(dim=1).double()
+    return {"tool_field_extent_over_length": extent.tolist(), "tool_field_iou_with_stick": schema_iou(denoised, stick.float()),
+            "denoised_stick_iou": schema_iou(alone, stick.float())}
+
+
 def reach(study: ToolUse, angles: Tensor, holding: bool, grip: Tensor, tip: Tensor, level: float) -> dict:
     """The field's reach along the tool axis at each pose: ``far`` and ``extent`` in units of the
     tool's length in the image, on the peripersonal field and on the denoised body schema."""
@@ -265,7 +327,7 @@ def median_over_poses(values: list) -> float | None:
 def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor, *, length_m: float, n_tool_touches: int,
                 n_bare_touches: int, eval_every: int, batch_size: int, level: float, seed: int, hand: str = "hand",
                 per_part: bool = False, see=None, tool_outputs: str = default_of(ToolUse, "tool_outputs"),
-                tool_step: str = default_of(ToolUse, "tool_step")) -> dict:
+                tool_step: str = default_of(ToolUse, "tool_step"), tool_wrist_units: int | None = None) -> dict:
     """One variant of the study: the arm's field before the tool, along ``n_tool_touches``
     tool touches, and after the tool is put down along ``n_bare_touches`` bare-hand touches.
     ``model`` is copied (the learned body schema stays as it was); ``see`` is the vision of the
@@ -277,7 +339,7 @@ def run_variant(world, model: MultiJointBodySchema, variant: str, poses: Tensor,
     """
     generator = torch.Generator().manual_seed(seed)
     device = next(model.parameters()).device
-    study = ToolUse(copy.deepcopy(model), variant, hand, per_part, tool_outputs, tool_step)
+    study = ToolUse(copy.deepcopy(model), variant, hand, per_part, tool_outputs, tool_step, tool_wrist_units)
     angles = poses.float().to(device)
     grip, tip, stick = tool_axes(world, poses, length_m, silhouettes=True)
     pre = study.denoised(angles, holding=False)

@@ -52,6 +52,9 @@ class Config:
     # which generalises across poses), separable (the hand part's: the code's reach smears the stick) or pixels
     tool_outputs: str = default_of(U.ToolUse, "tool_outputs")
     tool_step: str = default_of(U.ToolUse, "tool_step")  # the pixel tool map's step: running_mean or fixed (the body schema's lr)
+    # the hand-frame tool map's own code of the wrist, units over its range (null: the body schema's, 10 units on the allotted code);
+    # the stick turns with the wrist, so a coarse code smears its far end (docs/results/tool_use.md)
+    tool_wrist_units: Optional[int] = None
     n_tool_touches: int = 200  # tool touches while the stick is held
     n_bare_touches: int = 400  # bare-hand touches after it is put down
     eval_every: int = 20  # touches between two measurements
@@ -125,6 +128,11 @@ def _check_settings(cfg: Config) -> None:
     if cfg.tool_outputs not in U.TOOL_OUTPUTS:
         raise ValueError(f"experiment.tool_outputs must be one of {U.TOOL_OUTPUTS}, got {cfg.tool_outputs!r}")
     check_ints(cfg, ("n_events", "n_tool_touches", "n_bare_touches", "eval_every", "n_eval_poses", "batch_size"))
+    if cfg.tool_wrist_units is not None:
+        if cfg.tool_outputs != "hand_frame":
+            raise ValueError(f"experiment.tool_wrist_units sets the hand-frame tool map's wrist code; "
+                             f"experiment.tool_outputs={cfg.tool_outputs!r} has none (leave it null)")
+        check_ints(cfg, ("tool_wrist_units",), low=3)
     check_numbers(cfg, ("false_touch_rate", "level", "reach_fraction"), low=0.0, high=1.0, low_open=True)
     check_numbers(cfg, ("tool_length_m",), low=0.0, high=2.0, low_open=True)
 
@@ -163,7 +171,9 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         results = {v: U.run_variant(world, model, v, poses, length_m=cfg.tool_length_m, n_tool_touches=cfg.n_tool_touches,
                                     n_bare_touches=cfg.n_bare_touches, eval_every=cfg.eval_every, batch_size=cfg.batch_size,
                                     level=cfg.level, seed=seed + 2, per_part=cfg.denoise_per_part,
-                                    tool_outputs=cfg.tool_outputs, tool_step=cfg.tool_step) for v in cfg.tool_maps}
+                                    tool_outputs=cfg.tool_outputs, tool_step=cfg.tool_step,
+                                    tool_wrist_units=cfg.tool_wrist_units) for v in cfg.tool_maps}
+        oracle = U.tool_field_oracle(world, model, poses, cfg.tool_length_m)
     finally:
         world.close()
     metrics_by_variant = {v: U.variant_metrics(r, cfg.reach_fraction) for v, r in results.items()}
@@ -176,13 +186,23 @@ def run(cfg: Config, run_dir: Path, *, seed: int, device: torch.device) -> dict:
         "hand_peak_over_schema_peak_median": U.median_over_poses(hand_share),
         "tool_length_px_median": U.median_over_poses((results[cfg.tool_maps[0]]["tip_px"] - results[cfg.tool_maps[0]]["grip_px"]).norm(dim=1).tolist()),
         "variants": metrics_by_variant,
+        # the ceiling of any tool map taught by these touches (U.tool_field_oracle), per held-out pose
+        "oracle_tool_field_extent_over_length": oracle["tool_field_extent_over_length"],
+        "oracle_tool_field_iou_with_stick": oracle["tool_field_iou_with_stick"],
+        "denoised_stick_iou": oracle["denoised_stick_iou"],
+        # how much of the stick is in view at each held-out pose: the most a field can reach (U.in_view_over_length)
+        "tool_in_view_over_length": U.in_view_over_length(results[cfg.tool_maps[0]]["grip_px"], results[cfg.tool_maps[0]]["tip_px"],
+                                                           model.height, model.width),
     }
     log.info("%s done in %.0f s", cfg.name, time.monotonic() - started)
     return metrics
 
 
 def summary(metrics: dict) -> dict:
-    out = {"schema_iou_median": metrics["schema_iou_median"]}
+    out = {"schema_iou_median": metrics["schema_iou_median"],
+           "ceiling.tool_field_extent_over_length": U.median_over_poses(metrics["oracle_tool_field_extent_over_length"]),
+           "ceiling.tool_field_iou_with_stick": U.median_over_poses(metrics["oracle_tool_field_iou_with_stick"]),
+           "tool_in_view_over_length_min": min(metrics["tool_in_view_over_length"])}
     for v, m in metrics["variants"].items():
         for k in ("tool_touches_to_reach", "tool_touches_to_reach_and_stay", "tool_field_extent_over_length_holding",
                   "tool_field_iou_with_stick_holding", "pps_far_over_length_before", "pps_far_over_length_holding",

@@ -15,9 +15,10 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from torchgf._checks import check_finite, check_step_finite, check_tensor
+from torchgf._checks import check_finite, check_int, check_step_finite, check_tensor
 from torchgf.models.multi_joint_body_schema import MultiJointBodySchema, product_code
 from torchgf.nn.learning import go_signal_delta
+from torchgf.nn.population_code import PopulationCode
 
 __all__ = ["HandFrameToolMap", "PixelToolMap", "TOOL_OUTPUTS", "default_of", "tool_map_for"]
 
@@ -150,9 +151,14 @@ class HandFrameToolMap(nn.Module):
         model: the learned body schema (read, not copied: the frame follows it).
         hand: the part that holds the tool; the part over all of its joints but the last is the
             frame's other end.
+        wrist_units: the map's own code of the last joint, that many units over the body schema's
+            range with the same tuning width in unit spacings; None (default): a copy of the body
+            schema's code. The field read at an angle is the mean of the fields of the angles
+            within the code's tuning width, and the stick turns with that joint, so a coarse code
+            smears the stick's far end over the angles it shares.
     """
 
-    def __init__(self, model: MultiJointBodySchema, hand: str = "hand") -> None:
+    def __init__(self, model: MultiJointBodySchema, hand: str = "hand", wrist_units: int | None = None) -> None:
         super().__init__()
         joints = model.fields[hand].joints
         before = [name for name, part in model.fields.items() if part.joints == joints[:-1]]
@@ -160,7 +166,17 @@ class HandFrameToolMap(nn.Module):
             raise ValueError(f"a hand-frame tool map needs a part over the joints {joints[:-1]} before {hand!r}; "
                              f"the model's parts are {[(n, p.joints) for n, p in model.fields.items()]}")
         self.hand, self.forearm = hand, before[0]
-        self.wrist_code = copy.deepcopy(model.fields[hand].codes[-1])
+        schema_code = model.fields[hand].codes[-1]
+        if wrist_units is None:
+            self.wrist_code = copy.deepcopy(schema_code)
+        else:
+            if check_int(wrist_units, "wrist_units") < 3:
+                raise ValueError(f"wrist_units must be an int >= 3 (a population code's least), got {wrist_units!r}")
+            spacing = (schema_code.high - schema_code.low) / (wrist_units - 1)
+            self.wrist_code = PopulationCode(wrist_units, schema_code.low, schema_code.high,
+                                             sigma=schema_code.sigma / schema_code.spacing * spacing,
+                                             out_of_range=schema_code.out_of_range, truncate=schema_code.truncate,
+                                             device=schema_code.centers.device, dtype=schema_code.centers.dtype)
         self.wrist = joints[-1]
         self.height, self.width, self.n_joints = model.height, model.width, model.n_joints
         self.touch_threshold = model.touch_threshold
@@ -251,7 +267,7 @@ class HandFrameToolMap(nn.Module):
         return self.readout.denoise(field)
 
     def extra_repr(self) -> str:
-        return f"hand={self.hand!r}, forearm={self.forearm!r}, wrist units={self.wrist_code.n_units}, reach={self.reach} px"
+        return f"hand={self.hand!r}, forearm={self.forearm!r}, wrist_units={self.wrist_code.n_units}, reach={self.reach} px"
 
 
 def default_of(function, name: str):
@@ -260,13 +276,16 @@ def default_of(function, name: str):
 
 
 def tool_map_for(model: MultiJointBodySchema, hand: str = "hand", outputs: str = "hand_frame",
-                 step: str = default_of(PixelToolMap, "step")):
+                 step: str = default_of(PixelToolMap, "step"), wrist_units: int | None = None):
     """A new, empty tool map over ``model``'s hand part, with the model's codes and readout:
-    ``hand_frame`` (:class:`HandFrameToolMap`, the default: it generalises across poses),
-    ``separable`` outputs (the hand part's shape: the hand's taxels, row and column codes, the body
-    schema's fixed step) or ``pixels`` (:class:`PixelToolMap` with its ``step``)."""
+    ``hand_frame`` (:class:`HandFrameToolMap`, the default: it generalises across poses; its own
+    code of the wrist with ``wrist_units``, None: the body schema's), ``separable`` outputs (the
+    hand part's shape: the hand's taxels, row and column codes, the body schema's fixed step) or
+    ``pixels`` (:class:`PixelToolMap` with its ``step``)."""
     if outputs not in TOOL_OUTPUTS:
         raise ValueError(f"tool_outputs must be one of {TOOL_OUTPUTS}, got {outputs!r}")
+    if wrist_units is not None and outputs != "hand_frame":
+        raise ValueError(f"wrist_units is the hand-frame tool map's own wrist code; tool_outputs={outputs!r} has none")
     if outputs == "hand_frame":
-        return HandFrameToolMap(model, hand)
+        return HandFrameToolMap(model, hand, wrist_units)
     return model.part_copy([hand]) if outputs == "separable" else PixelToolMap(model, hand, step)
