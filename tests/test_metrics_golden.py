@@ -3,8 +3,11 @@
 The reference hashes (``tests/golden/metrics_sha256.json``) were recorded from the debug configs at
 seed 0 with one thread, before the package was re-laid out by idea: a move, a rename or a new check
 that changes what a good run computes shows here as a changed hash. Float results are exact only on
-the same kernels, so the hashes are stored per platform (torch version, CPU capability, machine);
-on a platform with no stored entry the test is skipped and says how to record one.
+the same kernels, so the hashes are stored per platform: the torch version, its CPU capability, the
+machine, and the CPU's AVX-512 / AMX / VNNI extensions, on which MKL picks its kernels (two
+AVX-512 Xeons with different extensions were seen to give different bytes from the same code, and
+``MKL_CBWR`` alone changes them); on a platform with no stored entry the test is skipped and says
+how to record one.
 """
 
 from __future__ import annotations
@@ -23,8 +26,18 @@ GOLDEN = Path(__file__).parent / "golden" / "metrics_sha256.json"
 CLI = [sys.executable, "-m", "torchgf.cli"]
 
 
+def _cpu_extensions() -> str:
+    """The CPU's vector extensions MKL dispatches on, from ``/proc/cpuinfo`` ("" where there is none)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return ""
+    flags = next((line.split(":", 1)[1].split() for line in text.splitlines() if line.startswith("flags")), [])
+    return ",".join(sorted(f for f in set(flags) if f.startswith(("avx512", "amx")) or f in ("avx_vnni",)))
+
+
 def platform_key() -> str:
-    return f"torch-{torch.__version__}/{torch.backends.cpu.get_cpu_capability()}/{platform.machine()}"
+    return f"torch-{torch.__version__}/{torch.backends.cpu.get_cpu_capability()}/{platform.machine()}/{_cpu_extensions()}"
 
 
 def _stored() -> dict[str, str]:
