@@ -168,3 +168,28 @@ def test_the_composed_config_shows_every_constructor_argument_that_runs():
                                    (shown["optimizer"], __import__("torch").optim.SGD, {"params"})):
         arguments = set(inspect.signature(target).parameters) - supplied - {"device", "dtype"}
         assert arguments == {k for k in node if not k.startswith("_")}, target.__name__
+
+
+def test_the_locator_of_a_composed_config_is_the_configured_call_without_hydras_wrapper():
+    """``make_locator`` calls the package's locator through a plain partial of the config's
+    arguments (Hydra's partial re-authorises every call); the result is that of calling
+    ``locate_target`` with those arguments, overrides included, and another target keeps Hydra's."""
+    import functools
+
+    import torch
+
+    from torchgf.experiments.jaco_setup import make_locator
+    from torchgf.vision.color import locate_target
+
+    cfg = compose_cfg(["experiment=exp1_body_schema", "experiment.vision.subpixel=none",
+                       "experiment.vision.smoothing_sigma=1.5"])
+    locate = make_locator(cfg.experiment.vision)
+    assert type(locate) is functools.partial and locate.func is locate_target
+    assert locate.keywords["subpixel"] == "none" and locate.keywords["smoothing_sigma"] == 1.5
+    rgb = torch.zeros(120, 160, 3, dtype=torch.uint8)
+    rgb[40:52, 90:99] = torch.tensor([220, 20, 25], dtype=torch.uint8)
+    got, want = locate(rgb, "red"), locate_target(rgb, "red", subpixel="none", smoothing_sigma=1.5)
+    assert bool(got.found.all())
+    assert all(torch.equal(a, b) for a, b in zip(got, want))
+    other = make_locator(OmegaConf.create({"_target_": "torchgf.vision.color.colour_mask", "_partial_": True}))
+    assert type(other) is not functools.partial

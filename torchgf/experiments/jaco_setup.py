@@ -9,6 +9,7 @@ given at run time.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -68,7 +69,16 @@ def make_world(world_cfg, seed: int) -> JacoSkinWorld:
 
 def make_locator(vision_cfg):
     """The target locator ``(rgb, colour) -> TargetLocation`` of a ``vision`` config (None: the defaults)."""
-    return locate_target if vision_cfg is None else instantiate(vision_cfg)
+    if vision_cfg is None:
+        return locate_target
+    located = instantiate(vision_cfg)
+    # Hydra's partial authorises every call again (a policy digest and a JSON dump, each call), a
+    # cost as large as the locator's own on the default camera, paid at every frame. The package's
+    # own locator returns a TargetLocation, nothing to authorise: it is called through a plain
+    # partial of the same arguments. Any other target keeps Hydra's partial.
+    if isinstance(located, functools.partial) and located.func is locate_target:
+        return functools.partial(locate_target, *located.args, **located.keywords)
+    return located
 
 
 def touch_threshold(world, settings: LearningSettings) -> float:
