@@ -167,3 +167,27 @@ def test_experiment_threads_summary_gives_each_count_against_one_thread(monkeypa
     assert "load 2.0-3.0" in text
     assert "threads=1: median 11.0 s wall (1.00x threads=1), 9.5 s CPU" in text
     assert "threads=2: median 25.0 s wall (2.27x threads=1), 19.0 s CPU" in text
+
+
+def test_body_schema_batch_records_the_learners_weights_and_a_fixed_share(monkeypatch):
+    """One batch of Exp. 1's own stream: each learner's weights are its GainField's (100 motor
+    units x taxels x pixels, float32: counted here from the sizes, not the tensors), at both
+    images, and the fixed share is the tiny image's step over the default one's."""
+    if not SCRIPTS.is_dir():
+        pytest.skip("scripts/ is not shipped with an installed wheel")
+    monkeypatch.syspath_prepend(str(SCRIPTS))
+    from benchmarks import body_schema_batch
+
+    monkeypatch.setattr(body_schema_batch, "N_EVENTS", 64)  # --quick: 16 events, one batch
+    records = {(r["learner"], r["image"]): r for r in body_schema_batch.run(quick=True)}
+    assert set(records) == {(l, i) for l in ("gated", "ungated") for i in ("160x120", "8x1")}
+    n_taxels = 96  # the default sleeve's 8 x 12
+    for image, pixels in (("160x120", 160 * 120), ("8x1", 8)):
+        assert records["gated", image]["weights_mb"] == pytest.approx(100 * n_taxels * pixels * 4 / 1e6)
+        assert records["ungated", image]["weights_mb"] == pytest.approx(100 * 1 * pixels * 4 / 1e6)
+    for learner in ("gated", "ungated"):
+        full, tiny = records[learner, "160x120"], records[learner, "8x1"]
+        assert full["batches"] == tiny["batches"] == 1
+        assert full["fixed_share"] == pytest.approx(tiny["ms_per_batch"] / full["ms_per_batch"])
+        assert tiny["fixed_share"] is None and math.isfinite(full["ms_per_batch"]) and full["ms_per_batch"] > 0
+    assert "a seed batch could share" in body_schema_batch.summary(list(records.values()))
