@@ -179,7 +179,15 @@ def test_body_schema_batch_records_the_learners_weights_and_a_fixed_share(monkey
     from benchmarks import body_schema_batch
 
     monkeypatch.setattr(body_schema_batch, "N_EVENTS", 64)  # --quick: 16 events, one batch
-    records = {(r["learner"], r["image"]): r for r in body_schema_batch.run(quick=True)}
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)  # not the benchmark's one, so that a count it kept would show
+    try:
+        records = {(r["learner"], r["image"]): r for r in body_schema_batch.run(quick=True)}
+        assert torch.get_num_threads() == 2  # the benchmark's one thread is given back
+    finally:
+        torch.set_num_threads(threads)
     assert set(records) == {(l, i) for l in ("gated", "ungated") for i in ("160x120", "8x1")}
     n_taxels = 96  # the default sleeve's 8 x 12
     for image, pixels in (("160x120", 160 * 120), ("8x1", 8)):

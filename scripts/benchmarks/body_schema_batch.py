@@ -8,7 +8,8 @@ with the default learning settings but ``N_EVENTS`` events, seed 0), batch by ba
 ``learn_body_schema`` takes it:
 
 - ``image=160x120``: the gated learner (:meth:`BodySchema.learn_`, the default sparse HE) and
-  the ungated one (``UngatedLearner``, lr 0.01) at the default image;
+  the ungated one (``UngatedLearner`` at the first of ``LearningSettings.ungated_lrs``) at the
+  default image;
 - ``image=8x1``: the same learners, the same motor codes, touches and go-signals, at an image of
   one row of 8 pixels: the weight rows are 8 floats, so what is left of the step is its fixed,
   per-call cost, the most a batch of seeds could share.
@@ -62,10 +63,18 @@ def _pass(learner, batches, fields, ungated: bool) -> float:
 
 
 def run(quick: bool = False) -> list[dict]:
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as Exp. 1 runs (its THREADS)
+    try:
+        return _run(quick)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _run(quick: bool) -> list[dict]:
     from torchgf.experiments.body_schema_learning import UngatedLearner
     from torchgf.models import BodySchema
 
-    torch.set_num_threads(1)
     repeats = 1 if quick else 3
     load_before = os.getloadavg()[0]
     stream, settings, n_taxels, (height, width), threshold = _stream(N_EVENTS // 4 if quick else N_EVENTS)
@@ -77,32 +86,31 @@ def run(quick: bool = False) -> list[dict]:
         batches.append((stream.angle_deg[sl], stream.skin[sl], go[sl], stream.seen[sl]))
         pixels.append(torch.nan_to_num(stream.target_px[sl]))
     scale = torch.tensor([TINY[1] / width, TINY[0] / height])  # (x, y): the same place in the tiny image
+    full, tiny = f"{width}x{height}", f"{TINY[1]}x{TINY[0]}"
     times, weights = {}, {}
-    for image, (h, w) in (("160x120", (height, width)), ("8x1", TINY)):
+    for image, (h, w) in ((full, (height, width)), (tiny, TINY)):
         for name in ("gated", "ungated"):
             model = BodySchema(n_taxels, h, w, touch_threshold=threshold)
-            learner = UngatedLearner(model, 0.01) if name == "ungated" else model
+            learner = UngatedLearner(model, settings.ungated_lrs[0]) if name == "ungated" else model
             with torch.no_grad():
-                fields = [model.teaching_field(px if image == "160x120" else px * scale) for px in pixels]
+                fields = [model.teaching_field(px if image == full else px * scale) for px in pixels]
             layer = learner.layer if name == "ungated" else model.arm_in_eye
             weights[name, image] = sum(p.numel() * p.element_size() for p in layer.parameters()) / 1e6
-            runs = []
-            for _ in range(repeats):
-                runs.append(_pass(learner, batches, fields, name == "ungated"))
+            runs = [_pass(learner, batches, fields, name == "ungated") for _ in range(repeats)]
             times[name, image] = statistics.median(runs) / len(batches)
             del model, learner, layer, fields
     load_after = os.getloadavg()[0]
     return [{"learner": name, "image": image, "batches": len(batches), "ms_per_batch": 1e3 * times[name, image],
-             "fixed_share": times[name, "8x1"] / times[name, "160x120"] if image == "160x120" else None,
+             "fixed_share": times[name, tiny] / times[name, full] if image == full else None,
              "weights_mb": weights[name, image], "load_before": load_before, "load_after": load_after}
-            for name in ("gated", "ungated") for image in ("160x120", "8x1")]
+            for name in ("gated", "ungated") for image in (full, tiny)]
 
 
 def summary(records: list[dict]) -> str:
     lines = []
     for r in records:
-        if r["image"] == "160x120":
-            lines.append(f"{r['learner']}: {r['ms_per_batch']:.2f} ms a batch at 160x120, of which at most "
+        if r["fixed_share"] is not None:  # the world's own image
+            lines.append(f"{r['learner']}: {r['ms_per_batch']:.2f} ms a batch at {r['image']}, of which at most "
                          f"{100 * r['fixed_share']:.1f} % is the fixed per-call cost a seed batch could share; "
                          f"{r['weights_mb']:.1f} MB of weights per seed (load {r['load_before']:.1f} -> {r['load_after']:.1f})")
     return "\n".join(lines)
